@@ -1,0 +1,174 @@
+//! The library's one error type.
+//!
+//! Every failure says where it happened (the file, and inside it a JSON pointer such as
+//! `/accessors/3`, a byte offset, or a recipe line and column) and, where there is one,
+//! what would fix it. The CLI prints errors through `Display`; library callers can match
+//! on [`ErrorKind`]. Nothing in the library panics on bad input: it returns one of these.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// What went wrong, broadly. New kinds may be added.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    /// Reading or writing a file failed.
+    Io,
+    /// The GLB container (header, chunks) is malformed.
+    Container,
+    /// The glTF JSON does not parse.
+    Json,
+    /// The glTF document parses but breaks a rule of the spec (an index out of range, an
+    /// accessor past its bufferView, NaN positions, …).
+    InvalidAsset,
+    /// The asset uses something morphmix cannot read (mesh compression, a URI outside the
+    /// asset's folder, …).
+    Unsupported,
+    /// The recipe is malformed or does not fit the asset.
+    Recipe,
+    /// The request itself is wrong (an output that would overwrite the input, an unknown
+    /// mesh, …).
+    Usage,
+}
+
+/// An error with its place and, where known, a fix.
+#[derive(Debug)]
+pub struct Error {
+    kind: ErrorKind,
+    file: Option<PathBuf>,
+    place: Option<String>,
+    message: String,
+    hint: Option<String>,
+    source: Option<Box<dyn std::error::Error + Send + Sync + 'static>>,
+}
+
+/// Result with the library's error.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// A new error of `kind` with a message.
+    pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
+        Error { kind, file: None, place: None, message: message.into(), hint: None, source: None }
+    }
+
+    /// An [`ErrorKind::InvalidAsset`] error at a JSON pointer such as `/accessors/3`.
+    pub fn invalid(place: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::new(ErrorKind::InvalidAsset, message).at(place)
+    }
+
+    /// An [`ErrorKind::Io`] error on `path`.
+    pub fn io(path: &Path, action: &str, source: std::io::Error) -> Self {
+        let mut e = Error::new(ErrorKind::Io, format!("cannot {action}: {source}"));
+        e.file = Some(path.to_path_buf());
+        e.source = Some(Box::new(source));
+        e
+    }
+
+    /// Sets the place inside the file (JSON pointer, byte offset, line:column).
+    pub fn at(mut self, place: impl Into<String>) -> Self {
+        self.place = Some(place.into());
+        self
+    }
+
+    /// Sets the file, unless one is already set (the innermost file wins).
+    pub fn in_file(mut self, path: &Path) -> Self {
+        if self.file.is_none() {
+            self.file = Some(path.to_path_buf());
+        }
+        self
+    }
+
+    /// Adds what would fix it.
+    pub fn hint(mut self, hint: impl Into<String>) -> Self {
+        self.hint = Some(hint.into());
+        self
+    }
+
+    /// The broad kind of failure.
+    pub fn kind(&self) -> ErrorKind {
+        self.kind
+    }
+
+    /// The file the error is about, if any.
+    pub fn file(&self) -> Option<&Path> {
+        self.file.as_deref()
+    }
+
+    /// The place inside the file, if known.
+    pub fn place(&self) -> Option<&str> {
+        self.place.as_deref()
+    }
+
+    /// The message without file, place or hint.
+    pub fn message(&self) -> &str {
+        &self.message
+    }
+
+    /// What would fix it, if known.
+    pub fn fix(&self) -> Option<&str> {
+        self.hint.as_deref()
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(file) = &self.file {
+            write!(f, "{}: ", file.display())?;
+        }
+        if let Some(place) = &self.place {
+            write!(f, "{place}: ")?;
+        }
+        f.write_str(&self.message)?;
+        if let Some(hint) = &self.hint {
+            write!(f, "\n  hint: {hint}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source.as_deref().map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn display_names_file_place_and_fix() {
+        let e = Error::invalid("/accessors/2", "count 9 runs past bufferView 1")
+            .hint("re-export the asset")
+            .in_file(Path::new("a.gltf"))
+            .in_file(Path::new("outer.gltf"));
+        assert_eq!(
+            e.to_string(),
+            "a.gltf: /accessors/2: count 9 runs past bufferView 1\n  hint: re-export the asset"
+        );
+        assert_eq!(e.kind(), ErrorKind::InvalidAsset);
+    }
+}
+
+/// Something worth telling the user that does not stop the work (a skipped primitive,
+/// a capped ring count, a region that covers the whole mesh, …).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Warning {
+    /// Where: a JSON pointer, a recipe line:column, or a target/region name.
+    pub place: String,
+    /// What happened.
+    pub message: String,
+}
+
+impl Warning {
+    /// A new warning.
+    pub fn new(place: impl Into<String>, message: impl Into<String>) -> Self {
+        Warning { place: place.into(), message: message.into() }
+    }
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.place, self.message)
+    }
+}

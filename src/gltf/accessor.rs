@@ -1,0 +1,419 @@
+//! Accessor decoding (glTF 2.0 §3.6.2), written out rather than borrowed.
+//!
+//! Covers every component type, `normalized` integers (KHR_mesh_quantization), any
+//! `byteStride`, matrix column padding, sparse accessors over a bufferView or over
+//! zeros, and accessors without a bufferView (all zeros). Every offset is checked
+//! against the bufferView and buffer before a byte is read, so a lying accessor is an
+//! error naming `/accessors/i`, never a panic or garbage.
+
+use serde_json::Value;
+
+use crate::error::{Error, Result};
+use crate::gltf::Asset;
+
+/// A component type (`componentType`) of an accessor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ComponentType {
+    /// 5120
+    I8,
+    /// 5121
+    U8,
+    /// 5122
+    I16,
+    /// 5123
+    U16,
+    /// 5125
+    U32,
+    /// 5126
+    F32,
+}
+
+impl ComponentType {
+    /// From the glTF enum value.
+    pub fn from_gl(code: u64) -> Option<Self> {
+        Some(match code {
+            5120 => ComponentType::I8,
+            5121 => ComponentType::U8,
+            5122 => ComponentType::I16,
+            5123 => ComponentType::U16,
+            5125 => ComponentType::U32,
+            5126 => ComponentType::F32,
+            _ => return None,
+        })
+    }
+
+    /// The glTF enum value.
+    pub fn gl(self) -> u32 {
+        match self {
+            ComponentType::I8 => 5120,
+            ComponentType::U8 => 5121,
+            ComponentType::I16 => 5122,
+            ComponentType::U16 => 5123,
+            ComponentType::U32 => 5125,
+            ComponentType::F32 => 5126,
+        }
+    }
+
+    /// Size in bytes.
+    pub fn size(self) -> usize {
+        match self {
+            ComponentType::I8 | ComponentType::U8 => 1,
+            ComponentType::I16 | ComponentType::U16 => 2,
+            ComponentType::U32 | ComponentType::F32 => 4,
+        }
+    }
+
+    fn read(self, b: &[u8], normalized: bool) -> f32 {
+        // Normalisation follows glTF 2.0 §3.11 (signed: max(c / MAX, -1)).
+        match self {
+            ComponentType::I8 => {
+                let c = b[0] as i8 as f32;
+                if normalized { (c / 127.0).max(-1.0) } else { c }
+            }
+            ComponentType::U8 => {
+                let c = b[0] as f32;
+                if normalized { c / 255.0 } else { c }
+            }
+            ComponentType::I16 => {
+                let c = i16::from_le_bytes([b[0], b[1]]) as f32;
+                if normalized { (c / 32767.0).max(-1.0) } else { c }
+            }
+            ComponentType::U16 => {
+                let c = u16::from_le_bytes([b[0], b[1]]) as f32;
+                if normalized { c / 65535.0 } else { c }
+            }
+            ComponentType::U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f32,
+            ComponentType::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+        }
+    }
+
+    fn read_u32(self, b: &[u8]) -> u32 {
+        match self {
+            ComponentType::I8 | ComponentType::U8 => b[0] as u32,
+            ComponentType::I16 | ComponentType::U16 => u16::from_le_bytes([b[0], b[1]]) as u32,
+            ComponentType::U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+            ComponentType::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u32,
+        }
+    }
+}
+
+/// The element type (`type`) of an accessor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ElementType {
+    /// One component.
+    Scalar,
+    /// Two components.
+    Vec2,
+    /// Three components.
+    Vec3,
+    /// Four components.
+    Vec4,
+    /// 2×2 column-major.
+    Mat2,
+    /// 3×3 column-major.
+    Mat3,
+    /// 4×4 column-major.
+    Mat4,
+}
+
+impl ElementType {
+    /// From the glTF string.
+    pub fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "SCALAR" => ElementType::Scalar,
+            "VEC2" => ElementType::Vec2,
+            "VEC3" => ElementType::Vec3,
+            "VEC4" => ElementType::Vec4,
+            "MAT2" => ElementType::Mat2,
+            "MAT3" => ElementType::Mat3,
+            "MAT4" => ElementType::Mat4,
+            _ => return None,
+        })
+    }
+
+    /// The glTF string.
+    pub fn name(self) -> &'static str {
+        match self {
+            ElementType::Scalar => "SCALAR",
+            ElementType::Vec2 => "VEC2",
+            ElementType::Vec3 => "VEC3",
+            ElementType::Vec4 => "VEC4",
+            ElementType::Mat2 => "MAT2",
+            ElementType::Mat3 => "MAT3",
+            ElementType::Mat4 => "MAT4",
+        }
+    }
+
+    /// Components per element.
+    pub fn components(self) -> usize {
+        match self {
+            ElementType::Scalar => 1,
+            ElementType::Vec2 => 2,
+            ElementType::Vec3 => 3,
+            ElementType::Vec4 | ElementType::Mat2 => 4,
+            ElementType::Mat3 => 9,
+            ElementType::Mat4 => 16,
+        }
+    }
+
+    /// (columns, rows) of a matrix, or (1, components) for scalars and vectors.
+    fn columns_rows(self) -> (usize, usize) {
+        match self {
+            ElementType::Mat2 => (2, 2),
+            ElementType::Mat3 => (3, 3),
+            ElementType::Mat4 => (4, 4),
+            other => (1, other.components()),
+        }
+    }
+}
+
+/// The header of an accessor, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AccessorInfo {
+    /// Index in `accessors`.
+    pub index: usize,
+    /// Number of elements.
+    pub count: usize,
+    /// Component type.
+    pub component_type: ComponentType,
+    /// Element type.
+    pub element_type: ElementType,
+    /// Integer components map to [0,1] or [-1,1].
+    pub normalized: bool,
+    /// The bufferView, if any (absent: the base is all zeros).
+    pub buffer_view: Option<usize>,
+    /// Offset inside the bufferView.
+    pub byte_offset: usize,
+    /// True when the accessor has a `sparse` object.
+    pub sparse: bool,
+}
+
+impl AccessorInfo {
+    /// Bytes of one element as packed in a buffer, with matrix column padding.
+    pub fn element_size(&self) -> usize {
+        packed_element_size(self.component_type, self.element_type)
+    }
+}
+
+fn packed_element_size(ct: ComponentType, et: ElementType) -> usize {
+    let (columns, rows) = et.columns_rows();
+    if columns == 1 {
+        rows * ct.size()
+    } else {
+        columns * (rows * ct.size()).next_multiple_of(4)
+    }
+}
+
+fn place(index: usize) -> String {
+    format!("/accessors/{index}")
+}
+
+fn get_usize(v: &Value, key: &str, place: &str, default: Option<usize>) -> Result<usize> {
+    match v.get(key) {
+        None => default.ok_or_else(|| Error::invalid(place, format!("missing required \"{key}\""))),
+        Some(x) => x
+            .as_u64()
+            .and_then(|n| usize::try_from(n).ok())
+            .ok_or_else(|| Error::invalid(format!("{place}/{key}"), format!("\"{key}\" is not a non-negative integer: {x}"))),
+    }
+}
+
+/// Reads and validates an accessor's header.
+pub fn info(asset: &Asset, index: usize, referenced_from: &str) -> Result<AccessorInfo> {
+    let acc = asset.element("accessors", index, referenced_from)?;
+    let p = place(index);
+    let count = get_usize(acc, "count", &p, None)?;
+    let ct_code = get_usize(acc, "componentType", &p, None)?;
+    let component_type = ComponentType::from_gl(ct_code as u64)
+        .ok_or_else(|| Error::invalid(format!("{p}/componentType"), format!("unknown componentType {ct_code}")))?;
+    let type_name = acc.get("type").and_then(Value::as_str).unwrap_or("");
+    let element_type = ElementType::parse(type_name)
+        .ok_or_else(|| Error::invalid(format!("{p}/type"), format!("unknown accessor type {type_name:?}")))?;
+    let normalized = acc.get("normalized").and_then(Value::as_bool).unwrap_or(false);
+    let buffer_view = match acc.get("bufferView") {
+        None => None,
+        Some(_) => Some(get_usize(acc, "bufferView", &p, None)?),
+    };
+    let byte_offset = get_usize(acc, "byteOffset", &p, Some(0))?;
+    Ok(AccessorInfo { index, count, component_type, element_type, normalized, buffer_view, byte_offset, sparse: acc.get("sparse").is_some() })
+}
+
+/// A bufferView's bytes and stride, bounds-checked against its buffer.
+fn view_bytes<'a>(asset: &'a Asset, view_index: usize, referenced_from: &str) -> Result<(&'a [u8], Option<usize>)> {
+    let view = asset.element("bufferViews", view_index, referenced_from)?;
+    let p = format!("/bufferViews/{view_index}");
+    let buffer_index = get_usize(view, "buffer", &p, None)?;
+    let offset = get_usize(view, "byteOffset", &p, Some(0))?;
+    let length = get_usize(view, "byteLength", &p, None)?;
+    let stride = match view.get("byteStride") {
+        None => None,
+        Some(_) => Some(get_usize(view, "byteStride", &p, None)?),
+    };
+    let buffer = asset.buffers().get(buffer_index).ok_or_else(|| {
+        Error::invalid(format!("{p}/buffer"), format!("buffer {buffer_index} does not exist"))
+    })?;
+    let end = offset.checked_add(length).filter(|&e| e <= buffer.data.len()).ok_or_else(|| {
+        Error::invalid(&p, format!("bytes {offset}..{} run past the end of buffer {buffer_index} ({} bytes)", offset.saturating_add(length), buffer.data.len()))
+    })?;
+    Ok((&buffer.data[offset..end], stride))
+}
+
+/// Calls `f(element, component_bytes)` for every element of a dense (non-sparse) range.
+fn for_each_dense(
+    asset: &Asset,
+    info: &AccessorInfo,
+    view_index: usize,
+    byte_offset: usize,
+    count: usize,
+    p: &str,
+    mut f: impl FnMut(usize, &[u8]),
+) -> Result<()> {
+    let (bytes, stride) = view_bytes(asset, view_index, p)?;
+    let elem = packed_element_size(info.component_type, info.element_type);
+    let stride = stride.unwrap_or(elem);
+    if stride < elem {
+        return Err(Error::invalid(p, format!("byteStride {stride} is smaller than one element ({elem} bytes)")));
+    }
+    if count == 0 {
+        return Ok(());
+    }
+    let needed = (count - 1)
+        .checked_mul(stride)
+        .and_then(|x| x.checked_add(byte_offset))
+        .and_then(|x| x.checked_add(elem));
+    match needed {
+        Some(n) if n <= bytes.len() => {}
+        _ => {
+            return Err(Error::invalid(p, format!(
+                "{count} elements of {elem} bytes (stride {stride}) from offset {byte_offset} run past bufferView {view_index} ({} bytes)",
+                bytes.len()
+            )))
+        }
+    }
+    for i in 0..count {
+        let start = byte_offset + i * stride;
+        f(i, &bytes[start..start + elem]);
+    }
+    Ok(())
+}
+
+/// Decodes a float-valued accessor (any component type, normalized or not) into a
+/// flat array of `count × components` values, sparse substitution applied.
+pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(AccessorInfo, Vec<f32>)> {
+    let info = info(asset, index, referenced_from)?;
+    let p = place(index);
+    let n = info.element_type.components();
+    let total = info.count.checked_mul(n).ok_or_else(|| Error::invalid(&p, "count overflows"))?;
+    if info.buffer_view.is_none() && !info.sparse && info.count > 1 << 28 {
+        return Err(Error::invalid(&p, format!("count {} is implausibly large for a zero-filled accessor", info.count)));
+    }
+    let mut out = Vec::new();
+    out.try_reserve_exact(total).map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;
+    out.resize(total, 0.0);
+    let (columns, rows) = info.element_type.columns_rows();
+    let cs = info.component_type.size();
+    let column_bytes = if columns == 1 { rows * cs } else { (rows * cs).next_multiple_of(4) };
+    let decode = |dst: &mut [f32], src: &[u8]| {
+        for c in 0..columns {
+            for r in 0..rows {
+                let at = c * column_bytes + r * cs;
+                dst[c * rows + r] = info.component_type.read(&src[at..at + cs], info.normalized);
+            }
+        }
+    };
+    if let Some(view) = info.buffer_view {
+        for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| decode(&mut out[i * n..(i + 1) * n], src))?;
+    }
+    if info.sparse {
+        let (indices, values_view, values_offset) = sparse_parts(asset, &info)?;
+        let sp = format!("{p}/sparse/values");
+        let mut k = 0usize;
+        for_each_dense(asset, &info, values_view, values_offset, indices.len(), &sp, |j, src| {
+            let target = indices[j] as usize;
+            decode(&mut out[target * n..(target + 1) * n], src);
+            k += 1;
+        })?;
+    }
+    Ok((info, out))
+}
+
+/// The sparse indices (checked in range and strictly increasing) and where the values are.
+fn sparse_parts(asset: &Asset, info: &AccessorInfo) -> Result<(Vec<u32>, usize, usize)> {
+    let p = format!("{}/sparse", place(info.index));
+    let acc = asset.element("accessors", info.index, &p)?;
+    let sparse = &acc["sparse"];
+    let count = get_usize(sparse, "count", &p, None)?;
+    if count == 0 || count > info.count {
+        return Err(Error::invalid(format!("{p}/count"), format!("sparse count {count} must be between 1 and the accessor's count {}", info.count)));
+    }
+    let ip = format!("{p}/indices");
+    let idx = &sparse["indices"];
+    let iview = get_usize(idx, "bufferView", &ip, None)?;
+    let ioffset = get_usize(idx, "byteOffset", &ip, Some(0))?;
+    let ict_code = get_usize(idx, "componentType", &ip, None)?;
+    let ict = match ComponentType::from_gl(ict_code as u64) {
+        Some(c @ (ComponentType::U8 | ComponentType::U16 | ComponentType::U32)) => c,
+        _ => return Err(Error::invalid(format!("{ip}/componentType"), format!("sparse indices componentType {ict_code} is not 5121, 5123 or 5125"))),
+    };
+    let (ibytes, _) = view_bytes(asset, iview, &ip)?;
+    let needed = count.checked_mul(ict.size()).and_then(|x| x.checked_add(ioffset));
+    if needed.is_none_or(|n| n > ibytes.len()) {
+        return Err(Error::invalid(&ip, format!("{count} sparse indices run past bufferView {iview}")));
+    }
+    let mut indices = Vec::with_capacity(count);
+    for i in 0..count {
+        let at = ioffset + i * ict.size();
+        let v = ict.read_u32(&ibytes[at..at + ict.size()]);
+        if v as usize >= info.count {
+            return Err(Error::invalid(&ip, format!("sparse index {v} (entry {i}) is out of range for count {}", info.count)));
+        }
+        if let Some(&prev) = indices.last() {
+            if v <= prev {
+                return Err(Error::invalid(&ip, format!("sparse indices must strictly increase: entry {i} is {v} after {prev}")));
+            }
+        }
+        indices.push(v);
+    }
+    let vp = format!("{p}/values");
+    let values = &sparse["values"];
+    let vview = get_usize(values, "bufferView", &vp, None)?;
+    let voffset = get_usize(values, "byteOffset", &vp, Some(0))?;
+    Ok((indices, vview, voffset))
+}
+
+/// Decodes an index accessor (unsigned integer scalars) to `u32`.
+pub fn read_indices(asset: &Asset, index: usize, referenced_from: &str) -> Result<Vec<u32>> {
+    let info = info(asset, index, referenced_from)?;
+    let p = place(index);
+    if info.element_type != ElementType::Scalar
+        || !matches!(info.component_type, ComponentType::U8 | ComponentType::U16 | ComponentType::U32)
+    {
+        return Err(Error::invalid(&p, format!(
+            "indices must be SCALAR of 5121, 5123 or 5125, not {} of {}",
+            info.element_type.name(),
+            info.component_type.gl()
+        )));
+    }
+    let mut out = Vec::new();
+    out.try_reserve_exact(info.count).map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;
+    out.resize(info.count, 0u32);
+    let ct = info.component_type;
+    if let Some(view) = info.buffer_view {
+        for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| out[i] = ct.read_u32(src))?;
+    }
+    if info.sparse {
+        let (indices, values_view, values_offset) = sparse_parts(asset, &info)?;
+        let sp = format!("{p}/sparse/values");
+        for_each_dense(asset, &info, values_view, values_offset, indices.len(), &sp, |j, src| out[indices[j] as usize] = ct.read_u32(src))?;
+    }
+    Ok(out)
+}
+
+/// Decodes a VEC3 float accessor into points.
+pub fn read_vec3(asset: &Asset, index: usize, referenced_from: &str) -> Result<Vec<glam::Vec3>> {
+    let (info, flat) = read_f32(asset, index, referenced_from)?;
+    if info.element_type != ElementType::Vec3 {
+        return Err(Error::invalid(place(index), format!("expected a VEC3 accessor, found {}", info.element_type.name())));
+    }
+    Ok(flat.chunks_exact(3).map(|c| glam::Vec3::new(c[0], c[1], c[2])).collect())
+}

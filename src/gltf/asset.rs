@@ -1,0 +1,285 @@
+//! The lossless in-memory asset: the glTF JSON as read, plus the bytes of its buffers.
+//!
+//! The document stays a `serde_json::Value` (key order and number text preserved by
+//! serde_json's `preserve_order` and `float_roundtrip`), so anything morphmix does not
+//! understand — unknown extensions, extras, `KHR_animation_pointer` channels, misspelt
+//! root properties — is written back untouched. Edits only append: new bytes go at the
+//! end of one buffer, new bufferViews and accessors at the end of their arrays, so no
+//! existing index changes.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::{json, Map, Value};
+
+use crate::error::{Error, ErrorKind, Result};
+use crate::gltf::{glb, uri};
+
+/// How a file is packaged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Container {
+    /// Binary glTF (`.glb`, `.vrm`).
+    Glb,
+    /// JSON glTF (`.gltf`) with external or data-URI resources.
+    Gltf,
+}
+
+impl Container {
+    /// The container a path's extension asks for: `.gltf` is JSON, everything else GLB.
+    pub fn for_path(path: &Path) -> Container {
+        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+            Some("gltf") => Container::Gltf,
+            _ => Container::Glb,
+        }
+    }
+}
+
+/// Where a buffer's bytes came from; saving decides from this where they go.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BufferOrigin {
+    /// The GLB file's BIN chunk (buffer 0 without `uri`).
+    GlbBin,
+    /// A file beside the asset, by its relative path.
+    External(PathBuf),
+    /// A data URI inside the JSON.
+    DataUri,
+    /// Created by morphmix for appended data.
+    New,
+}
+
+/// One buffer's bytes.
+#[derive(Debug, Clone)]
+pub struct Buffer {
+    /// The bytes, exactly `byteLength` long as loaded, grown by appends.
+    pub data: Vec<u8>,
+    /// Where the bytes came from.
+    pub origin: BufferOrigin,
+    /// True when appends changed the bytes.
+    pub modified: bool,
+}
+
+/// Options for [`Asset::load`].
+#[derive(Debug, Clone, Default)]
+pub struct LoadOptions {
+    /// Allow URIs that point outside the asset's folder (absolute or climbing `..`).
+    pub allow_outside_uris: bool,
+}
+
+/// A loaded glTF asset.
+#[derive(Debug, Clone)]
+pub struct Asset {
+    json: Value,
+    buffers: Vec<Buffer>,
+    source: Option<PathBuf>,
+    container: Container,
+    allow_outside_uris: bool,
+}
+
+/// Extensions whose data morphmix cannot decode; the hint says how to get rid of them.
+const COMPRESSION_EXTENSIONS: &[&str] = &["EXT_meshopt_compression", "KHR_draco_mesh_compression"];
+
+impl Asset {
+    /// Reads a `.gltf`, `.glb` or `.vrm` file and every buffer it references.
+    pub fn load(path: &Path, options: &LoadOptions) -> Result<Asset> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read the asset", e))?;
+        let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Asset::from_bytes(&bytes, Some(path), &base_dir, options).map_err(|e| e.in_file(path))
+    }
+
+    /// Parses an asset from bytes (GLB when they start with the GLB magic, else JSON).
+    /// External buffers are read relative to `base_dir`; `source` names the asset in
+    /// errors and guards it against being overwritten on save.
+    pub fn from_bytes(bytes: &[u8], source: Option<&Path>, base_dir: &Path, options: &LoadOptions) -> Result<Asset> {
+        let (json_bytes, bin, container) = if glb::is_glb(bytes) {
+            let chunks = glb::parse(bytes)?;
+            (chunks.json, chunks.bin, Container::Glb)
+        } else if !bytes.trim_ascii_start().starts_with(b"{") && source.is_some_and(|s| Container::for_path(s) == Container::Glb) {
+            // A .glb/.vrm that is not GLB: the GLB parser explains what is wrong.
+            return Err(glb::parse(bytes).err().unwrap_or_else(|| Error::new(ErrorKind::Container, "not a GLB file")));
+        } else {
+            (bytes, None, Container::Gltf)
+        };
+        let json: Value = serde_json::from_slice(json_bytes).map_err(|e| {
+            Error::new(ErrorKind::Json, format!("invalid JSON: {e}"))
+                .at(format!("line {} column {}", e.line(), e.column()))
+        })?;
+        if !json.is_object() {
+            return Err(Error::invalid("/", "the glTF JSON root is not an object"));
+        }
+        let mut asset = Asset {
+            json,
+            buffers: Vec::new(),
+            source: source.map(Path::to_path_buf),
+            container,
+            allow_outside_uris: options.allow_outside_uris,
+        };
+        asset.check_version()?;
+        asset.check_compression()?;
+        asset.buffers = asset.read_buffers(bin, base_dir)?;
+        Ok(asset)
+    }
+
+    fn check_version(&self) -> Result<()> {
+        let version = self.json.pointer("/asset/version").and_then(Value::as_str);
+        match version {
+            Some(v) if v.starts_with("2.") => Ok(()),
+            Some(v) => Err(Error::new(ErrorKind::Unsupported, format!("glTF version {v:?}; only 2.x is supported")).at("/asset/version")),
+            None => Err(Error::invalid("/asset/version", "missing asset.version").hint("a glTF 2.0 file has \"asset\": {\"version\": \"2.0\"}")),
+        }
+    }
+
+    fn check_compression(&self) -> Result<()> {
+        let listed = |key: &str| -> Vec<String> {
+            self.json.get(key).and_then(Value::as_array).into_iter().flatten().filter_map(Value::as_str).map(str::to_owned).collect()
+        };
+        let used = listed("extensionsUsed");
+        let required = listed("extensionsRequired");
+        for &ext in COMPRESSION_EXTENSIONS {
+            // Draco keeps uncompressed fallback attributes unless it is required; meshopt's
+            // fallback buffers are often empty, so any use of it is refused.
+            let blocking = required.iter().any(|e| e == ext) || (ext == "EXT_meshopt_compression" && used.iter().any(|e| e == ext));
+            if blocking {
+                return Err(Error::new(ErrorKind::Unsupported, format!("the asset uses {ext}, whose compressed geometry morphmix cannot decode"))
+                    .at("/extensionsUsed")
+                    .hint("decompress it first, e.g. `npx @gltf-transform/cli copy IN OUT` after removing the compression, or re-export from your DCC tool without mesh compression"));
+            }
+        }
+        Ok(())
+    }
+
+    fn read_buffers(&self, bin: Option<&[u8]>, base_dir: &Path) -> Result<Vec<Buffer>> {
+        let mut buffers = Vec::new();
+        for (i, buffer) in self.array("buffers").iter().enumerate() {
+            let place = format!("/buffers/{i}");
+            let byte_length = buffer.get("byteLength").and_then(Value::as_u64).ok_or_else(|| {
+                Error::invalid(&place, "buffer without a valid byteLength")
+            })? as usize;
+            let (mut data, origin) = match buffer.get("uri") {
+                None if i == 0 && self.container == Container::Glb => {
+                    let bin = bin.ok_or_else(|| Error::invalid(&place, "buffer 0 has no uri but the GLB has no BIN chunk"))?;
+                    (bin.to_vec(), BufferOrigin::GlbBin)
+                }
+                None => return Err(Error::invalid(&place, "buffer without uri (only a GLB's first buffer may omit it)")),
+                Some(Value::String(u)) => {
+                    let uri_place = format!("{place}/uri");
+                    match uri::parse(u, &uri_place, self.allow_outside_uris)? {
+                        uri::Uri::Data { payload, .. } => (uri::decode_data(payload, &uri_place)?, BufferOrigin::DataUri),
+                        uri::Uri::Relative(rel) => {
+                            let full = base_dir.join(&rel);
+                            let bytes = std::fs::read(&full).map_err(|e| {
+                                Error::io(&full, "read the external buffer", e).at(uri_place.clone())
+                            })?;
+                            (bytes, BufferOrigin::External(rel))
+                        }
+                    }
+                }
+                Some(_) => return Err(Error::invalid(format!("{place}/uri"), "uri is not a string")),
+            };
+            if data.len() < byte_length {
+                return Err(Error::invalid(&place, format!("byteLength is {byte_length} but only {} bytes are present", data.len())));
+            }
+            // A GLB BIN chunk may carry up to 3 padding bytes; the buffer is byteLength long.
+            data.truncate(byte_length);
+            buffers.push(Buffer { data, origin, modified: false });
+        }
+        Ok(buffers)
+    }
+
+    /// The glTF JSON document.
+    pub fn json(&self) -> &Value {
+        &self.json
+    }
+
+    /// The document for editing. Callers keep it valid; [`Asset::append_buffer_view`] and
+    /// [`Asset::push`] are the usual way to add to it.
+    pub fn json_mut(&mut self) -> &mut Value {
+        &mut self.json
+    }
+
+    /// The buffers, aligned with the document's `buffers` array.
+    pub fn buffers(&self) -> &[Buffer] {
+        &self.buffers
+    }
+
+    /// The file the asset was loaded from, if any.
+    pub fn source(&self) -> Option<&Path> {
+        self.source.as_deref()
+    }
+
+    /// How the asset was packaged when loaded.
+    pub fn container(&self) -> Container {
+        self.container
+    }
+
+    /// Whether URIs outside the asset's folder were allowed at load.
+    pub fn allows_outside_uris(&self) -> bool {
+        self.allow_outside_uris
+    }
+
+    /// A root array such as `"accessors"`, empty when absent.
+    pub fn array(&self, key: &str) -> &[Value] {
+        self.json.get(key).and_then(Value::as_array).map_or(&[], Vec::as_slice)
+    }
+
+    /// Element `index` of a root array, or an error naming the place that referenced it.
+    pub fn element(&self, key: &str, index: usize, referenced_from: &str) -> Result<&Value> {
+        self.array(key).get(index).ok_or_else(|| {
+            Error::invalid(referenced_from, format!("{key}[{index}] does not exist (the asset has {} {key})", self.array(key).len()))
+        })
+    }
+
+    /// Appends a value to a root array (creating it) and returns its index.
+    pub fn push(&mut self, key: &str, value: Value) -> usize {
+        let root = self.json.as_object_mut().expect("checked at load: the root is an object");
+        let array = root.entry(key).or_insert_with(|| Value::Array(Vec::new()));
+        if !array.is_array() {
+            *array = Value::Array(Vec::new());
+        }
+        let array = array.as_array_mut().expect("made an array just above");
+        array.push(value);
+        array.len() - 1
+    }
+
+    /// Appends bytes as a new bufferView and returns its index. Bytes go to the end of
+    /// buffer 0 (created when the asset has none), aligned to 4 bytes so any accessor
+    /// component type fits. `byte_stride` and `target` are written when given.
+    pub fn append_buffer_view(&mut self, bytes: &[u8], byte_stride: Option<usize>, target: Option<u32>) -> usize {
+        if self.buffers.is_empty() {
+            self.buffers.push(Buffer { data: Vec::new(), origin: BufferOrigin::New, modified: true });
+            self.push("buffers", json!({ "byteLength": 0 }));
+        }
+        let buffer = &mut self.buffers[0];
+        let offset = buffer.data.len().next_multiple_of(4);
+        buffer.data.resize(offset, 0);
+        buffer.data.extend_from_slice(bytes);
+        buffer.modified = true;
+        let new_len = buffer.data.len();
+        if let Some(b0) = self.json.get_mut("buffers").and_then(|b| b.get_mut(0)) {
+            b0["byteLength"] = json!(new_len);
+        }
+        let mut view = Map::new();
+        view.insert("buffer".into(), json!(0));
+        view.insert("byteOffset".into(), json!(offset));
+        view.insert("byteLength".into(), json!(bytes.len()));
+        if let Some(stride) = byte_stride {
+            view.insert("byteStride".into(), json!(stride));
+        }
+        if let Some(target) = target {
+            view.insert("target".into(), json!(target));
+        }
+        self.push("bufferViews", Value::Object(view))
+    }
+
+    /// Replaces buffer data wholesale; used by saving when buffers are merged.
+    pub(crate) fn set_buffers(&mut self, buffers: Vec<Buffer>) {
+        self.buffers = buffers;
+    }
+
+    /// Adds `name` to `extensionsUsed` unless it is there.
+    pub fn mark_extension_used(&mut self, name: &str) {
+        let used = self.array("extensionsUsed");
+        if used.iter().any(|e| e.as_str() == Some(name)) {
+            return;
+        }
+        self.push("extensionsUsed", json!(name));
+    }
+}

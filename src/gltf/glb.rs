@@ -1,0 +1,167 @@
+//! The GLB container (glTF 2.0 §4.4): a 12-byte header, a JSON chunk and an optional
+//! BIN chunk.
+//!
+//! Parsing checks every length against the bytes actually present, so a truncated or
+//! lying file is an error that names the byte offset, never a panic. Chunks of unknown
+//! type are skipped, as the spec asks. Writing pads the JSON with spaces and the BIN
+//! chunk with zeros to 4 bytes.
+
+use crate::error::{Error, ErrorKind, Result};
+
+const MAGIC: u32 = 0x4654_6C67; // "glTF"
+const CHUNK_JSON: u32 = 0x4E4F_534A; // "JSON"
+const CHUNK_BIN: u32 = 0x004E_4942; // "BIN\0"
+
+/// The two chunks of a GLB file that glTF defines.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GlbChunks<'a> {
+    /// The JSON chunk's bytes, padding included (trailing spaces are valid JSON).
+    pub json: &'a [u8],
+    /// The BIN chunk's bytes, padding included, if the file has one.
+    pub bin: Option<&'a [u8]>,
+}
+
+/// True when `bytes` start with the GLB magic.
+pub fn is_glb(bytes: &[u8]) -> bool {
+    bytes.len() >= 4 && read_u32(bytes, 0) == Some(MAGIC)
+}
+
+fn read_u32(bytes: &[u8], at: usize) -> Option<u32> {
+    let b = bytes.get(at..at.checked_add(4)?)?;
+    Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+}
+
+fn container_error(at: usize, message: impl Into<String>) -> Error {
+    Error::new(ErrorKind::Container, message).at(format!("byte {at}"))
+}
+
+/// Splits a GLB file into its chunks.
+pub fn parse(bytes: &[u8]) -> Result<GlbChunks<'_>> {
+    let magic = read_u32(bytes, 0).ok_or_else(|| {
+        container_error(0, format!("file is {} bytes, shorter than the 12-byte GLB header", bytes.len()))
+    })?;
+    if magic != MAGIC {
+        return Err(container_error(0, "not a GLB file: the first 4 bytes are not \"glTF\"")
+            .hint("for a JSON glTF file use the .gltf extension"));
+    }
+    let version = read_u32(bytes, 4).ok_or_else(|| container_error(4, "truncated GLB header"))?;
+    if version != 2 {
+        return Err(container_error(4, format!("GLB version {version}; only glTF 2.0 (version 2) is supported")));
+    }
+    let declared = read_u32(bytes, 8).ok_or_else(|| container_error(8, "truncated GLB header"))? as usize;
+    if declared > bytes.len() {
+        return Err(container_error(
+            8,
+            format!("header declares {declared} bytes but the file has {}: the file is truncated", bytes.len()),
+        ));
+    }
+    let body = &bytes[..declared];
+    let mut at = 12;
+    let mut json = None;
+    let mut bin = None;
+    let mut index = 0usize;
+    while at < body.len() {
+        let length = read_u32(body, at)
+            .ok_or_else(|| container_error(at, "truncated chunk header"))? as usize;
+        let kind = read_u32(body, at + 4).ok_or_else(|| container_error(at + 4, "truncated chunk header"))?;
+        let start = at + 8;
+        let end = start
+            .checked_add(length)
+            .filter(|&end| end <= body.len())
+            .ok_or_else(|| {
+                container_error(
+                    at,
+                    format!("chunk {index} declares {length} bytes but only {} remain", body.len().saturating_sub(start)),
+                )
+            })?;
+        let data = &body[start..end];
+        match (index, kind) {
+            (0, CHUNK_JSON) => json = Some(data),
+            (0, _) => return Err(container_error(at, "the first chunk is not a JSON chunk")),
+            (_, CHUNK_JSON) => return Err(container_error(at, "a second JSON chunk")),
+            (1, CHUNK_BIN) => bin = Some(data),
+            (_, CHUNK_BIN) => return Err(container_error(at, "a BIN chunk that is not the second chunk")),
+            _ => {} // unknown chunk types are skipped (glTF 2.0 §4.4.3.1)
+        }
+        at = end;
+        index += 1;
+    }
+    let json = json.ok_or_else(|| container_error(12, "no JSON chunk"))?;
+    Ok(GlbChunks { json, bin })
+}
+
+/// Writes a GLB file from JSON text and BIN bytes (BIN omitted when `None`).
+pub fn write(json: &[u8], bin: Option<&[u8]>) -> Result<Vec<u8>> {
+    let json_len = json.len().next_multiple_of(4);
+    let bin_len = bin.map(|b| b.len().next_multiple_of(4));
+    let total = 12 + 8 + json_len + bin_len.map_or(0, |l| 8 + l);
+    let total_u32 = u32::try_from(total).map_err(|_| {
+        Error::new(ErrorKind::Usage, format!("the output would be {total} bytes, past GLB's 4 GiB limit"))
+            .hint("write a .gltf with external buffers instead")
+    })?;
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(&MAGIC.to_le_bytes());
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&total_u32.to_le_bytes());
+    out.extend_from_slice(&(json_len as u32).to_le_bytes());
+    out.extend_from_slice(&CHUNK_JSON.to_le_bytes());
+    out.extend_from_slice(json);
+    out.resize(20 + json_len, b' ');
+    if let (Some(bin), Some(bin_len)) = (bin, bin_len) {
+        out.extend_from_slice(&(bin_len as u32).to_le_bytes());
+        out.extend_from_slice(&CHUNK_BIN.to_le_bytes());
+        out.extend_from_slice(bin);
+        out.resize(total, 0);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_then_parse_round_trips_with_padding() {
+        let glb = write(br#"{"asset":{}}"#, Some(&[1, 2, 3])).unwrap();
+        assert_eq!(glb.len() % 4, 0);
+        let chunks = parse(&glb).unwrap();
+        assert_eq!(chunks.json, b"{\"asset\":{}}    ".as_slice());
+        assert_eq!(chunks.bin, Some([1u8, 2, 3, 0].as_slice()));
+    }
+
+    #[test]
+    fn malformed_containers_name_the_byte() {
+        let good = write(b"{}", Some(&[0; 8])).unwrap();
+        let cases: Vec<(Vec<u8>, &str)> = vec![
+            (b"glT".to_vec(), "byte 0: file is 3 bytes"),
+            (b"xxxx\x02\0\0\0\x0c\0\0\0".to_vec(), "not a GLB file"),
+            (good[..good.len() - 4].to_vec(), "byte 8: header declares"),
+            ({
+                let mut g = good.clone();
+                g[12] = 200; // JSON chunk claims 200 bytes
+                g
+            }, "chunk 0 declares 200 bytes"),
+            ({
+                let mut g = good.clone();
+                g[4] = 1;
+                g
+            }, "GLB version 1"),
+        ];
+        for (bytes, expected) in cases {
+            let err = parse(&bytes).unwrap_err().to_string();
+            assert!(err.contains(expected), "{err:?} should contain {expected:?}");
+        }
+    }
+
+    #[test]
+    fn unknown_chunks_are_skipped() {
+        let mut glb = write(b"{}  ", None).unwrap();
+        glb.extend_from_slice(&4u32.to_le_bytes());
+        glb.extend_from_slice(b"XTRA");
+        glb.extend_from_slice(&[9; 4]);
+        let total = glb.len() as u32;
+        glb[8..12].copy_from_slice(&total.to_le_bytes());
+        let chunks = parse(&glb).unwrap();
+        assert_eq!(chunks.bin, None);
+    }
+}

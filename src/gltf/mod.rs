@@ -1,0 +1,12 @@
+//! glTF 2.0 input and output: the lossless [`Asset`], its accessors, and saving.
+//!
+//! This is the only part of the library that touches the file system.
+
+pub mod accessor;
+mod asset;
+pub mod glb;
+mod save;
+pub mod uri;
+
+pub use asset::{Asset, Buffer, BufferOrigin, Container, LoadOptions};
+pub use save::{render_files, save, SaveOptions};

@@ -1,0 +1,324 @@
+//! Saving an [`Asset`] as `.glb` or `.gltf`, chosen by the output's extension.
+//!
+//! * GLB output: one BIN chunk. A GLB input with a single buffer keeps its BIN bytes
+//!   as they were, with appended bytes after them. Otherwise every buffer is merged into
+//!   the BIN chunk (bufferViews re-pointed) and external or data-URI images are moved
+//!   into bufferViews, so the file stands alone.
+//! * glTF output: a GLB's BIN chunk, and any buffer that appends changed, are written as
+//!   `<output stem>.bin` files; untouched external buffers and images are copied beside
+//!   the output under their own URIs; data URIs stay inside the JSON.
+//!
+//! Every file is written to a temporary name in the output's folder and renamed into
+//! place only when all of them are complete, so a failure leaves no partial output.
+//! The input is never overwritten unless the caller allows it.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde_json::{json, Value};
+
+use crate::error::{Error, ErrorKind, Result};
+use crate::gltf::asset::{Buffer, BufferOrigin, Container};
+use crate::gltf::{glb, uri, Asset};
+
+/// Options for [`save`].
+#[derive(Debug, Clone, Default)]
+pub struct SaveOptions {
+    /// Allow writing over the file the asset was loaded from (`--in-place`).
+    pub overwrite_input: bool,
+}
+
+/// One file to write: its final path and bytes.
+struct PendingFile {
+    path: PathBuf,
+    bytes: Vec<u8>,
+}
+
+/// Writes `asset` to `path`; the container follows the extension (`.gltf` → JSON,
+/// anything else → GLB).
+pub fn save(asset: &Asset, path: &Path, options: &SaveOptions) -> Result<()> {
+    let files = render(asset, path)?;
+    guard_input(asset, &files, options)?;
+    commit(&files)
+}
+
+/// The files `save` would write, without writing them.
+pub fn render_files(asset: &Asset, path: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>> {
+    Ok(render(asset, path)?.into_iter().map(|f| (f.path, f.bytes)).collect())
+}
+
+fn render(asset: &Asset, path: &Path) -> Result<Vec<PendingFile>> {
+    match Container::for_path(path) {
+        Container::Glb => Ok(vec![PendingFile { path: path.to_path_buf(), bytes: render_glb(asset)? }]),
+        Container::Gltf => render_gltf(asset, path),
+    }
+}
+
+fn source_dir(asset: &Asset) -> PathBuf {
+    asset.source().and_then(Path::parent).map(Path::to_path_buf).unwrap_or_default()
+}
+
+/// Reads an external resource of the asset (image or buffer) by its relative path.
+fn read_resource(asset: &Asset, rel: &Path, place: &str) -> Result<Vec<u8>> {
+    let full = source_dir(asset).join(rel);
+    std::fs::read(&full).map_err(|e| Error::io(&full, "read a resource of the asset", e).at(place))
+}
+
+fn render_glb(asset: &Asset) -> Result<Vec<u8>> {
+    let mut doc = asset.clone();
+    let single_bin = doc.buffers().len() == 1 && doc.buffers()[0].origin != BufferOrigin::DataUri && !matches!(doc.buffers()[0].origin, BufferOrigin::External(_));
+    if !single_bin && !doc.buffers().is_empty() {
+        merge_buffers(&mut doc)?;
+    }
+    embed_images(&mut doc)?;
+    if let Some(b0) = doc.json_mut().get_mut("buffers").and_then(|b| b.get_mut(0)).and_then(Value::as_object_mut) {
+        b0.remove("uri");
+    }
+    let json = serde_json::to_vec(doc.json()).map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))?;
+    let bin = doc.buffers().first().map(|b| b.data.as_slice());
+    glb::write(&json, bin)
+}
+
+/// Concatenates every buffer into buffer 0 and re-points the bufferViews.
+fn merge_buffers(doc: &mut Asset) -> Result<()> {
+    let mut merged = Vec::new();
+    let mut bases = Vec::new();
+    for buffer in doc.buffers() {
+        let base = merged.len().next_multiple_of(8);
+        merged.resize(base, 0);
+        merged.extend_from_slice(&buffer.data);
+        bases.push(base);
+    }
+    let total = merged.len();
+    let json = doc.json_mut();
+    if let Some(views) = json.get_mut("bufferViews").and_then(Value::as_array_mut) {
+        for (i, view) in views.iter_mut().enumerate() {
+            let b = view.get("buffer").and_then(Value::as_u64).unwrap_or(0) as usize;
+            let base = *bases.get(b).ok_or_else(|| Error::invalid(format!("/bufferViews/{i}/buffer"), format!("buffer {b} does not exist")))?;
+            let offset = view.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
+            view["buffer"] = json!(0);
+            if base + offset != 0 || view.get("byteOffset").is_some() {
+                view["byteOffset"] = json!(base + offset);
+            }
+        }
+    }
+    if let Some(buffers) = json.get_mut("buffers").and_then(Value::as_array_mut) {
+        buffers.truncate(1);
+        if let Some(b0) = buffers.get_mut(0).and_then(Value::as_object_mut) {
+            b0.remove("uri");
+            b0.insert("byteLength".into(), json!(total));
+        }
+    }
+    doc.set_buffers(vec![Buffer { data: merged, origin: BufferOrigin::GlbBin, modified: true }]);
+    Ok(())
+}
+
+/// Moves images referenced by URI into bufferViews, as a GLB must hold them to stand alone.
+fn embed_images(doc: &mut Asset) -> Result<()> {
+    let images: Vec<(usize, String, Option<String>)> = doc
+        .array("images")
+        .iter()
+        .enumerate()
+        .filter_map(|(i, img)| {
+            let u = img.get("uri")?.as_str()?.to_owned();
+            Some((i, u, img.get("mimeType").and_then(Value::as_str).map(str::to_owned)))
+        })
+        .collect();
+    for (i, u, mime) in images {
+        let place = format!("/images/{i}/uri");
+        let bytes = match uri::parse(&u, &place, doc.allows_outside_uris())? {
+            uri::Uri::Data { payload, .. } => uri::decode_data(payload, &place)?,
+            uri::Uri::Relative(rel) => read_resource(doc, &rel, &place)?,
+        };
+        let mime = match mime.or_else(|| uri::sniff_image_mime(&bytes).map(str::to_owned)) {
+            Some(m) => m,
+            None => return Err(Error::invalid(&place, "cannot tell the image's MIME type to embed it").hint("add \"mimeType\" to the image")),
+        };
+        let view = doc.append_buffer_view(&bytes, None, None);
+        let image = &mut doc.json_mut()["images"][i];
+        if let Some(obj) = image.as_object_mut() {
+            obj.remove("uri");
+            obj.insert("bufferView".into(), json!(view));
+            obj.insert("mimeType".into(), json!(mime));
+        }
+    }
+    Ok(())
+}
+
+fn render_gltf(asset: &Asset, path: &Path) -> Result<Vec<PendingFile>> {
+    let out_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("asset").to_owned();
+    let mut doc = asset.clone();
+    let mut files = Vec::new();
+    let taken: Vec<String> = doc.array("buffers").iter().chain(doc.array("images")).filter_map(|b| b.get("uri")?.as_str().map(str::to_owned)).collect();
+    let mut fresh_names = FreshNames { stem, taken };
+    for (i, buffer) in asset.buffers().iter().enumerate() {
+        let place = format!("/buffers/{i}/uri");
+        match &buffer.origin {
+            BufferOrigin::DataUri => {
+                if buffer.modified {
+                    doc.json_mut()["buffers"][i]["uri"] = json!(uri::encode_data("application/octet-stream", &buffer.data));
+                }
+            }
+            BufferOrigin::External(rel) if !buffer.modified => {
+                files.push(PendingFile { path: beside(&out_dir, rel, &place)?, bytes: buffer.data.clone() });
+            }
+            BufferOrigin::External(_) | BufferOrigin::GlbBin | BufferOrigin::New => {
+                let name = fresh_names.next(i);
+                files.push(PendingFile { path: out_dir.join(&name), bytes: buffer.data.clone() });
+                doc.json_mut()["buffers"][i]["uri"] = json!(name);
+            }
+        }
+    }
+    for (i, image) in asset.array("images").iter().enumerate() {
+        let Some(u) = image.get("uri").and_then(Value::as_str) else { continue };
+        let place = format!("/images/{i}/uri");
+        if let uri::Uri::Relative(rel) = uri::parse(u, &place, asset.allows_outside_uris())? {
+            files.push(PendingFile { path: beside(&out_dir, &rel, &place)?, bytes: read_resource(asset, &rel, &place)? });
+        }
+    }
+    let mut json = serde_json::to_vec_pretty(doc.json()).map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))?;
+    json.push(b'\n');
+    files.insert(0, PendingFile { path: path.to_path_buf(), bytes: json });
+    Ok(files)
+}
+
+/// Picks `<stem>.bin`, then `<stem>_1.bin`, … avoiding every URI the document uses.
+struct FreshNames {
+    stem: String,
+    taken: Vec<String>,
+}
+
+impl FreshNames {
+    fn next(&mut self, buffer: usize) -> String {
+        let mut n = buffer;
+        loop {
+            let name = if n == 0 { format!("{}.bin", self.stem) } else { format!("{}_{n}.bin", self.stem) };
+            if !self.taken.contains(&name) {
+                self.taken.push(name.clone());
+                return name;
+            }
+            n += 1;
+        }
+    }
+}
+
+/// Where a resource with relative path `rel` goes beside the output.
+fn beside(out_dir: &Path, rel: &Path, place: &str) -> Result<PathBuf> {
+    if uri::escapes(rel) {
+        return Err(Error::new(ErrorKind::Unsupported, format!("{} lies outside the asset's folder and cannot be written beside a .gltf output", rel.display()))
+            .at(place)
+            .hint("write a .glb instead, which embeds the resource"));
+    }
+    Ok(out_dir.join(rel))
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+/// Refuses to replace the input (or its resources with other bytes) unless allowed.
+fn guard_input(asset: &Asset, files: &[PendingFile], options: &SaveOptions) -> Result<()> {
+    let Some(source) = asset.source() else { return Ok(()) };
+    if options.overwrite_input {
+        return Ok(());
+    }
+    if same_file(&files[0].path, source) {
+        return Err(Error::new(ErrorKind::Usage, format!("the output {} is the input file", files[0].path.display()))
+            .hint("choose another output path, or pass --in-place to replace the input"));
+    }
+    let dir = source_dir(asset);
+    let input_resources: Vec<PathBuf> = asset
+        .buffers()
+        .iter()
+        .filter_map(|b| match &b.origin {
+            BufferOrigin::External(rel) => Some(dir.join(rel)),
+            _ => None,
+        })
+        .collect();
+    for file in &files[1..] {
+        let clobbers = input_resources.iter().any(|r| same_file(r, &file.path));
+        if clobbers && std::fs::read(&file.path).is_ok_and(|old| old != file.bytes) {
+            return Err(Error::new(ErrorKind::Usage, format!("writing {} would change a file of the input asset", file.path.display()))
+                .hint("write the output to another folder, or pass --in-place"));
+        }
+    }
+    Ok(())
+}
+
+/// Writes every file to a temporary sibling, then renames them all into place.
+fn commit(files: &[PendingFile]) -> Result<()> {
+    let mut temps: Vec<(tempfile_path::TempPath, &Path)> = Vec::new();
+    for file in files {
+        // Identical bytes already in place (a resource copied onto itself): nothing to do.
+        if std::fs::read(&file.path).is_ok_and(|b| b == file.bytes) && files[0].path != file.path {
+            continue;
+        }
+        let dir = file.path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if !dir.is_dir() {
+            if files[0].path == file.path {
+                return Err(Error::io(dir, "write the output", std::io::Error::new(std::io::ErrorKind::NotFound, "the output folder does not exist"))
+                    .hint("create the folder first"));
+            }
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create the resource folder", e))?;
+        }
+        let temp = tempfile_path::TempPath::create(dir, &file.path)?;
+        temp.write_all(&file.bytes)?;
+        temps.push((temp, &file.path));
+    }
+    for (temp, target) in temps {
+        temp.persist(target)?;
+    }
+    Ok(())
+}
+
+/// A temporary file removed on drop unless persisted.
+mod tempfile_path {
+    use super::*;
+
+    pub struct TempPath {
+        path: PathBuf,
+        armed: bool,
+    }
+
+    impl TempPath {
+        pub fn create(dir: &Path, target: &Path) -> Result<TempPath> {
+            let name = target.file_name().and_then(|n| n.to_str()).unwrap_or("output");
+            for attempt in 0..1000u32 {
+                let path = dir.join(format!(".{name}.{}.{attempt}.tmp", std::process::id()));
+                match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                    Ok(_) => return Ok(TempPath { path, armed: true }),
+                    Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                    Err(e) => return Err(Error::io(target, "write the output", e)),
+                }
+            }
+            Err(Error::new(ErrorKind::Io, "cannot find a free temporary file name").in_file(target))
+        }
+
+        pub fn write_all(&self, bytes: &[u8]) -> Result<()> {
+            let write = || -> std::io::Result<()> {
+                let mut f = std::fs::OpenOptions::new().write(true).truncate(true).open(&self.path)?;
+                f.write_all(bytes)?;
+                f.sync_all()
+            };
+            write().map_err(|e| Error::io(&self.path, "write the output", e))
+        }
+
+        pub fn persist(mut self, target: &Path) -> Result<()> {
+            std::fs::rename(&self.path, target).map_err(|e| Error::io(target, "move the finished output into place", e))?;
+            self.armed = false;
+            Ok(())
+        }
+    }
+
+    impl Drop for TempPath {
+        fn drop(&mut self) {
+            if self.armed {
+                let _ = std::fs::remove_file(&self.path);
+            }
+        }
+    }
+}

@@ -1,0 +1,324 @@
+//! `inspect`: what an asset holds, as a report for people (text) and programs (JSON).
+//!
+//! Meshes with their primitives (mode, vertices, attributes), welded nodes, triangles,
+//! morph targets with names and how far they move vertices, D and σ(τ); the extensions
+//! used and required; animations that drive morph weights; VRM expressions.
+
+use std::fmt::Write as _;
+
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::error::{Result, Warning};
+use crate::falloff::sigma;
+use crate::gltf::Asset;
+use crate::mesh::{diameter, MeshModel, NameSource};
+
+/// The whole report.
+#[derive(Debug, Clone, Serialize)]
+pub struct AssetReport {
+    /// `asset.generator`, if any.
+    pub generator: Option<String>,
+    /// `extensionsUsed`.
+    pub extensions_used: Vec<String>,
+    /// `extensionsRequired`.
+    pub extensions_required: Vec<String>,
+    /// One entry per mesh.
+    pub meshes: Vec<MeshReport>,
+    /// Animations with at least one channel on morph weights.
+    pub weight_animations: Vec<AnimationReport>,
+    /// VRM expressions (0.x blend shape groups or 1.0 expressions), if present.
+    pub vrm_expressions: Vec<VrmExpression>,
+    /// Warnings met while reading.
+    pub warnings: Vec<Warning>,
+}
+
+/// One mesh.
+#[derive(Debug, Clone, Serialize)]
+pub struct MeshReport {
+    /// Index in `meshes`.
+    pub index: usize,
+    /// Name, if any.
+    pub name: Option<String>,
+    /// Primitives.
+    pub primitives: Vec<PrimitiveReport>,
+    /// glTF vertices over all primitives.
+    pub vertices: usize,
+    /// Welded nodes.
+    pub nodes: usize,
+    /// τ: triangles over all primitives.
+    pub triangles: usize,
+    /// Exact diameter D of the neutral mesh.
+    pub diameter: f32,
+    /// σ(τ) (eq. 8).
+    pub sigma: u32,
+    /// Where target names come from: `mesh.extras`, `primitive.extras` or `index`.
+    pub names_from: &'static str,
+    /// Morph targets.
+    pub targets: Vec<TargetReport>,
+}
+
+/// One primitive.
+#[derive(Debug, Clone, Serialize)]
+pub struct PrimitiveReport {
+    /// Index in the mesh's `primitives`.
+    pub index: usize,
+    /// Topology mode.
+    pub mode: u32,
+    /// Vertices.
+    pub vertices: usize,
+    /// Triangles (0 for points and lines).
+    pub triangles: usize,
+    /// Attribute names.
+    pub attributes: Vec<String>,
+    /// Material index.
+    pub material: Option<usize>,
+}
+
+/// One morph target.
+#[derive(Debug, Clone, Serialize)]
+pub struct TargetReport {
+    /// Index.
+    pub index: usize,
+    /// Name (`#i` when unnamed).
+    pub name: String,
+    /// glTF vertices with a non-zero POSITION delta.
+    pub moved_vertices: usize,
+    /// Largest POSITION delta length.
+    pub max_displacement: f32,
+    /// Attributes the target carries (union over primitives).
+    pub attributes: Vec<String>,
+}
+
+/// An animation on morph weights.
+#[derive(Debug, Clone, Serialize)]
+pub struct AnimationReport {
+    /// Index in `animations`.
+    pub index: usize,
+    /// Name, if any.
+    pub name: Option<String>,
+    /// Channels on weights.
+    pub channels: Vec<WeightChannel>,
+}
+
+/// One channel that animates morph weights.
+#[derive(Debug, Clone, Serialize)]
+pub struct WeightChannel {
+    /// The animated node (`target.node`), when the channel targets a node.
+    pub node: Option<usize>,
+    /// The mesh whose weights move.
+    pub mesh: Option<usize>,
+    /// `KHR_animation_pointer` pointer, when the channel uses one.
+    pub pointer: Option<String>,
+    /// Sampler interpolation.
+    pub interpolation: String,
+    /// Key frames (sampler input count).
+    pub keys: Option<u64>,
+}
+
+/// A VRM expression and the targets it binds.
+#[derive(Debug, Clone, Serialize)]
+pub struct VrmExpression {
+    /// Expression name (VRM 0.x `name`/`presetName`, VRM 1.0 key).
+    pub name: String,
+    /// (mesh or node, target index, weight) binds; `mesh` for 0.x, `node` for 1.0.
+    pub binds: Vec<(usize, usize, f64)>,
+}
+
+/// Builds the report.
+pub fn inspect(asset: &Asset) -> Result<AssetReport> {
+    let json = asset.json();
+    let strings = |key: &str| -> Vec<String> { asset.array(key).iter().filter_map(Value::as_str).map(str::to_owned).collect() };
+    let mut warnings = Vec::new();
+    let mut meshes = Vec::new();
+    for m in 0..asset.array("meshes").len() {
+        let model = MeshModel::build(asset, m, &mut warnings)?;
+        meshes.push(mesh_report(&model));
+    }
+    Ok(AssetReport {
+        generator: json.pointer("/asset/generator").and_then(Value::as_str).map(str::to_owned),
+        extensions_used: strings("extensionsUsed"),
+        extensions_required: strings("extensionsRequired"),
+        meshes,
+        weight_animations: weight_animations(asset),
+        vrm_expressions: vrm_expressions(json),
+        warnings,
+    })
+}
+
+fn mesh_report(model: &MeshModel) -> MeshReport {
+    let primitives = model
+        .primitives()
+        .iter()
+        .map(|p| PrimitiveReport { index: p.index, mode: p.mode, vertices: p.n_vertices(), triangles: p.triangles.len(), attributes: p.attributes.clone(), material: p.material })
+        .collect();
+    let targets = (0..model.n_targets())
+        .map(|t| {
+            let mut moved = 0;
+            let mut max = 0.0f32;
+            let mut attributes = Vec::new();
+            for prim in model.primitives() {
+                let attrs = &prim.targets[t];
+                for (name, present) in [("POSITION", attrs.position.is_some()), ("NORMAL", attrs.normal.is_some()), ("TANGENT", attrs.tangent.is_some())] {
+                    if present && !attributes.iter().any(|a| a == name) {
+                        attributes.push(name.to_owned());
+                    }
+                }
+                for d in attrs.position.iter().flatten() {
+                    let len = d.length();
+                    if len > 0.0 {
+                        moved += 1;
+                    }
+                    max = max.max(len);
+                }
+            }
+            TargetReport { index: t, name: model.target_name(t), moved_vertices: moved, max_displacement: max, attributes }
+        })
+        .collect();
+    MeshReport {
+        index: model.mesh_index(),
+        name: model.name().map(str::to_owned),
+        primitives,
+        vertices: model.primitives().iter().map(|p| p.n_vertices()).sum(),
+        nodes: model.n_nodes(),
+        triangles: model.triangle_count(),
+        diameter: diameter(&model.neutral_positions()),
+        sigma: sigma(model.triangle_count()),
+        names_from: match model.name_source() {
+            NameSource::MeshExtras => "mesh.extras",
+            NameSource::PrimitiveExtras => "primitive.extras",
+            NameSource::Index => "index",
+        },
+        targets,
+    }
+}
+
+fn weight_animations(asset: &Asset) -> Vec<AnimationReport> {
+    let nodes = asset.array("nodes");
+    let accessors = asset.array("accessors");
+    let mut out = Vec::new();
+    for (i, anim) in asset.array("animations").iter().enumerate() {
+        let samplers = anim.get("samplers").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+        let mut channels = Vec::new();
+        for ch in anim.get("channels").and_then(Value::as_array).into_iter().flatten() {
+            let target = &ch["target"];
+            let path = target.get("path").and_then(Value::as_str).unwrap_or("");
+            let pointer = target.pointer("/extensions/KHR_animation_pointer/pointer").and_then(Value::as_str);
+            let (node, mesh) = if path == "weights" {
+                let node = target.get("node").and_then(Value::as_u64).map(|n| n as usize);
+                (node, node.and_then(|n| nodes.get(n)).and_then(|n| n.get("mesh")).and_then(Value::as_u64).map(|m| m as usize))
+            } else if let Some(p) = pointer.filter(|p| p.ends_with("/weights")) {
+                let parts: Vec<&str> = p.trim_start_matches('/').split('/').collect();
+                match parts.as_slice() {
+                    ["meshes", m, "weights"] => (None, m.parse().ok()),
+                    ["nodes", n, "weights"] => {
+                        let node: Option<usize> = n.parse().ok();
+                        (node, node.and_then(|n| nodes.get(n)).and_then(|n| n.get("mesh")).and_then(Value::as_u64).map(|m| m as usize))
+                    }
+                    _ => continue,
+                }
+            } else {
+                continue;
+            };
+            let sampler = ch.get("sampler").and_then(Value::as_u64).and_then(|s| samplers.get(s as usize));
+            let interpolation = sampler.and_then(|s| s.get("interpolation")).and_then(Value::as_str).unwrap_or("LINEAR").to_owned();
+            let keys = sampler.and_then(|s| s.get("input")).and_then(Value::as_u64).and_then(|a| accessors.get(a as usize)).and_then(|a| a.get("count")).and_then(Value::as_u64);
+            channels.push(WeightChannel { node, mesh, pointer: pointer.map(str::to_owned), interpolation, keys });
+        }
+        if !channels.is_empty() {
+            out.push(AnimationReport { index: i, name: anim.get("name").and_then(Value::as_str).map(str::to_owned), channels });
+        }
+    }
+    out
+}
+
+fn vrm_expressions(json: &Value) -> Vec<VrmExpression> {
+    let mut out = Vec::new();
+    let num = |v: &Value, k: &str| v.get(k).and_then(Value::as_u64).map(|n| n as usize);
+    if let Some(groups) = json.pointer("/extensions/VRM/blendShapeMaster/blendShapeGroups").and_then(Value::as_array) {
+        for g in groups {
+            let name = g.get("name").and_then(Value::as_str).or_else(|| g.get("presetName").and_then(Value::as_str)).unwrap_or("").to_owned();
+            let binds = g
+                .get("binds")
+                .and_then(Value::as_array)
+                .into_iter()
+                .flatten()
+                .filter_map(|b| Some((num(b, "mesh")?, num(b, "index")?, b.get("weight").and_then(Value::as_f64).unwrap_or(0.0))))
+                .collect();
+            out.push(VrmExpression { name, binds });
+        }
+    }
+    if let Some(expressions) = json.pointer("/extensions/VRMC_vrm/expressions").and_then(Value::as_object) {
+        for group in ["preset", "custom"] {
+            for (name, e) in expressions.get(group).and_then(Value::as_object).into_iter().flatten() {
+                let binds = e
+                    .get("morphTargetBinds")
+                    .and_then(Value::as_array)
+                    .into_iter()
+                    .flatten()
+                    .filter_map(|b| Some((num(b, "node")?, num(b, "index")?, b.get("weight").and_then(Value::as_f64).unwrap_or(0.0))))
+                    .collect();
+                out.push(VrmExpression { name: name.clone(), binds });
+            }
+        }
+    }
+    out
+}
+
+/// The report as text for a terminal.
+pub fn render_text(report: &AssetReport) -> String {
+    let mut s = String::new();
+    let list = |v: &[String]| if v.is_empty() { "none".to_owned() } else { v.join(", ") };
+    let _ = writeln!(s, "generator: {}", report.generator.as_deref().unwrap_or("(none)"));
+    let _ = writeln!(s, "extensions used: {}; required: {}", list(&report.extensions_used), list(&report.extensions_required));
+    let _ = writeln!(s, "meshes: {}", report.meshes.len());
+    for m in &report.meshes {
+        let _ = writeln!(
+            s,
+            "\nmesh {} {:?}: {} primitives, {} vertices, {} welded nodes, {} triangles, {} targets (names from {})",
+            m.index,
+            m.name.as_deref().unwrap_or(""),
+            m.primitives.len(),
+            m.vertices,
+            m.nodes,
+            m.triangles,
+            m.targets.len(),
+            m.names_from
+        );
+        let _ = writeln!(s, "  D = {}  σ(τ) = {}", m.diameter, m.sigma);
+        for p in &m.primitives {
+            let _ = writeln!(s, "  primitive {}: mode {}, {} vertices, {} triangles, material {}, attributes {}", p.index, p.mode, p.vertices, p.triangles, p.material.map_or("-".to_owned(), |m| m.to_string()), p.attributes.join(" "));
+        }
+        for t in &m.targets {
+            let _ = writeln!(s, "  target {:>3} {:<28} moves {:>7} vertices, at most {:.6} ({})", t.index, t.name, t.moved_vertices, t.max_displacement, t.attributes.join("+"));
+        }
+    }
+    if !report.weight_animations.is_empty() {
+        let _ = writeln!(s, "\nanimations on morph weights:");
+        for a in &report.weight_animations {
+            for c in &a.channels {
+                let _ = writeln!(
+                    s,
+                    "  animation {} {:?}: mesh {} via {}, {}, {} keys",
+                    a.index,
+                    a.name.as_deref().unwrap_or(""),
+                    c.mesh.map_or("?".to_owned(), |m| m.to_string()),
+                    c.pointer.clone().unwrap_or_else(|| format!("node {}", c.node.map_or("?".to_owned(), |n| n.to_string()))),
+                    c.interpolation,
+                    c.keys.map_or("?".to_owned(), |k| k.to_string())
+                );
+            }
+        }
+    }
+    if !report.vrm_expressions.is_empty() {
+        let _ = writeln!(s, "\nVRM expressions: {}", report.vrm_expressions.len());
+        for e in &report.vrm_expressions {
+            let binds: Vec<String> = e.binds.iter().map(|(m, i, w)| format!("{m}:{i}×{w}")).collect();
+            let _ = writeln!(s, "  {:<20} {}", e.name, binds.join(" "));
+        }
+    }
+    for w in &report.warnings {
+        let _ = writeln!(s, "warning: {w}");
+    }
+    s
+}

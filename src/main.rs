@@ -1,0 +1,21 @@
+//! The `morphmix` command: parse the command line, run the library, report.
+//!
+//! Exit codes: 0 success, 1 failure (the message names the file, the place and a fix),
+//! 2 usage error (from the argument parser).
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::Parser as _;
+
+fn main() -> ExitCode {
+    let args = cli::Args::parse();
+    match cli::run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,77 @@
+//! The welded node graph: compressed adjacency (CSR) of the nodes of one mesh.
+//!
+//! Edges come from triangles; duplicates and self-loops (degenerate triangles whose
+//! corners weld into one node) are dropped, and each node's neighbours are sorted, so
+//! every traversal over the graph visits nodes in one fixed order.
+
+/// Undirected adjacency of welded nodes, stored as offsets into one neighbour array.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct NodeGraph {
+    offsets: Vec<u32>,
+    neighbors: Vec<u32>,
+}
+
+impl NodeGraph {
+    /// Builds the graph of `n_nodes` nodes from undirected edges. Edges may repeat and
+    /// come in any order; self-loops are ignored. Nodes out of range are a caller bug
+    /// and are skipped rather than trusted.
+    pub fn from_edges(n_nodes: usize, edges: impl IntoIterator<Item = (u32, u32)>) -> Self {
+        let mut pairs: Vec<(u32, u32)> = Vec::new();
+        for (a, b) in edges {
+            if a == b || a as usize >= n_nodes || b as usize >= n_nodes {
+                continue;
+            }
+            pairs.push((a, b));
+            pairs.push((b, a));
+        }
+        pairs.sort_unstable();
+        pairs.dedup();
+        let mut offsets = vec![0u32; n_nodes + 1];
+        for &(a, _) in &pairs {
+            offsets[a as usize + 1] += 1;
+        }
+        for i in 0..n_nodes {
+            offsets[i + 1] += offsets[i];
+        }
+        let neighbors = pairs.into_iter().map(|(_, b)| b).collect();
+        NodeGraph { offsets, neighbors }
+    }
+
+    /// Number of nodes.
+    pub fn n_nodes(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// Number of undirected edges.
+    pub fn n_edges(&self) -> usize {
+        self.neighbors.len() / 2
+    }
+
+    /// The neighbours of `node`, sorted ascending.
+    pub fn neighbors(&self, node: u32) -> &[u32] {
+        let i = node as usize;
+        &self.neighbors[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edges_are_symmetric_sorted_and_deduplicated() {
+        let g = NodeGraph::from_edges(4, [(2, 0), (0, 1), (1, 0), (3, 3), (0, 2), (1, 2)]);
+        assert_eq!(g.n_nodes(), 4);
+        assert_eq!(g.n_edges(), 3);
+        assert_eq!(g.neighbors(0), &[1, 2]);
+        assert_eq!(g.neighbors(1), &[0, 2]);
+        assert_eq!(g.neighbors(2), &[0, 1]);
+        assert_eq!(g.neighbors(3), &[] as &[u32]);
+    }
+
+    #[test]
+    fn out_of_range_edges_are_skipped() {
+        let g = NodeGraph::from_edges(2, [(0, 5), (0, 1)]);
+        assert_eq!(g.n_edges(), 1);
+    }
+}

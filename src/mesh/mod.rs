@@ -1,0 +1,391 @@
+//! The mesh model (DESIGN §2): one glTF mesh seen as one surface.
+//!
+//! All triangle primitives of the mesh are taken together. glTF splits vertices at UV
+//! and normal seams, so vertices are *welded* into nodes: equal base positions within
+//! 1e-6 of the bounding-box diagonal **and** equal deltas in every target (lips that
+//! touch in the neutral pose but part in a target stay apart). Triangles (modes 4, 5, 6)
+//! give the node graph's edges; points and lines are skipped with a warning. Nodes are
+//! numbered in the order of their first glTF vertex. Weights computed on nodes are
+//! copied back to every vertex of the node with [`MeshModel::node_of_vertex`].
+
+mod diameter;
+pub mod graph;
+mod weld;
+
+use glam::Vec3;
+use serde_json::Value;
+
+pub use diameter::diameter;
+pub use graph::NodeGraph;
+
+use crate::error::{Error, Result, Warning};
+use crate::gltf::{accessor, Asset};
+
+/// Morph target attributes of one primitive. Absent attributes mean zero deltas.
+#[derive(Debug, Clone, Default)]
+pub struct TargetAttributes {
+    /// POSITION deltas.
+    pub position: Option<Vec<Vec3>>,
+    /// NORMAL deltas.
+    pub normal: Option<Vec<Vec3>>,
+    /// TANGENT deltas (xyz; targets carry no handedness).
+    pub tangent: Option<Vec<Vec3>>,
+}
+
+/// One primitive's decoded geometry.
+#[derive(Debug, Clone)]
+pub struct Primitive {
+    /// Index in `mesh.primitives`.
+    pub index: usize,
+    /// Topology mode (0–6, default 4).
+    pub mode: u32,
+    /// Base POSITION.
+    pub positions: Vec<Vec3>,
+    /// Base NORMAL, if present.
+    pub normals: Option<Vec<Vec3>>,
+    /// True when the primitive has a TANGENT attribute.
+    pub has_tangents: bool,
+    /// Triangles as local vertex indices (strips and fans unrolled); empty for points
+    /// and lines.
+    pub triangles: Vec<[u32; 3]>,
+    /// One entry per morph target of the mesh.
+    pub targets: Vec<TargetAttributes>,
+    /// The material index, if any.
+    pub material: Option<usize>,
+    /// Attribute names, as in the JSON.
+    pub attributes: Vec<String>,
+}
+
+impl Primitive {
+    /// Number of vertices.
+    pub fn n_vertices(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// True for modes 4, 5 and 6.
+    pub fn is_triangles(&self) -> bool {
+        self.mode >= 4
+    }
+
+    /// The POSITION delta of vertex `v` in target `t` (zero where the target has none).
+    pub fn position_delta(&self, t: usize, v: usize) -> Vec3 {
+        self.targets.get(t).and_then(|a| a.position.as_ref()).map_or(Vec3::ZERO, |p| p[v])
+    }
+}
+
+/// Where a mesh's target names came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NameSource {
+    /// `mesh.extras.targetNames`.
+    MeshExtras,
+    /// The first primitive's `extras.targetNames`.
+    PrimitiveExtras,
+    /// No names: targets are known as `#0`, `#1`, ….
+    Index,
+}
+
+/// An expression resolved to target indices: the base positions plus a weighted sum
+/// of target deltas. No terms is the neutral mesh.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Expression {
+    /// (target index, weight) pairs.
+    pub terms: Vec<(usize, f32)>,
+}
+
+impl Expression {
+    /// The neutral mesh.
+    pub fn neutral() -> Self {
+        Expression::default()
+    }
+
+    /// One target at weight 1.
+    pub fn target(index: usize) -> Self {
+        Expression { terms: vec![(index, 1.0)] }
+    }
+}
+
+/// The mesh model of one glTF mesh.
+#[derive(Debug, Clone)]
+pub struct MeshModel {
+    mesh_index: usize,
+    name: Option<String>,
+    primitives: Vec<Primitive>,
+    target_names: Vec<Option<String>>,
+    name_source: NameSource,
+    node_of_vertex: Vec<Vec<u32>>,
+    node_first_vertex: Vec<(u32, u32)>,
+    graph: NodeGraph,
+    triangle_count: usize,
+    weld_tolerance: f32,
+}
+
+impl MeshModel {
+    /// Decodes mesh `mesh_index` of `asset`, welds it and builds its node graph.
+    /// Warnings (skipped points/lines primitives, …) are appended to `warnings`.
+    pub fn build(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) -> Result<MeshModel> {
+        let mesh = asset.element("meshes", mesh_index, "/meshes")?;
+        let mp = format!("/meshes/{mesh_index}");
+        let prims_json = mesh.get("primitives").and_then(Value::as_array).ok_or_else(|| Error::invalid(&mp, "mesh without primitives"))?;
+        if prims_json.is_empty() {
+            return Err(Error::invalid(format!("{mp}/primitives"), "mesh with an empty primitives array"));
+        }
+        let n_targets = prims_json[0].get("targets").and_then(Value::as_array).map_or(0, Vec::len);
+        let mut primitives = Vec::with_capacity(prims_json.len());
+        for (p, prim) in prims_json.iter().enumerate() {
+            let primitive = decode_primitive(asset, &format!("{mp}/primitives/{p}"), p, prim, n_targets, warnings)?;
+            primitives.push(primitive);
+        }
+        let (target_names, name_source) = target_names(mesh, n_targets);
+        let weld = weld::weld(&primitives);
+        let mut edges = Vec::new();
+        let mut triangle_count = 0;
+        for (p, prim) in primitives.iter().enumerate() {
+            triangle_count += prim.triangles.len();
+            let nodes = &weld.node_of_vertex[p];
+            for t in &prim.triangles {
+                let [a, b, c] = t.map(|v| nodes[v as usize]);
+                edges.extend([(a, b), (b, c), (c, a)]);
+            }
+        }
+        let graph = NodeGraph::from_edges(weld.node_first_vertex.len(), edges);
+        Ok(MeshModel {
+            mesh_index,
+            name: mesh.get("name").and_then(Value::as_str).map(str::to_owned),
+            primitives,
+            target_names,
+            name_source,
+            node_of_vertex: weld.node_of_vertex,
+            node_first_vertex: weld.node_first_vertex,
+            graph,
+            triangle_count,
+            weld_tolerance: weld.tolerance,
+        })
+    }
+
+    /// Index of the mesh in `meshes`.
+    pub fn mesh_index(&self) -> usize {
+        self.mesh_index
+    }
+
+    /// The mesh's name, if it has one.
+    pub fn name(&self) -> Option<&str> {
+        self.name.as_deref()
+    }
+
+    /// The primitives, in order.
+    pub fn primitives(&self) -> &[Primitive] {
+        &self.primitives
+    }
+
+    /// Number of morph targets.
+    pub fn n_targets(&self) -> usize {
+        self.target_names.len()
+    }
+
+    /// Name of target `t`, or `#t` when the asset names none.
+    pub fn target_name(&self, t: usize) -> String {
+        match self.target_names.get(t) {
+            Some(Some(n)) => n.clone(),
+            _ => format!("#{t}"),
+        }
+    }
+
+    /// The names as the asset gives them (None where unnamed).
+    pub fn target_names(&self) -> &[Option<String>] {
+        &self.target_names
+    }
+
+    /// Where the names came from.
+    pub fn name_source(&self) -> NameSource {
+        self.name_source
+    }
+
+    /// Finds a target by name or by `#index`.
+    pub fn find_target(&self, name: &str) -> Option<usize> {
+        if let Some(i) = self.target_names.iter().position(|n| n.as_deref() == Some(name)) {
+            return Some(i);
+        }
+        name.strip_prefix('#').and_then(|i| i.parse::<usize>().ok()).filter(|&i| i < self.n_targets())
+    }
+
+    /// Number of welded nodes.
+    pub fn n_nodes(&self) -> usize {
+        self.node_first_vertex.len()
+    }
+
+    /// The node graph.
+    pub fn graph(&self) -> &NodeGraph {
+        &self.graph
+    }
+
+    /// Node of each vertex, per primitive.
+    pub fn node_of_vertex(&self) -> &[Vec<u32>] {
+        &self.node_of_vertex
+    }
+
+    /// The (primitive, vertex) that first made each node.
+    pub fn node_first_vertex(&self) -> &[(u32, u32)] {
+        &self.node_first_vertex
+    }
+
+    /// τ: triangles of all primitives together.
+    pub fn triangle_count(&self) -> usize {
+        self.triangle_count
+    }
+
+    /// The welding tolerance used (1e-6 of the neutral bounding-box diagonal).
+    pub fn weld_tolerance(&self) -> f32 {
+        self.weld_tolerance
+    }
+
+    /// Node positions of an expression: base plus the weighted target deltas.
+    pub fn expression_positions(&self, expression: &Expression) -> Vec<Vec3> {
+        self.node_first_vertex
+            .iter()
+            .map(|&(p, v)| {
+                let prim = &self.primitives[p as usize];
+                let base = prim.positions[v as usize];
+                expression.terms.iter().fold(base, |acc, &(t, w)| acc + w * prim.position_delta(t, v as usize))
+            })
+            .collect()
+    }
+
+    /// Node positions of the neutral mesh.
+    pub fn neutral_positions(&self) -> Vec<Vec3> {
+        self.expression_positions(&Expression::neutral())
+    }
+
+    /// Copies per-node values to the vertices of primitive `p`.
+    pub fn to_vertices<T: Copy>(&self, p: usize, node_values: &[T]) -> Vec<T> {
+        self.node_of_vertex[p].iter().map(|&n| node_values[n as usize]).collect()
+    }
+}
+
+fn target_names(mesh: &Value, n_targets: usize) -> (Vec<Option<String>>, NameSource) {
+    let read = |v: Option<&Value>| -> Option<Vec<Option<String>>> {
+        let names = v?.as_array()?;
+        if names.len() != n_targets {
+            return None;
+        }
+        Some(names.iter().map(|n| n.as_str().map(str::to_owned)).collect())
+    };
+    if let Some(names) = read(mesh.pointer("/extras/targetNames")) {
+        return (names, NameSource::MeshExtras);
+    }
+    if let Some(names) = read(mesh.pointer("/primitives/0/extras/targetNames")) {
+        return (names, NameSource::PrimitiveExtras);
+    }
+    (vec![None; n_targets], NameSource::Index)
+}
+
+fn attribute_index(attrs: &Value, name: &str, place: &str) -> Result<Option<usize>> {
+    match attrs.get(name) {
+        None => Ok(None),
+        Some(v) => v.as_u64().map(|i| Some(i as usize)).ok_or_else(|| Error::invalid(format!("{place}/{name}"), "attribute is not an accessor index")),
+    }
+}
+
+/// Reads a VEC3 attribute, checking its count against POSITION's (when given) and that
+/// every value is finite.
+fn read_checked_vec3(asset: &Asset, index: usize, place: &str, count: Option<usize>, what: &str) -> Result<Vec<Vec3>> {
+    let values = accessor::read_vec3(asset, index, place)?;
+    if let Some(count) = count.filter(|&c| c != values.len()) {
+        return Err(Error::invalid(place, format!("{what} has {} elements but POSITION has {count}", values.len())));
+    }
+    if let Some(v) = values.iter().position(|p| !p.is_finite()) {
+        return Err(Error::invalid(format!("/accessors/{index}"), format!("{what} of vertex {v} is not finite ({})", values[v]))
+            .hint("re-export the asset: positions and deltas must be finite numbers"));
+    }
+    Ok(values)
+}
+
+fn decode_primitive(asset: &Asset, pp: &str, index: usize, prim: &Value, n_targets: usize, warnings: &mut Vec<Warning>) -> Result<Primitive> {
+    if prim.get("extensions").and_then(|e| e.get("KHR_draco_mesh_compression")).is_some() {
+        // Draco with uncompressed fallback attributes: read the fallback.
+        warnings.push(Warning::new(pp, "KHR_draco_mesh_compression present; reading the uncompressed attributes"));
+    }
+    let attrs = prim.get("attributes").filter(|a| a.is_object()).ok_or_else(|| Error::invalid(pp, "primitive without attributes"))?;
+    let ap = format!("{pp}/attributes");
+    let pos_index = attribute_index(attrs, "POSITION", &ap)?.ok_or_else(|| {
+        Error::invalid(&ap, "primitive without POSITION").hint("every primitive of a morphable mesh needs vertex positions")
+    })?;
+    let positions = read_checked_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?;
+    let n = positions.len();
+    let normals = match attribute_index(attrs, "NORMAL", &ap)? {
+        Some(i) => Some(read_checked_vec3(asset, i, &format!("{ap}/NORMAL"), Some(n), "NORMAL")?),
+        None => None,
+    };
+    let has_tangents = attrs.get("TANGENT").is_some();
+    let mode = match prim.get("mode") {
+        None => 4,
+        Some(m) => m.as_u64().filter(|&m| m <= 6).ok_or_else(|| Error::invalid(format!("{pp}/mode"), format!("mode {m} is not 0–6")))? as u32,
+    };
+    let indices: Option<Vec<u32>> = match prim.get("indices") {
+        None => None,
+        Some(i) => {
+            let i = i.as_u64().ok_or_else(|| Error::invalid(format!("{pp}/indices"), "indices is not an accessor index"))? as usize;
+            let idx = accessor::read_indices(asset, i, &format!("{pp}/indices"))?;
+            if let Some(k) = idx.iter().position(|&v| v as usize >= n) {
+                return Err(Error::invalid(format!("{pp}/indices"), format!("index {} at position {k} is out of range: the primitive has {n} vertices", idx[k])));
+            }
+            Some(idx)
+        }
+    };
+    let triangles = if mode >= 4 {
+        unroll(mode, indices.as_deref(), n)
+    } else {
+        let kind = ["points", "lines", "line loop", "line strip"][mode as usize];
+        warnings.push(Warning::new(pp, format!("{kind} primitive (mode {mode}) skipped for topology; it still receives the new targets")));
+        Vec::new()
+    };
+    let targets_json = prim.get("targets").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+    if targets_json.len() != n_targets {
+        return Err(Error::invalid(format!("{pp}/targets"), format!("{} morph targets, but the mesh's first primitive has {n_targets}; glTF requires the same count on every primitive", targets_json.len())));
+    }
+    let mut targets = Vec::with_capacity(n_targets);
+    for (t, target) in targets_json.iter().enumerate() {
+        let tp = format!("{pp}/targets/{t}");
+        let read = |name: &str| -> Result<Option<Vec<Vec3>>> {
+            match attribute_index(target, name, &tp)? {
+                Some(i) => Ok(Some(read_checked_vec3(asset, i, &format!("{tp}/{name}"), Some(n), &format!("target {t} {name}"))?)),
+                None => Ok(None),
+            }
+        };
+        targets.push(TargetAttributes { position: read("POSITION")?, normal: read("NORMAL")?, tangent: read("TANGENT")? });
+    }
+    let attributes = attrs.as_object().map(|o| o.keys().cloned().collect()).unwrap_or_default();
+    let material = prim.get("material").and_then(Value::as_u64).map(|m| m as usize);
+    Ok(Primitive { index, mode, positions, normals, has_tangents, triangles, targets, material, attributes })
+}
+
+/// Triangles of mode 4 (list), 5 (strip) or 6 (fan), as glTF 2.0 §3.7.2.1 orders them.
+fn unroll(mode: u32, indices: Option<&[u32]>, n_vertices: usize) -> Vec<[u32; 3]> {
+    let at = |i: usize| -> u32 { indices.map_or(i as u32, |idx| idx[i]) };
+    let len = indices.map_or(n_vertices, <[u32]>::len);
+    match mode {
+        4 => (0..len / 3).map(|t| [at(3 * t), at(3 * t + 1), at(3 * t + 2)]).collect(),
+        5 => (0..len.saturating_sub(2))
+            .map(|i| [at(i), at(i + 1 + i % 2), at(i + 2 - i % 2)])
+            .collect(),
+        6 => (1..len.saturating_sub(1)).map(|i| [at(i), at(i + 1), at(0)]).collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// Every mesh index of the asset.
+pub fn mesh_indices(asset: &Asset) -> std::ops::Range<usize> {
+    0..asset.array("meshes").len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strips_and_fans_unroll_with_spec_winding() {
+        assert_eq!(unroll(4, None, 6), vec![[0, 1, 2], [3, 4, 5]]);
+        assert_eq!(unroll(5, None, 5), vec![[0, 1, 2], [1, 3, 2], [2, 3, 4]]);
+        assert_eq!(unroll(6, Some(&[7, 8, 9, 10]), 11), vec![[8, 9, 7], [9, 10, 7]]);
+        assert_eq!(unroll(5, None, 2), Vec::<[u32; 3]>::new());
+    }
+}

@@ -1,0 +1,3 @@
+//! Helpers shared by the integration tests (`mod common;` in each test crate).
+
+pub mod validator;
