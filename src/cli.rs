@@ -78,8 +78,11 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
         Command::Copy { input, output, load, in_place } => {
-            let asset = Asset::load(&input, &load.options())?;
             check_output_path(&output)?;
+            let asset = Asset::load(&input, &load.options())?;
+            for warning in morphmix::mesh::check_meshes(&asset).map_err(|e| e.in_file(&input))? {
+                eprintln!("warning: {warning}");
+            }
             gltf::save(&asset, &output, &SaveOptions { overwrite_input: in_place })
         }
     }

@@ -166,7 +166,9 @@ impl Asset {
                         uri::Uri::Relative(rel) => {
                             let full = base_dir.join(&rel);
                             let bytes = std::fs::read(&full).map_err(|e| {
-                                Error::io(&full, "read the external buffer", e).at(uri_place.clone())
+                                Error::new(ErrorKind::Io, format!("cannot read the external buffer {}: {e}", full.display()))
+                                    .at(uri_place.clone())
+                                    .hint("keep the asset's .bin files beside it, under the names its URIs give")
                             })?;
                             (bytes, BufferOrigin::External(rel))
                         }

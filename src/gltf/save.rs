@@ -61,7 +61,13 @@ fn source_dir(asset: &Asset) -> PathBuf {
 /// Reads an external resource of the asset (image or buffer) by its relative path.
 fn read_resource(asset: &Asset, rel: &Path, place: &str) -> Result<Vec<u8>> {
     let full = source_dir(asset).join(rel);
-    std::fs::read(&full).map_err(|e| Error::io(&full, "read a resource of the asset", e).at(place))
+    std::fs::read(&full).map_err(|e| {
+        let mut err = Error::new(ErrorKind::Io, format!("cannot read {}: {e}", full.display())).at(place);
+        if let Some(source) = asset.source() {
+            err = err.in_file(source);
+        }
+        err
+    })
 }
 
 fn render_glb(asset: &Asset) -> Result<Vec<u8>> {

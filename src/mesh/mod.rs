@@ -124,17 +124,8 @@ impl MeshModel {
     /// Warnings (skipped points/lines primitives, …) are appended to `warnings`.
     pub fn build(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) -> Result<MeshModel> {
         let mesh = asset.element("meshes", mesh_index, "/meshes")?;
-        let mp = format!("/meshes/{mesh_index}");
-        let prims_json = mesh.get("primitives").and_then(Value::as_array).ok_or_else(|| Error::invalid(&mp, "mesh without primitives"))?;
-        if prims_json.is_empty() {
-            return Err(Error::invalid(format!("{mp}/primitives"), "mesh with an empty primitives array"));
-        }
-        let n_targets = prims_json[0].get("targets").and_then(Value::as_array).map_or(0, Vec::len);
-        let mut primitives = Vec::with_capacity(prims_json.len());
-        for (p, prim) in prims_json.iter().enumerate() {
-            let primitive = decode_primitive(asset, &format!("{mp}/primitives/{p}"), p, prim, n_targets, warnings)?;
-            primitives.push(primitive);
-        }
+        let primitives = decode_mesh(asset, mesh_index, warnings)?;
+        let n_targets = primitives[0].targets.len();
         let (target_names, name_source) = target_names(mesh, n_targets);
         let weld = weld::weld(&primitives);
         let mut edges = Vec::new();
@@ -259,6 +250,34 @@ impl MeshModel {
     pub fn to_vertices<T: Copy>(&self, p: usize, node_values: &[T]) -> Vec<T> {
         self.node_of_vertex[p].iter().map(|&n| node_values[n as usize]).collect()
     }
+}
+
+/// Decodes every primitive of mesh `mesh_index` (at least one, all with the same
+/// target count).
+fn decode_mesh(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) -> Result<Vec<Primitive>> {
+    let mesh = asset.element("meshes", mesh_index, "/meshes")?;
+    let mp = format!("/meshes/{mesh_index}");
+    let prims_json = mesh.get("primitives").and_then(Value::as_array).ok_or_else(|| Error::invalid(&mp, "mesh without primitives"))?;
+    if prims_json.is_empty() {
+        return Err(Error::invalid(format!("{mp}/primitives"), "mesh with an empty primitives array"));
+    }
+    let n_targets = prims_json[0].get("targets").and_then(Value::as_array).map_or(0, Vec::len);
+    prims_json
+        .iter()
+        .enumerate()
+        .map(|(p, prim)| decode_primitive(asset, &format!("{mp}/primitives/{p}"), p, prim, n_targets, warnings))
+        .collect()
+}
+
+/// Decodes every primitive of every mesh, so that bad geometry (indices out of range,
+/// non-finite positions, accessors past their data) is reported before anything is
+/// written. Returns the warnings met.
+pub fn check_meshes(asset: &Asset) -> Result<Vec<Warning>> {
+    let mut warnings = Vec::new();
+    for m in mesh_indices(asset) {
+        decode_mesh(asset, m, &mut warnings)?;
+    }
+    Ok(warnings)
 }
 
 fn target_names(mesh: &Value, n_targets: usize) -> (Vec<Option<String>>, NameSource) {

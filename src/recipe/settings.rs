@@ -1,0 +1,378 @@
+//! The falloff and overlap settings of a recipe, and how overrides merge.
+//!
+//! DESIGN §3 defines what they mean; here they are only named and defaulted.
+//! `defaults.falloff` and each region use's `falloff` are a [`FalloffOverride`] (every
+//! field optional); merging one over a resolved [`Falloff`] replaces exactly the fields
+//! it sets, so a region can change its curve and keep the recipe's rings. The ring
+//! count is written `rings: paper`, `rings: paper-literal` or `rings: {fixed: N}` (one
+//! form for each, no aliases). That scales, coefficients and strengths are finite and in
+//! range is checked by [`Recipe::validate`](super::Recipe::validate).
+
+use std::borrow::Cow;
+use std::fmt;
+
+use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
+use serde::de::{self, Deserializer, MapAccess, Visitor};
+use serde::{Deserialize, Serialize, Serializer};
+
+use super::located::Located;
+
+/// How many rings a border node grows (DESIGN §3, eq. 7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Rings {
+    /// Nr = σ(τ)·⌊1 + d/(D·10⁻²)⌋: eq. 7 with its constant read as 1 % of D, the same
+    /// in any unit.
+    #[default]
+    Paper,
+    /// Nr = σ(τ)·⌊(1 + d)/(D·10⁻²)⌋ in model units, as printed; grows too much or too
+    /// little unless D is about 100.
+    PaperLiteral,
+    /// The same number of rings for every border node (the paper's uniform baseline).
+    Fixed(u32),
+}
+
+/// The transition curve of one ring (eq. 5), or a mix of them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Curve {
+    /// T_l = (Nr+1−k)/(Nr+1).
+    #[default]
+    Linear,
+    /// T_s = sin(T_l·π/2): flat next to the selection.
+    Sine,
+    /// T_c = 1 − cos(T_l·π/2): flat at the outer ring.
+    Cosine,
+    /// 3t² − 2t³ of t = T_l: flat at both ends.
+    Smoothstep,
+    /// A linear combination, normalised to sum 1.
+    Mix(CurveMix),
+}
+
+/// The coefficients of a curve mix, as written (see [`Curve::coefficients`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CurveMix {
+    /// Coefficient of the linear curve.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    #[schemars(range(min = 0))]
+    pub linear: f64,
+    /// Coefficient of the sine curve.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    #[schemars(range(min = 0))]
+    pub sine: f64,
+    /// Coefficient of the cosine curve.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    #[schemars(range(min = 0))]
+    pub cosine: f64,
+    /// Coefficient of the smoothstep curve.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    #[schemars(range(min = 0))]
+    pub smoothstep: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// The curve names, in the order of [`Curve::coefficients`].
+pub const CURVE_NAMES: [&str; 4] = ["linear", "sine", "cosine", "smoothstep"];
+
+impl CurveMix {
+    /// The coefficients as written: linear, sine, cosine, smoothstep.
+    pub fn raw(&self) -> [f64; 4] {
+        [self.linear, self.sine, self.cosine, self.smoothstep]
+    }
+}
+
+impl Curve {
+    /// The weights of linear, sine, cosine and smoothstep, summing to 1. For a mix
+    /// whose coefficients do not sum to a positive number (which validation rejects),
+    /// linear.
+    pub fn coefficients(&self) -> [f64; 4] {
+        match self {
+            Curve::Linear => [1.0, 0.0, 0.0, 0.0],
+            Curve::Sine => [0.0, 1.0, 0.0, 0.0],
+            Curve::Cosine => [0.0, 0.0, 1.0, 0.0],
+            Curve::Smoothstep => [0.0, 0.0, 0.0, 1.0],
+            Curve::Mix(mix) => {
+                let raw = mix.raw();
+                let sum: f64 = raw.iter().sum();
+                if sum > 0.0 && sum.is_finite() {
+                    raw.map(|c| c / sum)
+                } else {
+                    [1.0, 0.0, 0.0, 0.0]
+                }
+            }
+        }
+    }
+
+    fn name(&self) -> Option<&'static str> {
+        match self {
+            Curve::Linear => Some(CURVE_NAMES[0]),
+            Curve::Sine => Some(CURVE_NAMES[1]),
+            Curve::Cosine => Some(CURVE_NAMES[2]),
+            Curve::Smoothstep => Some(CURVE_NAMES[3]),
+            Curve::Mix(_) => None,
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Curve {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct CurveVisitor;
+
+        impl<'de> Visitor<'de> for CurveVisitor {
+            type Value = Curve;
+
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a curve name (linear, sine, cosine, smoothstep) or a mix such as {linear: 0.25, sine: 0.75}")
+            }
+
+            fn visit_str<E: de::Error>(self, name: &str) -> Result<Curve, E> {
+                match name {
+                    "linear" => Ok(Curve::Linear),
+                    "sine" => Ok(Curve::Sine),
+                    "cosine" => Ok(Curve::Cosine),
+                    "smoothstep" => Ok(Curve::Smoothstep),
+                    _ => Err(E::unknown_variant(name, &CURVE_NAMES)),
+                }
+            }
+
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Curve, A::Error> {
+                CurveMix::deserialize(de::value::MapAccessDeserializer::new(map)).map(Curve::Mix)
+            }
+        }
+
+        deserializer.deserialize_any(CurveVisitor)
+    }
+}
+
+impl Serialize for Curve {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match (self, self.name()) {
+            (_, Some(name)) => serializer.serialize_str(name),
+            (Curve::Mix(mix), None) => mix.serialize(serializer),
+            (_, None) => serializer.serialize_str(CURVE_NAMES[0]),
+        }
+    }
+}
+
+impl JsonSchema for Curve {
+    fn schema_name() -> Cow<'static, str> {
+        "Curve".into()
+    }
+
+    fn json_schema(generator: &mut SchemaGenerator) -> Schema {
+        let mix = generator.subschema_for::<CurveMix>();
+        json_schema!({
+            "description": "The transition curve of the rings (the paper's eq. 5): `linear`, \
+                            `sine` (flat next to the selection), `cosine` (flat at the outer \
+                            ring), `smoothstep` (flat at both), or a mix of them with \
+                            non-negative coefficients, normalised to sum 1.",
+            "anyOf": [
+                { "type": "string", "enum": CURVE_NAMES },
+                mix
+            ]
+        })
+    }
+}
+
+/// How the falloff weights are refined (paper §4, DESIGN §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Refine {
+    /// Eq. 9 against the Hausdorff distance between ring n−1 in the input and in the
+    /// result.
+    #[default]
+    Hausdorff,
+    /// Eq. 9 against the target's positions instead of the result's (the text's
+    /// literal reading).
+    HausdorffTarget,
+    /// Keep the falloff weights as the curve gives them.
+    None,
+}
+
+/// How the weights of several regions of one target combine at a node (DESIGN §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Overlap {
+    /// Scale the weights to sum 1 where they exceed 1.
+    #[default]
+    Normalize,
+    /// Keep the raw sums.
+    Add,
+    /// Keep only the strongest region.
+    Max,
+}
+
+/// Resolved falloff settings: every field has its value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Falloff {
+    /// How many rings each border node grows.
+    pub rings: Rings,
+    /// Factor on Nr.
+    pub scale: f64,
+    /// Cap on Nr.
+    pub max_rings: u32,
+    /// Transition curve.
+    pub curve: Curve,
+    /// Refinement.
+    pub refine: Refine,
+}
+
+/// The cap on Nr when a recipe sets none (DESIGN §3).
+pub const DEFAULT_MAX_RINGS: u32 = 64;
+
+impl Default for Falloff {
+    /// `rings: paper`, `scale: 1`, `max_rings: 64`, `curve: linear`, `refine: hausdorff`.
+    fn default() -> Self {
+        Falloff {
+            rings: Rings::Paper,
+            scale: 1.0,
+            max_rings: DEFAULT_MAX_RINGS,
+            curve: Curve::Linear,
+            refine: Refine::Hausdorff,
+        }
+    }
+}
+
+/// Falloff settings that override some fields of the ones they are merged over.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FalloffOverride {
+    /// How many rings each border node grows: `paper` (default), `paper-literal`, or
+    /// `{fixed: N}`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rings: Option<Rings>,
+    /// Factor on the number of rings (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(range(min = 0))]
+    pub scale: Option<Located<f64>>,
+    /// Cap on the number of rings (default 64; a warning when reached).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_rings: Option<u32>,
+    /// Transition curve (default `linear`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curve: Option<Located<Curve>>,
+    /// Refinement: `hausdorff` (default), `hausdorff-target`, or `none`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine: Option<Refine>,
+}
+
+impl FalloffOverride {
+    /// Whether this overrides nothing.
+    pub fn is_empty(&self) -> bool {
+        *self == FalloffOverride::default()
+    }
+
+    /// `base` with the fields this sets replaced.
+    pub fn apply_to(&self, base: &Falloff) -> Falloff {
+        Falloff {
+            rings: self.rings.unwrap_or(base.rings),
+            scale: self.scale.as_ref().map_or(base.scale, |s| s.value),
+            max_rings: self.max_rings.unwrap_or(base.max_rings),
+            curve: self.curve.as_ref().map_or(base.curve, |c| c.value),
+            refine: self.refine.unwrap_or(base.refine),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn falloff(yaml: &str) -> FalloffOverride {
+        serde_saphyr::from_str(yaml).unwrap_or_else(|e| panic!("{yaml}: {e}"))
+    }
+
+    #[test]
+    fn every_option_parses() {
+        let mix = |linear, sine, cosine, smoothstep| {
+            Curve::Mix(CurveMix {
+                linear,
+                sine,
+                cosine,
+                smoothstep,
+            })
+        };
+        for (text, rings, curve, refine) in [
+            ("rings: paper", Some(Rings::Paper), None, None),
+            ("rings: paper-literal", Some(Rings::PaperLiteral), None, None),
+            ("rings: {fixed: 3}", Some(Rings::Fixed(3)), None, None),
+            ("curve: linear", None, Some(Curve::Linear), None),
+            ("curve: sine", None, Some(Curve::Sine), None),
+            ("curve: cosine", None, Some(Curve::Cosine), None),
+            ("curve: smoothstep", None, Some(Curve::Smoothstep), None),
+            (
+                "curve: {linear: 0.25, sine: 0.75}",
+                None,
+                Some(mix(0.25, 0.75, 0.0, 0.0)),
+                None,
+            ),
+            ("curve: {smoothstep: 2}", None, Some(mix(0.0, 0.0, 0.0, 2.0)), None),
+            ("refine: hausdorff", None, None, Some(Refine::Hausdorff)),
+            ("refine: hausdorff-target", None, None, Some(Refine::HausdorffTarget)),
+            ("refine: none", None, None, Some(Refine::None)),
+        ] {
+            let parsed = falloff(text);
+            assert_eq!(parsed.rings, rings, "{text}");
+            assert_eq!(parsed.curve.map(|c| c.value), curve, "{text}");
+            assert_eq!(parsed.refine, refine, "{text}");
+        }
+        let parsed = falloff("scale: 1.5\nmax_rings: 12");
+        assert_eq!(parsed.scale.map(|s| s.value), Some(1.5));
+        assert_eq!(parsed.max_rings, Some(12));
+    }
+
+    #[test]
+    fn misspelt_options_are_rejected() {
+        for (text, needle) in [
+            ("rings: papper", "unknown variant `papper`"),
+            ("rings: fixed", "fixed"),
+            ("rings: {fixed: -1}", "-1"),
+            ("curve: sin", "unknown variant `sin`"),
+            ("curve: {linear: 1, sin: 1}", "unknown field `sin`"),
+            ("refine: hausdorf", "unknown variant `hausdorf`"),
+            ("ring: paper", "unknown field `ring`"),
+        ] {
+            let err = serde_saphyr::from_str::<FalloffOverride>(text).expect_err(text);
+            assert!(err.to_string().contains(needle), "{text}: {err}");
+        }
+    }
+
+    #[test]
+    fn overrides_merge_field_by_field() {
+        let defaults = falloff("rings: {fixed: 4}\ncurve: sine\nscale: 2").apply_to(&Falloff::default());
+        assert_eq!(
+            defaults,
+            Falloff {
+                rings: Rings::Fixed(4),
+                scale: 2.0,
+                max_rings: 64,
+                curve: Curve::Sine,
+                refine: Refine::Hausdorff,
+            }
+        );
+        for (text, expected) in [
+            ("{}", defaults),
+            ("curve: linear", Falloff { curve: Curve::Linear, ..defaults }),
+            ("refine: none\nmax_rings: 3", Falloff { refine: Refine::None, max_rings: 3, ..defaults }),
+            ("rings: paper", Falloff { rings: Rings::Paper, ..defaults }),
+            ("scale: 0.5", Falloff { scale: 0.5, ..defaults }),
+        ] {
+            assert_eq!(falloff(text).apply_to(&defaults), expected, "{text}");
+        }
+        assert!(falloff("{}").is_empty());
+        assert!(!falloff("scale: 1").is_empty());
+    }
+
+    #[test]
+    fn curve_coefficients_sum_to_one() {
+        let mix: Curve = serde_saphyr::from_str("{linear: 1, sine: 3}").unwrap();
+        assert_eq!(mix.coefficients(), [0.25, 0.75, 0.0, 0.0]);
+        assert_eq!(Curve::Cosine.coefficients(), [0.0, 0.0, 1.0, 0.0]);
+        assert_eq!(Curve::Mix(CurveMix::default()).coefficients(), [1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(serde_json::to_string(&mix).unwrap(), r#"{"linear":1.0,"sine":3.0}"#);
+        assert_eq!(serde_json::to_string(&Curve::Smoothstep).unwrap(), r#""smoothstep""#);
+    }
+}

@@ -1,0 +1,100 @@
+//! Where the test assets are, and how to run the `morphmix` binary on them.
+//!
+//! `samples/` ships with the repository; the third-party assets live outside it, in
+//! the folder named by `MORPHMIX_SHARED_ASSETS` (default `../shared/assets`), and are
+//! only used by tests compiled with `--features shared-assets`. With the feature on,
+//! a missing folder fails the test: the suite is never skipped silently.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The bundled samples (`samples/*.glb`), sorted.
+pub fn samples() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("samples"))
+        .expect("samples/ exists")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| is_asset(p))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "samples/ holds no .glb files");
+    files
+}
+
+fn is_asset(p: &Path) -> bool {
+    matches!(p.extension().and_then(|e| e.to_str()), Some("glb" | "gltf" | "vrm"))
+}
+
+/// The shared third-party assets folder; panics (fails the test) when it is missing.
+pub fn shared_dir() -> PathBuf {
+    let dir = std::env::var_os("MORPHMIX_SHARED_ASSETS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("../shared/assets"));
+    assert!(
+        dir.is_dir(),
+        "shared assets folder {} is missing: set MORPHMIX_SHARED_ASSETS or build without --features shared-assets",
+        dir.display()
+    );
+    dir
+}
+
+/// One shared asset by its path inside the shared folder.
+pub fn shared(rel: &str) -> PathBuf {
+    let p = shared_dir().join(rel);
+    assert!(p.is_file(), "shared asset {} is missing", p.display());
+    p
+}
+
+/// Every .gltf/.glb/.vrm file in the shared folder, sorted.
+pub fn shared_assets() -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    let mut stack = vec![shared_dir()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).expect("readable shared folder").flatten() {
+            let p = entry.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if is_asset(&p) {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    assert!(files.len() >= 5, "expected the shared assets, found {files:?}");
+    files
+}
+
+/// Runs the built `morphmix` binary with `args`.
+pub fn morphmix(args: &[&std::ffi::OsStr]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_morphmix")).args(args).output().expect("morphmix runs")
+}
+
+/// Runs `morphmix` with string-like arguments and asserts success, returning stdout.
+pub fn morphmix_ok<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> String {
+    let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_ref()).collect();
+    let out = morphmix(&args);
+    assert!(
+        out.status.success(),
+        "morphmix {:?} failed with {:?}:\n{}",
+        args,
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("utf-8 stdout")
+}
+
+/// Runs `morphmix` and asserts exit code 1, returning stderr.
+pub fn morphmix_fails<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> String {
+    let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_ref()).collect();
+    let out = morphmix(&args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "morphmix {args:?} should fail with exit 1; stderr:\n{stderr}");
+    assert!(!stderr.contains("panicked"), "morphmix panicked:\n{stderr}");
+    stderr
+}
