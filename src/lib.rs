@@ -24,5 +24,6 @@ pub mod procedural;
 pub mod recipe;
 pub mod refine;
 pub mod select;
+pub mod write;
 
 pub use error::{Error, ErrorKind, Result, Warning};

@@ -19,8 +19,13 @@
 //!   one closed surface. Normals are computed on the welded surface, so both copies agree.
 //! * Several primitives: the eyes are primitives of the same mesh with their own material
 //!   and (zero) morph targets, since glTF wants one target count per mesh.
-//! * Sparse targets: every target accessor is sparse without a base bufferView; the
-//!   falloffs have compact support, so most vertices are exactly zero and are left out.
+//! * Sparse targets: every target has POSITION and NORMAL deltas on every primitive, all
+//!   sparse accessors without a base bufferView. The falloffs have compact support, so
+//!   most vertices are exactly zero and are left out; that keeps the 100k-triangle sample
+//!   near 3.5 MiB with normal deltas included and nothing quantized.
+//!
+//! Deliberately absent: textures (TEXCOORD_0 is there for UV-space masks), tangents,
+//! skins and joints, cameras and lights.
 //!
 //! Only the in-memory GLB is produced; writing files is the caller's business
 //! (`examples/make_samples.rs` writes `samples/head_10k.glb` and `samples/head_100k.glb`).
@@ -421,7 +426,8 @@ fn lat_long_surface(grid: LatLong, shape: impl Fn(DVec3) -> DVec3) -> Surface {
         let (st, ct) = (PI * i as f64 / n_lat as f64).sin_cos();
         let first = to_u32(positions.len());
         for (j, &(sp, cp)) in lon.iter().enumerate().take(n_lon) {
-            positions.push(shape(DVec3::new(-st * sp, ct, -st * cp)).as_vec3());
+            // + 0 turns the −0 of x on the seam and midline columns into +0.
+            positions.push(shape(DVec3::new(-st * sp, ct, -st * cp)).as_vec3() + Vec3::ZERO);
             uvs.push([
                 (j as f64 / n_lon as f64) as f32,
                 (i as f64 / n_lat as f64) as f32,
@@ -839,6 +845,7 @@ struct PrimitiveData {
     targets: Vec<TargetData>,
 }
 
+/// The mesh's primitives: skin, left eye, right eye.
 struct Head {
     primitives: Vec<PrimitiveData>,
 }
@@ -1196,4 +1203,526 @@ fn glb_container(mut json: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
     out.extend_from_slice(b"BIN\0");
     out.extend_from_slice(&bin);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    /// A GLB split into its JSON document and BIN chunk, with the container checked.
+    struct Glb {
+        doc: Value,
+        bin: Vec<u8>,
+    }
+
+    fn u32_at(bytes: &[u8], at: usize) -> u32 {
+        u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap())
+    }
+
+    fn parse(bytes: &[u8]) -> Glb {
+        assert_eq!(&bytes[0..4], b"glTF");
+        assert_eq!(u32_at(bytes, 4), 2);
+        assert_eq!(u32_at(bytes, 8) as usize, bytes.len());
+        let json_len = u32_at(bytes, 12) as usize;
+        assert_eq!(&bytes[16..20], b"JSON");
+        assert_eq!(json_len % 4, 0);
+        let json = &bytes[20..20 + json_len];
+        let bin_at = 20 + json_len;
+        let bin_len = u32_at(bytes, bin_at) as usize;
+        assert_eq!(&bytes[bin_at + 4..bin_at + 8], b"BIN\0");
+        assert_eq!(bin_len % 4, 0);
+        assert_eq!(bin_at + 8 + bin_len, bytes.len());
+        let doc: Value = serde_json::from_slice(json).unwrap();
+        assert_eq!(
+            doc["buffers"][0]["byteLength"].as_u64(),
+            Some(bin_len as u64)
+        );
+        Glb {
+            doc,
+            bin: bytes[bin_at + 8..].to_vec(),
+        }
+    }
+
+    impl Glb {
+        fn view_bytes(&self, view: &Value) -> &[u8] {
+            let v = &self.doc["bufferViews"][view.as_u64().unwrap() as usize];
+            let at = v["byteOffset"].as_u64().unwrap() as usize;
+            &self.bin[at..at + v["byteLength"].as_u64().unwrap() as usize]
+        }
+
+        fn integers(&self, view: &Value, component: &Value, count: usize) -> Vec<u32> {
+            let bytes = self.view_bytes(view);
+            let all: Vec<u32> = match component.as_u64() {
+                Some(5123) => bytes
+                    .chunks_exact(2)
+                    .map(|c| u32::from(u16::from_le_bytes([c[0], c[1]])))
+                    .collect(),
+                Some(5125) => bytes.chunks_exact(4).map(|c| u32_at(c, 0)).collect(),
+                other => panic!("unexpected index component type {other:?}"),
+            };
+            assert_eq!(all.len(), count, "the bufferView holds exactly the array");
+            all
+        }
+
+        fn indices(&self, accessor: &Value) -> Vec<u32> {
+            let a = &self.doc["accessors"][accessor.as_u64().unwrap() as usize];
+            let count = a["count"].as_u64().unwrap() as usize;
+            self.integers(&a["bufferView"], &a["componentType"], count)
+        }
+
+        /// Float accessor as rows of `n` components; dense, or sparse over zeros.
+        fn floats(&self, accessor: &Value, n: usize) -> Vec<Vec<f32>> {
+            let a = &self.doc["accessors"][accessor.as_u64().unwrap() as usize];
+            assert_eq!(a["componentType"], json!(FLOAT));
+            let count = a["count"].as_u64().unwrap() as usize;
+            let decode = |bytes: &[u8]| -> Vec<Vec<f32>> {
+                bytes
+                    .chunks_exact(4 * n)
+                    .map(|row| {
+                        row.chunks_exact(4)
+                            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+                            .collect()
+                    })
+                    .collect()
+            };
+            match a.get("sparse") {
+                None => decode(self.view_bytes(&a["bufferView"])),
+                Some(sparse) => {
+                    assert!(a.get("bufferView").is_none());
+                    let mut rows = vec![vec![0.0; n]; count];
+                    let (ids, values) = self.sparse(sparse);
+                    for (i, row) in ids.iter().zip(decode(values)) {
+                        rows[*i as usize] = row;
+                    }
+                    rows
+                }
+            }
+        }
+
+        fn sparse(&self, sparse: &Value) -> (Vec<u32>, &[u8]) {
+            let count = sparse["count"].as_u64().unwrap() as usize;
+            let ids = &sparse["indices"];
+            let ids = self.integers(&ids["bufferView"], &ids["componentType"], count);
+            (ids, self.view_bytes(&sparse["values"]["bufferView"]))
+        }
+
+        fn primitives(&self) -> &Vec<Value> {
+            self.doc["meshes"][0]["primitives"].as_array().unwrap()
+        }
+
+        fn attribute(&self, prim: usize, name: &str) -> Vec<Vec<f32>> {
+            let n = if name == "TEXCOORD_0" { 2 } else { 3 };
+            self.floats(&self.primitives()[prim]["attributes"][name], n)
+        }
+
+        fn target(&self, prim: usize, target: &str, attribute: &str) -> Vec<Vec<f32>> {
+            let t = TARGET_NAMES.iter().position(|n| *n == target).unwrap();
+            self.floats(&self.primitives()[prim]["targets"][t][attribute], 3)
+        }
+
+        /// Vertices the sparse POSITION delta of `target` lists, on the skin.
+        fn moved(&self, target: &str) -> Vec<u32> {
+            let t = TARGET_NAMES.iter().position(|n| *n == target).unwrap();
+            let a = &self.primitives()[0]["targets"][t]["POSITION"];
+            let a = &self.doc["accessors"][a.as_u64().unwrap() as usize];
+            self.sparse(&a["sparse"]).0
+        }
+    }
+
+    fn head(target_triangles: usize) -> Glb {
+        parse(&head_glb(&HeadParams { target_triangles }))
+    }
+
+    /// The exact position, as a map key (−0 and +0 are one key).
+    fn bits(p: &[f32]) -> [u32; 3] {
+        [0, 1, 2].map(|c| (p[c] + 0.0).to_bits())
+    }
+
+    #[test]
+    fn triangle_count_is_within_ten_percent() {
+        for (request, tolerance) in [
+            (100, 0.10),
+            (1_000, 0.02),
+            (10_000, 0.02),
+            (33_333, 0.02),
+            (100_000, 0.02),
+            (400_000, 0.02),
+        ] {
+            let got = skin_triangle_count(&HeadParams {
+                target_triangles: request,
+            }) as f64;
+            let error = (got - request as f64).abs() / request as f64;
+            assert!(error <= tolerance, "{request}: {got}");
+        }
+        let glb = head(10_000);
+        let skin = glb.indices(&glb.primitives()[0]["indices"]).len() / 3;
+        assert_eq!(skin, skin_triangle_count(&HeadParams::default()));
+        let eye = glb.indices(&glb.primitives()[1]["indices"]).len() / 3;
+        assert_eq!(eye, EYE_TRIANGLES);
+    }
+
+    #[test]
+    fn document_has_one_mesh_of_three_primitives_with_named_targets() {
+        let glb = head(10_000);
+        let doc = &glb.doc;
+        assert_eq!(doc["asset"]["version"], "2.0");
+        assert_eq!(doc["asset"]["generator"], "morphmix procedural head");
+        assert_eq!(doc["nodes"][0]["mesh"], 0);
+        assert_eq!(doc["scenes"][0]["nodes"], json!([0]));
+        let mesh = &doc["meshes"][0];
+        assert_eq!(mesh["extras"]["targetNames"], json!(TARGET_NAMES));
+        assert_eq!(mesh["weights"], json!(vec![0.0; TARGET_NAMES.len()]));
+        assert_eq!(glb.primitives().len(), 3);
+        assert!(TARGET_NAMES.len() >= 12);
+        let names: Vec<&str> = expressions().iter().map(|(n, _)| *n).collect();
+        assert_eq!(names, TARGET_NAMES);
+        for (i, prim) in glb.primitives().iter().enumerate() {
+            assert_eq!(prim["mode"], 4);
+            assert_eq!(prim["material"], if i == 0 { 0 } else { 1 });
+            let targets = prim["targets"].as_array().unwrap();
+            assert_eq!(targets.len(), TARGET_NAMES.len());
+            for t in targets {
+                assert!(t["POSITION"].is_u64() && t["NORMAL"].is_u64());
+            }
+        }
+    }
+
+    #[test]
+    fn buffer_views_are_aligned_and_targeted_as_the_spec_wants() {
+        let glb = head(10_000);
+        let doc = &glb.doc;
+        let views = doc["bufferViews"].as_array().unwrap();
+        for v in views {
+            let (at, len) = (
+                v["byteOffset"].as_u64().unwrap(),
+                v["byteLength"].as_u64().unwrap(),
+            );
+            assert_eq!(at % 4, 0);
+            assert!((at + len) as usize <= glb.bin.len());
+        }
+        let target_of = |accessor: &Value| {
+            let a = &doc["accessors"][accessor.as_u64().unwrap() as usize];
+            views[a["bufferView"].as_u64().unwrap() as usize]
+                .get("target")
+                .cloned()
+        };
+        for prim in glb.primitives() {
+            for accessor in prim["attributes"].as_object().unwrap().values() {
+                assert_eq!(target_of(accessor), Some(json!(ARRAY_BUFFER)));
+            }
+            assert_eq!(
+                target_of(&prim["indices"]),
+                Some(json!(ELEMENT_ARRAY_BUFFER))
+            );
+        }
+        for a in doc["accessors"].as_array().unwrap() {
+            if let Some(sparse) = a.get("sparse") {
+                for view in [
+                    &sparse["indices"]["bufferView"],
+                    &sparse["values"]["bufferView"],
+                ] {
+                    assert!(views[view.as_u64().unwrap() as usize]
+                        .get("target")
+                        .is_none());
+                }
+                let (ids, _) = glb.sparse(sparse);
+                assert!(!ids.is_empty() && ids.windows(2).all(|w| w[0] < w[1]));
+                assert!((*ids.last().unwrap() as u64) < a["count"].as_u64().unwrap());
+            }
+        }
+    }
+
+    #[test]
+    fn position_bounds_are_the_exact_extremes() {
+        let glb = head(10_000);
+        for (p, prim) in glb.primitives().iter().enumerate() {
+            let mut accessors = vec![prim["attributes"]["POSITION"].clone()];
+            accessors.extend(
+                prim["targets"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|t| t["POSITION"].clone()),
+            );
+            for accessor in accessors {
+                let rows = glb.floats(&accessor, 3);
+                let a = &glb.doc["accessors"][accessor.as_u64().unwrap() as usize];
+                for c in 0..3 {
+                    let min = rows.iter().map(|r| r[c]).fold(f32::INFINITY, f32::min);
+                    let max = rows.iter().map(|r| r[c]).fold(f32::NEG_INFINITY, f32::max);
+                    assert_eq!(a["min"][c].as_f64(), Some(f64::from(min)), "primitive {p}");
+                    assert_eq!(a["max"][c].as_f64(), Some(f64::from(max)), "primitive {p}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn skin_has_uv_seams_and_welds_into_a_closed_outward_surface() {
+        let glb = head(10_000);
+        let positions = glb.attribute(0, "POSITION");
+        let uvs = glb.attribute(0, "TEXCOORD_0");
+        assert!(uvs.iter().flatten().all(|c| (0.0..=1.0).contains(c)));
+        let mut first: BTreeMap<[u32; 3], usize> = BTreeMap::new();
+        let mut seam_pairs = 0;
+        let node: Vec<usize> = positions
+            .iter()
+            .enumerate()
+            .map(|(v, p)| {
+                let f = *first.entry(bits(p)).or_insert(v);
+                if f != v {
+                    assert_ne!(uvs[f], uvs[v], "duplicates exist only for their UVs");
+                    seam_pairs += 1;
+                }
+                f
+            })
+            .collect();
+        assert!(seam_pairs > 0);
+        // Welded, every edge has exactly two triangles, once in each direction.
+        let mut edges: BTreeMap<(usize, usize), i32> = BTreeMap::new();
+        let mut volume = 0.0;
+        for tri in glb.indices(&glb.primitives()[0]["indices"]).chunks_exact(3) {
+            let n: Vec<usize> = tri.iter().map(|&v| node[v as usize]).collect();
+            for k in 0..3 {
+                let (a, b) = (n[k], n[(k + 1) % 3]);
+                assert_ne!(a, b, "degenerate triangle");
+                *edges.entry((a.min(b), a.max(b))).or_default() += if a < b { 1 } else { -1 };
+            }
+            let [a, b, c] = [0, 1, 2].map(|k| {
+                DVec3::from_array(
+                    positions[n[k]]
+                        .iter()
+                        .map(|&x| f64::from(x))
+                        .collect::<Vec<_>>()
+                        .try_into()
+                        .unwrap(),
+                )
+            });
+            volume += a.dot(b.cross(c)) / 6.0;
+        }
+        assert!(edges.values().all(|&balance| balance == 0));
+        // Each (a, b) balanced by its (b, a); count both uses.
+        assert!(
+            volume > 0.002 && volume < 0.005,
+            "outward winding, head-sized: {volume} m³"
+        );
+    }
+
+    #[test]
+    fn seam_copies_agree_on_normals_and_every_delta() {
+        let glb = head(10_000);
+        let positions = glb.attribute(0, "POSITION");
+        let normals = glb.attribute(0, "NORMAL");
+        let deltas: Vec<Vec<Vec<f32>>> = TARGET_NAMES
+            .iter()
+            .flat_map(|t| [glb.target(0, t, "POSITION"), glb.target(0, t, "NORMAL")])
+            .collect();
+        let mut first: BTreeMap<[u32; 3], usize> = BTreeMap::new();
+        for (v, p) in positions.iter().enumerate() {
+            let f = *first.entry(bits(p)).or_insert(v);
+            assert_eq!(normals[f], normals[v]);
+            for d in &deltas {
+                assert_eq!(d[f], d[v]);
+            }
+        }
+        for n in &normals {
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            assert!((len - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn generator_is_deterministic() {
+        let params = HeadParams {
+            target_triangles: 20_000,
+        };
+        assert_eq!(head_glb(&params), head_glb(&params));
+    }
+
+    #[test]
+    fn committed_samples_are_what_the_generator_builds() {
+        // A change here without `cargo run --release --example make_samples` fails.
+        for (file, target_triangles) in [("head_10k.glb", 10_000), ("head_100k.glb", 100_000)] {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("samples")
+                .join(file);
+            let committed =
+                std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let built = head_glb(&HeadParams { target_triangles });
+            assert!(
+                committed == built,
+                "{file} is stale: run the make_samples example"
+            );
+            assert!(built.len() < 4 << 20, "{file} must stay under 4 MiB");
+        }
+    }
+
+    #[test]
+    fn jaw_open_moves_the_chin_down_and_leaves_the_crown() {
+        let glb = head(10_000);
+        let positions = glb.attribute(0, "POSITION");
+        let delta = glb.target(0, "jawOpen", "POSITION");
+        let chin = Vec3::from_array(landmarks().chin);
+        let nearest = |to: Vec3| {
+            (0..positions.len())
+                .min_by(|&a, &b| {
+                    let d = |v: usize| Vec3::from_slice(&positions[v]).distance(to);
+                    d(a).total_cmp(&d(b))
+                })
+                .unwrap()
+        };
+        let v = nearest(chin);
+        assert!(delta[v][1] < -0.01, "chin moves down: {:?}", delta[v]);
+        assert!(delta[v][2] < 0.0, "and back: {:?}", delta[v]);
+        for (p, d) in positions.iter().zip(&delta) {
+            if p[1] > 0.01 {
+                assert_eq!(d, &vec![0.0; 3], "above the hinge nothing moves");
+            }
+        }
+        let brow = nearest(Vec3::from_array(landmarks().brow_center));
+        assert_eq!(delta[brow], vec![0.0; 3]);
+    }
+
+    #[test]
+    fn sided_targets_move_only_their_side() {
+        let glb = head(10_000);
+        let positions = glb.attribute(0, "POSITION");
+        for name in TARGET_NAMES {
+            let moved = glb.moved(name);
+            assert!(moved.len() > 10, "{name} moves something");
+            let side = if name.ends_with("Left") {
+                1.0
+            } else if name.ends_with("Right") {
+                -1.0
+            } else {
+                continue;
+            };
+            for v in moved {
+                assert!(
+                    positions[v as usize][0] * side > 0.0,
+                    "{name} moves vertex {v}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn right_targets_mirror_left_targets_exactly() {
+        let glb = head(10_000);
+        let positions = glb.attribute(0, "POSITION");
+        let by_position: BTreeMap<[u32; 3], usize> = positions
+            .iter()
+            .enumerate()
+            .map(|(v, p)| (bits(p), v))
+            .collect();
+        for (left, right) in [
+            ("mouthSmileLeft", "mouthSmileRight"),
+            ("eyeBlinkLeft", "eyeBlinkRight"),
+            ("browDownLeft", "browDownRight"),
+        ] {
+            let (l, r) = (
+                glb.target(0, left, "POSITION"),
+                glb.target(0, right, "POSITION"),
+            );
+            for (v, p) in positions.iter().enumerate() {
+                let mirror = by_position[&bits(&[-p[0], p[1], p[2]])];
+                assert_eq!(r[mirror], vec![-l[v][0], l[v][1], l[v][2]], "{left} at {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn blink_covers_the_eyeball() {
+        let glb = head(10_000);
+        let positions = glb.attribute(0, "POSITION");
+        let eye = DVec3::from_array(landmarks().left_eye.map(f64::from));
+        let delta = glb.target(0, "eyeBlinkLeft", "POSITION");
+        let inside = |p: DVec3| p.distance(eye) < EYE_RADIUS;
+        let (mut before, mut after) = (0, 0);
+        for (p, d) in positions.iter().zip(&delta) {
+            let p = DVec3::new(p[0].into(), p[1].into(), p[2].into());
+            let d = DVec3::new(d[0].into(), d[1].into(), d[2].into());
+            before += usize::from(inside(p));
+            after += usize::from(inside(p + d));
+        }
+        assert!(before > 0, "the eye shows through the open lids");
+        assert_eq!(after, 0, "closed lids leave no skin inside the eyeball");
+    }
+
+    #[test]
+    fn eyes_are_spheres_that_no_target_moves() {
+        let glb = head(10_000);
+        let marks = landmarks();
+        for (prim, center) in [(1, marks.left_eye), (2, marks.right_eye)] {
+            let center = Vec3::from_array(center);
+            for p in glb.attribute(prim, "POSITION") {
+                let r = Vec3::from_slice(&p).distance(center);
+                assert!((f64::from(r) - EYE_RADIUS).abs() < 1e-6);
+            }
+            for name in TARGET_NAMES {
+                for attribute in ["POSITION", "NORMAL"] {
+                    let d = glb.target(prim, name, attribute);
+                    assert!(d.iter().flatten().all(|&c| c == 0.0));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn animation_blinks_and_opens_the_jaw_once() {
+        let glb = head(1_000);
+        let animation = &glb.doc["animations"][0];
+        assert_eq!(
+            animation["channels"][0]["target"],
+            json!({"node": 0, "path": "weights"})
+        );
+        let sampler = &animation["samplers"][0];
+        assert_eq!(sampler["interpolation"], "LINEAR");
+        let times: Vec<f32> = glb
+            .floats(&sampler["input"], 1)
+            .into_iter()
+            .flatten()
+            .collect();
+        assert!(times.windows(2).all(|w| w[0] < w[1]));
+        let weights: Vec<f32> = glb
+            .floats(&sampler["output"], 1)
+            .into_iter()
+            .flatten()
+            .collect();
+        assert_eq!(weights.len(), times.len() * TARGET_NAMES.len());
+        let column = |name: &str| -> Vec<f32> {
+            let t = TARGET_NAMES.iter().position(|n| *n == name).unwrap();
+            weights
+                .iter()
+                .skip(t)
+                .step_by(TARGET_NAMES.len())
+                .copied()
+                .collect()
+        };
+        let rises = |w: &[f32]| w.windows(2).filter(|p| p[0] == 0.0 && p[1] > 0.0).count();
+        assert_eq!(column("eyeBlinkLeft"), column("eyeBlinkRight"));
+        assert!(rises(&column("eyeBlinkLeft")) >= 2);
+        assert_eq!(rises(&column("jawOpen")), 1);
+        assert!(column("surprise").iter().all(|&w| w == 0.0));
+    }
+
+    #[test]
+    fn landmarks_sit_where_a_face_has_them() {
+        let m = landmarks();
+        assert!(m.left_eye[0] > 0.0 && m.right_eye[0] == -m.left_eye[0]);
+        assert!(
+            m.chin[1] < m.mouth[1] && m.mouth[1] < m.nose_tip[1] && m.nose_tip[1] < m.left_eye[1]
+        );
+        assert!(m.left_eye[1] < m.brow_center[1]);
+        assert!(m.nose_tip[2] > m.mouth[2] && m.nose_tip[2] > m.brow_center[2]);
+        assert!(m.mouth_corner_left[0] > 0.0 && m.mouth_corner_right[0] < 0.0);
+        // Head height: crown and chin (bottom) of the skin ellipsoid.
+        let glb = head(10_000);
+        let a = &glb.doc["accessors"][glb.primitives()[0]["attributes"]["POSITION"]
+            .as_u64()
+            .unwrap() as usize];
+        let (min_y, max_y) = (a["min"][1].as_f64().unwrap(), a["max"][1].as_f64().unwrap());
+        assert!((max_y - min_y - 0.22).abs() < 0.01 && (min_y + 0.1).abs() < 0.01);
+    }
 }

@@ -1,0 +1,49 @@
+//! Writes the committed sample heads: `samples/head_10k.glb` and `samples/head_100k.glb`.
+//!
+//! ```text
+//! cargo run --release --example make_samples [-- OUT_DIR]
+//! ```
+//!
+//! The files are [`morphmix::procedural::head_glb`] at 10k and 100k skin triangles, byte
+//! for byte; a unit test in `src/procedural.rs` fails when they are stale, so run this after
+//! any change to the generator. OUT_DIR defaults to `samples`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use morphmix::procedural::{head_glb, skin_triangle_count, HeadParams, EYE_TRIANGLES};
+
+/// The samples: file name and requested skin triangle count.
+const SAMPLES: [(&str, usize); 2] = [("head_10k.glb", 10_000), ("head_100k.glb", 100_000)];
+
+fn main() -> ExitCode {
+    let mut args = std::env::args_os().skip(1);
+    let out_dir = PathBuf::from(args.next().unwrap_or_else(|| "samples".into()));
+    if args.next().is_some() {
+        eprintln!("usage: make_samples [OUT_DIR]");
+        return ExitCode::from(2);
+    }
+    if let Err(e) = std::fs::create_dir_all(&out_dir) {
+        eprintln!("error: cannot create {}: {e}", out_dir.display());
+        return ExitCode::FAILURE;
+    }
+    for (name, target_triangles) in SAMPLES {
+        let params = HeadParams { target_triangles };
+        let glb = head_glb(&params);
+        let path = out_dir.join(name);
+        if let Err(e) = std::fs::write(&path, &glb) {
+            eprintln!("error: cannot write {}: {e}", path.display());
+            return ExitCode::FAILURE;
+        }
+        let skin = skin_triangle_count(&params);
+        println!(
+            "{}: {} skin triangles (+{} per eye), {} bytes ({:.2} MiB)",
+            path.display(),
+            skin,
+            EYE_TRIANGLES,
+            glb.len(),
+            glb.len() as f64 / f64::from(1 << 20),
+        );
+    }
+    ExitCode::SUCCESS
+}

@@ -1,0 +1,707 @@
+//! Semantic checks of a parsed recipe: what serde cannot say about its shape.
+//!
+//! [`Recipe::validate`] checks the version; ranges (radius ≥ 0 and finite, box
+//! `min` ≤ `max`, non-zero normals, channels 0–3, strengths ≥ 0, falloff scales > 0,
+//! curve mixes with a positive sum); non-empty lists (targets, a target's regions,
+//! `all_of`/`any_of`, vertex indices, mix terms); names (unique targets and regions,
+//! mask labels, reserved words); references (`region: NAME`, mask `of` and `regions`)
+//! and cycles of region references. It stops at the first problem, in file order
+//! within each section, and reports it at the position of the value at fault (see
+//! [`Located`]), with the defined names and a "did you mean" when a name is unknown.
+//! Nothing here knows the asset: whether a target name exists in the mesh is checked
+//! when the recipe meets the mesh.
+
+use std::collections::HashMap;
+
+use super::error::{did_you_mean, list_names, RecipeError, RecipeErrorKind};
+use super::expr::{Expression, NEUTRAL};
+use super::located::{Located, Position};
+use super::model::{
+    MaskAttribute, Recipe, RegionSource, TargetEntry, SUPPORTED_VERSION,
+};
+use super::selector::{Plane, Selector, Vec3};
+use super::settings::{Curve, FalloffOverride};
+
+/// The largest mask texture side a recipe may ask for.
+pub const MAX_TEXTURE_SIZE: u32 = 16384;
+
+impl Recipe {
+    /// Checks everything about the recipe that does not need the asset; see the module
+    /// documentation of `validate.rs` for the list. `source_name` names the recipe in
+    /// the error. [`parse_recipe`](super::parse_recipe) calls this; call it again after
+    /// building or changing a recipe in code.
+    pub fn validate(&self, source_name: &str) -> Result<(), RecipeError> {
+        let checker = Checker {
+            recipe: self,
+            source: source_name,
+        };
+        checker.version()?;
+        checker.defaults()?;
+        checker.region_defs()?;
+        checker.cycles()?;
+        checker.targets()?;
+        checker.masks()
+    }
+}
+
+struct Checker<'a> {
+    recipe: &'a Recipe,
+    source: &'a str,
+}
+
+type Checked = Result<(), RecipeError>;
+
+fn finite3(v: &Vec3) -> bool {
+    v.iter().all(|c| c.is_finite())
+}
+
+fn format3(v: &Vec3) -> String {
+    format!("[{}, {}, {}]", v[0], v[1], v[2])
+}
+
+impl Checker<'_> {
+    fn fail(
+        &self,
+        kind: RecipeErrorKind,
+        position: Option<Position>,
+        message: impl Into<String>,
+        hint: impl Into<String>,
+    ) -> Checked {
+        Err(RecipeError::new(kind, self.source, position, message).with_hint(hint))
+    }
+
+    fn version(&self) -> Checked {
+        let version = &self.recipe.version;
+        if version.value == SUPPORTED_VERSION {
+            return Ok(());
+        }
+        self.fail(
+            RecipeErrorKind::Version,
+            version.position,
+            format!("unsupported recipe version {}", version.value),
+            format!("this morphmix reads `version: {SUPPORTED_VERSION}`"),
+        )
+    }
+
+    fn defaults(&self) -> Checked {
+        let defaults = &self.recipe.defaults;
+        self.strength(&defaults.strength, "defaults")?;
+        self.falloff(&defaults.falloff, "defaults")
+    }
+
+    fn strength(&self, strength: &Located<f64>, context: &str) -> Checked {
+        if strength.is_finite() && strength.value >= 0.0 {
+            return Ok(());
+        }
+        self.fail(
+            RecipeErrorKind::Value,
+            strength.position,
+            format!("{context}: strength {} is not allowed", strength.value),
+            "a strength is a number ≥ 0 (1 = all the way to the target, above 1 exaggerates)",
+        )
+    }
+
+    fn falloff(&self, falloff: &FalloffOverride, context: &str) -> Checked {
+        if let Some(scale) = &falloff.scale {
+            if !(scale.is_finite() && scale.value > 0.0) {
+                return self.fail(
+                    RecipeErrorKind::Value,
+                    scale.position,
+                    format!("{context}: falloff scale {} is not allowed", scale.value),
+                    "the scale multiplies the number of rings: a number > 0 (1 = as computed)",
+                );
+            }
+        }
+        if let Some(Located {
+            value: Curve::Mix(mix),
+            position,
+        }) = &falloff.curve
+        {
+            let raw = mix.raw();
+            let sum: f64 = raw.iter().sum();
+            if raw.iter().any(|c| !c.is_finite() || *c < 0.0) || !(sum > 0.0 && sum.is_finite())
+            {
+                return self.fail(
+                    RecipeErrorKind::Value,
+                    *position,
+                    format!("{context}: the curve mix needs coefficients ≥ 0 that are not all 0"),
+                    "e.g. `curve: {linear: 0.25, sine: 0.75}`",
+                );
+            }
+        }
+        Ok(())
+    }
+
+    fn region_defs(&self) -> Checked {
+        let mut seen: HashMap<&str, Option<Position>> = HashMap::new();
+        for def in self.recipe.regions.iter() {
+            let name = &def.name;
+            if name.trim().is_empty() {
+                return self.fail(
+                    RecipeErrorKind::Value,
+                    name.position,
+                    "a region with an empty name",
+                    "give the region a name that targets can refer to",
+                );
+            }
+            if let Some(first) = seen.insert(name.as_str(), name.position) {
+                return self.fail(
+                    RecipeErrorKind::Reference,
+                    name.position,
+                    format!("region `{}` is defined twice{}", name.value, at(first)),
+                    "rename one of them",
+                );
+            }
+            self.selector(&def.selector, &format!("region `{}`", name.value))?;
+        }
+        Ok(())
+    }
+
+    /// Rejects `region:` references that lead back to where they started.
+    fn cycles(&self) -> Checked {
+        let defs = &self.recipe.regions.0;
+        let index: HashMap<&str, usize> = defs
+            .iter()
+            .enumerate()
+            .map(|(i, def)| (def.name.as_str(), i))
+            .collect();
+        let refs: Vec<Vec<&Located<String>>> =
+            defs.iter().map(|def| def.selector.region_refs()).collect();
+        #[derive(Clone, Copy, PartialEq)]
+        enum State {
+            New,
+            OnPath,
+            Done,
+        }
+        let mut state = vec![State::New; defs.len()];
+        // Iterative depth-first search: a long chain of references must not overflow
+        // the stack. Each frame is (region, next reference to follow).
+        for start in 0..defs.len() {
+            if state[start] != State::New {
+                continue;
+            }
+            let mut path: Vec<(usize, usize)> = vec![(start, 0)];
+            state[start] = State::OnPath;
+            while let Some(frame) = path.last_mut() {
+                let (region, next) = *frame;
+                let Some(reference) = refs[region].get(next) else {
+                    state[region] = State::Done;
+                    path.pop();
+                    continue;
+                };
+                frame.1 += 1;
+                // Undefined names were reported by `region_defs`.
+                let Some(&target) = index.get(reference.as_str()) else {
+                    continue;
+                };
+                match state[target] {
+                    State::New => {
+                        state[target] = State::OnPath;
+                        path.push((target, 0));
+                    }
+                    State::OnPath => {
+                        let from = path.iter().position(|(r, _)| *r == target).unwrap_or(0);
+                        let mut names: Vec<&str> =
+                            path[from..].iter().map(|(r, _)| defs[*r].name.as_str()).collect();
+                        names.push(defs[target].name.as_str());
+                        return self.fail(
+                            RecipeErrorKind::Reference,
+                            reference.position,
+                            format!(
+                                "region `{}` includes itself: {}",
+                                defs[target].name.value,
+                                names.join(" → ")
+                            ),
+                            "a region cannot contain itself; remove one of these `region:` \
+                             references",
+                        );
+                    }
+                    State::Done => {}
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn unknown_region(&self, name: &Located<String>, context: &str) -> Checked {
+        let defined = &self.recipe.regions;
+        let hint = if defined.is_empty() {
+            format!(
+                "the recipe defines no regions: add `{}:` under `regions:`, or write the \
+                 selector in place of the name",
+                name.value
+            )
+        } else {
+            let list = format!("defined regions: {}", list_names(defined.names()));
+            match did_you_mean(name, defined.names()) {
+                Some(suggestion) => format!("{suggestion} ({list})"),
+                None => list,
+            }
+        };
+        self.fail(
+            RecipeErrorKind::Reference,
+            name.position,
+            format!("{context}: unknown region `{}`", name.value),
+            hint,
+        )
+    }
+
+    fn selector(&self, selector: &Selector, context: &str) -> Checked {
+        let kind = selector.kind();
+        let value = |position, message: String, hint: &str| {
+            self.fail(
+                RecipeErrorKind::Value,
+                position,
+                format!("{context}: {message}"),
+                hint,
+            )
+        };
+        match selector {
+            Selector::Vertices(vertices) => {
+                if vertices.count() == 0 {
+                    return value(
+                        vertices.position,
+                        "`vertices` lists no vertex".into(),
+                        "list the indices, e.g. `vertices: {primitive: 0, indices: [12, 13]}`",
+                    );
+                }
+            }
+            Selector::Sphere(sphere) => {
+                self.point(&sphere.center, context, "sphere center")?;
+                let r = &sphere.radius;
+                if !(r.is_finite() && r.value >= 0.0) {
+                    return value(
+                        r.position,
+                        format!("sphere radius {} is not allowed", r.value),
+                        "a radius is a finite number ≥ 0, in the units of the mesh",
+                    );
+                }
+            }
+            Selector::Box(aabb) => {
+                self.point(&aabb.min, context, "box min")?;
+                self.point(&aabb.max, context, "box max")?;
+                if let Some(axis) = (0..3).find(|&a| aabb.min[a] > aabb.max[a]) {
+                    return value(
+                        aabb.min.position,
+                        format!(
+                            "box min {} exceeds max {} in {}",
+                            format3(&aabb.min),
+                            format3(&aabb.max),
+                            ["x", "y", "z"][axis]
+                        ),
+                        "`min` holds the lowest x, y and z, `max` the highest: swap the numbers",
+                    );
+                }
+            }
+            Selector::HalfSpace(half) => {
+                self.plane(&half.point, &half.normal, context, kind)?;
+            }
+            Selector::Attribute(attribute) => {
+                let name = &attribute.name;
+                let is_color = name
+                    .strip_prefix("COLOR_")
+                    .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+                if !is_color && !name.starts_with('_') {
+                    return value(
+                        name.position,
+                        format!("`{}` is not a vertex attribute a mask can be painted in", name.value),
+                        "use `COLOR_n` or a custom attribute, whose name starts with `_`",
+                    );
+                }
+                self.channel(&attribute.channel, context)?;
+                self.threshold(&attribute.threshold, context)?;
+            }
+            Selector::Texture(texture) => {
+                if texture.path.trim().is_empty() {
+                    return value(
+                        texture.path.position,
+                        "empty texture path".into(),
+                        "give the PNG's path, relative to the recipe",
+                    );
+                }
+                self.channel(&texture.channel, context)?;
+                self.threshold(&texture.threshold, context)?;
+            }
+            Selector::Joint(joint) => {
+                if joint.name.trim().is_empty() {
+                    return value(
+                        joint.name.position,
+                        "empty joint name".into(),
+                        "give the joint node's name",
+                    );
+                }
+                let w = &joint.min_weight;
+                if !(w.is_finite() && (0.0..=1.0).contains(&w.value)) {
+                    return value(
+                        w.position,
+                        format!("min_weight {} is not allowed", w.value),
+                        "skin weights are between 0 and 1",
+                    );
+                }
+            }
+            Selector::Material(material) => {
+                if matches!(&material.value, super::expr::NameOrIndex::Name(n) if n.trim().is_empty())
+                {
+                    return value(
+                        material.position,
+                        "empty material name".into(),
+                        "give the material's name or index",
+                    );
+                }
+            }
+            Selector::Moving(moving) => {
+                self.expression(&moving.target, context, "moving target")?;
+                let bound = match (&moving.min, &moving.min_relative) {
+                    (Some(bound), None) | (None, Some(bound)) => bound,
+                    (Some(_), Some(second)) => {
+                        return value(
+                            second.position,
+                            "`moving` has both `min` and `min_relative`".into(),
+                            "keep one: `min` in model units, or `min_relative` as a fraction of D",
+                        )
+                    }
+                    (None, None) => {
+                        return value(
+                            moving.target.position,
+                            "`moving` needs a bound".into(),
+                            "add `min_relative: 0.01` (1 % of the mesh's diameter) or `min: \
+                             <model units>`",
+                        )
+                    }
+                };
+                if !(bound.is_finite() && bound.value >= 0.0) {
+                    return value(
+                        bound.position,
+                        format!("moving bound {} is not allowed", bound.value),
+                        "the bound is a distance: a finite number ≥ 0",
+                    );
+                }
+            }
+            Selector::AllOf(list) | Selector::AnyOf(list) => {
+                if list.is_empty() {
+                    return value(
+                        list.position,
+                        format!("`{kind}` lists no selector"),
+                        "list at least one selector, e.g. `[{region: mouth}]`",
+                    );
+                }
+            }
+            Selector::Region(name) => {
+                if self.recipe.regions.get(name).is_none() {
+                    return self.unknown_region(name, context);
+                }
+            }
+            Selector::Mirror(mirror) => {
+                let Plane { point, normal } = &mirror.plane;
+                self.plane(point, normal, context, "mirror plane")?;
+            }
+            Selector::Not(_) | Selector::Grow(_) | Selector::Shrink(_) => {}
+        }
+        for child in selector.children() {
+            self.selector(child, context)?;
+        }
+        Ok(())
+    }
+
+    fn point(&self, point: &Located<Vec3>, context: &str, what: &str) -> Checked {
+        if finite3(point) {
+            return Ok(());
+        }
+        self.fail(
+            RecipeErrorKind::Value,
+            point.position,
+            format!("{context}: {what} {} is not a point", format3(point)),
+            "write three finite numbers [x, y, z]",
+        )
+    }
+
+    fn plane(&self, point: &Located<Vec3>, normal: &Located<Vec3>, context: &str, what: &str) -> Checked {
+        self.point(point, context, &format!("{what} point"))?;
+        let length_squared: f64 = normal.iter().map(|c| c * c).sum();
+        if finite3(normal) && length_squared > 0.0 {
+            return Ok(());
+        }
+        self.fail(
+            RecipeErrorKind::Value,
+            normal.position,
+            format!("{context}: {what} normal {} has no direction", format3(normal)),
+            "the normal points to the selected side, e.g. [1, 0, 0] for +x (the character's left)",
+        )
+    }
+
+    fn channel(&self, channel: &Located<u8>, context: &str) -> Checked {
+        if channel.value <= 3 {
+            return Ok(());
+        }
+        self.fail(
+            RecipeErrorKind::Value,
+            channel.position,
+            format!("{context}: channel {} does not exist", channel.value),
+            "channels are 0–3: R, G, B, A",
+        )
+    }
+
+    fn threshold(&self, threshold: &Located<f64>, context: &str) -> Checked {
+        if threshold.is_finite() {
+            return Ok(());
+        }
+        self.fail(
+            RecipeErrorKind::Value,
+            threshold.position,
+            format!("{context}: threshold {} is not a number", threshold.value),
+            "values are read as 0–1: e.g. `threshold: 0.5`",
+        )
+    }
+
+    fn expression(&self, expression: &Located<Expression>, context: &str, field: &str) -> Checked {
+        let Expression::Mix(terms) = &expression.value else {
+            return Ok(());
+        };
+        if terms.is_empty() {
+            return self.fail(
+                RecipeErrorKind::Value,
+                expression.position,
+                format!("{context}: `{field}` is a mix of no targets"),
+                "name at least one target and its weight, e.g. `{jawOpen: 1}`, or write `neutral`",
+            );
+        }
+        if let Some(term) = terms.iter().find(|t| !t.weight.is_finite()) {
+            return self.fail(
+                RecipeErrorKind::Value,
+                expression.position,
+                format!("{context}: `{field}` gives `{}` the weight {}", term.target, term.weight),
+                "weights are finite numbers",
+            );
+        }
+        Ok(())
+    }
+
+    fn targets(&self) -> Checked {
+        let targets = &self.recipe.targets;
+        if targets.is_empty() {
+            return self.fail(
+                RecipeErrorKind::Value,
+                targets.position,
+                "the recipe has no targets",
+                "add an entry under `targets:` with a `name` and its `regions`",
+            );
+        }
+        let mut seen: HashMap<&str, Option<Position>> = HashMap::new();
+        for target in targets.iter() {
+            let name = &target.name;
+            if name.trim().is_empty() || name.value == NEUTRAL || name.starts_with('#') {
+                return self.fail(
+                    RecipeErrorKind::Value,
+                    name.position,
+                    format!("`{}` cannot name a new target", name.value),
+                    "`neutral`, names starting with `#` and empty names mean something else \
+                     in expressions: choose another name",
+                );
+            }
+            if let Some(first) = seen.insert(name.as_str(), name.position) {
+                return self.fail(
+                    RecipeErrorKind::Reference,
+                    name.position,
+                    format!("target `{}` is defined twice{}", name.value, at(first)),
+                    "give each new target its own name",
+                );
+            }
+            self.target(target)?;
+        }
+        Ok(())
+    }
+
+    fn target(&self, target: &TargetEntry) -> Checked {
+        let context = format!("target `{}`", target.name.value);
+        self.expression(&target.base, &context, "base")?;
+        if target.regions.is_empty() {
+            return self.fail(
+                RecipeErrorKind::Value,
+                target.regions.position,
+                format!("{context} has no regions"),
+                "add one: `regions: [{region: NAME, target: EXPRESSION}]`",
+            );
+        }
+        let mut labels: HashMap<String, Option<Position>> = HashMap::new();
+        for (i, region_use) in target.regions.iter().enumerate() {
+            let label = region_use.label(i).into_owned();
+            let use_context = format!("{context}, region `{label}`");
+            match &region_use.region.value {
+                RegionSource::Named(name) => {
+                    let name = Located::at(name.clone(), region_use.region.position);
+                    if self.recipe.regions.get(&name).is_none() {
+                        return self.unknown_region(&name, &context);
+                    }
+                }
+                RegionSource::Inline(selector) => self.selector(selector, &use_context)?,
+            }
+            self.expression(&region_use.target, &use_context, "target")?;
+            if let Some(strength) = &region_use.strength {
+                self.strength(strength, &use_context)?;
+            }
+            self.falloff(&region_use.falloff, &use_context)?;
+            let position = region_use
+                .name
+                .as_ref()
+                .map_or(region_use.region.position, |n| n.position);
+            if label.trim().is_empty() {
+                return self.fail(
+                    RecipeErrorKind::Value,
+                    position,
+                    format!("{context}: a region with an empty `name`"),
+                    "masks refer to regions by name: give it one",
+                );
+            }
+            if let Some(first) = labels.insert(label.clone(), position) {
+                return self.fail(
+                    RecipeErrorKind::Reference,
+                    position,
+                    format!("{context} uses region `{label}` twice{}", at(first)),
+                    "masks refer to a target's regions by name: give one of them `name: …`",
+                );
+            }
+        }
+        Ok(())
+    }
+
+    fn masks(&self) -> Checked {
+        for mask in &self.recipe.masks {
+            let of = &mask.of;
+            let Some(target) = self.recipe.target(of) else {
+                let names = || self.recipe.targets.iter().map(|t| t.name.as_str());
+                let list = format!("recipe targets: {}", list_names(names()));
+                let hint = match did_you_mean(of, names()) {
+                    Some(suggestion) => format!("{suggestion} ({list})"),
+                    None => list,
+                };
+                return self.fail(
+                    RecipeErrorKind::Reference,
+                    of.position,
+                    format!("mask of unknown target `{}`", of.value),
+                    hint,
+                );
+            };
+            let context = format!("mask of `{}`", of.value);
+            let labels: Vec<String> = target
+                .regions
+                .iter()
+                .enumerate()
+                .map(|(i, u)| u.label(i).into_owned())
+                .collect();
+            let mut count = labels.len();
+            if let Some(regions) = &mask.regions {
+                if regions.is_empty() {
+                    return self.fail(
+                        RecipeErrorKind::Value,
+                        of.position,
+                        format!("{context} lists no regions"),
+                        "remove `regions:` to export all of the target's regions",
+                    );
+                }
+                for (i, region) in regions.iter().enumerate() {
+                    if !labels.iter().any(|l| *l == region.value) {
+                        let list = format!(
+                            "regions of `{}`: {}",
+                            of.value,
+                            list_names(labels.iter().map(String::as_str))
+                        );
+                        let hint = match did_you_mean(region, labels.iter().map(String::as_str)) {
+                            Some(suggestion) => format!("{suggestion} ({list})"),
+                            None => list,
+                        };
+                        return self.fail(
+                            RecipeErrorKind::Reference,
+                            region.position,
+                            format!("{context}: target `{}` has no region `{}`", of.value, region.value),
+                            hint,
+                        );
+                    }
+                    if regions[..i].iter().any(|r| r.value == region.value) {
+                        return self.fail(
+                            RecipeErrorKind::Reference,
+                            region.position,
+                            format!("{context} lists region `{}` twice", region.value),
+                            "list each region once",
+                        );
+                    }
+                }
+                count = regions.len();
+            }
+            self.mask_outputs(mask, &context, count)?;
+        }
+        Ok(())
+    }
+
+    fn mask_outputs(&self, mask: &super::model::Mask, context: &str, count: usize) -> Checked {
+        let of = mask.of.position;
+        let texture_only = [
+            ("size", mask.size.is_some()),
+            ("bits", mask.bits.is_some()),
+            ("uv", mask.uv.is_some()),
+            ("gutter", mask.gutter.is_some()),
+            ("embed", mask.embed),
+        ];
+        match &mask.texture {
+            None => {
+                if mask.attribute.is_none() {
+                    return self.fail(
+                        RecipeErrorKind::Value,
+                        of,
+                        format!("{context} writes nothing"),
+                        "add `attribute: float` (or u8, u16, COLOR) and/or `texture: PATH.png`",
+                    );
+                }
+                if let Some((field, _)) = texture_only.iter().find(|(_, set)| *set) {
+                    return self.fail(
+                        RecipeErrorKind::Value,
+                        of,
+                        format!("{context}: `{field}` applies to textures only"),
+                        format!("add `texture: PATH.png`, or remove `{field}`"),
+                    );
+                }
+            }
+            Some(path) => {
+                if path.trim().is_empty() {
+                    return self.fail(
+                        RecipeErrorKind::Value,
+                        path.position,
+                        format!("{context}: empty texture path"),
+                        "give the PNG's path, relative to the output asset",
+                    );
+                }
+                if count > 4 {
+                    return self.fail(
+                        RecipeErrorKind::Value,
+                        path.position,
+                        format!("{context}: a texture holds four regions (RGBA), this mask has {count}"),
+                        "list at most four under `regions:`, or write another mask for the rest",
+                    );
+                }
+                if let Some(size) = &mask.size {
+                    if !(1..=MAX_TEXTURE_SIZE).contains(&size.value) {
+                        return self.fail(
+                            RecipeErrorKind::Value,
+                            size.position,
+                            format!("{context}: texture size {} is not allowed", size.value),
+                            format!("the side is 1 to {MAX_TEXTURE_SIZE} pixels, e.g. 1024"),
+                        );
+                    }
+                }
+            }
+        }
+        if mask.attribute == Some(MaskAttribute::Color) && count > 4 {
+            return self.fail(
+                RecipeErrorKind::Value,
+                of,
+                format!("{context}: a COLOR attribute holds four regions (RGBA), this mask has {count}"),
+                "list at most four under `regions:`, or use `attribute: float`",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// ` (first at 3:5)`, or nothing when the first position is unknown.
+fn at(first: Option<Position>) -> String {
+    first.map(|p| format!(" (first at {p})")).unwrap_or_default()
+}
