@@ -36,6 +36,7 @@ pub enum ErrorKind {
 pub struct Error {
     kind: ErrorKind,
     file: Option<PathBuf>,
+    line_column: Option<(u32, u32)>,
     place: Option<String>,
     message: String,
     hint: Option<String>,
@@ -48,7 +49,7 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 impl Error {
     /// A new error of `kind` with a message.
     pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
-        Error { kind, file: None, place: None, message: message.into(), hint: None, source: None }
+        Error { kind, file: None, line_column: None, place: None, message: message.into(), hint: None, source: None }
     }
 
     /// An [`ErrorKind::InvalidAsset`] error at a JSON pointer such as `/accessors/3`.
@@ -68,6 +69,17 @@ impl Error {
     pub fn at(mut self, place: impl Into<String>) -> Self {
         self.place = Some(place.into());
         self
+    }
+
+    /// Sets the line and column inside the file (1-based), as recipes report them.
+    pub fn at_line_column(mut self, line: u32, column: u32) -> Self {
+        self.line_column = Some((line, column));
+        self
+    }
+
+    /// The line and column inside the file, if known.
+    pub fn line_column(&self) -> Option<(u32, u32)> {
+        self.line_column
     }
 
     /// Sets the file, unless one is already set (the innermost file wins).
@@ -112,8 +124,11 @@ impl Error {
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if let Some(file) = &self.file {
-            write!(f, "{}: ", file.display())?;
+        match (&self.file, self.line_column) {
+            (Some(file), Some((l, c))) => write!(f, "{}:{l}:{c}: ", file.display())?,
+            (Some(file), None) => write!(f, "{}: ", file.display())?,
+            (None, Some((l, c))) => write!(f, "{l}:{c}: ")?,
+            (None, None) => {}
         }
         if let Some(place) = &self.place {
             write!(f, "{place}: ")?;
@@ -129,6 +144,19 @@ impl fmt::Display for Error {
 impl std::error::Error for Error {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         self.source.as_deref().map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}
+
+impl From<crate::recipe::RecipeError> for Error {
+    fn from(e: crate::recipe::RecipeError) -> Self {
+        let mut err = Error::new(ErrorKind::Recipe, e.message()).in_file(Path::new(e.source_name()));
+        if let Some(p) = e.position() {
+            err = err.at_line_column(p.line, p.column);
+        }
+        if let Some(h) = e.hint() {
+            err = err.hint(h);
+        }
+        err
     }
 }
 

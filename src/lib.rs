@@ -14,11 +14,13 @@
 //!
 //! Only [`gltf`]'s load and save touch the file system; everything between is pure.
 
+pub mod build;
 pub mod compose;
 pub mod error;
 pub mod falloff;
 pub mod gltf;
 pub mod inspect;
+pub mod io;
 pub mod mesh;
 pub mod procedural;
 pub mod recipe;

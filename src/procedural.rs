@@ -46,9 +46,7 @@ pub struct HeadParams {
 
 impl Default for HeadParams {
     fn default() -> Self {
-        Self {
-            target_triangles: 10_000,
-        }
+        Self { target_triangles: 10_000 }
     }
 }
 
@@ -157,10 +155,7 @@ const CHIN_Y: f64 = -0.082;
 const JAW_HINGE: DVec3 = DVec3::new(0.0, -0.005, -0.005);
 
 /// Resolution of each eyeball (fixed: the eyes are small and not what is measured).
-const EYE_GRID: LatLong = LatLong {
-    n_lat: 12,
-    n_lon: 24,
-};
+const EYE_GRID: LatLong = LatLong { n_lat: 12, n_lon: 24 };
 
 // ---------------------------------------------------------------------------------------
 // Smooth functions with compact support: zero outside, so targets are exactly sparse.
@@ -208,14 +203,7 @@ struct Relief {
 }
 
 const fn relief(x: f64, y: f64, rx: f64, ry: f64, height: f64, paired: bool) -> Relief {
-    Relief {
-        x,
-        y,
-        rx,
-        ry,
-        height,
-        paired,
-    }
+    Relief { x, y, rx, ry, height, paired }
 }
 
 /// The face, as heights added along +Z to the front of the skull.
@@ -338,10 +326,7 @@ impl LatLong {
         let target = target.clamp(32, MAX_TRIANGLES) as f64;
         let n_lat = ((target / 4.0).sqrt().round() as usize).max(3);
         let n_lon = (2.0 * (target / (4.0 * (n_lat - 1) as f64)).round()) as usize;
-        Self {
-            n_lat,
-            n_lon: n_lon.max(8),
-        }
+        Self { n_lat, n_lon: n_lon.max(8) }
     }
 
     /// Each cap is a fan of n_lon triangles, each other band 2·n_lon.
@@ -428,10 +413,7 @@ fn lat_long_surface(grid: LatLong, shape: impl Fn(DVec3) -> DVec3) -> Surface {
         for (j, &(sp, cp)) in lon.iter().enumerate().take(n_lon) {
             // + 0 turns the −0 of x on the seam and midline columns into +0.
             positions.push(shape(DVec3::new(-st * sp, ct, -st * cp)).as_vec3() + Vec3::ZERO);
-            uvs.push([
-                (j as f64 / n_lon as f64) as f32,
-                (i as f64 / n_lat as f64) as f32,
-            ]);
+            uvs.push([(j as f64 / n_lon as f64) as f32, (i as f64 / n_lat as f64) as f32]);
             weld.push(to_u32(positions.len() - 1));
         }
         // The seam column repeats column 0 exactly, with u = 1.
@@ -464,12 +446,7 @@ fn lat_long_surface(grid: LatLong, shape: impl Fn(DVec3) -> DVec3) -> Surface {
         indices.extend([grid.inner(i, j), to_u32(bottom + j), grid.inner(i, j + 1)]);
     }
 
-    Surface {
-        positions,
-        uvs,
-        indices,
-        weld,
-    }
+    Surface { positions, uvs, indices, weld }
 }
 
 /// Lengths and indices of everything built stay below 2³² because triangle counts are
@@ -497,11 +474,8 @@ fn smooth_normals(positions: &[Vec3], indices: &[u32], weld: &[u32]) -> Vec<Vec3
     weld.iter()
         .map(|&w| {
             // A closed surface without degenerate fans has no zero sums; Y is a harmless
-            // fallback should a caller's shape pinch.
-            sums[w as usize]
-                .try_normalize()
-                .unwrap_or(DVec3::Y)
-                .as_vec3()
+            // fallback should a shape ever pinch to a point.
+            sums[w as usize].try_normalize().unwrap_or(DVec3::Y).as_vec3()
         })
         .collect()
 }
@@ -515,12 +489,7 @@ enum Motion {
     /// Displace by `kernel · (offset + gather ⊙ (p − center))` inside the ellipsoid of
     /// `radii` around `center`: `offset` translates, a negative `gather` pulls towards the
     /// centre (puckering).
-    Local {
-        center: DVec3,
-        radii: DVec3,
-        offset: DVec3,
-        gather: DVec3,
-    },
+    Local { center: DVec3, radii: DVec3, offset: DVec3, gather: DVec3 },
     /// Rotate the lower face about the jaw hinge by `angle` radians (positive opens).
     Jaw { angle: f64 },
     /// Close the upper eyelid of the eyeball centred at `eye` by `closure` (1 = a full
@@ -544,82 +513,42 @@ fn shift(x: f64, y: f64, radii: [f64; 3], offset: [f64; 3]) -> Motion {
 fn mirrored(m: Motion) -> Motion {
     let flip = |v: DVec3| DVec3::new(-v.x, v.y, v.z);
     match m {
-        Motion::Local {
-            center,
-            radii,
-            offset,
-            gather,
-        } => Motion::Local {
-            center: flip(center),
-            radii,
-            offset: flip(offset),
-            gather,
-        },
+        Motion::Local { center, radii, offset, gather } => {
+            Motion::Local { center: flip(center), radii, offset: flip(offset), gather }
+        }
         jaw @ Motion::Jaw { .. } => jaw,
-        Motion::Lid { eye, closure } => Motion::Lid {
-            eye: flip(eye),
-            closure,
-        },
+        Motion::Lid { eye, closure } => Motion::Lid { eye: flip(eye), closure },
     }
 }
 
 /// The motions, and their mirror images.
 fn both_sides(motions: &[Motion]) -> Vec<Motion> {
-    motions
-        .iter()
-        .copied()
-        .chain(motions.iter().copied().map(mirrored))
-        .collect()
+    motions.iter().copied().chain(motions.iter().copied().map(mirrored)).collect()
 }
 
 /// The left upper eyelid closing by `amount` (1 = a full blink): the lid slides down a
 /// little and its skin covers the eyeball.
 fn upper_lid_left(amount: f64) -> [Motion; 2] {
     [
-        shift(
-            EYE_X,
-            EYE_Y + 0.009,
-            [0.018, 0.012, 0.02],
-            [0.0, -0.003 * amount, 0.001 * amount],
-        ),
-        Motion::Lid {
-            eye: eye_center(1.0),
-            closure: amount,
-        },
+        shift(EYE_X, EYE_Y + 0.009, [0.018, 0.012, 0.02], [0.0, -0.003 * amount, 0.001 * amount]),
+        Motion::Lid { eye: eye_center(1.0), closure: amount },
     ]
 }
 
 /// The left lower eyelid rising by `amount`.
 fn lower_lid_left(amount: f64) -> Motion {
-    shift(
-        EYE_X,
-        EYE_Y - 0.011,
-        [0.016, 0.007, 0.016],
-        [0.0, 0.002 * amount, 0.001 * amount],
-    )
+    shift(EYE_X, EYE_Y - 0.011, [0.016, 0.007, 0.016], [0.0, 0.002 * amount, 0.001 * amount])
 }
 
 /// The left eyebrow raised by `lift` metres (negative lowers and knits it).
 fn brow_left(lift: f64) -> Motion {
     let knit = if lift < 0.0 { 0.4 * lift } else { 0.0 };
-    shift(
-        0.026,
-        BROW_Y,
-        [0.024, 0.017, 0.025],
-        [knit, lift, 0.0015 * lift.abs() / 0.005],
-    )
+    shift(0.026, BROW_Y, [0.024, 0.017, 0.025], [knit, lift, 0.0015 * lift.abs() / 0.005])
 }
 
 /// Each target of [`TARGET_NAMES`], as motions of the skin (in that order).
 fn expressions() -> Vec<(&'static str, Vec<Motion>)> {
-    let corner = |dx: f64, dy: f64, offset| {
-        shift(
-            MOUTH_HALF_WIDTH + dx,
-            MOUTH_Y + dy,
-            [0.018, 0.015, 0.02],
-            offset,
-        )
-    };
+    let corner = |dx: f64, dy: f64, offset| shift(MOUTH_HALF_WIDTH + dx, MOUTH_Y + dy, [0.018, 0.015, 0.02], offset);
     let smile_left = vec![
         corner(0.0, 0.0, [0.007, 0.008, -0.003]),
         shift(0.036, -0.016, [0.022, 0.02, 0.022], [0.001, 0.005, 0.002]),
@@ -630,61 +559,26 @@ fn expressions() -> Vec<(&'static str, Vec<Motion>)> {
     vec![
         ("jawOpen", vec![Motion::Jaw { angle: 0.3 }]),
         ("mouthSmileLeft", smile_left.clone()),
-        (
-            "mouthSmileRight",
-            smile_left.into_iter().map(mirrored).collect(),
-        ),
+        ("mouthSmileRight", smile_left.into_iter().map(mirrored).collect()),
         ("eyeBlinkLeft", blink_left.clone()),
-        (
-            "eyeBlinkRight",
-            blink_left.into_iter().map(mirrored).collect(),
-        ),
-        (
-            "browInnerUp",
-            vec![shift(
-                0.0,
-                BROW_Y - 0.002,
-                [0.032, 0.02, 0.03],
-                [0.0, 0.006, 0.0005],
-            )],
-        ),
+        ("eyeBlinkRight", blink_left.into_iter().map(mirrored).collect()),
+        ("browInnerUp", vec![shift(0.0, BROW_Y - 0.002, [0.032, 0.02, 0.03], [0.0, 0.006, 0.0005])]),
         ("browDownLeft", brow_down_left.clone()),
-        (
-            "browDownRight",
-            brow_down_left.into_iter().map(mirrored).collect(),
-        ),
+        ("browDownRight", brow_down_left.into_iter().map(mirrored).collect()),
         (
             "mouthFrown",
             [
                 both_sides(&[corner(0.002, -0.002, [0.001, -0.008, -0.001])]),
-                vec![shift(
-                    0.0,
-                    MOUTH_Y - 0.012,
-                    [0.022, 0.012, 0.02],
-                    [0.0, 0.002, 0.001],
-                )],
+                vec![shift(0.0, MOUTH_Y - 0.012, [0.022, 0.012, 0.02], [0.0, 0.002, 0.001])],
             ]
             .concat(),
         ),
-        (
-            "cheekPuff",
-            both_sides(&[shift(
-                0.040,
-                -0.036,
-                [0.028, 0.026, 0.035],
-                [0.009, 0.0, 0.007],
-            )]),
-        ),
+        ("cheekPuff", both_sides(&[shift(0.040, -0.036, [0.028, 0.026, 0.035], [0.009, 0.0, 0.007])])),
         (
             // Upper lip raised, nose wrinkled, cheeks up, brows lowered.
             "disgust",
             [
-                vec![shift(
-                    0.0,
-                    MOUTH_Y + 0.008,
-                    [0.026, 0.011, 0.025],
-                    [0.0, 0.004, 0.0015],
-                )],
+                vec![shift(0.0, MOUTH_Y + 0.008, [0.026, 0.011, 0.025], [0.0, 0.004, 0.0015])],
                 both_sides(&[
                     shift(0.012, 0.002, [0.011, 0.013, 0.02], [0.0, 0.003, -0.001]),
                     shift(0.034, -0.012, [0.018, 0.016, 0.02], [0.0, 0.003, 0.001]),
@@ -719,12 +613,7 @@ fn expressions() -> Vec<(&'static str, Vec<Motion>)> {
                 vec![Motion::Jaw { angle: 0.12 }],
                 both_sides(&[
                     brow_left(0.007),
-                    shift(
-                        EYE_X,
-                        EYE_Y + 0.009,
-                        [0.016, 0.008, 0.018],
-                        [0.0, 0.0025, 0.001],
-                    ),
+                    shift(EYE_X, EYE_Y + 0.009, [0.016, 0.008, 0.018], [0.0, 0.0025, 0.001]),
                 ]),
             ]
             .concat(),
@@ -751,12 +640,7 @@ fn jaw_weight(p: DVec3) -> f64 {
 /// The displacement of skin point `p` by one motion; exactly zero outside its support.
 fn displacement(m: &Motion, p: DVec3) -> DVec3 {
     match *m {
-        Motion::Local {
-            center,
-            radii,
-            offset,
-            gather,
-        } => {
+        Motion::Local { center, radii, offset, gather } => {
             let k = bump3(p, center, radii);
             if k == 0.0 {
                 DVec3::ZERO
@@ -803,11 +687,7 @@ fn lid_push(p: DVec3, eye: DVec3, closure: f64) -> DVec3 {
     if above == 0.0 {
         return DVec3::ZERO;
     }
-    let eased = if depth >= EASE {
-        depth - 0.5 * EASE
-    } else {
-        depth * depth / (2.0 * EASE)
-    };
+    let eased = if depth >= EASE { depth - 0.5 * EASE } else { depth * depth / (2.0 * EASE) };
     above * eased * (r / d)
 }
 
@@ -818,9 +698,7 @@ fn position_deltas(motions: &[Motion], positions: &[Vec3]) -> Vec<Vec3> {
         .iter()
         .map(|p| {
             let p = p.as_dvec3();
-            let d = motions
-                .iter()
-                .fold(DVec3::ZERO, |acc, m| acc + displacement(m, p));
+            let d = motions.iter().fold(DVec3::ZERO, |acc, m| acc + displacement(m, p));
             d.as_vec3() + Vec3::ZERO
         })
         .collect()
@@ -868,12 +746,7 @@ fn skin_primitive(grid: LatLong) -> PrimitiveData {
         .iter()
         .map(|(_, motions)| {
             let position = position_deltas(motions, &surface.positions);
-            let moved: Vec<Vec3> = surface
-                .positions
-                .iter()
-                .zip(&position)
-                .map(|(p, d)| *p + *d)
-                .collect();
+            let moved: Vec<Vec3> = surface.positions.iter().zip(&position).map(|(p, d)| *p + *d).collect();
             let normal = smooth_normals(&moved, &surface.indices, &surface.weld)
                 .iter()
                 .zip(&normals)
@@ -897,18 +770,10 @@ fn skin_primitive(grid: LatLong) -> PrimitiveData {
 /// zero, present because every primitive of a mesh needs the same target count.
 fn eye_primitive(center: DVec3) -> PrimitiveData {
     // (x, y, z) → (x, −z, y) is a proper rotation taking the grid's +Y pole to +Z.
-    let surface = lat_long_surface(EYE_GRID, |d| {
-        center + EYE_RADIUS * DVec3::new(d.x, -d.z, d.y)
-    });
+    let surface = lat_long_surface(EYE_GRID, |d| center + EYE_RADIUS * DVec3::new(d.x, -d.z, d.y));
     let normals = smooth_normals(&surface.positions, &surface.indices, &surface.weld);
     let zero = vec![Vec3::ZERO; surface.positions.len()];
-    let targets = TARGET_NAMES
-        .iter()
-        .map(|_| TargetData {
-            position: zero.clone(),
-            normal: zero.clone(),
-        })
-        .collect();
+    let targets = TARGET_NAMES.iter().map(|_| TargetData { position: zero.clone(), normal: zero.clone() }).collect();
     PrimitiveData {
         positions: surface.positions,
         normals,
@@ -999,10 +864,7 @@ impl GltfBuilder {
 
     /// A dense VEC3 float vertex attribute; `with_bounds` adds the min/max POSITION needs.
     fn vec3(&mut self, data: &[Vec3], with_bounds: bool) -> usize {
-        let view = self.view(
-            &f32_bytes(data.iter().flat_map(|v| v.to_array())),
-            Some(ARRAY_BUFFER),
-        );
+        let view = self.view(&f32_bytes(data.iter().flat_map(|v| v.to_array())), Some(ARRAY_BUFFER));
         let mut a = json!({"bufferView": view, "componentType": FLOAT, "count": data.len(), "type": "VEC3"});
         if with_bounds {
             let (min, max) = bounds(data);
@@ -1013,10 +875,7 @@ impl GltfBuilder {
     }
 
     fn vec2(&mut self, data: &[[f32; 2]]) -> usize {
-        let view = self.view(
-            &f32_bytes(data.iter().flatten().copied()),
-            Some(ARRAY_BUFFER),
-        );
+        let view = self.view(&f32_bytes(data.iter().flatten().copied()), Some(ARRAY_BUFFER));
         self.accessor(json!({"bufferView": view, "componentType": FLOAT, "count": data.len(), "type": "VEC2"}))
     }
 
@@ -1044,10 +903,7 @@ impl GltfBuilder {
     /// the non-zero entries only; an all-zero delta keeps one entry, because a sparse
     /// accessor needs count ≥ 1. min/max are over all values, zeros included.
     fn sparse_delta(&mut self, dense: &[Vec3]) -> usize {
-        let mut indices: Vec<u32> = (0..dense.len())
-            .filter(|&v| dense[v] != Vec3::ZERO)
-            .map(to_u32)
-            .collect();
+        let mut indices: Vec<u32> = (0..dense.len()).filter(|&v| dense[v] != Vec3::ZERO).map(to_u32).collect();
         if indices.is_empty() {
             if let Some(&(_, a)) = self.zero_accessors.iter().find(|(n, _)| *n == dense.len()) {
                 return a;
@@ -1087,16 +943,10 @@ fn f32_bytes(values: impl Iterator<Item = f32>) -> Vec<u8> {
 fn index_bytes(indices: &[u32], n_verts: usize) -> (Vec<u8>, u32) {
     if n_verts <= usize::from(u16::MAX) {
         // Every index is below n_verts ≤ 65535, so it fits in a u16.
-        let bytes = indices
-            .iter()
-            .flat_map(|&i| (i as u16).to_le_bytes())
-            .collect();
+        let bytes = indices.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect();
         (bytes, UNSIGNED_SHORT)
     } else {
-        (
-            indices.iter().flat_map(|&i| i.to_le_bytes()).collect(),
-            UNSIGNED_INT,
-        )
+        (indices.iter().flat_map(|&i| i.to_le_bytes()).collect(), UNSIGNED_INT)
     }
 }
 
@@ -1234,14 +1084,8 @@ mod tests {
         assert_eq!(bin_len % 4, 0);
         assert_eq!(bin_at + 8 + bin_len, bytes.len());
         let doc: Value = serde_json::from_slice(json).unwrap();
-        assert_eq!(
-            doc["buffers"][0]["byteLength"].as_u64(),
-            Some(bin_len as u64)
-        );
-        Glb {
-            doc,
-            bin: bytes[bin_at + 8..].to_vec(),
-        }
+        assert_eq!(doc["buffers"][0]["byteLength"].as_u64(), Some(bin_len as u64));
+        Glb { doc, bin: bytes[bin_at + 8..].to_vec() }
     }
 
     impl Glb {
@@ -1254,10 +1098,7 @@ mod tests {
         fn integers(&self, view: &Value, component: &Value, count: usize) -> Vec<u32> {
             let bytes = self.view_bytes(view);
             let all: Vec<u32> = match component.as_u64() {
-                Some(5123) => bytes
-                    .chunks_exact(2)
-                    .map(|c| u32::from(u16::from_le_bytes([c[0], c[1]])))
-                    .collect(),
+                Some(5123) => bytes.chunks_exact(2).map(|c| u32::from(u16::from_le_bytes([c[0], c[1]]))).collect(),
                 Some(5125) => bytes.chunks_exact(4).map(|c| u32_at(c, 0)).collect(),
                 other => panic!("unexpected index component type {other:?}"),
             };
@@ -1279,11 +1120,7 @@ mod tests {
             let decode = |bytes: &[u8]| -> Vec<Vec<f32>> {
                 bytes
                     .chunks_exact(4 * n)
-                    .map(|row| {
-                        row.chunks_exact(4)
-                            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-                            .collect()
-                    })
+                    .map(|row| row.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect())
                     .collect()
             };
             match a.get("sparse") {
@@ -1341,17 +1178,14 @@ mod tests {
 
     #[test]
     fn triangle_count_is_within_ten_percent() {
-        for (request, tolerance) in [
-            (100, 0.10),
-            (1_000, 0.02),
-            (10_000, 0.02),
-            (33_333, 0.02),
-            (100_000, 0.02),
-            (400_000, 0.02),
-        ] {
-            let got = skin_triangle_count(&HeadParams {
-                target_triangles: request,
-            }) as f64;
+        for request in (1_000..=400_000).step_by(997) {
+            let got = skin_triangle_count(&HeadParams { target_triangles: request });
+            assert!(got.abs_diff(request) * 50 <= request, "{request}: {got}");
+        }
+        for (request, tolerance) in
+            [(32, 0.10), (100, 0.10), (1_000, 0.02), (10_000, 0.02), (33_333, 0.02), (100_000, 0.02), (400_000, 0.02)]
+        {
+            let got = skin_triangle_count(&HeadParams { target_triangles: request }) as f64;
             let error = (got - request as f64).abs() / request as f64;
             assert!(error <= tolerance, "{request}: {got}");
         }
@@ -1394,37 +1228,24 @@ mod tests {
         let doc = &glb.doc;
         let views = doc["bufferViews"].as_array().unwrap();
         for v in views {
-            let (at, len) = (
-                v["byteOffset"].as_u64().unwrap(),
-                v["byteLength"].as_u64().unwrap(),
-            );
+            let (at, len) = (v["byteOffset"].as_u64().unwrap(), v["byteLength"].as_u64().unwrap());
             assert_eq!(at % 4, 0);
             assert!((at + len) as usize <= glb.bin.len());
         }
         let target_of = |accessor: &Value| {
             let a = &doc["accessors"][accessor.as_u64().unwrap() as usize];
-            views[a["bufferView"].as_u64().unwrap() as usize]
-                .get("target")
-                .cloned()
+            views[a["bufferView"].as_u64().unwrap() as usize].get("target").cloned()
         };
         for prim in glb.primitives() {
             for accessor in prim["attributes"].as_object().unwrap().values() {
                 assert_eq!(target_of(accessor), Some(json!(ARRAY_BUFFER)));
             }
-            assert_eq!(
-                target_of(&prim["indices"]),
-                Some(json!(ELEMENT_ARRAY_BUFFER))
-            );
+            assert_eq!(target_of(&prim["indices"]), Some(json!(ELEMENT_ARRAY_BUFFER)));
         }
         for a in doc["accessors"].as_array().unwrap() {
             if let Some(sparse) = a.get("sparse") {
-                for view in [
-                    &sparse["indices"]["bufferView"],
-                    &sparse["values"]["bufferView"],
-                ] {
-                    assert!(views[view.as_u64().unwrap() as usize]
-                        .get("target")
-                        .is_none());
+                for view in [&sparse["indices"]["bufferView"], &sparse["values"]["bufferView"]] {
+                    assert!(views[view.as_u64().unwrap() as usize].get("target").is_none());
                 }
                 let (ids, _) = glb.sparse(sparse);
                 assert!(!ids.is_empty() && ids.windows(2).all(|w| w[0] < w[1]));
@@ -1438,13 +1259,7 @@ mod tests {
         let glb = head(10_000);
         for (p, prim) in glb.primitives().iter().enumerate() {
             let mut accessors = vec![prim["attributes"]["POSITION"].clone()];
-            accessors.extend(
-                prim["targets"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .map(|t| t["POSITION"].clone()),
-            );
+            accessors.extend(prim["targets"].as_array().unwrap().iter().map(|t| t["POSITION"].clone()));
             for accessor in accessors {
                 let rows = glb.floats(&accessor, 3);
                 let a = &glb.doc["accessors"][accessor.as_u64().unwrap() as usize];
@@ -1479,34 +1294,24 @@ mod tests {
             })
             .collect();
         assert!(seam_pairs > 0);
-        // Welded, every edge has exactly two triangles, once in each direction.
-        let mut edges: BTreeMap<(usize, usize), i32> = BTreeMap::new();
+        // Welded, every edge has exactly two triangles, which use it in opposite
+        // directions: (uses, +1 per a→b with a < b, −1 per b→a).
+        let mut edges: BTreeMap<(usize, usize), (u32, i32)> = BTreeMap::new();
         let mut volume = 0.0;
+        let point = |v: usize| DVec3::from_array([0, 1, 2].map(|c| f64::from(positions[v][c])));
         for tri in glb.indices(&glb.primitives()[0]["indices"]).chunks_exact(3) {
-            let n: Vec<usize> = tri.iter().map(|&v| node[v as usize]).collect();
+            let n = [0, 1, 2].map(|k| node[tri[k] as usize]);
             for k in 0..3 {
                 let (a, b) = (n[k], n[(k + 1) % 3]);
                 assert_ne!(a, b, "degenerate triangle");
-                *edges.entry((a.min(b), a.max(b))).or_default() += if a < b { 1 } else { -1 };
+                let edge = edges.entry((a.min(b), a.max(b))).or_default();
+                edge.0 += 1;
+                edge.1 += if a < b { 1 } else { -1 };
             }
-            let [a, b, c] = [0, 1, 2].map(|k| {
-                DVec3::from_array(
-                    positions[n[k]]
-                        .iter()
-                        .map(|&x| f64::from(x))
-                        .collect::<Vec<_>>()
-                        .try_into()
-                        .unwrap(),
-                )
-            });
-            volume += a.dot(b.cross(c)) / 6.0;
+            volume += point(n[0]).dot(point(n[1]).cross(point(n[2]))) / 6.0;
         }
-        assert!(edges.values().all(|&balance| balance == 0));
-        // Each (a, b) balanced by its (b, a); count both uses.
-        assert!(
-            volume > 0.002 && volume < 0.005,
-            "outward winding, head-sized: {volume} m³"
-        );
+        assert!(edges.values().all(|&e| e == (2, 0)), "closed and consistently wound");
+        assert!(volume > 0.002 && volume < 0.005, "outward winding, head-sized: {volume} m³");
     }
 
     #[test]
@@ -1514,10 +1319,8 @@ mod tests {
         let glb = head(10_000);
         let positions = glb.attribute(0, "POSITION");
         let normals = glb.attribute(0, "NORMAL");
-        let deltas: Vec<Vec<Vec<f32>>> = TARGET_NAMES
-            .iter()
-            .flat_map(|t| [glb.target(0, t, "POSITION"), glb.target(0, t, "NORMAL")])
-            .collect();
+        let deltas: Vec<Vec<Vec<f32>>> =
+            TARGET_NAMES.iter().flat_map(|t| [glb.target(0, t, "POSITION"), glb.target(0, t, "NORMAL")]).collect();
         let mut first: BTreeMap<[u32; 3], usize> = BTreeMap::new();
         for (v, p) in positions.iter().enumerate() {
             let f = *first.entry(bits(p)).or_insert(v);
@@ -1533,10 +1336,37 @@ mod tests {
     }
 
     #[test]
+    fn gltf_crate_reads_the_same_vertices_and_targets() {
+        // The gltf crate as an independent oracle for the container, sparse accessors
+        // without base bufferView, and index widths (u16 here, u32 above 65535 vertices).
+        for target_triangles in [10_000, 150_000] {
+            let bytes = head_glb(&HeadParams { target_triangles });
+            let glb = parse(&bytes);
+            let gltf = ::gltf::Gltf::from_slice(&bytes).unwrap();
+            let blob = gltf.blob.as_deref();
+            let mesh = gltf.document.meshes().next().unwrap();
+            for (p, prim) in mesh.primitives().enumerate() {
+                let reader = prim.reader(|b| if b.index() == 0 { blob } else { None });
+                let positions: Vec<Vec<f32>> = reader.read_positions().unwrap().map(Vec::from).collect();
+                assert_eq!(positions, glb.attribute(p, "POSITION"));
+                let indices: Vec<u32> = reader.read_indices().unwrap().into_u32().collect();
+                assert_eq!(indices, glb.indices(&glb.primitives()[p]["indices"]));
+                let targets: Vec<_> = reader.read_morph_targets().collect();
+                assert_eq!(targets.len(), TARGET_NAMES.len());
+                for (name, (position, normal, tangent)) in TARGET_NAMES.iter().zip(targets) {
+                    let position: Vec<Vec<f32>> = position.unwrap().map(Vec::from).collect();
+                    let normal: Vec<Vec<f32>> = normal.unwrap().map(Vec::from).collect();
+                    assert_eq!(position, glb.target(p, name, "POSITION"), "{name}");
+                    assert_eq!(normal, glb.target(p, name, "NORMAL"), "{name}");
+                    assert!(tangent.is_none());
+                }
+            }
+        }
+    }
+
+    #[test]
     fn generator_is_deterministic() {
-        let params = HeadParams {
-            target_triangles: 20_000,
-        };
+        let params = HeadParams { target_triangles: 20_000 };
         assert_eq!(head_glb(&params), head_glb(&params));
     }
 
@@ -1544,16 +1374,10 @@ mod tests {
     fn committed_samples_are_what_the_generator_builds() {
         // A change here without `cargo run --release --example make_samples` fails.
         for (file, target_triangles) in [("head_10k.glb", 10_000), ("head_100k.glb", 100_000)] {
-            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("samples")
-                .join(file);
-            let committed =
-                std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("samples").join(file);
+            let committed = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             let built = head_glb(&HeadParams { target_triangles });
-            assert!(
-                committed == built,
-                "{file} is stale: run the make_samples example"
-            );
+            assert!(committed == built, "{file} is stale: run the make_samples example");
             assert!(built.len() < 4 << 20, "{file} must stay under 4 MiB");
         }
     }
@@ -1599,10 +1423,7 @@ mod tests {
                 continue;
             };
             for v in moved {
-                assert!(
-                    positions[v as usize][0] * side > 0.0,
-                    "{name} moves vertex {v}"
-                );
+                assert!(positions[v as usize][0] * side > 0.0, "{name} moves vertex {v}");
             }
         }
     }
@@ -1611,20 +1432,13 @@ mod tests {
     fn right_targets_mirror_left_targets_exactly() {
         let glb = head(10_000);
         let positions = glb.attribute(0, "POSITION");
-        let by_position: BTreeMap<[u32; 3], usize> = positions
-            .iter()
-            .enumerate()
-            .map(|(v, p)| (bits(p), v))
-            .collect();
+        let by_position: BTreeMap<[u32; 3], usize> = positions.iter().enumerate().map(|(v, p)| (bits(p), v)).collect();
         for (left, right) in [
             ("mouthSmileLeft", "mouthSmileRight"),
             ("eyeBlinkLeft", "eyeBlinkRight"),
             ("browDownLeft", "browDownRight"),
         ] {
-            let (l, r) = (
-                glb.target(0, left, "POSITION"),
-                glb.target(0, right, "POSITION"),
-            );
+            let (l, r) = (glb.target(0, left, "POSITION"), glb.target(0, right, "POSITION"));
             for (v, p) in positions.iter().enumerate() {
                 let mirror = by_position[&bits(&[-p[0], p[1], p[2]])];
                 assert_eq!(r[mirror], vec![-l[v][0], l[v][1], l[v][2]], "{left} at {v}");
@@ -1673,32 +1487,16 @@ mod tests {
     fn animation_blinks_and_opens_the_jaw_once() {
         let glb = head(1_000);
         let animation = &glb.doc["animations"][0];
-        assert_eq!(
-            animation["channels"][0]["target"],
-            json!({"node": 0, "path": "weights"})
-        );
+        assert_eq!(animation["channels"][0]["target"], json!({"node": 0, "path": "weights"}));
         let sampler = &animation["samplers"][0];
         assert_eq!(sampler["interpolation"], "LINEAR");
-        let times: Vec<f32> = glb
-            .floats(&sampler["input"], 1)
-            .into_iter()
-            .flatten()
-            .collect();
+        let times: Vec<f32> = glb.floats(&sampler["input"], 1).into_iter().flatten().collect();
         assert!(times.windows(2).all(|w| w[0] < w[1]));
-        let weights: Vec<f32> = glb
-            .floats(&sampler["output"], 1)
-            .into_iter()
-            .flatten()
-            .collect();
+        let weights: Vec<f32> = glb.floats(&sampler["output"], 1).into_iter().flatten().collect();
         assert_eq!(weights.len(), times.len() * TARGET_NAMES.len());
         let column = |name: &str| -> Vec<f32> {
             let t = TARGET_NAMES.iter().position(|n| *n == name).unwrap();
-            weights
-                .iter()
-                .skip(t)
-                .step_by(TARGET_NAMES.len())
-                .copied()
-                .collect()
+            weights.iter().skip(t).step_by(TARGET_NAMES.len()).copied().collect()
         };
         let rises = |w: &[f32]| w.windows(2).filter(|p| p[0] == 0.0 && p[1] > 0.0).count();
         assert_eq!(column("eyeBlinkLeft"), column("eyeBlinkRight"));
@@ -1711,17 +1509,13 @@ mod tests {
     fn landmarks_sit_where_a_face_has_them() {
         let m = landmarks();
         assert!(m.left_eye[0] > 0.0 && m.right_eye[0] == -m.left_eye[0]);
-        assert!(
-            m.chin[1] < m.mouth[1] && m.mouth[1] < m.nose_tip[1] && m.nose_tip[1] < m.left_eye[1]
-        );
+        assert!(m.chin[1] < m.mouth[1] && m.mouth[1] < m.nose_tip[1] && m.nose_tip[1] < m.left_eye[1]);
         assert!(m.left_eye[1] < m.brow_center[1]);
         assert!(m.nose_tip[2] > m.mouth[2] && m.nose_tip[2] > m.brow_center[2]);
         assert!(m.mouth_corner_left[0] > 0.0 && m.mouth_corner_right[0] < 0.0);
         // Head height: crown and chin (bottom) of the skin ellipsoid.
         let glb = head(10_000);
-        let a = &glb.doc["accessors"][glb.primitives()[0]["attributes"]["POSITION"]
-            .as_u64()
-            .unwrap() as usize];
+        let a = &glb.doc["accessors"][glb.primitives()[0]["attributes"]["POSITION"].as_u64().unwrap() as usize];
         let (min_y, max_y) = (a["min"][1].as_f64().unwrap(), a["max"][1].as_f64().unwrap());
         assert!((max_y - min_y - 0.22).abs() < 0.01 && (min_y + 0.1).abs() < 0.01);
     }

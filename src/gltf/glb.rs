@@ -122,10 +122,10 @@ mod tests {
 
     #[test]
     fn write_then_parse_round_trips_with_padding() {
-        let glb = write(br#"{"asset":{}}"#, Some(&[1, 2, 3])).unwrap();
+        let glb = write(br#"{"asset":{"v":1}}"#, Some(&[1, 2, 3])).unwrap();
         assert_eq!(glb.len() % 4, 0);
         let chunks = parse(&glb).unwrap();
-        assert_eq!(chunks.json, b"{\"asset\":{}}    ".as_slice());
+        assert_eq!(chunks.json, b"{\"asset\":{\"v\":1}}   ".as_slice());
         assert_eq!(chunks.bin, Some([1u8, 2, 3, 0].as_slice()));
     }
 

@@ -73,13 +73,7 @@ impl RecipeError {
         position: Option<Position>,
         message: impl Into<String>,
     ) -> Self {
-        RecipeError {
-            kind,
-            source_name: source_name.to_owned(),
-            position,
-            message: message.into(),
-            hint: None,
-        }
+        RecipeError { kind, source_name: source_name.to_owned(), position, message: message.into(), hint: None }
     }
 
     /// The same error with `hint` saying how to fix it.
@@ -145,12 +139,8 @@ impl RecipeError {
         };
         let (message, own_hint) = split_hint(&text);
         let hint = own_hint.or_else(|| match inner {
-            E::SerdeUnknownField {
-                field, expected, ..
-            } => did_you_mean(field, expected.iter().copied()),
-            E::SerdeUnknownVariant {
-                variant, expected, ..
-            } => did_you_mean(variant, expected.iter().copied()),
+            E::SerdeUnknownField { field, expected, .. } => did_you_mean(field, expected.iter().copied()),
+            E::SerdeUnknownVariant { variant, expected, .. } => did_you_mean(variant, expected.iter().copied()),
             E::DuplicateMappingKey { .. } => {
                 Some("each key may appear once in a mapping: remove or rename one".to_owned())
             }
@@ -195,10 +185,7 @@ fn split_hint(text: &str) -> (String, Option<String>) {
 /// ``unknown field `x`, expected one of `a`, `b` `` (fields, variants), what to add for
 /// ``missing field `x` ``.
 fn standard_hint(message: &str) -> Option<String> {
-    if let Some(rest) = message
-        .strip_prefix("unknown field `")
-        .or_else(|| message.strip_prefix("unknown variant `"))
-    {
+    if let Some(rest) = message.strip_prefix("unknown field `").or_else(|| message.strip_prefix("unknown variant `")) {
         let (word, expected) = rest.split_once('`')?;
         return did_you_mean(word, backticked(expected));
     }
@@ -228,37 +215,23 @@ fn strip_json_position(text: &str) -> String {
 fn sanitize(text: &str) -> String {
     text.chars()
         .flat_map(|c| {
-            let escaped: Vec<char> = if c.is_control() {
-                c.escape_default().collect()
-            } else {
-                vec![c]
-            };
+            let escaped: Vec<char> = if c.is_control() { c.escape_default().collect() } else { vec![c] };
             escaped
         })
         .collect()
 }
 
 /// `did you mean `x`?` for the candidate closest to `word`, if one is close enough.
-pub(crate) fn did_you_mean<'a>(
-    word: &str,
-    candidates: impl IntoIterator<Item = &'a str>,
-) -> Option<String> {
+pub(crate) fn did_you_mean<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
     closest(word, candidates).map(|name| format!("did you mean `{name}`?"))
 }
 
 /// The candidate closest to `word`: equal when case, `_` and `-` are ignored (`HalfSpace`
 /// → `half_space`), else within Levenshtein distance 2 (1 for words of up to 3
 /// letters, so that `box` does not suggest `max`); the first of equally close ones.
-pub(crate) fn closest<'a>(
-    word: &str,
-    candidates: impl IntoIterator<Item = &'a str>,
-) -> Option<&'a str> {
-    let fold = |s: &str| -> String {
-        s.chars()
-            .filter(|c| *c != '_' && *c != '-')
-            .flat_map(char::to_lowercase)
-            .collect()
-    };
+pub(crate) fn closest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let fold =
+        |s: &str| -> String { s.chars().filter(|c| *c != '_' && *c != '-').flat_map(char::to_lowercase).collect() };
     let folded_word = fold(word);
     let limit = if word.chars().count() <= 3 { 1 } else { 2 };
     let mut best: Option<(usize, &str)> = None;
@@ -297,11 +270,7 @@ fn levenshtein(a: &str, b: &str) -> usize {
 
 /// `` `a`, `b`, `c` `` — names as a recipe author would write them.
 pub(crate) fn list_names<'a>(names: impl IntoIterator<Item = &'a str>) -> String {
-    names
-        .into_iter()
-        .map(|name| format!("`{name}`"))
-        .collect::<Vec<_>>()
-        .join(", ")
+    names.into_iter().map(|name| format!("`{name}`")).collect::<Vec<_>>().join(", ")
 }
 
 #[cfg(test)]
@@ -347,14 +316,8 @@ mod tests {
     #[test]
     fn hints_from_serde_messages() {
         for (message, hint) in [
-            (
-                "unknown field `radus`, expected one of `center`, `radius`, `space`",
-                Some("did you mean `radius`?"),
-            ),
-            (
-                "unknown variant `sine2`, expected `linear` or `sine`",
-                Some("did you mean `sine`?"),
-            ),
+            ("unknown field `radus`, expected one of `center`, `radius`, `space`", Some("did you mean `radius`?")),
+            ("unknown variant `sine2`, expected `linear` or `sine`", Some("did you mean `sine`?")),
             ("unknown field `zzz`, expected `center`", None),
             ("unknown field `a`, there are no fields", None),
             ("missing field `target`", Some("add `target: …` here")),
@@ -379,8 +342,8 @@ mod tests {
     #[test]
     fn display_has_position_message_and_hint() {
         let position = Some(Position { line: 12, column: 9 });
-        let err = RecipeError::new(RecipeErrorKind::Value, "r.yaml", position, "bad radius")
-            .with_hint("make it positive");
+        let err =
+            RecipeError::new(RecipeErrorKind::Value, "r.yaml", position, "bad radius").with_hint("make it positive");
         assert_eq!(err.to_string(), "r.yaml:12:9: bad radius — make it positive");
         let err = RecipeError::new(RecipeErrorKind::Syntax, "r.json", None, "broken");
         assert_eq!(err.to_string(), "r.json: broken");

@@ -103,9 +103,7 @@ fn parse_word(word: &str) -> Result<Word, String> {
     }
     if let Some(digits) = word.strip_prefix('#') {
         return match digits.parse::<usize>() {
-            Ok(index) if digits.bytes().all(|b| b.is_ascii_digit()) => {
-                Ok(Word::Target(TargetRef::Index(index)))
-            }
+            Ok(index) if digits.bytes().all(|b| b.is_ascii_digit()) => Ok(Word::Target(TargetRef::Index(index))),
             _ => Err(format!(
                 "`{word}` is not a target index{HINT_SEPARATOR}write `#` and the index in \
                  digits, quoted: \"#3\""
@@ -113,15 +111,12 @@ fn parse_word(word: &str) -> Result<Word, String> {
         };
     }
     if word.trim().is_empty() {
-        return Err(format!(
-            "an empty target name{HINT_SEPARATOR}write the target's name, \"#index\" or `neutral`"
-        ));
+        return Err(format!("an empty target name{HINT_SEPARATOR}write the target's name, \"#index\" or `neutral`"));
     }
     Ok(Word::Target(TargetRef::Name(word.to_owned())))
 }
 
-const EXPECTING: &str =
-    "an expression: a target name, \"#index\", `neutral`, or a mix such as {jawOpen: 0.5}";
+const EXPECTING: &str = "an expression: a target name, \"#index\", `neutral`, or a mix such as {jawOpen: 0.5}";
 
 impl<'de> Deserialize<'de> for Expression {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
@@ -191,7 +186,7 @@ impl<'de> Visitor<'de> for ExpressionVisitor {
     fn visit_u64<E: de::Error>(self, index: u64) -> Result<Expression, E> {
         Err(E::custom(format!(
             "a number is not an expression{HINT_SEPARATOR}write \"#{index}\" (quoted) for the \
-             target at index {index}"
+             target at index {index}, or '{index}' for a target named so"
         )))
     }
 
@@ -347,13 +342,7 @@ mod tests {
     fn expressions_in_every_form() {
         let mix = |terms: &[(TargetRef, f64)]| {
             Expression::Mix(
-                terms
-                    .iter()
-                    .map(|(target, weight)| MixTerm {
-                        target: target.clone(),
-                        weight: *weight,
-                    })
-                    .collect(),
+                terms.iter().map(|(target, weight)| MixTerm { target: target.clone(), weight: *weight }).collect(),
             )
         };
         for (text, expected) in [
@@ -362,10 +351,7 @@ mod tests {
             ("\"#3\"", Expression::Target(TargetRef::Index(3))),
             ("neutral", Expression::Neutral),
             ("Neutral", Expression::Target(name("Neutral"))),
-            (
-                "{mouthSmile: 0.8, jawOpen: 0.2}",
-                mix(&[(name("mouthSmile"), 0.8), (name("jawOpen"), 0.2)]),
-            ),
+            ("{mouthSmile: 0.8, jawOpen: 0.2}", mix(&[(name("mouthSmile"), 0.8), (name("jawOpen"), 0.2)])),
             ("{\"#0\": 1, b: -0.5}", mix(&[(TargetRef::Index(0), 1.0), (name("b"), -0.5)])),
             ("{}", Expression::Mix(Vec::new())),
         ] {

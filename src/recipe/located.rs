@@ -38,10 +38,7 @@ impl Position {
     /// Converts serde-saphyr's location, whose line 0 means "unknown".
     pub(crate) fn from_saphyr(location: serde_saphyr::Location) -> Option<Position> {
         let clamp = |n: u64| u32::try_from(n).unwrap_or(u32::MAX);
-        (location.line() > 0).then(|| Position {
-            line: clamp(location.line()),
-            column: clamp(location.column()),
-        })
+        (location.line() > 0).then(|| Position { line: clamp(location.line()), column: clamp(location.column()) })
     }
 }
 
@@ -62,10 +59,7 @@ pub struct Located<T> {
 impl<T> Located<T> {
     /// A value with no known position (built in code, not read from a recipe).
     pub const fn new(value: T) -> Self {
-        Located {
-            value,
-            position: None,
-        }
+        Located { value, position: None }
     }
 
     /// A value read at `position`.
@@ -105,10 +99,7 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for Located<T> {
         // deserializers (serde_json) reach its plain-value fallback, which reports
         // line 0, i.e. "unknown".
         let spanned = serde_saphyr::Spanned::<T>::deserialize(deserializer)?;
-        Ok(Located {
-            value: spanned.value,
-            position: Position::from_saphyr(spanned.referenced),
-        })
+        Ok(Located { value: spanned.value, position: Position::from_saphyr(spanned.referenced) })
     }
 }
 

@@ -27,18 +27,15 @@ pub use error::{RecipeError, RecipeErrorKind};
 pub use expr::{Expression, MixTerm, NameOrIndex, TargetRef, NEUTRAL};
 pub use located::{Located, Position};
 pub use model::{
-    Defaults, Mask, MaskAttribute, Recipe, RegionDef, RegionDefs, RegionSource, RegionUse,
-    TargetEntry, TextureBits, DEFAULT_GUTTER, DEFAULT_TEXTURE_SIZE, SUPPORTED_VERSION,
+    Defaults, Mask, MaskAttribute, Recipe, RegionDef, RegionDefs, RegionSource, RegionUse, TargetEntry, TextureBits,
+    DEFAULT_GUTTER, DEFAULT_TEXTURE_SIZE, SUPPORTED_VERSION,
 };
 pub use parse::{parse_recipe, Format, MAX_RECIPE_BYTES};
 pub use selector::{
-    Aabb, AttributeSelector, HalfSpace, JointSelector, Mirror, Moving, MovingBound, Plane,
-    RingsOf, Selector, Space, TextureSelector, Vec3, VertexSet, Vertices, SELECTOR_NAMES,
+    Aabb, AttributeSelector, HalfSpace, JointSelector, Mirror, Moving, MovingBound, Plane, RingsOf, Selector, Space,
+    TextureSelector, Vec3, VertexSet, Vertices, SELECTOR_NAMES,
 };
-pub use settings::{
-    Curve, CurveMix, Falloff, FalloffOverride, Overlap, Refine, Rings, CURVE_NAMES,
-    DEFAULT_MAX_RINGS,
-};
+pub use settings::{Curve, CurveMix, Falloff, FalloffOverride, Overlap, Refine, Rings, CURVE_NAMES, DEFAULT_MAX_RINGS};
 pub use validate::MAX_TEXTURE_SIZE;
 
 /// The JSON Schema (draft 2020-12) of recipes, as committed in
@@ -49,8 +46,6 @@ pub use validate::MAX_TEXTURE_SIZE;
 /// checks that need more than one value (references, cycles, `min` ≤ `max`) are
 /// [`Recipe::validate`]'s alone.
 pub fn recipe_schema() -> serde_json::Value {
-    let generator = schemars::generate::SchemaSettings::draft2020_12()
-        .for_deserialize()
-        .into_generator();
+    let generator = schemars::generate::SchemaSettings::draft2020_12().for_deserialize().into_generator();
     generator.into_root_schema_for::<Recipe>().to_value()
 }

@@ -47,7 +47,8 @@ pub struct Recipe {
     pub regions: RegionDefs,
     /// The new morph targets, in the order they are appended.
     pub targets: Located<Vec<TargetEntry>>,
-    /// Region weights to export for engines, per recipe target (DESIGN §7).
+    // DESIGN §7.
+    /// Region weights to export for engines (for masked blending), per recipe target.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub masks: Vec<Mask>,
 }
@@ -74,11 +75,7 @@ pub struct Defaults {
 
 impl Default for Defaults {
     fn default() -> Self {
-        Defaults {
-            falloff: FalloffOverride::default(),
-            overlap: Overlap::default(),
-            strength: one(),
-        }
+        Defaults { falloff: FalloffOverride::default(), overlap: Overlap::default(), strength: one() }
     }
 }
 
@@ -201,10 +198,7 @@ pub struct TargetEntry {
 impl TargetEntry {
     /// The region use whose [`label`](RegionUse::label) is `label`, with its index.
     pub fn region_use(&self, label: &str) -> Option<(usize, &RegionUse)> {
-        self.regions
-            .iter()
-            .enumerate()
-            .find(|(i, use_)| use_.label(*i) == label)
+        self.regions.iter().enumerate().find(|(i, use_)| use_.label(*i) == label)
     }
 }
 
@@ -265,9 +259,7 @@ impl<'de> Deserialize<'de> for RegionSource {
             }
 
             fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<RegionSource, A::Error> {
-                SelectorVisitor
-                    .visit_map(map)
-                    .map(|s| RegionSource::Inline(Box::new(s)))
+                SelectorVisitor.visit_map(map).map(|s| RegionSource::Inline(Box::new(s)))
             }
         }
 
@@ -299,7 +291,8 @@ impl JsonSchema for RegionSource {
     }
 }
 
-/// How a mask is stored as a vertex attribute (DESIGN §7).
+// DESIGN §7.
+/// How a mask is stored as a vertex attribute.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub enum MaskAttribute {
@@ -342,10 +335,7 @@ impl<'de> Deserialize<'de> for TextureBits {
         match u64::deserialize(deserializer)? {
             8 => Ok(TextureBits::Eight),
             16 => Ok(TextureBits::Sixteen),
-            other => Err(de::Error::invalid_value(
-                de::Unexpected::Unsigned(other),
-                &"8 or 16",
-            )),
+            other => Err(de::Error::invalid_value(de::Unexpected::Unsigned(other), &"8 or 16")),
         }
     }
 }
@@ -416,10 +406,7 @@ impl Mask {
     pub fn region_indices(&self, target: &TargetEntry) -> Vec<usize> {
         match &self.regions {
             None => (0..target.regions.len()).collect(),
-            Some(labels) => labels
-                .iter()
-                .filter_map(|label| target.region_use(label).map(|(i, _)| i))
-                .collect(),
+            Some(labels) => labels.iter().filter_map(|label| target.region_use(label).map(|(i, _)| i)).collect(),
         }
     }
 }
@@ -453,10 +440,7 @@ impl Recipe {
 
     /// The strength of a region use: its own, else `defaults.strength`.
     pub fn strength_for(&self, region_use: &RegionUse) -> f64 {
-        region_use
-            .strength
-            .as_ref()
-            .map_or(self.defaults.strength.value, |s| s.value)
+        region_use.strength.as_ref().map_or(self.defaults.strength.value, |s| s.value)
     }
 
     /// The overlap rule of a target: its own, else `defaults.overlap`.

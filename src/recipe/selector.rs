@@ -211,8 +211,7 @@ impl<'de> Deserialize<'de> for Vertices {
                             .and_then(|v| self.visit_u64(v))
                     }
                     fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Item, A::Error> {
-                        VertexSet::deserialize(de::value::MapAccessDeserializer::new(map))
-                            .map(Item::Set)
+                        VertexSet::deserialize(de::value::MapAccessDeserializer::new(map)).map(Item::Set)
                     }
                 }
                 deserializer.deserialize_any(ItemVisitor)
@@ -243,13 +242,7 @@ impl<'de> Deserialize<'de> for Vertices {
                     }
                 }
                 if !bare.is_empty() {
-                    sets.insert(
-                        0,
-                        VertexSet {
-                            primitive: 0,
-                            indices: bare,
-                        },
-                    );
+                    sets.insert(0, VertexSet { primitive: 0, indices: bare });
                 }
                 Ok(Vertices(sets))
             }
@@ -337,10 +330,7 @@ pub struct Plane {
 impl Default for Plane {
     /// x = 0: the left/right symmetry plane of a character facing ±Z.
     fn default() -> Self {
-        Plane {
-            point: Located::new([0.0; 3]),
-            normal: Located::new([1.0, 0.0, 0.0]),
-        }
+        Plane { point: Located::new([0.0; 3]), normal: Located::new([1.0, 0.0, 0.0]) }
     }
 }
 
@@ -551,10 +541,7 @@ mod tests {
             ("grow: {of: {region: lips}, rings: 2}", "grow"),
             ("shrink: {of: {region: lips}, rings: 1}", "shrink"),
             ("mirror: {of: {region: leftBrow}}", "mirror"),
-            (
-                "mirror: {of: {region: a}, plane: {point: [0, 0, 0], normal: [0, 1, 0]}, space: scene}",
-                "mirror",
-            ),
+            ("mirror: {of: {region: a}, plane: {point: [0, 0, 0], normal: [0, 1, 0]}, space: scene}", "mirror"),
         ];
         for (text, kind) in cases {
             let selector = parse(text);
@@ -575,10 +562,7 @@ mod tests {
         let Selector::Vertices(v) = parse("vertices: [{primitive: 2, indices: [6]}, 4, 5]") else {
             panic!("not vertices")
         };
-        let sets = vec![
-            VertexSet { primitive: 0, indices: vec![4, 5] },
-            VertexSet { primitive: 2, indices: vec![6] },
-        ];
+        let sets = vec![VertexSet { primitive: 0, indices: vec![4, 5] }, VertexSet { primitive: 2, indices: vec![6] }];
         assert_eq!((v.value.0.clone(), v.count()), (sets, 3));
 
         let Selector::Attribute(a) = parse("attribute: {name: COLOR_0}") else { panic!() };
@@ -588,13 +572,9 @@ mod tests {
         assert_eq!((m.plane.clone(), m.space), (Plane::default(), Space::Mesh));
         assert_eq!(m.plane.normal.value, [1.0, 0.0, 0.0]);
 
-        let Selector::Moving(m) = parse("moving: {target: jawOpen, min_relative: 0.01}") else {
-            panic!()
-        };
+        let Selector::Moving(m) = parse("moving: {target: jawOpen, min_relative: 0.01}") else { panic!() };
         assert_eq!(m.bound(), Some(MovingBound::RelativeToDiameter(0.01)));
-        let Selector::Moving(m) = parse("moving: {target: jawOpen, min: 0.1, min_relative: 0.01}") else {
-            panic!()
-        };
+        let Selector::Moving(m) = parse("moving: {target: jawOpen, min: 0.1, min_relative: 0.01}") else { panic!() };
         assert_eq!(m.bound(), None);
     }
 
@@ -613,7 +593,7 @@ mod tests {
             ("sphere: {center: [0, 0], radius: 1}", "3"),
             ("{}", "an empty selector"),
             ("mouth", "write `region: mouth`"),
-            ("{sphere: {center: [0, 0, 0]}, radius: 1}", "`radius` belongs inside `sphere`"),
+            ("{sphere: {center: [0, 0, 0], radius: 1}, space: scene}", "`space` belongs inside `sphere`"),
             ("{region: a, sphere: {center: [0, 0, 0], radius: 1}}", "combine selectors with `all_of"),
             ("vertices: [-1]", "-1"),
             ("material: [1]", "a name or an index"),
@@ -638,10 +618,8 @@ mod tests {
             if kind == "vertices" {
                 payload = &schema["$defs"]["VertexSet"];
             }
-            let mut fields: Vec<&str> = payload["properties"]
-                .as_object()
-                .map(|p| p.keys().map(String::as_str).collect())
-                .unwrap_or_default();
+            let mut fields: Vec<&str> =
+                payload["properties"].as_object().map(|p| p.keys().map(String::as_str).collect()).unwrap_or_default();
             let mut expected = fields_of(kind).to_vec();
             fields.sort_unstable();
             expected.sort_unstable();

@@ -17,7 +17,8 @@ use serde::{Deserialize, Serialize, Serializer};
 
 use super::located::Located;
 
-/// How many rings a border node grows (DESIGN §3, eq. 7).
+// DESIGN §3. Doc comments of recipe types are the schema's descriptions: user-facing.
+/// How many rings each border node of a region grows (the paper's eq. 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Rings {
@@ -32,7 +33,7 @@ pub enum Rings {
     Fixed(u32),
 }
 
-/// The transition curve of one ring (eq. 5), or a mix of them.
+/// The transition curve of the rings (the paper's eq. 5), or a mix of them.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Curve {
     /// T_l = (Nr+1−k)/(Nr+1).
@@ -48,7 +49,7 @@ pub enum Curve {
     Mix(CurveMix),
 }
 
-/// The coefficients of a curve mix, as written (see [`Curve::coefficients`]).
+/// A mix of transition curves: coefficients ≥ 0, not all 0, normalised to sum 1.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CurveMix {
@@ -125,7 +126,9 @@ impl<'de> Deserialize<'de> for Curve {
             type Value = Curve;
 
             fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                f.write_str("a curve name (linear, sine, cosine, smoothstep) or a mix such as {linear: 0.25, sine: 0.75}")
+                f.write_str(
+                    "a curve name (linear, sine, cosine, smoothstep) or a mix such as {linear: 0.25, sine: 0.75}",
+                )
             }
 
             fn visit_str<E: de::Error>(self, name: &str) -> Result<Curve, E> {
@@ -177,7 +180,8 @@ impl JsonSchema for Curve {
     }
 }
 
-/// How the falloff weights are refined (paper §4, DESIGN §4).
+// DESIGN §4.
+/// How the falloff weights are refined (the paper's §4, eq. 9).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Refine {
@@ -192,7 +196,8 @@ pub enum Refine {
     None,
 }
 
-/// How the weights of several regions of one target combine at a node (DESIGN §5).
+// DESIGN §5.
+/// How the weights of several regions of one target combine where they overlap.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Overlap {
@@ -287,14 +292,7 @@ mod tests {
 
     #[test]
     fn every_option_parses() {
-        let mix = |linear, sine, cosine, smoothstep| {
-            Curve::Mix(CurveMix {
-                linear,
-                sine,
-                cosine,
-                smoothstep,
-            })
-        };
+        let mix = |linear, sine, cosine, smoothstep| Curve::Mix(CurveMix { linear, sine, cosine, smoothstep });
         for (text, rings, curve, refine) in [
             ("rings: paper", Some(Rings::Paper), None, None),
             ("rings: paper-literal", Some(Rings::PaperLiteral), None, None),
@@ -303,12 +301,7 @@ mod tests {
             ("curve: sine", None, Some(Curve::Sine), None),
             ("curve: cosine", None, Some(Curve::Cosine), None),
             ("curve: smoothstep", None, Some(Curve::Smoothstep), None),
-            (
-                "curve: {linear: 0.25, sine: 0.75}",
-                None,
-                Some(mix(0.25, 0.75, 0.0, 0.0)),
-                None,
-            ),
+            ("curve: {linear: 0.25, sine: 0.75}", None, Some(mix(0.25, 0.75, 0.0, 0.0)), None),
             ("curve: {smoothstep: 2}", None, Some(mix(0.0, 0.0, 0.0, 2.0)), None),
             ("refine: hausdorff", None, None, Some(Refine::Hausdorff)),
             ("refine: hausdorff-target", None, None, Some(Refine::HausdorffTarget)),

@@ -16,9 +16,7 @@ use std::collections::HashMap;
 use super::error::{did_you_mean, list_names, RecipeError, RecipeErrorKind};
 use super::expr::{Expression, NEUTRAL};
 use super::located::{Located, Position};
-use super::model::{
-    MaskAttribute, Recipe, RegionSource, TargetEntry, SUPPORTED_VERSION,
-};
+use super::model::{MaskAttribute, Recipe, RegionSource, TargetEntry, SUPPORTED_VERSION};
 use super::selector::{Plane, Selector, Vec3};
 use super::settings::{Curve, FalloffOverride};
 
@@ -31,10 +29,7 @@ impl Recipe {
     /// the error. [`parse_recipe`](super::parse_recipe) calls this; call it again after
     /// building or changing a recipe in code.
     pub fn validate(&self, source_name: &str) -> Result<(), RecipeError> {
-        let checker = Checker {
-            recipe: self,
-            source: source_name,
-        };
+        let checker = Checker { recipe: self, source: source_name };
         checker.version()?;
         checker.defaults()?;
         checker.region_defs()?;
@@ -112,15 +107,10 @@ impl Checker<'_> {
                 );
             }
         }
-        if let Some(Located {
-            value: Curve::Mix(mix),
-            position,
-        }) = &falloff.curve
-        {
+        if let Some(Located { value: Curve::Mix(mix), position }) = &falloff.curve {
             let raw = mix.raw();
             let sum: f64 = raw.iter().sum();
-            if raw.iter().any(|c| !c.is_finite() || *c < 0.0) || !(sum > 0.0 && sum.is_finite())
-            {
+            if raw.iter().any(|c| !c.is_finite() || *c < 0.0) || !(sum > 0.0 && sum.is_finite()) {
                 return self.fail(
                     RecipeErrorKind::Value,
                     *position,
@@ -160,13 +150,8 @@ impl Checker<'_> {
     /// Rejects `region:` references that lead back to where they started.
     fn cycles(&self) -> Checked {
         let defs = &self.recipe.regions.0;
-        let index: HashMap<&str, usize> = defs
-            .iter()
-            .enumerate()
-            .map(|(i, def)| (def.name.as_str(), i))
-            .collect();
-        let refs: Vec<Vec<&Located<String>>> =
-            defs.iter().map(|def| def.selector.region_refs()).collect();
+        let index: HashMap<&str, usize> = defs.iter().enumerate().map(|(i, def)| (def.name.as_str(), i)).collect();
+        let refs: Vec<Vec<&Located<String>>> = defs.iter().map(|def| def.selector.region_refs()).collect();
         #[derive(Clone, Copy, PartialEq)]
         enum State {
             New,
@@ -201,17 +186,12 @@ impl Checker<'_> {
                     }
                     State::OnPath => {
                         let from = path.iter().position(|(r, _)| *r == target).unwrap_or(0);
-                        let mut names: Vec<&str> =
-                            path[from..].iter().map(|(r, _)| defs[*r].name.as_str()).collect();
+                        let mut names: Vec<&str> = path[from..].iter().map(|(r, _)| defs[*r].name.as_str()).collect();
                         names.push(defs[target].name.as_str());
                         return self.fail(
                             RecipeErrorKind::Reference,
                             reference.position,
-                            format!(
-                                "region `{}` includes itself: {}",
-                                defs[target].name.value,
-                                names.join(" → ")
-                            ),
+                            format!("region `{}` includes itself: {}", defs[target].name.value, names.join(" → ")),
                             "a region cannot contain itself; remove one of these `region:` \
                              references",
                         );
@@ -249,12 +229,7 @@ impl Checker<'_> {
     fn selector(&self, selector: &Selector, context: &str) -> Checked {
         let kind = selector.kind();
         let value = |position, message: String, hint: &str| {
-            self.fail(
-                RecipeErrorKind::Value,
-                position,
-                format!("{context}: {message}"),
-                hint,
-            )
+            self.fail(RecipeErrorKind::Value, position, format!("{context}: {message}"), hint)
         };
         match selector {
             Selector::Vertices(vertices) => {
@@ -298,9 +273,8 @@ impl Checker<'_> {
             }
             Selector::Attribute(attribute) => {
                 let name = &attribute.name;
-                let is_color = name
-                    .strip_prefix("COLOR_")
-                    .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+                let is_color =
+                    name.strip_prefix("COLOR_").is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
                 if !is_color && !name.starts_with('_') {
                     return value(
                         name.position,
@@ -324,11 +298,7 @@ impl Checker<'_> {
             }
             Selector::Joint(joint) => {
                 if joint.name.trim().is_empty() {
-                    return value(
-                        joint.name.position,
-                        "empty joint name".into(),
-                        "give the joint node's name",
-                    );
+                    return value(joint.name.position, "empty joint name".into(), "give the joint node's name");
                 }
                 let w = &joint.min_weight;
                 if !(w.is_finite() && (0.0..=1.0).contains(&w.value)) {
@@ -340,13 +310,8 @@ impl Checker<'_> {
                 }
             }
             Selector::Material(material) => {
-                if matches!(&material.value, super::expr::NameOrIndex::Name(n) if n.trim().is_empty())
-                {
-                    return value(
-                        material.position,
-                        "empty material name".into(),
-                        "give the material's name or index",
-                    );
+                if matches!(&material.value, super::expr::NameOrIndex::Name(n) if n.trim().is_empty()) {
+                    return value(material.position, "empty material name".into(), "give the material's name or index");
                 }
             }
             Selector::Moving(moving) => {
@@ -540,10 +505,7 @@ impl Checker<'_> {
                 self.strength(strength, &use_context)?;
             }
             self.falloff(&region_use.falloff, &use_context)?;
-            let position = region_use
-                .name
-                .as_ref()
-                .map_or(region_use.region.position, |n| n.position);
+            let position = region_use.name.as_ref().map_or(region_use.region.position, |n| n.position);
             if label.trim().is_empty() {
                 return self.fail(
                     RecipeErrorKind::Value,
@@ -582,12 +544,7 @@ impl Checker<'_> {
                 );
             };
             let context = format!("mask of `{}`", of.value);
-            let labels: Vec<String> = target
-                .regions
-                .iter()
-                .enumerate()
-                .map(|(i, u)| u.label(i).into_owned())
-                .collect();
+            let labels: Vec<String> = target.regions.iter().enumerate().map(|(i, u)| u.label(i).into_owned()).collect();
             let mut count = labels.len();
             if let Some(regions) = &mask.regions {
                 if regions.is_empty() {
@@ -600,11 +557,8 @@ impl Checker<'_> {
                 }
                 for (i, region) in regions.iter().enumerate() {
                     if !labels.iter().any(|l| *l == region.value) {
-                        let list = format!(
-                            "regions of `{}`: {}",
-                            of.value,
-                            list_names(labels.iter().map(String::as_str))
-                        );
+                        let list =
+                            format!("regions of `{}`: {}", of.value, list_names(labels.iter().map(String::as_str)));
                         let hint = match did_you_mean(region, labels.iter().map(String::as_str)) {
                             Some(suggestion) => format!("{suggestion} ({list})"),
                             None => list,
@@ -704,4 +658,252 @@ impl Checker<'_> {
 /// ` (first at 3:5)`, or nothing when the first position is unknown.
 fn at(first: Option<Position>) -> String {
     first.map(|p| format!(" (first at {p})")).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recipe::{parse_recipe, Format, RegionDef};
+
+    /// A recipe whose `regions:` and `targets:` are `regions` and `targets`, indented
+    /// by the caller; line 3 is the first line of `regions`.
+    fn recipe(regions: &str, targets: &str) -> String {
+        format!("version: 1\nregions:\n{regions}targets:\n{targets}")
+    }
+
+    const MOUTH: &str = "  mouth: { sphere: { center: [0, -0.04, 0.09], radius: 0.035 } }\n";
+    const USE_MOUTH: &str = "  - { name: scream, regions: [ { region: mouth, target: disgust } ] }\n";
+
+    #[test]
+    fn semantic_errors_name_the_position_and_the_fix() {
+        use RecipeErrorKind::*;
+        let cases: Vec<(String, RecipeErrorKind, &str)> = vec![
+            (
+                recipe(MOUTH, "  - { name: a, regions: [ { region: mouht, target: x } ] }\n"),
+                Reference,
+                "recipe.yaml:5:37: target `a`: unknown region `mouht` — did you mean `mouth`? \
+                 (defined regions: `mouth`)",
+            ),
+            (
+                recipe(
+                    &format!("{MOUTH}  brows: {{ region: mouth }}\n  left: {{ any_of: [{{region: brows}}, {{region: nose}}] }}\n"),
+                    USE_MOUTH,
+                ),
+                Reference,
+                "recipe.yaml:5:46: region `left`: unknown region `nose` — defined regions: \
+                 `mouth`, `brows`, `left`",
+            ),
+            (
+                "version: 1\ntargets:\n  - { name: a, regions: [ { region: r, target: x } ] }\n".into(),
+                Reference,
+                "recipe.yaml:3:37: target `a`: unknown region `r` — the recipe defines no \
+                 regions: add `r:` under `regions:`, or write the selector in place of the name",
+            ),
+            (
+                recipe(MOUTH, "  - name: scream\n    base: yawn\n    regions: []\n"),
+                Value,
+                "recipe.yaml:7:14: target `scream` has no regions — add one: `regions: [{region: \
+                 NAME, target: EXPRESSION}]`",
+            ),
+            (
+                recipe("  r: { sphere: { center: [0, 0, 0], radius: -0.05 } }\n", USE_MOUTH),
+                Value,
+                "recipe.yaml:3:45: region `r`: sphere radius -0.05 is not allowed — a radius is \
+                 a finite number ≥ 0, in the units of the mesh",
+            ),
+            (
+                // YAML's own reader refuses non-finite numbers; code can still build them.
+                recipe("  r: { sphere: { center: [0, 0, 0], radius: .nan } }\n", USE_MOUTH),
+                Shape,
+                "recipe.yaml:3:45: value `.nan` is not a finite number",
+            ),
+            (
+                recipe("  r: { box: { min: [0, 1, 0], max: [1, 0, 1] } }\n", USE_MOUTH),
+                Value,
+                "recipe.yaml:3:20: region `r`: box min [0, 1, 0] exceeds max [1, 0, 1] in y — \
+                 `min` holds the lowest x, y and z, `max` the highest: swap the numbers",
+            ),
+            (
+                recipe("  r: { half_space: { point: [0, 0, 0], normal: [0, 0, 0] } }\n", USE_MOUTH),
+                Value,
+                "recipe.yaml:3:48: region `r`: half_space normal [0, 0, 0] has no direction — \
+                 the normal points to the selected side, e.g. [1, 0, 0] for +x (the character's \
+                 left)",
+            ),
+            (
+                recipe(
+                    MOUTH,
+                    "  - name: a\n    regions:\n      - { region: mouth, target: {} }\n",
+                ),
+                Value,
+                "recipe.yaml:7:34: target `a`, region `mouth`: `target` is a mix of no targets — \
+                 name at least one target and its weight, e.g. `{jawOpen: 1}`, or write `neutral`",
+            ),
+            (
+                recipe(
+                    MOUTH,
+                    "  - name: a\n    regions:\n      - { region: mouth, target: x, strength: -1 }\n",
+                ),
+                Value,
+                "recipe.yaml:7:47: target `a`, region `mouth`: strength -1 is not allowed — a \
+                 strength is a number ≥ 0 (1 = all the way to the target, above 1 exaggerates)",
+            ),
+            (
+                recipe(MOUTH, &format!("{USE_MOUTH}{USE_MOUTH}")),
+                Reference,
+                "recipe.yaml:6:13: target `scream` is defined twice (first at 5:13) — give each \
+                 new target its own name",
+            ),
+            (
+                recipe(
+                    "  a: { any_of: [ { region: b }, { sphere: { center: [0, 0, 0], radius: 1 } } ] }\n  b: { grow: { of: { region: c }, rings: 1 } }\n  c: { not: { region: a } }\n",
+                    USE_MOUTH,
+                ),
+                Reference,
+                "recipe.yaml:5:23: region `a` includes itself: a → b → c → a — a region cannot \
+                 contain itself; remove one of these `region:` references",
+            ),
+            (
+                recipe("  self: { mirror: { of: { region: self } } }\n", USE_MOUTH),
+                Reference,
+                "recipe.yaml:3:35: region `self` includes itself: self → self — a region cannot \
+                 contain itself; remove one of these `region:` references",
+            ),
+            (
+                format!("{}masks:\n  - {{ of: scraem, attribute: float }}\n", recipe(MOUTH, USE_MOUTH)),
+                Reference,
+                "recipe.yaml:7:11: mask of unknown target `scraem` — did you mean `scream`? \
+                 (recipe targets: `scream`)",
+            ),
+            (
+                format!("{}masks:\n  - {{ of: scream, regions: [moth], texture: m.png }}\n", recipe(MOUTH, USE_MOUTH)),
+                Reference,
+                "recipe.yaml:7:29: mask of `scream`: target `scream` has no region `moth` — did \
+                 you mean `mouth`? (regions of `scream`: `mouth`)",
+            ),
+            (
+                format!("{}masks:\n  - {{ of: scream }}\n", recipe(MOUTH, USE_MOUTH)),
+                Value,
+                "recipe.yaml:7:11: mask of `scream` writes nothing — add `attribute: float` (or \
+                 u8, u16, COLOR) and/or `texture: PATH.png`",
+            ),
+            (
+                format!("{}masks:\n  - {{ of: scream, attribute: u8, bits: 16 }}\n", recipe(MOUTH, USE_MOUTH)),
+                Value,
+                "recipe.yaml:7:11: mask of `scream`: `bits` applies to textures only — add \
+                 `texture: PATH.png`, or remove `bits`",
+            ),
+            (
+                recipe(
+                    "  r: { attribute: { name: COLOR0, channel: 1 } }\n",
+                    USE_MOUTH,
+                ),
+                Value,
+                "recipe.yaml:3:27: region `r`: `COLOR0` is not a vertex attribute a mask can be \
+                 painted in — use `COLOR_n` or a custom attribute, whose name starts with `_`",
+            ),
+            (
+                recipe("  r: { texture: { path: m.png, channel: 4 } }\n", USE_MOUTH),
+                Value,
+                "recipe.yaml:3:41: region `r`: channel 4 does not exist — channels are 0–3: R, \
+                 G, B, A",
+            ),
+            (
+                recipe("  r: { moving: { target: jawOpen } }\n", USE_MOUTH),
+                Value,
+                "recipe.yaml:3:26: region `r`: `moving` needs a bound — add `min_relative: 0.01` \
+                 (1 % of the mesh's diameter) or `min: <model units>`",
+            ),
+            (
+                recipe("  r: { all_of: [] }\n", USE_MOUTH),
+                Value,
+                "recipe.yaml:3:16: region `r`: `all_of` lists no selector — list at least one \
+                 selector, e.g. `[{region: mouth}]`",
+            ),
+            (
+                recipe("  r: { vertices: [] }\n", USE_MOUTH),
+                Value,
+                "recipe.yaml:3:18: region `r`: `vertices` lists no vertex — list the indices, \
+                 e.g. `vertices: {primitive: 0, indices: [12, 13]}`",
+            ),
+            (
+                recipe(MOUTH, "  - { name: neutral, regions: [ { region: mouth, target: x } ] }\n"),
+                Value,
+                "recipe.yaml:5:13: `neutral` cannot name a new target — `neutral`, names \
+                 starting with `#` and empty names mean something else in expressions: choose \
+                 another name",
+            ),
+            (
+                recipe(MOUTH, "  - name: a\n    regions:\n      - { region: mouth, target: x }\n      - { region: mouth, target: y }\n"),
+                Reference,
+                "recipe.yaml:8:19: target `a` uses region `mouth` twice (first at 7:19) — masks \
+                 refer to a target's regions by name: give one of them `name: …`",
+            ),
+            (
+                format!("defaults:\n  falloff: {{ scale: 0, curve: {{ linear: 0 }} }}\n{}", recipe(MOUTH, USE_MOUTH)),
+                Value,
+                "recipe.yaml:2:21: defaults: falloff scale 0 is not allowed — the scale \
+                 multiplies the number of rings: a number > 0 (1 = as computed)",
+            ),
+            (
+                format!("defaults:\n  falloff: {{ curve: {{ linear: 0 }} }}\n{}", recipe(MOUTH, USE_MOUTH)),
+                Value,
+                "recipe.yaml:2:21: defaults: the curve mix needs coefficients ≥ 0 that are not \
+                 all 0 — e.g. `curve: {linear: 0.25, sine: 0.75}`",
+            ),
+            (
+                "version: 1\ntargets: []\n".into(),
+                Value,
+                "recipe.yaml:2:10: the recipe has no targets — add an entry under `targets:` \
+                 with a `name` and its `regions`",
+            ),
+        ];
+        let mut wrong = Vec::new();
+        for (text, kind, expected) in &cases {
+            match parse_recipe(text, Format::Yaml, "recipe.yaml") {
+                Err(err) if err.to_string() == *expected && err.kind() == *kind => {}
+                other => wrong.push(format!("{text}\n  expected {kind:?} {expected}\n  got {other:?}")),
+            }
+        }
+        assert!(wrong.is_empty(), "{}", wrong.join("\n\n"));
+    }
+
+    #[test]
+    fn json_semantic_errors_have_positions_too() {
+        let json = r#"{
+  "version": 1,
+  "regions": { "mouth": { "sphere": { "center": [0, 0, 0], "radius": 1 } } },
+  "targets": [
+    { "name": "a", "regions": [ { "region": "mouht", "target": "x" } ] }
+  ]
+}"#;
+        let err = parse_recipe(json, Format::Json, "recipe.json").unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "recipe.json:5:45: target `a`: unknown region `mouht` — did you mean `mouth`? \
+             (defined regions: `mouth`)"
+        );
+    }
+
+    #[test]
+    fn a_recipe_built_in_code_validates_without_positions() {
+        let mut recipe = parse_recipe(&recipe(MOUTH, USE_MOUTH), Format::Yaml, "r.yaml").unwrap();
+        assert_eq!(recipe.validate("code"), Ok(()));
+        let mut renamed = recipe.clone();
+        renamed.targets.value[0].name = Located::new("neutral".to_owned());
+        let err = renamed.validate("code").unwrap_err();
+        assert_eq!(err.position(), None);
+        assert!(err.to_string().starts_with("code: `neutral` cannot name"), "{err}");
+
+        let Some(RegionDef { selector: Selector::Sphere(sphere), .. }) = recipe.regions.0.first_mut() else {
+            panic!("the mouth is a sphere")
+        };
+        sphere.radius = Located::new(f64::NAN);
+        let err = recipe.validate("code").unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "code: region `mouth`: sphere radius NaN is not allowed — a radius is a finite \
+             number ≥ 0, in the units of the mesh"
+        );
+    }
 }
