@@ -563,6 +563,7 @@ pub fn region_falloff(
         })
         .collect();
 
+    let t0 = std::time::Instant::now();
     let mut max_rings_hit = 0;
     let ring_counts: Vec<u32> = border
         .iter()
@@ -587,6 +588,7 @@ pub fn region_falloff(
         )
         .collect();
 
+    let t1 = t0.elapsed();
     let mut weights: Vec<f32> = selected
         .iter()
         .map(|&s| if s { 1.0 } else { 0.0 })
@@ -612,6 +614,7 @@ pub fn region_falloff(
         }
     }
 
+    let t2 = t0.elapsed();
     let energy_unrefined = refine::total_energy(&weights, p_in, p_t, selected);
     let n_lowered = if params.refine == Refine::None {
         0
@@ -642,6 +645,7 @@ pub fn region_falloff(
         )
     };
     let energy = refine::total_energy(&weights, p_in, p_t, selected);
+    if std::env::var("TIMING").is_ok() { eprintln!("bfs {:?} merge {:?} refine {:?} total visits {}", t1, t2 - t1, t0.elapsed() - t2, rings.iter().map(|r| r.nodes.len()).sum::<usize>()); }
 
     RegionFalloff {
         weights,

@@ -14,6 +14,7 @@
 //!
 //! Only [`gltf`]'s load and save touch the file system; everything between is pure.
 
+pub mod bake;
 pub mod build;
 pub mod compose;
 pub mod error;

@@ -874,6 +874,7 @@ impl GltfBuilder {
         self.accessor(a)
     }
 
+    /// A dense VEC2 float vertex attribute (TEXCOORD_0).
     fn vec2(&mut self, data: &[[f32; 2]]) -> usize {
         let view = self.view(&f32_bytes(data.iter().flatten().copied()), Some(ARRAY_BUFFER));
         self.accessor(json!({"bufferView": view, "componentType": FLOAT, "count": data.len(), "type": "VEC2"}))

@@ -448,3 +448,107 @@ impl Recipe {
         target.overlap.unwrap_or(self.defaults.overlap)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recipe::{parse_recipe, Curve, Format, Refine, Rings};
+
+    const RECIPE: &str = "\
+version: 1
+defaults:
+  falloff: { rings: { fixed: 5 }, curve: sine }
+  overlap: add
+  strength: 0.9
+regions:
+  mouth: { sphere: { center: [0, -0.04, 0.09], radius: 0.035 } }
+  brows: { box: { min: [-0.05, 0.02, 0.06], max: [0.05, 0.06, 0.12] } }
+targets:
+  - name: t
+    overlap: max
+    regions:
+      - { region: mouth, target: a }
+      - { region: brows, target: b, strength: 0.25, falloff: { curve: linear, refine: none } }
+      - { region: { region: mouth }, target: c }
+      - { region: { material: 0 }, target: d, name: skin }
+  - name: u
+    regions: [ { region: brows, target: b } ]
+masks:
+  - { of: t, regions: [skin, mouth], texture: m.png, bits: 16 }
+  - { of: u, attribute: COLOR }
+";
+
+    #[test]
+    fn defaults_resolve_per_use() {
+        let recipe = parse_recipe(RECIPE, Format::Yaml, "r.yaml").unwrap();
+        let t = recipe.target("t").unwrap();
+        let uses = &t.regions;
+        let falloffs: Vec<Falloff> = uses.iter().map(|u| recipe.falloff_for(u)).collect();
+        let defaults = Falloff { rings: Rings::Fixed(5), curve: Curve::Sine, ..Falloff::default() };
+        assert_eq!(falloffs[0], defaults);
+        assert_eq!(falloffs[1], Falloff { curve: Curve::Linear, refine: Refine::None, ..defaults });
+        let strengths: Vec<f64> = uses.iter().map(|u| recipe.strength_for(u)).collect();
+        assert_eq!(strengths, [0.9, 0.25, 0.9, 0.9]);
+        assert_eq!(recipe.overlap_for(t), Overlap::Max);
+        assert_eq!(recipe.overlap_for(recipe.target("u").unwrap()), Overlap::Add);
+        assert!(recipe.target("v").is_none());
+    }
+
+    #[test]
+    fn labels_and_mask_regions() {
+        let recipe = parse_recipe(RECIPE, Format::Yaml, "r.yaml").unwrap();
+        let t = recipe.target("t").unwrap();
+        let labels: Vec<String> = t.regions.iter().enumerate().map(|(i, u)| u.label(i).into_owned()).collect();
+        assert_eq!(labels, ["mouth", "brows", "region2", "skin"]);
+        assert_eq!(t.region_use("region2").map(|(i, _)| i), Some(2));
+        assert_eq!(recipe.masks[0].region_indices(t), [3, 0]);
+        assert_eq!(recipe.masks[0].bits, Some(TextureBits::Sixteen));
+        let u = recipe.target("u").unwrap();
+        assert_eq!(recipe.masks[1].region_indices(u), [0]);
+        assert_eq!(recipe.masks[1].attribute, Some(MaskAttribute::Color));
+        // Inline selectors and named regions alike give the selector to use.
+        let kinds: Vec<&str> = t.regions.iter().map(|u| recipe.selector_of(u).unwrap().kind()).collect();
+        assert_eq!(kinds, ["sphere", "box", "region", "material"]);
+        assert_eq!(recipe.regions.names().collect::<Vec<_>>(), ["mouth", "brows"]);
+    }
+
+    #[test]
+    fn mask_options_parse() {
+        for (text, ok) in [
+            ("{ of: t, attribute: float }", true),
+            ("{ of: t, attribute: u8 }", true),
+            ("{ of: t, attribute: u16 }", true),
+            ("{ of: t, attribute: COLOR }", true),
+            ("{ of: t, attribute: color }", false),
+            ("{ of: t, texture: m.png, bits: 8, size: 256, uv: 1, gutter: 4, embed: true }", true),
+            ("{ of: t, texture: m.png, bits: 12 }", false),
+            ("{ of: t, texture: m.png, size: -1 }", false),
+            ("{ of: t, textures: m.png }", false),
+        ] {
+            let parsed = serde_saphyr::from_str::<Mask>(text);
+            assert_eq!(parsed.is_ok(), ok, "{text}: {parsed:?}");
+        }
+    }
+
+    #[test]
+    fn a_recipe_writes_back_what_it_read() {
+        let recipe = parse_recipe(RECIPE, Format::Yaml, "r.yaml").unwrap();
+        let yaml = serde_saphyr::to_string(&recipe).unwrap();
+        let again = parse_recipe(&yaml, Format::Yaml, "again.yaml").unwrap_or_else(|e| panic!("{e}\n{yaml}"));
+        assert_eq!(again, recipe);
+        // Defaults that were not written are not written back.
+        let minimal = "version: 1\ntargets:\n  - name: t\n    regions: [ { region: { material: 0 }, target: a } ]\n";
+        let json = serde_json::to_value(parse_recipe(minimal, Format::Yaml, "m.yaml").unwrap()).unwrap();
+        assert_eq!(
+            json,
+            serde_json::json!({
+                "version": 1,
+                "targets": [ {
+                    "name": "t",
+                    "base": "neutral",
+                    "regions": [ { "region": { "material": 0 }, "target": "a" } ]
+                } ]
+            })
+        );
+    }
+}

@@ -136,15 +136,17 @@ fn read_yaml(text: &str, source_name: &str) -> Result<Recipe, RecipeError> {
     serde_saphyr::from_str_with_options(text, yaml_options()).map_err(yaml)
 }
 
-/// Whether one of the few lines up to `line` has a `#` where a value was expected
-/// (after `:`, `,`, `[` or `{` and a space), which YAML reads as a comment.
+/// Whether one of the few lines up to `line` has `#` and a digit where a value was
+/// expected (after `:`, `,`, `[` or `{` and a space), which YAML reads as a comment.
 fn comment_near(text: &str, line: u32) -> bool {
     let last = line as usize; // 1-based
     let first = last.saturating_sub(5).max(1);
-    text.lines()
-        .skip(first - 1)
-        .take(last + 1 - first)
-        .any(|l| l.match_indices(" #").any(|(i, _)| l[..i].trim_end().ends_with([':', ',', '[', '{'])))
+    text.lines().skip(first - 1).take(last + 1 - first).any(|l| {
+        // ` #` and a digit: an index meant as a value, not a comment meant as one.
+        l.match_indices(" #").any(|(i, _)| {
+            l[i + 2..].starts_with(|c: char| c.is_ascii_digit()) && l[..i].trim_end().ends_with([':', ',', '[', '{'])
+        })
+    })
 }
 
 fn read_json(text: &str, source_name: &str) -> Result<Recipe, RecipeError> {
@@ -308,7 +310,8 @@ targets:
                  (nodes in any)",
             ),
             (
-                "version: 1\ntargets:\n  - name: a\n    regions:\n      - region: r\n        target: x\n       strength: 2\n",
+                "version: 1\ntargets:\n  - name: a\n    regions:\n      - region: r\n        target: x\n\
+                 \x20      strength: 2\n",
                 Format::Yaml,
                 Syntax,
                 "recipe.yaml:7:8: while parsing a block collection, did not find expected '-' indicator",
@@ -342,6 +345,21 @@ targets:
             }
         }
         assert!(wrong.is_empty(), "{}", wrong.join("\n\n"));
+    }
+
+    #[test]
+    fn yaml_1_1_booleans_and_numbers_are_not_names() {
+        // `y`, `no`, `on`… are target names here, not YAML 1.1 booleans.
+        let text = SCREAM.replace("target: disgust", "target: y").replace("base: yawn", "base: No");
+        let recipe = yaml(&text).unwrap();
+        assert_eq!(recipe.targets[0].regions[0].target.to_string(), "y");
+        assert_eq!(recipe.targets[0].base.to_string(), "No");
+        let err = yaml(&SCREAM.replace("target: disgust", "target: 3")).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "recipe.yaml:9:34: a number is not an expression — write \"#3\" (quoted) for the \
+             target at index 3, or '3' for a target named so"
+        );
     }
 
     #[test]
@@ -380,7 +398,7 @@ targets:
         let mut text = String::from("version: 1\nregions:\n  l0: &l0 { sphere: { center: [0, 0, 0], radius: 1 } }\n");
         for level in 1..10 {
             let previous = format!("*l{}", level - 1);
-            let list = vec![previous.as_str(); 10].join(", ");
+            let list = [previous.as_str(); 10].join(", ");
             text += &format!("  l{level}: &l{level} {{ any_of: [{list}] }}\n");
         }
         text += "targets:\n  - { name: boom, regions: [ { region: l9, target: x } ] }\n";

@@ -580,7 +580,10 @@ mod tests {
 
     #[test]
     fn region_refs_in_reading_order() {
-        let s = parse("any_of: [{region: a}, {not: {all_of: [{region: b}, {grow: {of: {region: c}, rings: 1}}]}}, {mirror: {of: {region: d}}}]");
+        let s = parse(
+            "any_of: [{region: a}, {not: {all_of: [{region: b}, {grow: {of: {region: c}, rings: 1}}]}}, \
+             {mirror: {of: {region: d}}}]",
+        );
         let names: Vec<&str> = s.region_refs().iter().map(|n| n.as_str()).collect();
         assert_eq!(names, ["a", "b", "c", "d"]);
     }

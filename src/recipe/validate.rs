@@ -556,7 +556,7 @@ impl Checker<'_> {
                     );
                 }
                 for (i, region) in regions.iter().enumerate() {
-                    if !labels.iter().any(|l| *l == region.value) {
+                    if !labels.contains(&region.value) {
                         let list =
                             format!("regions of `{}`: {}", of.value, list_names(labels.iter().map(String::as_str)));
                         let hint = match did_you_mean(region, labels.iter().map(String::as_str)) {
@@ -686,7 +686,10 @@ mod tests {
             ),
             (
                 recipe(
-                    &format!("{MOUTH}  brows: {{ region: mouth }}\n  left: {{ any_of: [{{region: brows}}, {{region: nose}}] }}\n"),
+                    &format!(
+                        "{MOUTH}  brows: {{ region: mouth }}\n  \
+                         left: {{ any_of: [{{region: brows}}, {{region: nose}}] }}\n"
+                    ),
                     USE_MOUTH,
                 ),
                 Reference,
@@ -731,19 +734,13 @@ mod tests {
                  left)",
             ),
             (
-                recipe(
-                    MOUTH,
-                    "  - name: a\n    regions:\n      - { region: mouth, target: {} }\n",
-                ),
+                recipe(MOUTH, "  - name: a\n    regions:\n      - { region: mouth, target: {} }\n"),
                 Value,
                 "recipe.yaml:7:34: target `a`, region `mouth`: `target` is a mix of no targets — \
                  name at least one target and its weight, e.g. `{jawOpen: 1}`, or write `neutral`",
             ),
             (
-                recipe(
-                    MOUTH,
-                    "  - name: a\n    regions:\n      - { region: mouth, target: x, strength: -1 }\n",
-                ),
+                recipe(MOUTH, "  - name: a\n    regions:\n      - { region: mouth, target: x, strength: -1 }\n"),
                 Value,
                 "recipe.yaml:7:47: target `a`, region `mouth`: strength -1 is not allowed — a \
                  strength is a number ≥ 0 (1 = all the way to the target, above 1 exaggerates)",
@@ -756,7 +753,9 @@ mod tests {
             ),
             (
                 recipe(
-                    "  a: { any_of: [ { region: b }, { sphere: { center: [0, 0, 0], radius: 1 } } ] }\n  b: { grow: { of: { region: c }, rings: 1 } }\n  c: { not: { region: a } }\n",
+                    "  a: { any_of: [ { region: b }, { sphere: { center: [0, 0, 0], radius: 1 } } ] }\n\
+                     \x20 b: { grow: { of: { region: c }, rings: 1 } }\n\
+                     \x20 c: { not: { region: a } }\n",
                     USE_MOUTH,
                 ),
                 Reference,
@@ -794,10 +793,7 @@ mod tests {
                  `texture: PATH.png`, or remove `bits`",
             ),
             (
-                recipe(
-                    "  r: { attribute: { name: COLOR0, channel: 1 } }\n",
-                    USE_MOUTH,
-                ),
+                recipe("  r: { attribute: { name: COLOR0, channel: 1 } }\n", USE_MOUTH),
                 Value,
                 "recipe.yaml:3:27: region `r`: `COLOR0` is not a vertex attribute a mask can be \
                  painted in — use `COLOR_n` or a custom attribute, whose name starts with `_`",
@@ -834,7 +830,11 @@ mod tests {
                  another name",
             ),
             (
-                recipe(MOUTH, "  - name: a\n    regions:\n      - { region: mouth, target: x }\n      - { region: mouth, target: y }\n"),
+                recipe(
+                    MOUTH,
+                    "  - name: a\n    regions:\n      - { region: mouth, target: x }\n\
+                     \x20     - { region: mouth, target: y }\n",
+                ),
                 Reference,
                 "recipe.yaml:8:19: target `a` uses region `mouth` twice (first at 7:19) — masks \
                  refer to a target's regions by name: give one of them `name: …`",
@@ -883,6 +883,18 @@ mod tests {
             "recipe.json:5:45: target `a`: unknown region `mouht` — did you mean `mouth`? \
              (defined regions: `mouth`)"
         );
+    }
+
+    /// YAML refuses duplicate keys itself; JSON leaves them to validation, without
+    /// positions (the YAML re-reading that gives JSON its positions refuses them too).
+    #[test]
+    fn json_duplicate_region_names() {
+        let json = r#"{"version": 1,
+  "regions": { "r": { "region": "q" }, "q": { "material": 0 }, "r": { "material": 1 } },
+  "targets": [ { "name": "a", "regions": [ { "region": "r", "target": "x" } ] } ] }"#;
+        let err = parse_recipe(json, Format::Json, "recipe.json").unwrap_err();
+        assert_eq!(err.to_string(), "recipe.json: region `r` is defined twice — rename one of them");
+        assert_eq!(err.kind(), RecipeErrorKind::Reference);
     }
 
     #[test]

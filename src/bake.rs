@@ -1,0 +1,1 @@
+//! UV-space bake (in progress)
