@@ -151,26 +151,6 @@ fn target_names_of(model: &MeshModel) -> String {
     }
 }
 
-fn closest<'a>(wanted: &str, names: impl Iterator<Item = &'a str>) -> Option<&'a str> {
-    let lower = wanted.to_lowercase();
-    names.map(|n| (levenshtein(&lower, &n.to_lowercase()), n)).filter(|(d, _)| *d <= 2 || (*d as f32) <= wanted.len() as f32 * 0.3).min_by_key(|(d, _)| *d).map(|(_, n)| n)
-}
-
-fn levenshtein(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut prev = row[0];
-        row[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let cur = row[j + 1];
-            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
-            prev = cur;
-        }
-    }
-    row[b.len()]
-}
-
 /// Resolves a recipe expression on a mesh, or explains which names exist.
 fn resolve(src: &RecipeSource<'_>, model: &MeshModel, expr: &Located<recipe::Expression>) -> Result<Expression> {
     let mut terms = Vec::new();
@@ -178,7 +158,7 @@ fn resolve(src: &RecipeSource<'_>, model: &MeshModel, expr: &Located<recipe::Exp
         let index = match target {
             TargetRef::Name(name) => model.find_target(name).ok_or_else(|| {
                 let names: Vec<String> = (0..model.n_targets()).map(|t| model.target_name(t)).collect();
-                let hint = match closest(name, names.iter().map(String::as_str)) {
+                let hint = match recipe::closest(name, names.iter().map(String::as_str)) {
                     Some(c) => format!("did you mean `{c}`? {}", target_names_of(model)),
                     None => target_names_of(model),
                 };
@@ -260,12 +240,17 @@ fn choose_meshes(src: &RecipeSource<'_>, asset: &Asset, models: &HashMap<usize, 
     let mut chosen: Vec<usize> = models.iter().filter(|(_, m)| m.n_targets() > 0 && wanted.iter().all(|t| has(m, t))).map(|(&i, _)| i).collect();
     chosen.sort_unstable();
     if chosen.is_empty() {
-        let mut listing: Vec<(usize, String)> = models.iter().map(|(&i, m)| (i, format!("mesh {}: {}", mesh_label(m), target_names_of(m)))).collect();
-        listing.sort();
-        let listing: Vec<String> = listing.into_iter().map(|(_, s)| s).collect();
-        return Err(Error::new(ErrorKind::Recipe, "no mesh has every target the recipe names")
-            .in_file(Path::new(src.name))
-            .hint(format!("set `mesh:` or fix the target names; {}", listing.join("; "))));
+        // Take the mesh that has most of the names, so that resolving them later reports
+        // the first unknown one at its line and column, with a "did you mean".
+        let best = models.iter().filter(|(_, m)| m.n_targets() > 0).map(|(&i, m)| (wanted.iter().filter(|t| has(m, t)).count(), std::cmp::Reverse(i))).max();
+        match best {
+            Some((_, std::cmp::Reverse(i))) => chosen.push(i),
+            None => {
+                return Err(Error::new(ErrorKind::Recipe, "the asset has no mesh with morph targets")
+                    .in_file(Path::new(src.name))
+                    .hint("morphmix composites existing morph targets; export the asset with its blend shapes"))
+            }
+        }
     }
     Ok(chosen)
 }

@@ -645,7 +645,7 @@ pub fn region_falloff(
         )
     };
     let energy = refine::total_energy(&weights, p_in, p_t, selected);
-    if std::env::var("TIMING").is_ok() { eprintln!("bfs {:?} merge {:?} refine {:?} total visits {}", t1, t2 - t1, t0.elapsed() - t2, rings.iter().map(|r| r.nodes.len()).sum::<usize>()); }
+    if std::env::var("TIMING").is_ok() { eprintln!("bfs {:?} merge {:?} refine {:?} total visits {} groups {} settled {} evals {}", t1, t2 - t1, t0.elapsed() - t2, rings.iter().map(|r| r.nodes.len()).sum::<usize>(), refine::GROUPS.swap(0, std::sync::atomic::Ordering::Relaxed), refine::SETTLED.swap(0, std::sync::atomic::Ordering::Relaxed), refine::EVALS.swap(0, std::sync::atomic::Ordering::Relaxed)); }
 
     RegionFalloff {
         weights,

@@ -23,6 +23,7 @@ mod selector;
 mod settings;
 mod validate;
 
+pub(crate) use error::closest;
 pub use error::{RecipeError, RecipeErrorKind};
 pub use expr::{Expression, MixTerm, NameOrIndex, TargetRef, NEUTRAL};
 pub use located::{Located, Position};

@@ -37,9 +37,10 @@ pub enum Rings {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Curve {
     /// T_l = (Nr+1−k)/(Nr+1).
-    #[default]
     Linear,
-    /// T_s = sin(T_l·π/2): flat next to the selection.
+    /// T_s = sin(T_l·π/2): flat next to the selection, so no crease shows at the
+    /// selection's border (the default).
+    #[default]
     Sine,
     /// T_c = 1 − cos(T_l·π/2): flat at the outer ring.
     Cosine,
@@ -229,13 +230,13 @@ pub struct Falloff {
 pub const DEFAULT_MAX_RINGS: u32 = 64;
 
 impl Default for Falloff {
-    /// `rings: paper`, `scale: 1`, `max_rings: 64`, `curve: linear`, `refine: hausdorff`.
+    /// `rings: paper`, `scale: 1`, `max_rings: 64`, `curve: sine`, `refine: hausdorff`.
     fn default() -> Self {
         Falloff {
             rings: Rings::Paper,
             scale: 1.0,
             max_rings: DEFAULT_MAX_RINGS,
-            curve: Curve::Linear,
+            curve: Curve::Sine,
             refine: Refine::Hausdorff,
         }
     }
@@ -256,7 +257,7 @@ pub struct FalloffOverride {
     /// Cap on the number of rings (default 64; a warning when reached).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_rings: Option<u32>,
-    /// Transition curve (default `linear`).
+    /// Transition curve (default `sine`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub curve: Option<Located<Curve>>,
     /// Refinement: `hausdorff` (default), `hausdorff-target`, or `none`.
