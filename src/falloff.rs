@@ -33,9 +33,7 @@ const NONE: u32 = u32::MAX;
 /// σ(τ) = 1 + ⌊τ/10⁴⌋ (eq. 8): rings per unit of relative displacement, grown with the
 /// triangle count τ so that a denser mesh covers the same surface.
 pub fn sigma(triangle_count: usize) -> u32 {
-    u32::try_from(triangle_count / 10_000)
-        .unwrap_or(u32::MAX)
-        .saturating_add(1)
+    u32::try_from(triangle_count / 10_000).unwrap_or(u32::MAX).saturating_add(1)
 }
 
 /// d(b) = E_b(1) = ‖p_in(b) − p_t(b)‖ (eq. 6): how far border node b travels, in model
@@ -149,12 +147,7 @@ pub enum CurveShape {
 
 impl CurveShape {
     /// Every shape, in the order a [`Curve`] stores their coefficients.
-    pub const ALL: [CurveShape; 4] = [
-        CurveShape::Linear,
-        CurveShape::Sine,
-        CurveShape::Cosine,
-        CurveShape::Smoothstep,
-    ];
+    pub const ALL: [CurveShape; 4] = [CurveShape::Linear, CurveShape::Sine, CurveShape::Cosine, CurveShape::Smoothstep];
 
     /// The recipe name: `linear`, `sine`, `cosine` or `smoothstep`.
     pub fn name(self) -> &'static str {
@@ -203,9 +196,7 @@ pub enum CurveError {
         value: f32,
     },
     /// No coefficient is positive, so there is nothing to normalise.
-    #[error(
-        "every transition curve coefficient is zero; give at least one curve a positive weight"
-    )]
+    #[error("every transition curve coefficient is zero; give at least one curve a positive weight")]
     AllZero,
 }
 
@@ -245,9 +236,7 @@ impl Curve {
         if total <= 0.0 {
             return Err(CurveError::AllZero);
         }
-        Ok(Curve {
-            coefficients: sums.map(|c| (c / total) as f32),
-        })
+        Ok(Curve { coefficients: sums.map(|c| (c / total) as f32) })
     }
 
     /// The normalised coefficient of `shape` (0 when the mix leaves it out).
@@ -324,8 +313,7 @@ impl FalloffParams {
     /// Nr of a border node that travels `d`: the rule, times `scale`, capped at
     /// `max_rings`.
     pub fn ring_count(&self, d: f32, diameter: f32, sigma: u32) -> u32 {
-        self.scaled_ring_count(d, diameter, sigma)
-            .min(self.max_rings)
+        self.scaled_ring_count(d, diameter, sigma).min(self.max_rings)
     }
 
     fn scaled_ring_count(&self, d: f32, diameter: f32, sigma: u32) -> u32 {
@@ -426,11 +414,7 @@ impl RegionFalloff {
     pub fn ring_count_stats(&self) -> Option<RingCountStats> {
         let mut sorted = self.ring_counts.clone();
         sorted.sort_unstable();
-        Some(RingCountStats {
-            min: *sorted.first()?,
-            median: sorted[(sorted.len() - 1) / 2],
-            max: *sorted.last()?,
-        })
+        Some(RingCountStats { min: *sorted.first()?, median: sorted[(sorted.len() - 1) / 2], max: *sorted.last()? })
     }
 }
 
@@ -447,16 +431,10 @@ pub(crate) struct BorderRings {
 impl BorderRings {
     /// Breadth-first search from `b` through unselected nodes, stopping after ring `nr`
     /// or at the first empty ring.
-    fn grow(
-        graph: &NodeGraph,
-        selected: &[bool],
-        b: u32,
-        nr: u32,
-        scratch: &mut BfsScratch,
-    ) -> Self {
+    fn grow(graph: &NodeGraph, b: u32, nr: u32, scratch: &mut BfsScratch) -> Self {
         let epoch = scratch.next_epoch();
-        scratch.stamp[b as usize] = epoch;
-        let mut nodes = vec![b];
+        let mut nodes = Vec::with_capacity(scratch.size_hint);
+        nodes.push(b);
         let mut offsets = vec![0, 1];
         let mut start = 0;
         for _ in 0..nr {
@@ -464,9 +442,10 @@ impl BorderRings {
             for i in start..end {
                 let u = nodes[i];
                 for &v in graph.neighbors(u) {
-                    let seen = &mut scratch.stamp[v as usize];
-                    if !selected[v as usize] && *seen != epoch {
-                        *seen = epoch;
+                    let stamp = &mut scratch.stamp[v as usize];
+                    // One test covers "selected" and "seen" (see `BfsScratch`).
+                    if *stamp < epoch {
+                        *stamp = epoch;
                         nodes.push(v);
                     }
                 }
@@ -478,6 +457,7 @@ impl BorderRings {
             offsets.push(nodes.len() as u32);
             start = end;
         }
+        scratch.size_hint = nodes.len();
         BorderRings { nodes, offsets }
     }
 
@@ -503,29 +483,90 @@ impl BorderRings {
     }
 }
 
-/// Visited marks for breadth-first searches, reused across searches: a node is visited
-/// when its stamp equals the current epoch, so starting a search clears nothing.
+/// Visited marks for breadth-first searches, reused across searches so that starting one
+/// clears nothing. A node is free when its stamp is below the current epoch: stamps of
+/// earlier searches are, and selected nodes hold [`BfsScratch::BLOCKED`], which no epoch
+/// reaches, so the search never enters the selection.
 struct BfsScratch {
     stamp: Vec<u32>,
     epoch: u32,
+    /// Length of the last search's node list, to size the next one.
+    size_hint: usize,
 }
 
 impl BfsScratch {
-    fn new(n_nodes: usize) -> Self {
+    const BLOCKED: u32 = u32::MAX;
+
+    fn new(selected: &[bool]) -> Self {
         BfsScratch {
-            stamp: vec![0; n_nodes],
+            stamp: selected.iter().map(|&s| if s { Self::BLOCKED } else { 0 }).collect(),
             epoch: 0,
+            size_hint: 1,
         }
     }
 
     fn next_epoch(&mut self) -> u32 {
-        self.epoch = self.epoch.wrapping_add(1);
-        if self.epoch == 0 {
-            // After 2³² searches old stamps could match again.
-            self.stamp.fill(0);
+        self.epoch += 1;
+        if self.epoch == Self::BLOCKED {
+            // After 2³² − 2 searches: start the stamps over.
+            for stamp in &mut self.stamp {
+                if *stamp != Self::BLOCKED {
+                    *stamp = 0;
+                }
+            }
             self.epoch = 1;
         }
         self.epoch
+    }
+}
+
+/// What one border node offers a node on its rings: weight, ring index, border position.
+#[derive(Debug, Clone, Copy)]
+struct Claim {
+    weight: f32,
+    ring: u32,
+    owner: u32,
+}
+
+impl Claim {
+    const UNCLAIMED: Claim = Claim { weight: 0.0, ring: NONE, owner: NONE };
+
+    /// The overlap rule of DESIGN.md §3 as a total order: higher weight, then smaller
+    /// ring, then smaller border (positions follow node ids). Being a total order, the
+    /// best claim is the same whatever order the claims are merged in.
+    fn beats(self, other: Claim) -> bool {
+        other.owner == NONE
+            || self.weight > other.weight
+            || (self.weight == other.weight && (self.ring, self.owner) < (other.ring, other.owner))
+    }
+}
+
+/// The work of one rayon job: its search scratch, the best claims of its borders, and
+/// their rings (with their border positions).
+struct Part {
+    scratch: BfsScratch,
+    claims: Vec<Claim>,
+    rings: Vec<(usize, BorderRings)>,
+}
+
+impl Part {
+    fn new(selected: &[bool]) -> Self {
+        Part { scratch: BfsScratch::new(selected), claims: vec![Claim::UNCLAIMED; selected.len()], rings: Vec::new() }
+    }
+
+    /// Grows the rings of border `b` (position `pos`) and claims their nodes.
+    fn add(&mut self, graph: &NodeGraph, curve: &Curve, pos: usize, b: u32, nr: u32) {
+        let rings = BorderRings::grow(graph, b, nr, &mut self.scratch);
+        for k in 1..rings.n_rings() {
+            let claim = Claim { weight: curve.weight(k as u32, nr), ring: k as u32, owner: pos as u32 };
+            for &v in rings.ring(k) {
+                let best = &mut self.claims[v as usize];
+                if claim.beats(*best) {
+                    *best = claim;
+                }
+            }
+        }
+        self.rings.push((pos, rings));
     }
 }
 
@@ -557,13 +598,11 @@ pub fn region_falloff(
         selected.len()
     );
 
+    let t0 = std::time::Instant::now();
     let border: Vec<u32> = (0..n_nodes as u32)
-        .filter(|&v| {
-            selected[v as usize] && graph.neighbors(v).iter().any(|&u| !selected[u as usize])
-        })
+        .filter(|&v| selected[v as usize] && graph.neighbors(v).iter().any(|&u| !selected[u as usize]))
         .collect();
 
-    let t0 = std::time::Instant::now();
     let mut max_rings_hit = 0;
     let ring_counts: Vec<u32> = border
         .iter()
@@ -577,42 +616,46 @@ pub fn region_falloff(
         })
         .collect();
 
-    // Order-preserving collect: the merge below sees the borders in ascending order
-    // whatever the thread count.
-    let mut rings: Vec<BorderRings> = border
+    // A few parts per thread: each costs O(nodes) to set up and to merge. How the borders
+    // are split changes nothing, since `Claim::beats` is a total order.
+    let per_part = border.len().div_ceil(4 * rayon::current_num_threads()).max(1);
+    let parts: Vec<Part> = border
         .par_iter()
         .zip(ring_counts.par_iter())
-        .map_init(
-            || BfsScratch::new(n_nodes),
-            |scratch, (&b, &nr)| BorderRings::grow(graph, selected, b, nr, scratch),
+        .enumerate()
+        .with_min_len(per_part)
+        .fold(
+            || Part::new(selected),
+            |mut part, (pos, (&b, &nr))| {
+                part.add(graph, &params.curve, pos, b, nr);
+                part
+            },
         )
         .collect();
-
     let t1 = t0.elapsed();
-    let mut weights: Vec<f32> = selected
-        .iter()
-        .map(|&s| if s { 1.0 } else { 0.0 })
-        .collect();
-    let mut owner = vec![NONE; n_nodes];
-    let mut ring = vec![NONE; n_nodes];
-    for (pos, (border_rings, &nr)) in rings.iter().zip(&ring_counts).enumerate() {
-        for k in 1..border_rings.n_rings() {
-            let k32 = k as u32;
-            let w = params.curve.weight(k32, nr);
-            for &v in border_rings.ring(k) {
-                let v = v as usize;
-                // Borders come in ascending order, so keeping the earlier owner on a full
-                // tie is the "smaller node id" rule.
-                let better =
-                    owner[v] == NONE || w > weights[v] || (w == weights[v] && k32 < ring[v]);
-                if better {
-                    weights[v] = w;
-                    owner[v] = pos as u32;
-                    ring[v] = k32;
+
+    let mut claims = vec![Claim::UNCLAIMED; n_nodes];
+    const CHUNK: usize = 4096;
+    claims.par_chunks_mut(CHUNK).enumerate().for_each(|(i, chunk)| {
+        for part in &parts {
+            for (best, &claim) in chunk.iter_mut().zip(&part.claims[i * CHUNK..]) {
+                if claim.beats(*best) {
+                    *best = claim;
                 }
             }
         }
+    });
+    let mut rings = vec![BorderRings::default(); border.len()];
+    for part in parts {
+        for (pos, border_rings) in part.rings {
+            rings[pos] = border_rings;
+        }
     }
+    let mut weights: Vec<f32> =
+        claims.iter().zip(selected).map(|(claim, &s)| if s { 1.0 } else { claim.weight }).collect();
+    let owner: Vec<u32> = claims.iter().map(|claim| claim.owner).collect();
+    let ring: Vec<u32> = claims.iter().map(|claim| claim.ring).collect();
+    drop(claims);
 
     let t2 = t0.elapsed();
     let energy_unrefined = refine::total_energy(&weights, p_in, p_t, selected);
@@ -634,30 +677,20 @@ pub fn region_falloff(
                 border_rings.truncate(n);
             }
         }
-        refine::refine_weights(
-            &mut weights,
-            &owner,
-            &ring,
-            &rings,
-            p_in,
-            p_t,
-            params.refine,
-        )
+        refine::refine_weights(&mut weights, &owner, &ring, &rings, p_in, p_t, params.refine)
     };
     let energy = refine::total_energy(&weights, p_in, p_t, selected);
-    if std::env::var("TIMING").is_ok() { eprintln!("bfs {:?} merge {:?} refine {:?} total visits {} groups {} settled {} evals {}", t1, t2 - t1, t0.elapsed() - t2, rings.iter().map(|r| r.nodes.len()).sum::<usize>(), refine::GROUPS.swap(0, std::sync::atomic::Ordering::Relaxed), refine::SETTLED.swap(0, std::sync::atomic::Ordering::Relaxed), refine::EVALS.swap(0, std::sync::atomic::Ordering::Relaxed)); }
-
-    RegionFalloff {
-        weights,
-        border,
-        ring_counts,
-        owner,
-        ring,
-        max_rings_hit,
-        n_lowered,
-        energy_unrefined,
-        energy,
+    if std::env::var("TIMING").is_ok() {
+        eprintln!(
+            "bfs {:?} merge {:?} refine {:?} total visits {}",
+            t1,
+            t2 - t1,
+            t0.elapsed() - t2,
+            rings.iter().map(|r| r.nodes.len()).sum::<usize>(),
+        );
     }
+
+    RegionFalloff { weights, border, ring_counts, owner, ring, max_rings_hit, n_lowered, energy_unrefined, energy }
 }
 
 #[cfg(test)]
@@ -699,12 +732,7 @@ mod tests {
     }
 
     fn params(rings: RingRule, curve: CurveShape, refine: Refine) -> FalloffParams {
-        FalloffParams {
-            rings,
-            curve: Curve::pure(curve),
-            refine,
-            ..FalloffParams::default()
-        }
+        FalloffParams { rings, curve: Curve::pure(curve), refine, ..FalloffParams::default() }
     }
 
     fn close(a: f32, b: f32) -> bool {
@@ -744,16 +772,8 @@ mod tests {
             (f32::INFINITY, 100.0, 1, 0, 0),      // d ∞: no growth
             (1e30, 1e-30, 5, u32::MAX, u32::MAX), // saturates, capped later
         ] {
-            assert_eq!(
-                ring_count_paper(d, dia, s),
-                paper,
-                "paper d={d} D={dia} σ={s}"
-            );
-            assert_eq!(
-                ring_count_paper_literal(d, dia, s),
-                literal,
-                "literal d={d} D={dia} σ={s}"
-            );
+            assert_eq!(ring_count_paper(d, dia, s), paper, "paper d={d} D={dia} σ={s}");
+            assert_eq!(ring_count_paper_literal(d, dia, s), literal, "literal d={d} D={dia} σ={s}");
         }
         assert_eq!(RingRule::Fixed(7).ring_count(f32::NAN, 0.0, 0), 7);
         assert_eq!(RingRule::Paper.ring_count(2.5, 100.0, 2), 6);
@@ -762,17 +782,12 @@ mod tests {
 
     #[test]
     fn scale_and_cap() {
-        let with = |rings, scale, max_rings| FalloffParams {
-            rings,
-            scale,
-            max_rings,
-            ..FalloffParams::default()
-        };
+        let with = |rings, scale, max_rings| FalloffParams { rings, scale, max_rings, ..FalloffParams::default() };
         // (params, d, D, σ, Nr)
         for (p, d, dia, s, want) in [
-            (with(RingRule::Paper, 0.5, 64), 4.0, 100.0, 1, 2), // ⌊0.5·⌊5⌋⌋ = 2
+            (with(RingRule::Paper, 0.5, 64), 4.0, 100.0, 1, 2),   // ⌊0.5·⌊5⌋⌋ = 2
             (with(RingRule::Fixed(10), 0.7, 64), 0.0, 1.0, 1, 7), // ⌊0.7·10⌋ = 7, not 6
-            (with(RingRule::Fixed(10), 1.0, 4), 0.0, 1.0, 1, 4), // capped
+            (with(RingRule::Fixed(10), 1.0, 4), 0.0, 1.0, 1, 4),  // capped
             (with(RingRule::Fixed(10), f32::NAN, 64), 0.0, 1.0, 1, 0),
             (with(RingRule::Fixed(10), -1.0, 64), 0.0, 1.0, 1, 0),
             (with(RingRule::Paper, 1.0, 64), 1e30, 1e-30, 9, 64), // saturated, then capped
@@ -784,10 +799,7 @@ mod tests {
     #[test]
     fn border_displacement_eq6() {
         // ‖(1, 2, 3) − (4, 6, 3)‖ = √(9 + 16) = 5
-        assert_eq!(
-            border_displacement(Vec3::new(1.0, 2.0, 3.0), Vec3::new(4.0, 6.0, 3.0)),
-            5.0
-        );
+        assert_eq!(border_displacement(Vec3::new(1.0, 2.0, 3.0), Vec3::new(4.0, 6.0, 3.0)), 5.0);
     }
 
     #[test]
@@ -839,26 +851,14 @@ mod tests {
 
     #[test]
     fn curve_mix_rejects_bad_coefficients() {
-        let bad = |v: f32| CurveError::InvalidCoefficient {
-            shape: CurveShape::Sine,
-            value: v,
-        };
+        let bad = |v: f32| CurveError::InvalidCoefficient { shape: CurveShape::Sine, value: v };
         assert_eq!(Curve::mix([(CurveShape::Sine, -0.5)]), Err(bad(-0.5)));
-        assert_eq!(
-            Curve::mix([(CurveShape::Sine, f32::INFINITY)]),
-            Err(bad(f32::INFINITY))
-        );
+        assert_eq!(Curve::mix([(CurveShape::Sine, f32::INFINITY)]), Err(bad(f32::INFINITY)));
         assert!(matches!(
             Curve::mix([(CurveShape::Linear, 1.0), (CurveShape::Sine, f32::NAN)]),
-            Err(CurveError::InvalidCoefficient {
-                shape: CurveShape::Sine,
-                ..
-            })
+            Err(CurveError::InvalidCoefficient { shape: CurveShape::Sine, .. })
         ));
-        assert_eq!(
-            Curve::mix([(CurveShape::Linear, 0.0)]),
-            Err(CurveError::AllZero)
-        );
+        assert_eq!(Curve::mix([(CurveShape::Linear, 0.0)]), Err(CurveError::AllZero));
         assert_eq!(Curve::mix([]), Err(CurveError::AllZero));
     }
 
@@ -869,15 +869,7 @@ mod tests {
         let g = path(7);
         let p = along_x(7);
         let sel = select(7, &[3]);
-        let f = region_falloff(
-            &g,
-            &p,
-            &p,
-            &sel,
-            6.0,
-            1,
-            &params(RingRule::Fixed(2), CurveShape::Linear, Refine::None),
-        );
+        let f = region_falloff(&g, &p, &p, &sel, 6.0, 1, &params(RingRule::Fixed(2), CurveShape::Linear, Refine::None));
         assert_eq!(f.border(), &[3]);
         assert_eq!(f.ring_counts(), &[2]);
         let third = 1.0 / 3.0;
@@ -886,15 +878,9 @@ mod tests {
             assert!(close(got, want), "node {v}: {got} vs {want}");
         }
         let rings: Vec<Option<u32>> = (0..7).map(|v| f.ring(v)).collect();
-        assert_eq!(
-            rings,
-            [None, Some(2), Some(1), None, Some(1), Some(2), None]
-        );
+        assert_eq!(rings, [None, Some(2), Some(1), None, Some(1), Some(2), None]);
         let owners: Vec<Option<u32>> = (0..7).map(|v| f.owner(v)).collect();
-        assert_eq!(
-            owners,
-            [None, Some(3), Some(3), None, Some(3), Some(3), None]
-        );
+        assert_eq!(owners, [None, Some(3), Some(3), None, Some(3), Some(3), None]);
         assert_eq!(f.owner(99), None);
         assert_eq!(f.max_rings_hit(), 0);
     }
@@ -911,15 +897,8 @@ mod tests {
         p_t[0].y += 3.0;
         p_t[6].z += 1.0;
         let sel = select(7, &[0, 6]);
-        let f = region_falloff(
-            &g,
-            &p_in,
-            &p_t,
-            &sel,
-            100.0,
-            1,
-            &params(RingRule::Paper, CurveShape::Linear, Refine::None),
-        );
+        let f =
+            region_falloff(&g, &p_in, &p_t, &sel, 100.0, 1, &params(RingRule::Paper, CurveShape::Linear, Refine::None));
         assert_eq!(f.border(), &[0, 6]);
         assert_eq!(f.ring_counts(), &[4, 2]);
         let want = [1.0, 0.8, 0.6, 0.4, 1.0 / 3.0, 2.0 / 3.0, 1.0];
@@ -928,14 +907,7 @@ mod tests {
         }
         assert_eq!((f.owner(3), f.ring(3)), (Some(0), Some(3)));
         assert_eq!((f.owner(4), f.ring(4)), (Some(6), Some(2)));
-        assert_eq!(
-            f.ring_count_stats(),
-            Some(RingCountStats {
-                min: 2,
-                median: 2,
-                max: 4
-            })
-        );
+        assert_eq!(f.ring_count_stats(), Some(RingCountStats { min: 2, median: 2, max: 4 }));
     }
 
     #[test]
@@ -948,15 +920,8 @@ mod tests {
         let mut p_t = p_in.clone();
         p_t[0].y += 2.0;
         let sel = select(4, &[0, 3]);
-        let f = region_falloff(
-            &g,
-            &p_in,
-            &p_t,
-            &sel,
-            100.0,
-            1,
-            &params(RingRule::Paper, CurveShape::Linear, Refine::None),
-        );
+        let f =
+            region_falloff(&g, &p_in, &p_t, &sel, 100.0, 1, &params(RingRule::Paper, CurveShape::Linear, Refine::None));
         assert_eq!(f.ring_counts(), &[3, 1]);
         assert_eq!(f.weights()[2], 0.5);
         assert_eq!((f.owner(2), f.ring(2)), (Some(3), Some(1)));
@@ -985,21 +950,10 @@ mod tests {
         let (w, h) = (20, 20);
         let g = grid(w, h);
         let id = |x: u32, y: u32| y * w + x;
-        let sel: Vec<bool> = (0..w * h)
-            .map(|v| (8..=11).contains(&(v % w)) && (8..=11).contains(&(v / w)))
-            .collect();
-        let p: Vec<Vec3> = (0..w * h)
-            .map(|v| Vec3::new((v % w) as f32, (v / w) as f32, 0.0))
-            .collect();
-        let f = region_falloff(
-            &g,
-            &p,
-            &p,
-            &sel,
-            27.0,
-            1,
-            &params(RingRule::Fixed(3), CurveShape::Sine, Refine::Hausdorff),
-        );
+        let sel: Vec<bool> = (0..w * h).map(|v| (8..=11).contains(&(v % w)) && (8..=11).contains(&(v / w))).collect();
+        let p: Vec<Vec3> = (0..w * h).map(|v| Vec3::new((v % w) as f32, (v / w) as f32, 0.0)).collect();
+        let f =
+            region_falloff(&g, &p, &p, &sel, 27.0, 1, &params(RingRule::Fixed(3), CurveShape::Sine, Refine::Hausdorff));
         assert_eq!(f.border().len(), 12);
         assert!(!f.border().contains(&id(9, 9)), "interior node");
         assert_eq!(f.ring_counts(), &[3; 12]);
@@ -1015,18 +969,10 @@ mod tests {
         ] {
             let v = id(x, y);
             assert_eq!(f.ring(v), Some(ring), "ring of ({x}, {y})");
-            assert_eq!(
-                f.weights()[v as usize],
-                sine(ring, 3),
-                "weight of ({x}, {y})"
-            );
+            assert_eq!(f.weights()[v as usize], sine(ring, 3), "weight of ({x}, {y})");
         }
         for (x, y) in [(15, 9), (4, 9), (9, 15), (15, 15), (0, 0)] {
-            assert_eq!(
-                f.weights()[id(x, y) as usize],
-                0.0,
-                "({x}, {y}) lies past Nr"
-            );
+            assert_eq!(f.weights()[id(x, y) as usize], 0.0, "({x}, {y}) lies past Nr");
             assert_eq!(f.owner(id(x, y)), None);
         }
         // Input equals target: nothing moves, so the refinement has nothing to lower.
@@ -1041,39 +987,19 @@ mod tests {
         let (w, h) = (20, 20);
         let g = grid(w, h);
         let sel: Vec<bool> = (0..w * h).map(|v| v % w == 0).collect();
-        let p_in: Vec<Vec3> = (0..w * h)
-            .map(|v| Vec3::new((v % w) as f32, (v / w) as f32, 0.0))
-            .collect();
+        let p_in: Vec<Vec3> = (0..w * h).map(|v| Vec3::new((v % w) as f32, (v / w) as f32, 0.0)).collect();
         let mut p_t = p_in.clone();
         p_t[(10 * w) as usize].z += 2.0;
-        let f = region_falloff(
-            &g,
-            &p_in,
-            &p_t,
-            &sel,
-            100.0,
-            2,
-            &params(RingRule::Paper, CurveShape::Linear, Refine::None),
-        );
+        let f =
+            region_falloff(&g, &p_in, &p_t, &sel, 100.0, 2, &params(RingRule::Paper, CurveShape::Linear, Refine::None));
         assert_eq!(f.border().len(), 20);
         for (&b, &nr) in f.border().iter().zip(f.ring_counts()) {
             assert_eq!(nr, if b == 10 * w { 6 } else { 2 }, "border {b}");
         }
         assert_eq!(f.weights()[(10 * w + 6) as usize], linear(6, 6));
         assert_eq!(f.weights()[(10 * w + 7) as usize], 0.0);
-        assert_eq!(
-            f.weights()[(2 * w + 3) as usize],
-            0.0,
-            "far from the moving node"
-        );
-        assert_eq!(
-            f.ring_count_stats(),
-            Some(RingCountStats {
-                min: 2,
-                median: 2,
-                max: 6
-            })
-        );
+        assert_eq!(f.weights()[(2 * w + 3) as usize], 0.0, "far from the moving node");
+        assert_eq!(f.ring_count_stats(), Some(RingCountStats { min: 2, median: 2, max: 6 }));
     }
 
     #[test]
@@ -1093,11 +1019,7 @@ mod tests {
         let all = region_falloff(&g, &p, &t, &[true; 25], 10.0, 1, &defaults);
         assert!(all.weights().iter().all(|&w| w == 1.0));
         assert!(all.border().is_empty());
-        assert_eq!(
-            all.energy(),
-            0.0,
-            "E_T sums over nodes outside the selection only"
-        );
+        assert_eq!(all.energy(), 0.0, "E_T sums over nodes outside the selection only");
 
         // D = 0 (every input node in one point): no growth under the paper rule.
         let mut sel = [false; 25];
@@ -1120,11 +1042,7 @@ mod tests {
     fn max_rings_cap_is_counted() {
         let g = path(30);
         let p = along_x(30);
-        let p_params = FalloffParams {
-            rings: RingRule::Fixed(10),
-            max_rings: 3,
-            ..FalloffParams::default()
-        };
+        let p_params = FalloffParams { rings: RingRule::Fixed(10), max_rings: 3, ..FalloffParams::default() };
         let f = region_falloff(&g, &p, &p, &select(30, &[10, 20]), 29.0, 1, &p_params);
         assert_eq!(f.ring_counts(), &[3, 3]);
         assert_eq!(f.max_rings_hit(), 2);
@@ -1135,32 +1053,15 @@ mod tests {
     #[test]
     fn nan_positions_do_not_panic() {
         let g = grid(6, 6);
-        let mut p: Vec<Vec3> = (0..36)
-            .map(|v| Vec3::new((v % 6) as f32, (v / 6) as f32, 0.0))
-            .collect();
+        let mut p: Vec<Vec3> = (0..36).map(|v| Vec3::new((v % 6) as f32, (v / 6) as f32, 0.0)).collect();
         let mut t: Vec<Vec3> = p.iter().map(|q| *q + Vec3::new(0.0, 0.0, 0.5)).collect();
         p[14] = Vec3::NAN;
         t[15] = Vec3::new(f32::NAN, 0.0, f32::INFINITY);
         t[20] = Vec3::NAN;
         let sel: Vec<bool> = (0..36).map(|v| v % 6 < 2).collect();
         for refine in [Refine::Hausdorff, Refine::HausdorffTarget, Refine::None] {
-            let f = region_falloff(
-                &g,
-                &p,
-                &t,
-                &sel,
-                8.0,
-                1,
-                &FalloffParams {
-                    refine,
-                    ..FalloffParams::default()
-                },
-            );
-            assert!(
-                f.weights().iter().all(|w| (0.0..=1.0).contains(w)),
-                "{refine:?}: {:?}",
-                f.weights()
-            );
+            let f = region_falloff(&g, &p, &t, &sel, 8.0, 1, &FalloffParams { refine, ..FalloffParams::default() });
+            assert!(f.weights().iter().all(|w| (0.0..=1.0).contains(w)), "{refine:?}: {:?}", f.weights());
         }
         // A NaN diameter grows nothing.
         let f = region_falloff(&g, &p, &t, &sel, f32::NAN, 1, &FalloffParams::default());
@@ -1198,15 +1099,7 @@ mod tests {
 
     impl Case {
         fn run(&self, params: &FalloffParams) -> RegionFalloff {
-            region_falloff(
-                &grid(self.w, self.h),
-                &self.p_in,
-                &self.p_t,
-                &self.sel,
-                self.diameter,
-                self.sigma,
-                params,
-            )
+            region_falloff(&grid(self.w, self.h), &self.p_in, &self.p_t, &self.sel, self.diameter, self.sigma, params)
         }
     }
 
@@ -1215,11 +1108,8 @@ mod tests {
     }
 
     fn case() -> impl Strategy<Value = Case> {
-        let rule = prop_oneof![
-            Just(RingRule::Paper),
-            Just(RingRule::PaperLiteral),
-            (0u32..6).prop_map(RingRule::Fixed),
-        ];
+        let rule =
+            prop_oneof![Just(RingRule::Paper), Just(RingRule::PaperLiteral), (0u32..6).prop_map(RingRule::Fixed),];
         let curve = prop_oneof![
             proptest::sample::select(CurveShape::ALL.to_vec()).prop_map(Curve::pure),
             (0.0f32..1.0, 0.01f32..1.0).prop_map(|(a, b)| Curve::mix([
@@ -1228,11 +1118,7 @@ mod tests {
             ])
             .unwrap_or_default()),
         ];
-        let refine = proptest::sample::select(vec![
-            Refine::Hausdorff,
-            Refine::HausdorffTarget,
-            Refine::None,
-        ]);
+        let refine = proptest::sample::select(vec![Refine::Hausdorff, Refine::HausdorffTarget, Refine::None]);
         (2u32..10, 2u32..10)
             .prop_flat_map(move |(w, h)| {
                 let n = (w * h) as usize;
@@ -1250,31 +1136,19 @@ mod tests {
                     0.5f32..2.0,
                 )
             })
-            .prop_map(
-                |(w, h, sel, p_in, delta, diameter, sigma, rings, curve, refine, scale)| {
-                    let p_t = p_in
-                        .iter()
-                        .zip(&delta)
-                        .map(|(p, d)| *p + 0.3 * *d)
-                        .collect();
-                    Case {
-                        w,
-                        h,
-                        sel,
-                        p_in,
-                        p_t,
-                        diameter,
-                        sigma,
-                        params: FalloffParams {
-                            rings,
-                            scale,
-                            max_rings: 8,
-                            curve,
-                            refine,
-                        },
-                    }
-                },
-            )
+            .prop_map(|(w, h, sel, p_in, delta, diameter, sigma, rings, curve, refine, scale)| {
+                let p_t = p_in.iter().zip(&delta).map(|(p, d)| *p + 0.3 * *d).collect();
+                Case {
+                    w,
+                    h,
+                    sel,
+                    p_in,
+                    p_t,
+                    diameter,
+                    sigma,
+                    params: FalloffParams { rings, scale, max_rings: 8, curve, refine },
+                }
+            })
     }
 
     proptest! {
@@ -1364,22 +1238,34 @@ mod perf_tmp {
         let (w, h) = (162u32, 162u32);
         let id = |x: u32, y: u32| y * w + x;
         let mut edges = Vec::new();
-        for y in 0..h { for x in 0..w {
-            if x + 1 < w { edges.push((id(x, y), id(x + 1, y))); }
-            if y + 1 < h { edges.push((id(x, y), id(x, y + 1))); }
-            if x + 1 < w && y + 1 < h { edges.push((id(x, y), id(x + 1, y + 1))); }
-        }}
+        for y in 0..h {
+            for x in 0..w {
+                if x + 1 < w {
+                    edges.push((id(x, y), id(x + 1, y)));
+                }
+                if y + 1 < h {
+                    edges.push((id(x, y), id(x, y + 1)));
+                }
+                if x + 1 < w && y + 1 < h {
+                    edges.push((id(x, y), id(x + 1, y + 1)));
+                }
+            }
+        }
         let n = (w * h) as usize;
         let g = NodeGraph::from_edges(n, edges);
         let scale = 0.002f32; // 2 mm spacing, head ~ 0.32 m
-        let p_in: Vec<Vec3> = (0..n as u32).map(|v| Vec3::new((v % w) as f32 * scale, (v / w) as f32 * scale, 0.0)).collect();
+        let p_in: Vec<Vec3> =
+            (0..n as u32).map(|v| Vec3::new((v % w) as f32 * scale, (v / w) as f32 * scale, 0.0)).collect();
         let c = Vec3::new(81.0 * scale, 81.0 * scale, 0.0);
         let amp: f32 = std::env::var("AMP").ok().and_then(|s| s.parse().ok()).unwrap_or(0.01);
-        let p_t: Vec<Vec3> = p_in.iter().map(|p| {
-            let r = (*p - c).length() / (40.0 * scale);
-            let f = (-r * r).exp();
-            *p + Vec3::new(0.3 * f * amp, 0.5 * f * amp, f * amp) 
-        }).collect();
+        let p_t: Vec<Vec3> = p_in
+            .iter()
+            .map(|p| {
+                let r = (*p - c).length() / (40.0 * scale);
+                let f = (-r * r).exp();
+                *p + Vec3::new(0.3 * f * amp, 0.5 * f * amp, f * amp)
+            })
+            .collect();
         let rad: f32 = std::env::var("RAD").ok().and_then(|s| s.parse().ok()).unwrap_or(30.0);
         let sel: Vec<bool> = p_in.iter().map(|p| (*p - c).length() <= rad * scale).collect();
         let diameter = (p_in[0] - p_in[n - 1]).length();

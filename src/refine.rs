@@ -61,10 +61,15 @@ pub fn hausdorff_two_sided(a: &[Vec3], b: &[Vec3]) -> f32 {
 /// exactly when HD_s < `stop`, else some value in [`stop`, HD_s]. Refinement passes the
 /// largest energy it must compare, so sets far apart cost little.
 fn hausdorff_two_sided_until(a: &[Vec3], b: &[Vec3], stop: f32) -> f32 {
-    let bound = box_lower_bound(a, b);
+    let bound = box_lower_bound(&Bounds::of(a.iter().copied()), &Bounds::of(b.iter().copied()));
     if bound >= stop {
         return bound;
     }
+    hausdorff_two_sided_scan(a, b, stop)
+}
+
+/// [`hausdorff_two_sided_until`] without the bounding-box test.
+fn hausdorff_two_sided_scan(a: &[Vec3], b: &[Vec3], stop: f32) -> f32 {
     let forward = directed_squared(a, b, 0.0, stop);
     if forward.sqrt() >= stop {
         return forward.sqrt();
@@ -104,23 +109,28 @@ fn directed_squared(a: &[Vec3], b: &[Vec3], floor_sq: f32, stop: f32) -> f32 {
     max_sq
 }
 
-/// A lower bound on HD_s(A, B) from the bounding boxes: each side of one box lies within
-/// HD_s of the same side of the other, since every point of one set has a point of the
-/// other within HD_s. Costs one pass, and settles most rings that move rigidly.
-fn box_lower_bound(a: &[Vec3], b: &[Vec3]) -> f32 {
-    if a.is_empty() || b.is_empty() {
-        return 0.0;
+/// An axis-aligned bounding box; empty when `lo` > `hi`.
+struct Bounds {
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl Bounds {
+    /// NaN coordinates are left out (`min`/`max` ignore them).
+    fn of(points: impl Iterator<Item = Vec3>) -> Bounds {
+        let (lo, hi) = points.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)));
+        Bounds { lo, hi }
     }
-    let bounds = |s: &[Vec3]| {
-        s.iter()
-            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
-                (lo.min(p), hi.max(p))
-            })
-    };
-    let ((lo_a, hi_a), (lo_b, hi_b)) = (bounds(a), bounds(b));
-    let gap = (lo_a - lo_b).abs().max((hi_a - hi_b).abs()).max_element();
-    // NaN or ∞ − ∞ says nothing; 0 is always a lower bound. The margin keeps the bound
-    // below HD_s as computed in floats, whose distances round by a few ulps.
+}
+
+/// A lower bound on HD_s(A, B) from the bounding boxes of A and B: each side of one box
+/// lies within HD_s of the same side of the other, since every point of one set has a
+/// point of the other within HD_s. One pass, no gathering, and it settles most rings that
+/// move rigidly.
+fn box_lower_bound(a: &Bounds, b: &Bounds) -> f32 {
+    let gap = (a.lo - b.lo).abs().max((a.hi - b.hi).abs()).max_element();
+    // An empty box, NaN or ∞ − ∞ says nothing; 0 is always a lower bound. The margin keeps
+    // the bound below HD_s as computed in floats, whose distances round by a few ulps.
     if gap.is_finite() {
         gap * (1.0 - 8.0 * f32::EPSILON)
     } else {
@@ -169,9 +179,8 @@ pub(crate) fn refine_weights(
     if mode == Refine::None {
         return 0;
     }
-    let mut order: Vec<u32> = (0..weights.len() as u32)
-        .filter(|&v| owner[v as usize] != NONE && ring[v as usize] >= 1)
-        .collect();
+    let mut order: Vec<u32> =
+        (0..weights.len() as u32).filter(|&v| owner[v as usize] != NONE && ring[v as usize] >= 1).collect();
     order.sort_unstable_by_key(|&v| (ring[v as usize], owner[v as usize], v));
     let key = |v: u32| (ring[v as usize], owner[v as usize]);
     // chunk_by yields non-empty slices, so `group[0]` below exists.
@@ -186,9 +195,8 @@ pub(crate) fn refine_weights(
                 || (Vec::new(), Vec::new()),
                 |(before, after), group| {
                     let first = group[0] as usize;
-                    let previous = rings
-                        .get(owner[first] as usize)
-                        .map_or(&[][..], |r| r.ring(ring[first] as usize - 1));
+                    let previous =
+                        rings.get(owner[first] as usize).map_or(&[][..], |r| r.ring(ring[first] as usize - 1));
                     if previous.is_empty() {
                         // Unreachable for rings from one search; no ring, no constraint.
                         return f32::INFINITY;
@@ -197,17 +205,23 @@ pub(crate) fn refine_weights(
                         let v = v as usize;
                         m.max(energy(snapshot[v], p_in[v], p_t[v]))
                     });
+                    let after_position = |u: usize| match mode {
+                        Refine::HausdorffTarget => p_t[u],
+                        _ => result_position(snapshot[u], p_in[u], p_t[u]),
+                    };
+                    // Most rings are settled by their boxes; gather only the others.
+                    let bound = box_lower_bound(
+                        &Bounds::of(previous.iter().map(|&u| p_in[u as usize])),
+                        &Bounds::of(previous.iter().map(|&u| after_position(u as usize))),
+                    );
+                    if bound >= largest {
+                        return bound;
+                    }
                     before.clear();
                     after.clear();
-                    for &u in previous {
-                        let u = u as usize;
-                        before.push(p_in[u]);
-                        after.push(match mode {
-                            Refine::HausdorffTarget => p_t[u],
-                            _ => result_position(snapshot[u], p_in[u], p_t[u]),
-                        });
-                    }
-                    hausdorff_two_sided_until(before, after, largest)
+                    before.extend(previous.iter().map(|&u| p_in[u as usize]));
+                    after.extend(previous.iter().map(|&u| after_position(u as usize)));
+                    hausdorff_two_sided_scan(before, after, largest)
                 },
             )
             .collect();
@@ -252,18 +266,8 @@ mod tests {
         // Nodes 1 and 2 outside the selection: 0.5·2 + 0.25·4 = 2; node 0 (selected, 1·1) and
         // node 3 (weight 0, infinitely far) add nothing.
         let p_in = [v(0.0, 0.0, 0.0); 4];
-        let p_t = [
-            v(1.0, 0.0, 0.0),
-            v(2.0, 0.0, 0.0),
-            v(0.0, 4.0, 0.0),
-            v(f32::INFINITY, 0.0, 0.0),
-        ];
-        let total = total_energy(
-            &[1.0, 0.5, 0.25, 0.0],
-            &p_in,
-            &p_t,
-            &[true, false, false, false],
-        );
+        let p_t = [v(1.0, 0.0, 0.0), v(2.0, 0.0, 0.0), v(0.0, 4.0, 0.0), v(f32::INFINITY, 0.0, 0.0)];
+        let total = total_energy(&[1.0, 0.5, 0.25, 0.0], &p_in, &p_t, &[true, false, false, false]);
         assert_eq!(total, 2.0);
     }
 
@@ -278,23 +282,11 @@ mod tests {
         let cases: [Case; 5] = [
             (&a, &b, 2.0, 6.0, 6.0),
             // {0, (1,0,0)} vs {0}: 1 one way, 0 the other.
-            (
-                &[v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0)],
-                &[v(0.0, 0.0, 0.0)],
-                1.0,
-                0.0,
-                1.0,
-            ),
+            (&[v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0)], &[v(0.0, 0.0, 0.0)], 1.0, 0.0, 1.0),
             // Single points: their distance, √(9 + 16) = 5.
             (&[v(0.0, 0.0, 0.0)], &[v(3.0, 4.0, 0.0)], 5.0, 5.0, 5.0),
             // Equal sets in another order.
-            (
-                &[v(1.0, 0.0, 0.0), v(0.0, 1.0, 0.0)],
-                &[v(0.0, 1.0, 0.0), v(1.0, 0.0, 0.0)],
-                0.0,
-                0.0,
-                0.0,
-            ),
+            (&[v(1.0, 0.0, 0.0), v(0.0, 1.0, 0.0)], &[v(0.0, 1.0, 0.0), v(1.0, 0.0, 0.0)], 0.0, 0.0, 0.0),
             // Empty A: 0 forward, ∞ backward.
             (&[], &[v(0.0, 0.0, 0.0)], 0.0, f32::INFINITY, f32::INFINITY),
         ];
@@ -307,10 +299,7 @@ mod tests {
         assert_eq!(hausdorff(&[], &[]), 0.0);
         // A NaN point has no nearest point.
         assert_eq!(hausdorff(&[Vec3::NAN], &[v(0.0, 0.0, 0.0)]), f32::INFINITY);
-        assert_eq!(
-            hausdorff(&[v(0.0, 0.0, 0.0)], &[Vec3::NAN, v(0.0, 2.0, 0.0)]),
-            2.0
-        );
+        assert_eq!(hausdorff(&[v(0.0, 0.0, 0.0)], &[Vec3::NAN, v(0.0, 2.0, 0.0)]), 2.0);
     }
 
     #[test]
@@ -318,10 +307,12 @@ mod tests {
         let a = [v(0.0, 0.0, 0.0), v(4.0, 0.0, 0.0)];
         let b = [v(1.0, 0.0, 0.0), v(2.0, 0.0, 0.0), v(10.0, 0.0, 0.0)];
         // max(|0 − 1|, |4 − 10|) = 6 = HD_s here, less the rounding margin.
-        let bound = box_lower_bound(&a, &b);
+        let bounds = |s: &[Vec3]| Bounds::of(s.iter().copied());
+        let bound = box_lower_bound(&bounds(&a), &bounds(&b));
         assert!(bound <= 6.0 && bound > 5.9999, "{bound}");
-        assert_eq!(box_lower_bound(&a, &[]), 0.0);
-        assert_eq!(box_lower_bound(&[Vec3::INFINITY], &[Vec3::INFINITY]), 0.0);
+        assert_eq!(box_lower_bound(&bounds(&a), &bounds(&[])), 0.0);
+        assert_eq!(box_lower_bound(&bounds(&[]), &bounds(&[])), 0.0);
+        assert_eq!(box_lower_bound(&bounds(&[Vec3::INFINITY]), &bounds(&[Vec3::INFINITY])), 0.0);
     }
 
     #[test]
@@ -338,21 +329,12 @@ mod tests {
             (0.8, v(0.0, 5.0, 0.0), f32::NAN, 0.8), // NaN HD_s lowers nothing
             (0.8, Vec3::NAN, 1.0, 0.8),             // NaN energy lowers nothing
         ] {
-            assert_eq!(
-                refined_weight(w, o, p_t, hd),
-                want,
-                "w={w} p_t={p_t} HD_s={hd}"
-            );
+            assert_eq!(refined_weight(w, o, p_t, hd), want, "w={w} p_t={p_t} HD_s={hd}");
         }
     }
 
     fn linear_params(rings: RingRule, refine: Refine) -> FalloffParams {
-        FalloffParams {
-            rings,
-            curve: Curve::pure(CurveShape::Linear),
-            refine,
-            ..FalloffParams::default()
-        }
+        FalloffParams { rings, curve: Curve::pure(CurveShape::Linear), refine, ..FalloffParams::default() }
     }
 
     #[test]
@@ -369,12 +351,7 @@ mod tests {
         //   n=3: HD_s({(2,0,0)}, {(2,4,0)}) = 4;  E3 = 0.5 → kept
         let g = path(4);
         let p_in: Vec<Vec3> = (0..4).map(|i| v(i as f32, 0.0, 0.0)).collect();
-        let delta = [
-            v(0.0, 1.0, 0.0),
-            v(0.0, 2.0, 0.0),
-            v(0.0, 4.0, 0.0),
-            v(0.0, 0.0, 2.0),
-        ];
+        let delta = [v(0.0, 1.0, 0.0), v(0.0, 2.0, 0.0), v(0.0, 4.0, 0.0), v(0.0, 0.0, 2.0)];
         let p_t: Vec<Vec3> = p_in.iter().zip(delta).map(|(p, d)| *p + d).collect();
         let sel = [true, false, false, false];
         // (mode, weights, E_T, lowered)
@@ -385,15 +362,7 @@ mod tests {
             (Refine::HausdorffTarget, [1.0, 0.5, 0.5, 0.25], 3.5, 1),
             (Refine::None, [1.0, 0.75, 0.5, 0.25], 4.0, 0),
         ] {
-            let f = region_falloff(
-                &g,
-                &p_in,
-                &p_t,
-                &sel,
-                3.0,
-                1,
-                &linear_params(RingRule::Fixed(3), mode),
-            );
+            let f = region_falloff(&g, &p_in, &p_t, &sel, 3.0, 1, &linear_params(RingRule::Fixed(3), mode));
             assert_eq!(f.weights(), &want, "{mode:?}");
             assert!(close(f.energy(), e_t), "{mode:?}: E_T {}", f.energy());
             assert!(close(f.energy_unrefined(), 4.0));
@@ -429,15 +398,7 @@ mod tests {
         ];
         let p_t: Vec<Vec3> = p_in.iter().zip(delta).map(|(p, d)| *p + d).collect();
         let sel = [true, false, false, true, false, false];
-        let f = region_falloff(
-            &g,
-            &p_in,
-            &p_t,
-            &sel,
-            100.0,
-            1,
-            &linear_params(RingRule::Paper, Refine::Hausdorff),
-        );
+        let f = region_falloff(&g, &p_in, &p_t, &sel, 100.0, 1, &linear_params(RingRule::Paper, Refine::Hausdorff));
         assert_eq!(f.ring_counts(), &[6, 2]);
         let owners: Vec<_> = (0..6).map(|n| (f.owner(n), f.ring(n))).collect();
         assert_eq!(
@@ -460,21 +421,12 @@ mod tests {
     }
 
     fn points(max: usize) -> impl Strategy<Value = Vec<Vec3>> {
-        proptest::collection::vec(
-            (-2.0f32..2.0, -2.0f32..2.0, -2.0f32..2.0).prop_map(|(x, y, z)| v(x, y, z)),
-            0..max,
-        )
+        proptest::collection::vec((-2.0f32..2.0, -2.0f32..2.0, -2.0f32..2.0).prop_map(|(x, y, z)| v(x, y, z)), 0..max)
     }
 
     /// Eq. 3 by its definition, without early breaks: the oracle.
     fn brute_force(a: &[Vec3], b: &[Vec3]) -> f32 {
-        a.iter()
-            .map(|&p| {
-                b.iter()
-                    .map(|&q| p.distance(q))
-                    .fold(f32::INFINITY, f32::min)
-            })
-            .fold(0.0, f32::max)
+        a.iter().map(|&p| b.iter().map(|&q| p.distance(q)).fold(f32::INFINITY, f32::min)).fold(0.0, f32::max)
     }
 
     proptest! {
@@ -489,7 +441,7 @@ mod tests {
             } else {
                 prop_assert!(bounded >= stop && bounded <= exact, "{} not in [{}, {}]", bounded, stop, exact);
             }
-            prop_assert!(box_lower_bound(&a, &b) <= exact);
+            prop_assert!(box_lower_bound(&Bounds::of(a.iter().copied()), &Bounds::of(b.iter().copied())) <= exact);
         }
     }
 }
