@@ -166,7 +166,10 @@ fn resolve(src: &RecipeSource<'_>, model: &MeshModel, expr: &Located<recipe::Exp
             })?,
             TargetRef::Index(i) if *i < model.n_targets() => *i,
             TargetRef::Index(i) => {
-                return Err(src.error(expr, format!("target #{i} does not exist: mesh {} has {} targets", mesh_label(model), model.n_targets())))
+                return Err(src.error(
+                    expr,
+                    format!("target #{i} does not exist: mesh {} has {} targets", mesh_label(model), model.n_targets()),
+                ))
             }
         };
         terms.push((index, weight as f32));
@@ -222,7 +225,11 @@ fn choose_meshes(src: &RecipeSource<'_>, asset: &Asset, models: &HashMap<usize, 
             NameOrIndex::Name(n) => meshes.iter().position(|x| x.get("name").and_then(Value::as_str) == Some(n)),
         };
         return index.map(|i| vec![i]).ok_or_else(|| {
-            let names: Vec<String> = meshes.iter().enumerate().map(|(i, x)| format!("{i}: {}", x.get("name").and_then(Value::as_str).unwrap_or("(unnamed)"))).collect();
+            let names: Vec<String> = meshes
+                .iter()
+                .enumerate()
+                .map(|(i, x)| format!("{i}: {}", x.get("name").and_then(Value::as_str).unwrap_or("(unnamed)")))
+                .collect();
             src.error(m, format!("mesh {} does not exist", m.value)).hint(format!("meshes: {}", names.join(", ")))
         });
     }
@@ -237,12 +244,17 @@ fn choose_meshes(src: &RecipeSource<'_>, asset: &Asset, models: &HashMap<usize, 
         TargetRef::Name(n) => model.find_target(n).is_some(),
         TargetRef::Index(i) => *i < model.n_targets(),
     };
-    let mut chosen: Vec<usize> = models.iter().filter(|(_, m)| m.n_targets() > 0 && wanted.iter().all(|t| has(m, t))).map(|(&i, _)| i).collect();
+    let mut chosen: Vec<usize> =
+        models.iter().filter(|(_, m)| m.n_targets() > 0 && wanted.iter().all(|t| has(m, t))).map(|(&i, _)| i).collect();
     chosen.sort_unstable();
     if chosen.is_empty() {
         // Take the mesh that has most of the names, so that resolving them later reports
         // the first unknown one at its line and column, with a "did you mean".
-        let best = models.iter().filter(|(_, m)| m.n_targets() > 0).map(|(&i, m)| (wanted.iter().filter(|t| has(m, t)).count(), std::cmp::Reverse(i))).max();
+        let best = models
+            .iter()
+            .filter(|(_, m)| m.n_targets() > 0)
+            .map(|(&i, m)| (wanted.iter().filter(|t| has(m, t)).count(), std::cmp::Reverse(i)))
+            .max();
         match best {
             Some((_, std::cmp::Reverse(i))) => chosen.push(i),
             None => {
@@ -263,8 +275,10 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
         models.insert(m, MeshModel::build(asset, m, &mut warnings)?);
     }
     let meshes = choose_meshes(&src, asset, &models)?;
-    let jobs: Vec<(usize, usize)> = (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
-    let planned: Vec<Result<(PlannedTarget, TargetReport)>> = jobs.par_iter().map(|&(e, m)| plan_target(asset, &src, &models[&m], e, textures)).collect();
+    let jobs: Vec<(usize, usize)> =
+        (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
+    let planned: Vec<Result<(PlannedTarget, TargetReport)>> =
+        jobs.par_iter().map(|&(e, m)| plan_target(asset, &src, &models[&m], e, textures)).collect();
     let mut targets = Vec::new();
     let mut reports = Vec::new();
     for p in planned {
@@ -275,7 +289,13 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
     Ok(Plan { targets, report: BuildReport { targets: reports, warnings }, models })
 }
 
-fn plan_target(asset: &Asset, src: &RecipeSource<'_>, model: &MeshModel, e: usize, textures: &Textures) -> Result<(PlannedTarget, TargetReport)> {
+fn plan_target(
+    asset: &Asset,
+    src: &RecipeSource<'_>,
+    model: &MeshModel,
+    e: usize,
+    textures: &Textures,
+) -> Result<(PlannedTarget, TargetReport)> {
     let recipe = src.recipe;
     let entry = &recipe.targets.value[e];
     let base = resolve(src, model, &entry.base)?;
@@ -290,7 +310,9 @@ fn plan_target(asset: &Asset, src: &RecipeSource<'_>, model: &MeshModel, e: usiz
     let mut reports = Vec::new();
     for (r, region_use) in entry.regions.value.iter().enumerate() {
         let label = region_use.label(r).into_owned();
-        let selector = recipe.selector_of(region_use).ok_or_else(|| src.error(&region_use.region, format!("region {label:?} is not defined")))?;
+        let selector = recipe
+            .selector_of(region_use)
+            .ok_or_else(|| src.error(&region_use.region, format!("region {label:?} is not defined")))?;
         let selected = select::select(&ctx, selector).map_err(|err| locate(src, &region_use.region, err))?;
         let n_selected = selected.iter().filter(|&&s| s).count();
         if n_selected == 0 {
@@ -304,10 +326,20 @@ fn plan_target(asset: &Asset, src: &RecipeSource<'_>, model: &MeshModel, e: usiz
         let mut region_warnings = Vec::new();
         let place = format!("{}/{}", entry.name.value, label);
         if n_selected == model.n_nodes() {
-            region_warnings.push(Warning::new(&place, "the region covers the whole mesh: there is no border, so the result is the target itself"));
+            region_warnings.push(Warning::new(
+                &place,
+                "the region covers the whole mesh: there is no border, so the result is the target itself",
+            ));
         }
         if result.max_rings_hit() > 0 {
-            region_warnings.push(Warning::new(&place, format!("{} border nodes were capped at max_rings = {}; raise max_rings or lower scale", result.max_rings_hit(), params.max_rings)));
+            region_warnings.push(Warning::new(
+                &place,
+                format!(
+                    "{} border nodes were capped at max_rings = {}; raise max_rings or lower scale",
+                    result.max_rings_hit(),
+                    params.max_rings
+                ),
+            ));
         }
         if params.rings == RingRule::PaperLiteral && !(10.0..=1000.0).contains(&d) {
             region_warnings.push(Warning::new(&place, format!("rings: paper-literal assumes D ≈ 100 model units but D = {d}; the falloff will over- or under-grow (use rings: paper)")));
@@ -332,7 +364,12 @@ fn plan_target(asset: &Asset, src: &RecipeSource<'_>, model: &MeshModel, e: usiz
         region_targets.push((label, target));
         falloffs.push(result);
     }
-    let mixes: Vec<RegionMix<'_>> = region_targets.iter().zip(&falloffs).zip(&strengths).map(|(((_, t), f), &s)| RegionMix { target: t, strength: s, weights: f.weights() }).collect();
+    let mixes: Vec<RegionMix<'_>> = region_targets
+        .iter()
+        .zip(&falloffs)
+        .zip(&strengths)
+        .map(|(((_, t), f), &s)| RegionMix { target: t, strength: s, weights: f.weights() })
+        .collect();
     let overlap = match recipe.overlap_for(entry) {
         recipe::Overlap::Normalize => Overlap::Normalize,
         recipe::Overlap::Add => Overlap::Add,
@@ -348,8 +385,12 @@ fn plan_target(asset: &Asset, src: &RecipeSource<'_>, model: &MeshModel, e: usiz
         sigma,
         regions: reports,
     };
-    let region_weights = region_targets.into_iter().zip(falloffs).map(|((label, _), f)| (label, f.into_weights())).collect();
-    Ok((PlannedTarget { entry: e, mesh: model.mesh_index(), name: entry.name.value.clone(), deltas, region_weights }, report))
+    let region_weights =
+        region_targets.into_iter().zip(falloffs).map(|((label, _), f)| (label, f.into_weights())).collect();
+    Ok((
+        PlannedTarget { entry: e, mesh: model.mesh_index(), name: entry.name.value.clone(), deltas, region_weights },
+        report,
+    ))
 }
 
 /// Gives a selector error the recipe position of the region that raised it.
@@ -373,8 +414,14 @@ pub fn apply(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &Bu
     meshes.dedup();
     let write_options = WriteOptions { sparse: options.sparse, replace: options.replace };
     for &m in &meshes {
-        let new: Vec<NewTarget> = plan.targets.iter().filter(|t| t.mesh == m).map(|t| NewTarget { name: t.name.clone(), primitives: t.deltas.clone() }).collect();
-        let summary = write::append_targets(asset, m, &new, write_options).map_err(|e| e.in_file(Path::new(src.name)))?;
+        let new: Vec<NewTarget> = plan
+            .targets
+            .iter()
+            .filter(|t| t.mesh == m)
+            .map(|t| NewTarget { name: t.name.clone(), primitives: t.deltas.clone() })
+            .collect();
+        let summary =
+            write::append_targets(asset, m, &new, write_options).map_err(|e| e.in_file(Path::new(src.name)))?;
         warnings.extend(summary.warnings);
     }
     write_masks(asset, plan, src, options)?;
@@ -385,9 +432,13 @@ fn write_masks(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &
     let recipe = src.recipe;
     let mut requests: Vec<(usize, Option<Vec<String>>, MaskAttribute)> = Vec::new();
     for mask in &recipe.masks {
-        let entry = recipe.targets.value.iter().position(|t| t.name.value == mask.of.value).ok_or_else(|| src.error(&mask.of, format!("mask of {:?}: no recipe target has that name", mask.of.value)))?;
+        let entry = recipe.targets.value.iter().position(|t| t.name.value == mask.of.value).ok_or_else(|| {
+            src.error(&mask.of, format!("mask of {:?}: no recipe target has that name", mask.of.value))
+        })?;
         if let Some(texture) = &mask.texture {
-            return Err(src.error(texture, "texture masks are written by `morphmix mask`, not by `build`").hint("remove `texture:` from this mask entry, or run `morphmix mask`"));
+            return Err(src
+                .error(texture, "texture masks are written by `morphmix mask`, not by `build`")
+                .hint("remove `texture:` from this mask entry, or run `morphmix mask`"));
         }
         let attribute = mask.attribute.unwrap_or(MaskAttribute::Float);
         requests.push((entry, mask.regions.as_ref().map(|r| r.iter().map(|x| x.value.clone()).collect()), attribute));
@@ -401,15 +452,23 @@ fn write_masks(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &
     }
     for (entry, regions, attribute) in requests {
         for planned in plan.targets.iter().filter(|t| t.entry == entry) {
-            let model = plan.model(planned.mesh).ok_or_else(|| Error::new(ErrorKind::Usage, "mask of an unplanned mesh"))?;
+            let model =
+                plan.model(planned.mesh).ok_or_else(|| Error::new(ErrorKind::Usage, "mask of an unplanned mesh"))?;
             let chosen: Vec<&(String, Vec<f32>)> = match &regions {
                 None => planned.region_weights.iter().collect(),
                 Some(names) => names
                     .iter()
-                    .map(|n| planned.region_weights.iter().find(|(l, _)| l == n).ok_or_else(|| Error::new(ErrorKind::Recipe, format!("mask of {:?}: it has no region {n:?}", planned.name)).in_file(Path::new(src.name))))
+                    .map(|n| {
+                        planned.region_weights.iter().find(|(l, _)| l == n).ok_or_else(|| {
+                            Error::new(ErrorKind::Recipe, format!("mask of {:?}: it has no region {n:?}", planned.name))
+                                .in_file(Path::new(src.name))
+                        })
+                    })
                     .collect::<Result<_>>()?,
             };
-            let per_vertex = |w: &[f32]| -> Vec<Vec<f32>> { (0..model.primitives().len()).map(|p| model.to_vertices(p, w)).collect() };
+            let per_vertex = |w: &[f32]| -> Vec<Vec<f32>> {
+                (0..model.primitives().len()).map(|p| model.to_vertices(p, w)).collect()
+            };
             match attribute {
                 MaskAttribute::Color => {
                     for chunk in chosen.chunks(4) {
@@ -435,7 +494,12 @@ fn write_masks(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &
 }
 
 /// Plans and applies a recipe; returns the report and all warnings.
-pub fn build(asset: &mut Asset, src: RecipeSource<'_>, textures: &Textures, options: &BuildOptions) -> Result<BuildReport> {
+pub fn build(
+    asset: &mut Asset,
+    src: RecipeSource<'_>,
+    textures: &Textures,
+    options: &BuildOptions,
+) -> Result<BuildReport> {
     let plan = plan(asset, src, textures)?;
     let extra = apply(asset, &plan, src, options)?;
     let mut report = plan.report;

@@ -27,7 +27,9 @@ pub struct Args {
 enum Command {
     /// Show meshes, primitives, welded nodes, targets, D and σ(τ), animations on
     /// weights, and VRM expressions.
-    #[command(after_help = "Example:\n  morphmix inspect samples/head_10k.glb --json | jq '.meshes[0].targets[].name'")]
+    #[command(
+        after_help = "Example:\n  morphmix inspect samples/head_10k.glb --json | jq '.meshes[0].targets[].name'"
+    )]
     Inspect {
         /// The asset (.gltf, .glb or .vrm).
         file: PathBuf,
@@ -39,7 +41,9 @@ enum Command {
     },
     /// Load and save with no edit: converts .gltf ↔ .glb (by OUT's extension) and
     /// embeds or copies every resource so OUT stands alone.
-    #[command(after_help = "Examples:\n  morphmix copy scene.gltf scene.glb\n  morphmix copy avatar.vrm out/avatar.gltf")]
+    #[command(
+        after_help = "Examples:\n  morphmix copy scene.gltf scene.glb\n  morphmix copy avatar.vrm out/avatar.gltf"
+    )]
     Copy {
         /// The input asset.
         input: PathBuf,
@@ -52,7 +56,9 @@ enum Command {
         in_place: bool,
     },
     /// Build the recipe's new targets into the asset and write it to OUT.
-    #[command(after_help = "Examples:\n  morphmix build samples/scream.yaml -i samples/head_10k.glb -o out/head.glb\n  morphmix build recipe.yaml -i face.vrm -o face.vrm --in-place --replace")]
+    #[command(
+        after_help = "Examples:\n  morphmix build samples/scream.yaml -i samples/head_10k.glb -o out/head.glb\n  morphmix build recipe.yaml -i face.vrm -o face.vrm --in-place --replace"
+    )]
     Build {
         /// The recipe (YAML or JSON).
         recipe: PathBuf,
@@ -130,7 +136,8 @@ pub fn run(args: Args) -> Result<()> {
             let asset = Asset::load(&file, &load.options())?;
             let report = inspect::inspect(&asset).map_err(|e| e.in_file(&file))?;
             if json {
-                let text = serde_json::to_string_pretty(&report).map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
+                let text =
+                    serde_json::to_string_pretty(&report).map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
                 print_out(&format!("{text}\n"))
             } else {
                 print_out(&inspect::render_text(&report))
@@ -157,7 +164,8 @@ pub fn run(args: Args) -> Result<()> {
                 replace,
                 emit_weights,
             };
-            let report = build::build(&mut asset, RecipeSource { recipe: &parsed, name: &name }, &textures, &options).map_err(|e| e.in_file(&input))?;
+            let report = build::build(&mut asset, RecipeSource { recipe: &parsed, name: &name }, &textures, &options)
+                .map_err(|e| e.in_file(&input))?;
             gltf::save(&asset, &output, &SaveOptions { overwrite_input: in_place })?;
             if json {
                 print_report(&report, true)
@@ -165,7 +173,11 @@ pub fn run(args: Args) -> Result<()> {
                 for t in &report.targets {
                     eprintln!("added target {:?} to mesh {} ({} regions)", t.name, t.mesh, t.regions.len());
                 }
-                for w in report.warnings.iter().chain(report.targets.iter().flat_map(|t| t.regions.iter().flat_map(|r| &r.warnings))) {
+                for w in report
+                    .warnings
+                    .iter()
+                    .chain(report.targets.iter().flat_map(|t| t.regions.iter().flat_map(|r| &r.warnings)))
+                {
                     eprintln!("warning: {w}");
                 }
                 Ok(())
@@ -174,17 +186,23 @@ pub fn run(args: Args) -> Result<()> {
         Command::Check { recipe, input, json, load } => {
             let (asset, parsed, textures) = run_recipe(&recipe, &input, &load)?;
             let name = recipe.to_string_lossy();
-            let plan = build::plan(&asset, RecipeSource { recipe: &parsed, name: &name }, &textures).map_err(|e| e.in_file(&input))?;
+            let plan = build::plan(&asset, RecipeSource { recipe: &parsed, name: &name }, &textures)
+                .map_err(|e| e.in_file(&input))?;
             print_report(&plan.report, json)
         }
         Command::Schema => {
-            let text = serde_json::to_string_pretty(&morphmix::recipe::recipe_schema()).map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
+            let text = serde_json::to_string_pretty(&morphmix::recipe::recipe_schema())
+                .map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
             print_out(&format!("{text}\n"))
         }
     }
 }
 
-fn run_recipe(recipe_path: &Path, input: &Path, load: &LoadFlags) -> Result<(Asset, morphmix::recipe::Recipe, morphmix::select::Textures)> {
+fn run_recipe(
+    recipe_path: &Path,
+    input: &Path,
+    load: &LoadFlags,
+) -> Result<(Asset, morphmix::recipe::Recipe, morphmix::select::Textures)> {
     let recipe = io::read_recipe(recipe_path)?;
     let textures = io::load_textures(&recipe, recipe_path.parent().unwrap_or(Path::new(".")))?;
     let asset = Asset::load(input, &load.options())?;
@@ -198,7 +216,15 @@ fn print_report(report: &build::BuildReport, json: bool) -> Result<()> {
     }
     let mut s = String::new();
     for t in &report.targets {
-        s.push_str(&format!("target {:?} on mesh {}{} (base {}, D = {}, σ = {})\n", t.name, t.mesh, t.mesh_name.as_ref().map(|n| format!(" {n:?}")).unwrap_or_default(), t.base, t.diameter, t.sigma));
+        s.push_str(&format!(
+            "target {:?} on mesh {}{} (base {}, D = {}, σ = {})\n",
+            t.name,
+            t.mesh,
+            t.mesh_name.as_ref().map(|n| format!(" {n:?}")).unwrap_or_default(),
+            t.base,
+            t.diameter,
+            t.sigma
+        ));
         for r in &t.regions {
             s.push_str(&format!(
                 "  region {:<14} → {:<16} selected {:>6}  border {:>5}  Nr {}/{}/{}  affected {:>6}  lowered {:>5}  E_T {:.6} (unrefined {:.6})\n",
@@ -217,7 +243,8 @@ fn print_report(report: &build::BuildReport, json: bool) -> Result<()> {
 
 fn check_output_path(output: &Path) -> Result<()> {
     if output.is_dir() {
-        return Err(Error::new(ErrorKind::Usage, format!("{} is a folder", output.display())).hint("give a file name ending in .glb, .vrm or .gltf"));
+        return Err(Error::new(ErrorKind::Usage, format!("{} is a folder", output.display()))
+            .hint("give a file name ending in .glb, .vrm or .gltf"));
     }
     Ok(())
 }

@@ -99,7 +99,12 @@ fn uses_channel(prim: &Primitive, expressions: &[&Expression], channel: Channel)
 /// The composite's deltas on every primitive of `model`.
 ///
 /// `regions` carry per-node weights; the overlap rule is applied first, then strengths.
-pub fn compose(model: &MeshModel, base: &Expression, regions: &[RegionMix<'_>], overlap: Overlap) -> Vec<PrimitiveDeltas> {
+pub fn compose(
+    model: &MeshModel,
+    base: &Expression,
+    regions: &[RegionMix<'_>],
+    overlap: Overlap,
+) -> Vec<PrimitiveDeltas> {
     let weights: Vec<&[f32]> = regions.iter().map(|r| r.weights).collect();
     let effective = overlap_weights(&weights, model.n_nodes(), overlap);
     let mut expressions: Vec<&Expression> = vec![base];
@@ -117,14 +122,20 @@ pub fn compose(model: &MeshModel, base: &Expression, regions: &[RegionMix<'_>], 
                     .map(|v| {
                         let node = nodes[v] as usize;
                         let from = expression_delta(prim, base, channel, v);
-                        let mut active = regions.iter().zip(&effective).map(|(r, w)| (r, r.strength * w[node])).filter(|&(_, k)| k != 0.0);
+                        let mut active = regions
+                            .iter()
+                            .zip(&effective)
+                            .map(|(r, w)| (r, r.strength * w[node]))
+                            .filter(|&(_, k)| k != 0.0);
                         match (active.next(), active.next()) {
                             (None, _) => from,
                             // One region at full weight: exactly its target, without rounding.
-                            (Some((r, k)), None) if k == 1.0 => expression_delta(prim, r.target, channel, v),
-                            (first, second) => first.into_iter().chain(second).chain(active).fold(from, |acc, (r, k)| {
-                                acc + k * (expression_delta(prim, r.target, channel, v) - from)
-                            }),
+                            (Some((r, 1.0)), None) => expression_delta(prim, r.target, channel, v),
+                            (first, second) => {
+                                first.into_iter().chain(second).chain(active).fold(from, |acc, (r, k)| {
+                                    acc + k * (expression_delta(prim, r.target, channel, v) - from)
+                                })
+                            }
                         }
                     })
                     .collect()

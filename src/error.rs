@@ -31,9 +31,13 @@ pub enum ErrorKind {
     Usage,
 }
 
-/// An error with its place and, where known, a fix.
+/// An error with its place and, where known, a fix. Boxed, so `Result`s stay small on
+/// the happy path.
 #[derive(Debug)]
-pub struct Error {
+pub struct Error(Box<Inner>);
+
+#[derive(Debug)]
+struct Inner {
     kind: ErrorKind,
     file: Option<PathBuf>,
     line_column: Option<(u32, u32)>,
@@ -49,7 +53,7 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 impl Error {
     /// A new error of `kind` with a message.
     pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
-        Error { kind, file: None, line_column: None, place: None, message: message.into(), hint: None, source: None }
+        Error(Box::new(Inner { kind, file: None, line_column: None, place: None, message: message.into(), hint: None, source: None }))
     }
 
     /// An [`ErrorKind::InvalidAsset`] error at a JSON pointer such as `/accessors/3`.
@@ -60,81 +64,81 @@ impl Error {
     /// An [`ErrorKind::Io`] error on `path`.
     pub fn io(path: &Path, action: &str, source: std::io::Error) -> Self {
         let mut e = Error::new(ErrorKind::Io, format!("cannot {action}: {source}"));
-        e.file = Some(path.to_path_buf());
-        e.source = Some(Box::new(source));
+        e.0.file = Some(path.to_path_buf());
+        e.0.source = Some(Box::new(source));
         e
     }
 
     /// Sets the place inside the file (JSON pointer, byte offset, line:column).
     pub fn at(mut self, place: impl Into<String>) -> Self {
-        self.place = Some(place.into());
+        self.0.place = Some(place.into());
         self
     }
 
     /// Sets the line and column inside the file (1-based), as recipes report them.
     pub fn at_line_column(mut self, line: u32, column: u32) -> Self {
-        self.line_column = Some((line, column));
+        self.0.line_column = Some((line, column));
         self
     }
 
     /// The line and column inside the file, if known.
     pub fn line_column(&self) -> Option<(u32, u32)> {
-        self.line_column
+        self.0.line_column
     }
 
     /// Sets the file, unless one is already set (the innermost file wins).
     pub fn in_file(mut self, path: &Path) -> Self {
-        if self.file.is_none() {
-            self.file = Some(path.to_path_buf());
+        if self.0.file.is_none() {
+            self.0.file = Some(path.to_path_buf());
         }
         self
     }
 
     /// Adds what would fix it.
     pub fn hint(mut self, hint: impl Into<String>) -> Self {
-        self.hint = Some(hint.into());
+        self.0.hint = Some(hint.into());
         self
     }
 
     /// The broad kind of failure.
     pub fn kind(&self) -> ErrorKind {
-        self.kind
+        self.0.kind
     }
 
     /// The file the error is about, if any.
     pub fn file(&self) -> Option<&Path> {
-        self.file.as_deref()
+        self.0.file.as_deref()
     }
 
     /// The place inside the file, if known.
     pub fn place(&self) -> Option<&str> {
-        self.place.as_deref()
+        self.0.place.as_deref()
     }
 
     /// The message without file, place or hint.
     pub fn message(&self) -> &str {
-        &self.message
+        &self.0.message
     }
 
     /// What would fix it, if known.
     pub fn fix(&self) -> Option<&str> {
-        self.hint.as_deref()
+        self.0.hint.as_deref()
     }
 }
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match (&self.file, self.line_column) {
+        match (&self.0.file, self.0.line_column) {
             (Some(file), Some((l, c))) => write!(f, "{}:{l}:{c}: ", file.display())?,
             (Some(file), None) => write!(f, "{}: ", file.display())?,
             (None, Some((l, c))) => write!(f, "{l}:{c}: ")?,
             (None, None) => {}
         }
-        if let Some(place) = &self.place {
+        if let Some(place) = &self.0.place {
             write!(f, "{place}: ")?;
         }
-        f.write_str(&self.message)?;
-        if let Some(hint) = &self.hint {
+        f.write_str(&self.0.message)?;
+        if let Some(hint) = &self.0.hint {
             write!(f, "\n  hint: {hint}")?;
         }
         Ok(())
@@ -143,7 +147,7 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        self.source.as_deref().map(|e| e as &(dyn std::error::Error + 'static))
+        self.0.source.as_deref().map(|e| e as &(dyn std::error::Error + 'static))
     }
 }
 
@@ -170,10 +174,7 @@ mod tests {
             .hint("re-export the asset")
             .in_file(Path::new("a.gltf"))
             .in_file(Path::new("outer.gltf"));
-        assert_eq!(
-            e.to_string(),
-            "a.gltf: /accessors/2: count 9 runs past bufferView 1\n  hint: re-export the asset"
-        );
+        assert_eq!(e.to_string(), "a.gltf: /accessors/2: count 9 runs past bufferView 1\n  hint: re-export the asset");
         assert_eq!(e.kind(), ErrorKind::InvalidAsset);
     }
 }

@@ -1271,18 +1271,62 @@ mod perf_tmp {
         let diameter = (p_in[0] - p_in[n - 1]).length();
         let tau = 2 * (w as usize - 1) * (h as usize - 1);
         let s = sigma(tau);
-        for refine in [Refine::None, Refine::Hausdorff, Refine::HausdorffTarget] {
+        let modes: Vec<Refine> = match std::env::var("MODE").as_deref() {
+            Ok("none") => vec![Refine::None],
+            Ok("h") => vec![Refine::Hausdorff],
+            Ok("t") => vec![Refine::HausdorffTarget],
+            _ => vec![Refine::None, Refine::Hausdorff, Refine::HausdorffTarget],
+        };
+        let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(10);
+        for refine in modes {
             let params = FalloffParams { refine, ..FalloffParams::default() };
             let mut best = f64::MAX;
             let mut f = None;
-            for _ in 0..10 {
+            for _ in 0..reps {
                 let t = std::time::Instant::now();
-                f = Some(region_falloff(&g, &p_in, &p_t, &sel, diameter, s, &params));
+                let threads: usize = std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(2);
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let t = std::time::Instant::now();
+                f = Some(pool.install(|| region_falloff(&g, &p_in, &p_t, &sel, diameter, s, &params)));
                 best = best.min(t.elapsed().as_secs_f64());
             }
-            let f = f.unwrap();
+            let Some(f) = f else { continue };
             println!("{refine:?}: tau {tau} sigma {s} border {} stats {:?} hit {} affected {} lowered {} E {} -> {}  best {:.2} ms",
                 f.border().len(), f.ring_count_stats(), f.max_rings_hit(), f.weights().iter().filter(|&&x| x > 0.0 && x < 1.0).count(), f.n_lowered(), f.energy_unrefined(), f.energy(), best * 1e3);
         }
+    }
+}
+#[cfg(test)]
+mod perf_tmp2 {
+    use super::*;
+    #[test]
+    fn perf_bfs() {
+        let (w, h) = (162u32, 162u32);
+        let id = |x: u32, y: u32| y * w + x;
+        let mut edges = Vec::new();
+        for y in 0..h { for x in 0..w {
+            if x + 1 < w { edges.push((id(x, y), id(x + 1, y))); }
+            if y + 1 < h { edges.push((id(x, y), id(x, y + 1))); }
+            if x + 1 < w && y + 1 < h { edges.push((id(x, y), id(x + 1, y + 1))); }
+        }}
+        let n = (w * h) as usize;
+        let g = NodeGraph::from_edges(n, edges);
+        let sel: Vec<bool> = (0..n as u32).map(|v| { let dx = (v % w) as f32 - 81.0; let dy = (v / w) as f32 - 81.0; (dx*dx+dy*dy).sqrt() <= 30.0 }).collect();
+        let border: Vec<u32> = (0..n as u32).filter(|&v| sel[v as usize] && g.neighbors(v).iter().any(|&u| !sel[u as usize])).collect();
+        let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(10);
+        let claim = std::env::var_os("CLAIM").is_some();
+        let mut total = 0;
+        let t = std::time::Instant::now();
+        for _ in 0..reps {
+            if claim {
+                let mut part = Part::new(&sel);
+                for (pos, &b) in border.iter().enumerate() { part.add(&g, &Curve::default(), pos, b, 64); }
+                total += part.rings.len();
+            } else {
+                let mut scratch = BfsScratch::new(&sel);
+                for &b in &border { total += BorderRings::grow(&g, b, 64, &mut scratch).nodes.len(); }
+            }
+        }
+        println!("total {total} {:?}/rep", t.elapsed() / reps as u32);
     }
 }

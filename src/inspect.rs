@@ -128,7 +128,8 @@ pub struct VrmExpression {
 /// Builds the report.
 pub fn inspect(asset: &Asset) -> Result<AssetReport> {
     let json = asset.json();
-    let strings = |key: &str| -> Vec<String> { asset.array(key).iter().filter_map(Value::as_str).map(str::to_owned).collect() };
+    let strings =
+        |key: &str| -> Vec<String> { asset.array(key).iter().filter_map(Value::as_str).map(str::to_owned).collect() };
     let mut warnings = Vec::new();
     let mut meshes = Vec::new();
     for m in 0..asset.array("meshes").len() {
@@ -150,7 +151,14 @@ fn mesh_report(model: &MeshModel) -> MeshReport {
     let primitives = model
         .primitives()
         .iter()
-        .map(|p| PrimitiveReport { index: p.index, mode: p.mode, vertices: p.n_vertices(), triangles: p.triangles.len(), attributes: p.attributes.clone(), material: p.material })
+        .map(|p| PrimitiveReport {
+            index: p.index,
+            mode: p.mode,
+            vertices: p.n_vertices(),
+            triangles: p.triangles.len(),
+            attributes: p.attributes.clone(),
+            material: p.material,
+        })
         .collect();
     let targets = (0..model.n_targets())
         .map(|t| {
@@ -159,7 +167,11 @@ fn mesh_report(model: &MeshModel) -> MeshReport {
             let mut attributes = Vec::new();
             for prim in model.primitives() {
                 let attrs = &prim.targets[t];
-                for (name, present) in [("POSITION", attrs.position.is_some()), ("NORMAL", attrs.normal.is_some()), ("TANGENT", attrs.tangent.is_some())] {
+                for (name, present) in [
+                    ("POSITION", attrs.position.is_some()),
+                    ("NORMAL", attrs.normal.is_some()),
+                    ("TANGENT", attrs.tangent.is_some()),
+                ] {
                     if present && !attributes.iter().any(|a| a == name) {
                         attributes.push(name.to_owned());
                     }
@@ -172,7 +184,13 @@ fn mesh_report(model: &MeshModel) -> MeshReport {
                     max = max.max(len);
                 }
             }
-            TargetReport { index: t, name: model.target_name(t), moved_vertices: moved, max_displacement: max, attributes }
+            TargetReport {
+                index: t,
+                name: model.target_name(t),
+                moved_vertices: moved,
+                max_displacement: max,
+                attributes,
+            }
         })
         .collect();
     MeshReport {
@@ -206,14 +224,26 @@ fn weight_animations(asset: &Asset) -> Vec<AnimationReport> {
             let pointer = target.pointer("/extensions/KHR_animation_pointer/pointer").and_then(Value::as_str);
             let (node, mesh) = if path == "weights" {
                 let node = target.get("node").and_then(Value::as_u64).map(|n| n as usize);
-                (node, node.and_then(|n| nodes.get(n)).and_then(|n| n.get("mesh")).and_then(Value::as_u64).map(|m| m as usize))
+                (
+                    node,
+                    node.and_then(|n| nodes.get(n))
+                        .and_then(|n| n.get("mesh"))
+                        .and_then(Value::as_u64)
+                        .map(|m| m as usize),
+                )
             } else if let Some(p) = pointer.filter(|p| p.ends_with("/weights")) {
                 let parts: Vec<&str> = p.trim_start_matches('/').split('/').collect();
                 match parts.as_slice() {
                     ["meshes", m, "weights"] => (None, m.parse().ok()),
                     ["nodes", n, "weights"] => {
                         let node: Option<usize> = n.parse().ok();
-                        (node, node.and_then(|n| nodes.get(n)).and_then(|n| n.get("mesh")).and_then(Value::as_u64).map(|m| m as usize))
+                        (
+                            node,
+                            node.and_then(|n| nodes.get(n))
+                                .and_then(|n| n.get("mesh"))
+                                .and_then(Value::as_u64)
+                                .map(|m| m as usize),
+                        )
                     }
                     _ => continue,
                 }
@@ -221,12 +251,22 @@ fn weight_animations(asset: &Asset) -> Vec<AnimationReport> {
                 continue;
             };
             let sampler = ch.get("sampler").and_then(Value::as_u64).and_then(|s| samplers.get(s as usize));
-            let interpolation = sampler.and_then(|s| s.get("interpolation")).and_then(Value::as_str).unwrap_or("LINEAR").to_owned();
-            let keys = sampler.and_then(|s| s.get("input")).and_then(Value::as_u64).and_then(|a| accessors.get(a as usize)).and_then(|a| a.get("count")).and_then(Value::as_u64);
+            let interpolation =
+                sampler.and_then(|s| s.get("interpolation")).and_then(Value::as_str).unwrap_or("LINEAR").to_owned();
+            let keys = sampler
+                .and_then(|s| s.get("input"))
+                .and_then(Value::as_u64)
+                .and_then(|a| accessors.get(a as usize))
+                .and_then(|a| a.get("count"))
+                .and_then(Value::as_u64);
             channels.push(WeightChannel { node, mesh, pointer: pointer.map(str::to_owned), interpolation, keys });
         }
         if !channels.is_empty() {
-            out.push(AnimationReport { index: i, name: anim.get("name").and_then(Value::as_str).map(str::to_owned), channels });
+            out.push(AnimationReport {
+                index: i,
+                name: anim.get("name").and_then(Value::as_str).map(str::to_owned),
+                channels,
+            });
         }
     }
     out
@@ -237,13 +277,20 @@ fn vrm_expressions(json: &Value) -> Vec<VrmExpression> {
     let num = |v: &Value, k: &str| v.get(k).and_then(Value::as_u64).map(|n| n as usize);
     if let Some(groups) = json.pointer("/extensions/VRM/blendShapeMaster/blendShapeGroups").and_then(Value::as_array) {
         for g in groups {
-            let name = g.get("name").and_then(Value::as_str).or_else(|| g.get("presetName").and_then(Value::as_str)).unwrap_or("").to_owned();
+            let name = g
+                .get("name")
+                .and_then(Value::as_str)
+                .or_else(|| g.get("presetName").and_then(Value::as_str))
+                .unwrap_or("")
+                .to_owned();
             let binds = g
                 .get("binds")
                 .and_then(Value::as_array)
                 .into_iter()
                 .flatten()
-                .filter_map(|b| Some((num(b, "mesh")?, num(b, "index")?, b.get("weight").and_then(Value::as_f64).unwrap_or(0.0))))
+                .filter_map(|b| {
+                    Some((num(b, "mesh")?, num(b, "index")?, b.get("weight").and_then(Value::as_f64).unwrap_or(0.0)))
+                })
                 .collect();
             out.push(VrmExpression { name, binds });
         }
@@ -256,7 +303,13 @@ fn vrm_expressions(json: &Value) -> Vec<VrmExpression> {
                     .and_then(Value::as_array)
                     .into_iter()
                     .flatten()
-                    .filter_map(|b| Some((num(b, "node")?, num(b, "index")?, b.get("weight").and_then(Value::as_f64).unwrap_or(0.0))))
+                    .filter_map(|b| {
+                        Some((
+                            num(b, "node")?,
+                            num(b, "index")?,
+                            b.get("weight").and_then(Value::as_f64).unwrap_or(0.0),
+                        ))
+                    })
                     .collect();
                 out.push(VrmExpression { name: name.clone(), binds });
             }
@@ -270,7 +323,12 @@ pub fn render_text(report: &AssetReport) -> String {
     let mut s = String::new();
     let list = |v: &[String]| if v.is_empty() { "none".to_owned() } else { v.join(", ") };
     let _ = writeln!(s, "generator: {}", report.generator.as_deref().unwrap_or("(none)"));
-    let _ = writeln!(s, "extensions used: {}; required: {}", list(&report.extensions_used), list(&report.extensions_required));
+    let _ = writeln!(
+        s,
+        "extensions used: {}; required: {}",
+        list(&report.extensions_used),
+        list(&report.extensions_required)
+    );
     let _ = writeln!(s, "meshes: {}", report.meshes.len());
     for m in &report.meshes {
         let _ = writeln!(
@@ -287,10 +345,27 @@ pub fn render_text(report: &AssetReport) -> String {
         );
         let _ = writeln!(s, "  D = {}  σ(τ) = {}", m.diameter, m.sigma);
         for p in &m.primitives {
-            let _ = writeln!(s, "  primitive {}: mode {}, {} vertices, {} triangles, material {}, attributes {}", p.index, p.mode, p.vertices, p.triangles, p.material.map_or("-".to_owned(), |m| m.to_string()), p.attributes.join(" "));
+            let _ = writeln!(
+                s,
+                "  primitive {}: mode {}, {} vertices, {} triangles, material {}, attributes {}",
+                p.index,
+                p.mode,
+                p.vertices,
+                p.triangles,
+                p.material.map_or("-".to_owned(), |m| m.to_string()),
+                p.attributes.join(" ")
+            );
         }
         for t in &m.targets {
-            let _ = writeln!(s, "  target {:>3} {:<28} moves {:>7} vertices, at most {:.6} ({})", t.index, t.name, t.moved_vertices, t.max_displacement, t.attributes.join("+"));
+            let _ = writeln!(
+                s,
+                "  target {:>3} {:<28} moves {:>7} vertices, at most {:.6} ({})",
+                t.index,
+                t.name,
+                t.moved_vertices,
+                t.max_displacement,
+                t.attributes.join("+")
+            );
         }
     }
     if !report.weight_animations.is_empty() {
@@ -303,7 +378,9 @@ pub fn render_text(report: &AssetReport) -> String {
                     a.index,
                     a.name.as_deref().unwrap_or(""),
                     c.mesh.map_or("?".to_owned(), |m| m.to_string()),
-                    c.pointer.clone().unwrap_or_else(|| format!("node {}", c.node.map_or("?".to_owned(), |n| n.to_string()))),
+                    c.pointer
+                        .clone()
+                        .unwrap_or_else(|| format!("node {}", c.node.map_or("?".to_owned(), |n| n.to_string()))),
                     c.interpolation,
                     c.keys.map_or("?".to_owned(), |k| k.to_string())
                 );

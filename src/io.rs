@@ -11,7 +11,8 @@ use crate::select::{MaskImage, Textures};
 pub fn read_recipe(path: &Path) -> Result<Recipe> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read the recipe", e))?;
     let text = String::from_utf8(bytes).map_err(|e| {
-        Error::new(ErrorKind::Recipe, format!("the recipe is not UTF-8 text (byte {})", e.utf8_error().valid_up_to())).in_file(path)
+        Error::new(ErrorKind::Recipe, format!("the recipe is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()))
+            .in_file(path)
     })?;
     let name = path.to_string_lossy();
     Ok(recipe::parse_recipe(&text, Format::from_file_name(&name), &name)?)

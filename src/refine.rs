@@ -179,6 +179,7 @@ pub(crate) fn refine_weights(
     if mode == Refine::None {
         return 0;
     }
+    let t0 = std::time::Instant::now();
     let mut order: Vec<u32> =
         (0..weights.len() as u32).filter(|&v| owner[v as usize] != NONE && ring[v as usize] >= 1).collect();
     order.sort_unstable_by_key(|&v| (ring[v as usize], owner[v as usize], v));
@@ -186,8 +187,11 @@ pub(crate) fn refine_weights(
     // chunk_by yields non-empty slices, so `group[0]` below exists.
     let groups: Vec<&[u32]> = order.chunk_by(|&x, &y| key(x) == key(y)).collect();
 
+    let t1 = t0.elapsed();
     let mut n_lowered = 0;
+    let mut nl = 0;
     for level in groups.chunk_by(|g, h| ring[g[0] as usize] == ring[h[0] as usize]) {
+        nl += 1;
         let snapshot: &[f32] = weights;
         let limits: Vec<f32> = level
             .par_iter()
@@ -235,6 +239,9 @@ pub(crate) fn refine_weights(
                 }
             }
         }
+    }
+    if std::env::var("TIMING").is_ok() {
+        eprintln!("  sort {:?} levels {:?} n_levels {nl} groups {}", t1, t0.elapsed() - t1, groups.len());
     }
     n_lowered
 }

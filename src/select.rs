@@ -130,11 +130,25 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
             let mut out = vec![false; n];
             for set in &v.value.0 {
                 let nodes = model.node_of_vertex().get(set.primitive).ok_or_else(|| {
-                    Error::new(ErrorKind::Recipe, format!("vertices: primitive {} does not exist (the mesh has {})", set.primitive, model.primitives().len()))
+                    Error::new(
+                        ErrorKind::Recipe,
+                        format!(
+                            "vertices: primitive {} does not exist (the mesh has {})",
+                            set.primitive,
+                            model.primitives().len()
+                        ),
+                    )
                 })?;
                 for &i in &set.indices {
                     let node = nodes.get(i as usize).ok_or_else(|| {
-                        Error::new(ErrorKind::Recipe, format!("vertices: index {i} is past primitive {}'s {} vertices", set.primitive, nodes.len()))
+                        Error::new(
+                            ErrorKind::Recipe,
+                            format!(
+                                "vertices: index {i} is past primitive {}'s {} vertices",
+                                set.primitive,
+                                nodes.len()
+                            ),
+                        )
                     })?;
                     out[*node as usize] = true;
                 }
@@ -145,11 +159,16 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
             let materials = ctx.asset.array("materials");
             let wanted: Option<usize> = match &m.value {
                 NameOrIndex::Index(i) => Some(*i),
-                NameOrIndex::Name(name) => materials.iter().position(|mat| mat.get("name").and_then(Value::as_str) == Some(name)),
+                NameOrIndex::Name(name) => {
+                    materials.iter().position(|mat| mat.get("name").and_then(Value::as_str) == Some(name))
+                }
             };
             let Some(wanted) = wanted else {
                 let names: Vec<&str> = materials.iter().filter_map(|m| m.get("name").and_then(Value::as_str)).collect();
-                return Err(Error::new(ErrorKind::Recipe, format!("material {} does not exist; materials: {}", m.value, names.join(", "))));
+                return Err(Error::new(
+                    ErrorKind::Recipe,
+                    format!("material {} does not exist; materials: {}", m.value, names.join(", ")),
+                ));
             };
             per_vertex(model, |p, _| model.primitives()[p].material == Some(wanted))
         }
@@ -158,14 +177,23 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
             let channel = a.channel.value as usize;
             let threshold = a.threshold.value as f32;
             let values = attribute_values(ctx.asset, model, name)?;
-            per_vertex(model, |p, v| values[p].as_ref().is_some_and(|(width, data)| data.get(v * width + channel.min(width - 1)).is_some_and(|&x| x >= threshold)))
+            per_vertex(model, |p, v| {
+                values[p].as_ref().is_some_and(|(width, data)| {
+                    data.get(v * width + channel.min(width - 1)).is_some_and(|&x| x >= threshold)
+                })
+            })
         }
         Selector::Texture(t) => {
-            let image = ctx.textures.get(&t.path.value).ok_or_else(|| Error::new(ErrorKind::Recipe, format!("texture {} was not loaded", t.path.value)))?;
+            let image = ctx
+                .textures
+                .get(&t.path.value)
+                .ok_or_else(|| Error::new(ErrorKind::Recipe, format!("texture {} was not loaded", t.path.value)))?;
             let uvs = attribute_values(ctx.asset, model, &format!("TEXCOORD_{}", t.uv))?;
             let channel = t.channel.value as usize;
             let threshold = t.threshold.value as f32;
-            per_vertex(model, |p, v| uvs[p].as_ref().is_some_and(|(w, d)| image.sample(d[v * w], d[v * w + 1], channel) >= threshold))
+            per_vertex(model, |p, v| {
+                uvs[p].as_ref().is_some_and(|(w, d)| image.sample(d[v * w], d[v * w + 1], channel) >= threshold)
+            })
         }
         Selector::Joint(j) => joint_selection(ctx, &j.name.value, j.min_weight.value as f32)?,
         Selector::Moving(m) => {
@@ -175,7 +203,9 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
             let bound = match m.bound() {
                 Some(MovingBound::Absolute(b)) => b as f32,
                 Some(MovingBound::RelativeToDiameter(f)) => f as f32 * diameter(neutral),
-                None => return Err(Error::new(ErrorKind::Recipe, "moving: give exactly one of `min` and `min_relative`")),
+                None => {
+                    return Err(Error::new(ErrorKind::Recipe, "moving: give exactly one of `min` and `min_relative`"))
+                }
             };
             moved.iter().zip(neutral).map(|(a, b)| a.distance(*b) >= bound && a != b).collect()
         }
@@ -199,7 +229,10 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
         }
         Selector::Not(s) => eval(ctx, s, cache, depth + 1)?.into_iter().map(|x| !x).collect(),
         Selector::Region(name) => {
-            let inner = ctx.recipe.region(&name.value).ok_or_else(|| Error::new(ErrorKind::Recipe, format!("region {:?} is not defined", name.value)))?;
+            let inner = ctx
+                .recipe
+                .region(&name.value)
+                .ok_or_else(|| Error::new(ErrorKind::Recipe, format!("region {:?} is not defined", name.value)))?;
             eval(ctx, inner, cache, depth + 1)?
         }
         Selector::Grow(g) => {
@@ -233,18 +266,28 @@ fn per_vertex(model: &MeshModel, f: impl Fn(usize, usize) -> bool) -> Vec<bool> 
     out
 }
 
+/// One primitive's decoded attribute: (components per vertex, flat values).
+type Attribute = (usize, Vec<f32>);
+
 /// Decoded values of an attribute on every primitive: (components, flat values) or
 /// None where the primitive lacks it. Errors when no primitive has it.
-fn attribute_values(asset: &Asset, model: &MeshModel, name: &str) -> Result<Vec<Option<(usize, Vec<f32>)>>> {
+fn attribute_values(asset: &Asset, model: &MeshModel, name: &str) -> Result<Vec<Option<Attribute>>> {
     let mesh = &asset.array("meshes")[model.mesh_index()];
     let mut out = Vec::new();
     for (p, prim) in model.primitives().iter().enumerate() {
         let index = mesh.pointer(&format!("/primitives/{p}/attributes/{name}")).and_then(Value::as_u64);
         out.push(match index {
             Some(i) => {
-                let (info, data) = accessor::read_f32(asset, i as usize, &format!("/meshes/{}/primitives/{p}/attributes/{name}", model.mesh_index()))?;
+                let (info, data) = accessor::read_f32(
+                    asset,
+                    i as usize,
+                    &format!("/meshes/{}/primitives/{p}/attributes/{name}", model.mesh_index()),
+                )?;
                 if info.count != prim.n_vertices() {
-                    return Err(Error::invalid(format!("/accessors/{i}"), format!("{name} has {} elements, POSITION {}", info.count, prim.n_vertices())));
+                    return Err(Error::invalid(
+                        format!("/accessors/{i}"),
+                        format!("{name} has {} elements, POSITION {}", info.count, prim.n_vertices()),
+                    ));
                 }
                 Some((info.element_type.components(), data))
             }
@@ -255,7 +298,10 @@ fn attribute_values(asset: &Asset, model: &MeshModel, name: &str) -> Result<Vec<
         let mut have: Vec<String> = model.primitives().iter().flat_map(|p| p.attributes.clone()).collect();
         have.sort();
         have.dedup();
-        return Err(Error::new(ErrorKind::Recipe, format!("no primitive of the mesh has the attribute {name}; attributes: {}", have.join(", "))));
+        return Err(Error::new(
+            ErrorKind::Recipe,
+            format!("no primitive of the mesh has the attribute {name}; attributes: {}", have.join(", ")),
+        ));
     }
     Ok(out)
 }
@@ -264,15 +310,33 @@ fn joint_selection(ctx: &SelectContext<'_>, joint: &str, min_weight: f32) -> Res
     let asset = ctx.asset;
     let nodes = asset.array("nodes");
     let mesh = ctx.model.mesh_index() as u64;
-    let skin = nodes.iter().find(|n| n.get("mesh").and_then(Value::as_u64) == Some(mesh)).and_then(|n| n.get("skin")).and_then(Value::as_u64);
+    let skin = nodes
+        .iter()
+        .find(|n| n.get("mesh").and_then(Value::as_u64) == Some(mesh))
+        .and_then(|n| n.get("skin"))
+        .and_then(Value::as_u64);
     let Some(skin) = skin else {
-        return Err(Error::new(ErrorKind::Recipe, format!("joint {joint:?}: the mesh is not skinned (no node shows it with a skin)")));
+        return Err(Error::new(
+            ErrorKind::Recipe,
+            format!("joint {joint:?}: the mesh is not skinned (no node shows it with a skin)"),
+        ));
     };
-    let joints: Vec<u64> = asset.array("skins").get(skin as usize).and_then(|s| s.get("joints")).and_then(Value::as_array).map(|j| j.iter().filter_map(Value::as_u64).collect()).unwrap_or_default();
-    let wanted = joints.iter().position(|&j| nodes.get(j as usize).and_then(|n| n.get("name")).and_then(Value::as_str) == Some(joint));
+    let joints: Vec<u64> = asset
+        .array("skins")
+        .get(skin as usize)
+        .and_then(|s| s.get("joints"))
+        .and_then(Value::as_array)
+        .map(|j| j.iter().filter_map(Value::as_u64).collect())
+        .unwrap_or_default();
+    let wanted = joints
+        .iter()
+        .position(|&j| nodes.get(j as usize).and_then(|n| n.get("name")).and_then(Value::as_str) == Some(joint));
     let Some(wanted) = wanted else {
         let names: Vec<&str> = joints.iter().filter_map(|&j| nodes.get(j as usize)?.get("name")?.as_str()).collect();
-        return Err(Error::new(ErrorKind::Recipe, format!("joint {joint:?} is not in skin {skin}; joints: {}", names.join(", "))));
+        return Err(Error::new(
+            ErrorKind::Recipe,
+            format!("joint {joint:?} is not in skin {skin}; joints: {}", names.join(", ")),
+        ));
     };
     let mut sets = Vec::new();
     for set in 0.. {
@@ -280,11 +344,15 @@ fn joint_selection(ctx: &SelectContext<'_>, joint: &str, min_weight: f32) -> Res
         if !ctx.model.primitives().iter().any(|p| p.attributes.contains(&j)) {
             break;
         }
-        sets.push((attribute_values(asset, ctx.model, &j)?, attribute_values(asset, ctx.model, &format!("WEIGHTS_{set}"))?));
+        sets.push((
+            attribute_values(asset, ctx.model, &j)?,
+            attribute_values(asset, ctx.model, &format!("WEIGHTS_{set}"))?,
+        ));
     }
     Ok(per_vertex(ctx.model, |p, v| {
         sets.iter().any(|(j, w)| match (&j[p], &w[p]) {
-            (Some((jw, jd)), Some((ww, wd))) => (0..(*jw).min(*ww)).any(|k| jd[v * jw + k] as usize == wanted && wd[v * ww + k] >= min_weight && wd[v * ww + k] > 0.0),
+            (Some((jw, jd)), Some((ww, wd))) => (0..(*jw).min(*ww))
+                .any(|k| jd[v * jw + k] as usize == wanted && wd[v * ww + k] >= min_weight && wd[v * ww + k] > 0.0),
             _ => false,
         })
     }))
@@ -357,7 +425,13 @@ fn mirror(points: &[Vec3], selected: &[bool], plane_point: Vec3, normal: Vec3, t
 pub fn scene_transform(asset: &Asset, mesh: usize) -> Mat4 {
     let nodes = asset.array("nodes");
     let scene = asset.json().get("scene").and_then(Value::as_u64).unwrap_or(0) as usize;
-    let roots: Vec<usize> = asset.array("scenes").get(scene).and_then(|s| s.get("nodes")).and_then(Value::as_array).map(|r| r.iter().filter_map(|n| n.as_u64().map(|n| n as usize)).collect()).unwrap_or_default();
+    let roots: Vec<usize> = asset
+        .array("scenes")
+        .get(scene)
+        .and_then(|s| s.get("nodes"))
+        .and_then(Value::as_array)
+        .map(|r| r.iter().filter_map(|n| n.as_u64().map(|n| n as usize)).collect())
+        .unwrap_or_default();
     let mut stack: Vec<(usize, Mat4, usize)> = roots.into_iter().rev().map(|r| (r, Mat4::IDENTITY, 0)).collect();
     while let Some((n, parent, depth)) = stack.pop() {
         let Some(node) = nodes.get(n) else { continue };
@@ -378,12 +452,16 @@ pub fn scene_transform(asset: &Asset, mesh: usize) -> Mat4 {
 }
 
 fn local_matrix(node: &Value) -> Mat4 {
-    let floats = |key: &str| -> Option<Vec<f32>> { node.get(key)?.as_array()?.iter().map(|v| v.as_f64().map(|x| x as f32)).collect() };
+    let floats = |key: &str| -> Option<Vec<f32>> {
+        node.get(key)?.as_array()?.iter().map(|v| v.as_f64().map(|x| x as f32)).collect()
+    };
     if let Some(m) = floats("matrix").filter(|m| m.len() == 16) {
         return Mat4::from_cols_slice(&m);
     }
     let t = floats("translation").filter(|t| t.len() == 3).map_or(Vec3::ZERO, |t| Vec3::new(t[0], t[1], t[2]));
-    let r = floats("rotation").filter(|r| r.len() == 4).map_or(glam::Quat::IDENTITY, |r| glam::Quat::from_xyzw(r[0], r[1], r[2], r[3]).normalize());
+    let r = floats("rotation")
+        .filter(|r| r.len() == 4)
+        .map_or(glam::Quat::IDENTITY, |r| glam::Quat::from_xyzw(r[0], r[1], r[2], r[3]).normalize());
     let s = floats("scale").filter(|s| s.len() == 3).map_or(Vec3::ONE, |s| Vec3::new(s[0], s[1], s[2]));
     Mat4::from_scale_rotation_translation(s, r, t)
 }
@@ -404,7 +482,12 @@ mod tests {
 
     #[test]
     fn mirror_adds_the_reflected_partners() {
-        let pts = vec![Vec3::new(-1.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0), Vec3::new(2.0, 0.0, 0.0)];
+        let pts = vec![
+            Vec3::new(-1.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(2.0, 0.0, 0.0),
+        ];
         let out = mirror(&pts, &[true, false, false, false], Vec3::ZERO, Vec3::X, 0.1);
         assert_eq!(out, vec![true, true, false, false]);
     }

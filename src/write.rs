@@ -63,7 +63,9 @@ fn mesh_ptr(mesh: usize) -> String {
 }
 
 fn minmax(values: &[Vec3]) -> (Vec3, Vec3) {
-    values.iter().fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), v| (lo.min(*v), hi.max(*v)))
+    values
+        .iter()
+        .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), v| (lo.min(*v), hi.max(*v)))
 }
 
 fn f32_bytes(values: impl IntoIterator<Item = f32>) -> Vec<u8> {
@@ -125,13 +127,18 @@ fn push_vec3(asset: &mut Asset, values: &[Vec3], with_bounds: bool, sparse: Spar
 
 /// The mesh's current target count (from its first primitive).
 fn target_count(asset: &Asset, mesh: usize) -> usize {
-    asset.json().pointer(&format!("{}/primitives/0/targets", mesh_ptr(mesh))).and_then(Value::as_array).map_or(0, Vec::len)
+    asset
+        .json()
+        .pointer(&format!("{}/primitives/0/targets", mesh_ptr(mesh)))
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len)
 }
 
 /// Current names: mesh extras, else first primitive's extras.
 fn current_names(asset: &Asset, mesh: usize, n: usize) -> Vec<Option<String>> {
     let m = &asset.json()["meshes"][mesh];
-    for names in [m.pointer("/extras/targetNames"), m.pointer("/primitives/0/extras/targetNames")].into_iter().flatten() {
+    for names in [m.pointer("/extras/targetNames"), m.pointer("/primitives/0/extras/targetNames")].into_iter().flatten()
+    {
         if let Some(a) = names.as_array().filter(|a| a.len() == n) {
             return a.iter().map(|v| v.as_str().map(str::to_owned)).collect();
         }
@@ -140,7 +147,12 @@ fn current_names(asset: &Asset, mesh: usize, n: usize) -> Vec<Option<String>> {
 }
 
 /// Appends (or, with `replace`, replaces by name) the targets of one mesh.
-pub fn append_targets(asset: &mut Asset, mesh: usize, targets: &[NewTarget], options: WriteOptions) -> Result<WriteSummary> {
+pub fn append_targets(
+    asset: &mut Asset,
+    mesh: usize,
+    targets: &[NewTarget],
+    options: WriteOptions,
+) -> Result<WriteSummary> {
     let mp = mesh_ptr(mesh);
     let n_prims = asset.json().pointer(&format!("{mp}/primitives")).and_then(Value::as_array).map_or(0, Vec::len);
     let mut summary = WriteSummary::default();
@@ -148,13 +160,24 @@ pub fn append_targets(asset: &mut Asset, mesh: usize, targets: &[NewTarget], opt
     let mut added = 0usize;
     for target in targets {
         if target.primitives.len() != n_prims {
-            return Err(Error::new(ErrorKind::Usage, format!("target {:?} has deltas for {} primitives, the mesh has {n_prims}", target.name, target.primitives.len())).at(mp.clone()));
+            return Err(Error::new(
+                ErrorKind::Usage,
+                format!(
+                    "target {:?} has deltas for {} primitives, the mesh has {n_prims}",
+                    target.name,
+                    target.primitives.len()
+                ),
+            )
+            .at(mp.clone()));
         }
         let existing = names.iter().position(|n| n.as_deref() == Some(target.name.as_str()));
         if existing.is_some() && !options.replace {
-            return Err(Error::new(ErrorKind::Usage, format!("mesh {mesh} already has a target named {:?}", target.name))
-                .at(format!("{mp}/extras/targetNames"))
-                .hint("rename the recipe target, or pass --replace to overwrite the existing one"));
+            return Err(Error::new(
+                ErrorKind::Usage,
+                format!("mesh {mesh} already has a target named {:?}", target.name),
+            )
+            .at(format!("{mp}/extras/targetNames"))
+            .hint("rename the recipe target, or pass --replace to overwrite the existing one"));
         }
         let mut refs = Vec::with_capacity(n_prims);
         for deltas in &target.primitives {
@@ -168,7 +191,11 @@ pub fn append_targets(asset: &mut Asset, mesh: usize, targets: &[NewTarget], opt
             }
             refs.push(Value::Object(attrs));
         }
-        let prims = asset.json_mut().pointer_mut(&format!("{mp}/primitives")).and_then(Value::as_array_mut).ok_or_else(|| Error::invalid(&mp, "mesh without primitives"))?;
+        let prims = asset
+            .json_mut()
+            .pointer_mut(&format!("{mp}/primitives"))
+            .and_then(Value::as_array_mut)
+            .ok_or_else(|| Error::invalid(&mp, "mesh without primitives"))?;
         let index = match existing {
             Some(i) => {
                 for (prim, r) in prims.iter_mut().zip(refs) {
@@ -201,7 +228,8 @@ pub fn append_targets(asset: &mut Asset, mesh: usize, targets: &[NewTarget], opt
 /// Writes the full name list to the mesh's extras, and to every primitive's extras
 /// that held the `n_old` names before.
 fn write_names(asset: &mut Asset, mesh: usize, names: &[Option<String>], n_old: usize, warnings: &mut Vec<Warning>) {
-    let filled: Vec<Value> = names.iter().enumerate().map(|(i, n)| json!(n.clone().unwrap_or_else(|| format!("target_{i}")))).collect();
+    let filled: Vec<Value> =
+        names.iter().enumerate().map(|(i, n)| json!(n.clone().unwrap_or_else(|| format!("target_{i}")))).collect();
     let m = &mut asset.json_mut()["meshes"][mesh];
     let old_len = |v: Option<&Value>| v.and_then(Value::as_array).map(Vec::len);
     // Primitive extras: update those that hold a full list, as UniVRM and Blender's VRM
@@ -218,7 +246,10 @@ fn write_names(asset: &mut Asset, mesh: usize, names: &[Option<String>], n_old: 
         Some(Value::Object(extras)) => {
             extras.insert("targetNames".into(), Value::Array(filled));
         }
-        Some(_) => warnings.push(Warning::new(format!("/meshes/{mesh}/extras"), "extras is not an object, so target names were not written there")),
+        Some(_) => warnings.push(Warning::new(
+            format!("/meshes/{mesh}/extras"),
+            "extras is not an object, so target names were not written there",
+        )),
     }
 }
 
@@ -243,7 +274,9 @@ fn channel_drives(json: &Value, channel: &Value, mesh: usize) -> bool {
     if target.get("path").and_then(Value::as_str) == Some("weights") {
         return target.get("node").and_then(Value::as_u64).and_then(node_mesh) == Some(mesh as u64);
     }
-    let Some(pointer) = target.pointer("/extensions/KHR_animation_pointer/pointer").and_then(Value::as_str) else { return false };
+    let Some(pointer) = target.pointer("/extensions/KHR_animation_pointer/pointer").and_then(Value::as_str) else {
+        return false;
+    };
     let parts: Vec<&str> = pointer.trim_start_matches('/').split('/').collect();
     match parts.as_slice() {
         ["meshes", m, "weights"] => m.parse::<usize>().ok() == Some(mesh),
@@ -258,24 +291,43 @@ fn extend_animations(asset: &mut Asset, mesh: usize, n_old: usize, added: usize)
     let mut jobs = Vec::new();
     for (a, anim) in asset.array("animations").iter().enumerate() {
         let channels = anim.get("channels").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
-        let mut samplers: Vec<usize> = channels.iter().filter(|c| channel_drives(asset.json(), c, mesh)).filter_map(|c| c.get("sampler").and_then(Value::as_u64)).map(|s| s as usize).collect();
+        let mut samplers: Vec<usize> = channels
+            .iter()
+            .filter(|c| channel_drives(asset.json(), c, mesh))
+            .filter_map(|c| c.get("sampler").and_then(Value::as_u64))
+            .map(|s| s as usize)
+            .collect();
         samplers.sort_unstable();
         samplers.dedup();
         for s in samplers {
-            let shared = channels.iter().any(|c| c.get("sampler").and_then(Value::as_u64) == Some(s as u64) && !channel_drives(asset.json(), c, mesh));
+            let shared = channels.iter().any(|c| {
+                c.get("sampler").and_then(Value::as_u64) == Some(s as u64) && !channel_drives(asset.json(), c, mesh)
+            });
             if shared {
-                return Err(Error::new(ErrorKind::Unsupported, format!("sampler {s} drives mesh {mesh}'s weights and something else too"))
-                    .at(format!("/animations/{a}/samplers/{s}"))
-                    .hint("give each animated mesh its own sampler"));
+                return Err(Error::new(
+                    ErrorKind::Unsupported,
+                    format!("sampler {s} drives mesh {mesh}'s weights and something else too"),
+                )
+                .at(format!("/animations/{a}/samplers/{s}"))
+                .hint("give each animated mesh its own sampler"));
             }
             jobs.push((a, s));
         }
     }
     for &(a, s) in &jobs {
         let sp = format!("/animations/{a}/samplers/{s}");
-        let sampler = asset.json().pointer(&sp).ok_or_else(|| Error::invalid(&sp, "channel refers to a missing sampler"))?.clone();
-        let output = sampler.get("output").and_then(Value::as_u64).ok_or_else(|| Error::invalid(&sp, "sampler without output"))? as usize;
-        let input = sampler.get("input").and_then(Value::as_u64).ok_or_else(|| Error::invalid(&sp, "sampler without input"))? as usize;
+        let sampler = asset
+            .json()
+            .pointer(&sp)
+            .ok_or_else(|| Error::invalid(&sp, "channel refers to a missing sampler"))?
+            .clone();
+        let output = sampler
+            .get("output")
+            .and_then(Value::as_u64)
+            .ok_or_else(|| Error::invalid(&sp, "sampler without output"))? as usize;
+        let input =
+            sampler.get("input").and_then(Value::as_u64).ok_or_else(|| Error::invalid(&sp, "sampler without input"))?
+                as usize;
         let keys = accessor::info(asset, input, &sp)?.count;
         let per_key = match sampler.get("interpolation").and_then(Value::as_str) {
             Some("CUBICSPLINE") => 3,
@@ -284,7 +336,10 @@ fn extend_animations(asset: &mut Asset, mesh: usize, n_old: usize, added: usize)
         let (_, values) = accessor::read_f32(asset, output, &sp)?;
         let groups = keys * per_key;
         if n_old == 0 || values.len() != groups * n_old {
-            return Err(Error::invalid(format!("{sp}/output"), format!("{} weight values for {keys} keys × {n_old} targets", values.len())));
+            return Err(Error::invalid(
+                format!("{sp}/output"),
+                format!("{} weight values for {keys} keys × {n_old} targets", values.len()),
+            ));
         }
         let mut out = Vec::with_capacity(groups * (n_old + added));
         for g in values.chunks_exact(n_old) {
@@ -292,7 +347,10 @@ fn extend_animations(asset: &mut Asset, mesh: usize, n_old: usize, added: usize)
             out.extend(std::iter::repeat_n(0.0f32, added));
         }
         let view = asset.append_buffer_view(&f32_bytes(out.iter().copied()), None, None);
-        let acc = asset.push("accessors", json!({"bufferView": view, "componentType": 5126, "count": out.len(), "type": "SCALAR"}));
+        let acc = asset.push(
+            "accessors",
+            json!({"bufferView": view, "componentType": 5126, "count": out.len(), "type": "SCALAR"}),
+        );
         if let Some(v) = asset.json_mut().pointer_mut(&format!("{sp}/output")) {
             *v = json!(acc);
         }
@@ -315,20 +373,36 @@ fn encode_unit(values: &[f32], format: MaskFormat) -> (Vec<u8>, u32, bool) {
     match format {
         MaskFormat::Float => (f32_bytes(values.iter().copied()), 5126, false),
         MaskFormat::U8 => (values.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect(), 5121, true),
-        MaskFormat::U16 => (values.iter().flat_map(|v| ((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes()).collect(), 5123, true),
+        MaskFormat::U16 => (
+            values.iter().flat_map(|v| ((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes()).collect(),
+            5123,
+            true,
+        ),
     }
 }
 
 /// Appends a scalar mask attribute `name` (e.g. `_MASK_scream_mouth`) to every primitive
 /// of `mesh`, one value per vertex.
-pub fn append_mask_attribute(asset: &mut Asset, mesh: usize, name: &str, per_primitive: &[Vec<f32>], format: MaskFormat) -> Result<()> {
+pub fn append_mask_attribute(
+    asset: &mut Asset,
+    mesh: usize,
+    name: &str,
+    per_primitive: &[Vec<f32>],
+    format: MaskFormat,
+) -> Result<()> {
     for (p, values) in per_primitive.iter().enumerate() {
         let (bytes, ct, normalized) = encode_unit(values, format);
         // A vertex attribute's stride must be a multiple of 4 (glTF 2.0 §3.6.2.4), so
         // byte and short scalars are padded out to 4 bytes each.
         let size = bytes.len() / values.len().max(1);
         let (bytes, stride) = if size < 4 {
-            (bytes.chunks(size.max(1)).flat_map(|c| c.iter().copied().chain(std::iter::repeat_n(0, 4 - c.len()))).collect(), Some(4))
+            (
+                bytes
+                    .chunks(size.max(1))
+                    .flat_map(|c| c.iter().copied().chain(std::iter::repeat_n(0, 4 - c.len())))
+                    .collect(),
+                Some(4),
+            )
         } else {
             (bytes, None)
         };
@@ -338,7 +412,11 @@ pub fn append_mask_attribute(asset: &mut Asset, mesh: usize, name: &str, per_pri
             acc["normalized"] = json!(true);
         }
         let index = asset.push("accessors", acc);
-        let attrs = asset.json_mut().pointer_mut(&format!("/meshes/{mesh}/primitives/{p}/attributes")).and_then(Value::as_object_mut).ok_or_else(|| Error::invalid(format!("/meshes/{mesh}/primitives/{p}"), "primitive without attributes"))?;
+        let attrs = asset
+            .json_mut()
+            .pointer_mut(&format!("/meshes/{mesh}/primitives/{p}/attributes"))
+            .and_then(Value::as_object_mut)
+            .ok_or_else(|| Error::invalid(format!("/meshes/{mesh}/primitives/{p}"), "primitive without attributes"))?;
         attrs.insert(name.to_owned(), json!(index));
     }
     Ok(())
@@ -346,16 +424,29 @@ pub fn append_mask_attribute(asset: &mut Asset, mesh: usize, name: &str, per_pri
 
 /// Packs up to four masks into the first `COLOR_n` free on every primitive of `mesh`
 /// (RGBA; unused channels 0). Returns the attribute name used.
-pub fn append_color_masks(asset: &mut Asset, mesh: usize, masks: &[Vec<Vec<f32>>], format: MaskFormat) -> Result<String> {
+pub fn append_color_masks(
+    asset: &mut Asset,
+    mesh: usize,
+    masks: &[Vec<Vec<f32>>],
+    format: MaskFormat,
+) -> Result<String> {
     if masks.is_empty() || masks.len() > 4 {
         return Err(Error::new(ErrorKind::Usage, format!("a COLOR attribute holds 1 to 4 masks, not {}", masks.len())));
     }
-    let prims = asset.json().pointer(&format!("/meshes/{mesh}/primitives")).and_then(Value::as_array).cloned().unwrap_or_default();
+    let prims = asset
+        .json()
+        .pointer(&format!("/meshes/{mesh}/primitives"))
+        .and_then(Value::as_array)
+        .cloned()
+        .unwrap_or_default();
     let n = (0..).find(|n| prims.iter().all(|p| p["attributes"].get(format!("COLOR_{n}")).is_none())).unwrap_or(0);
     let name = format!("COLOR_{n}");
     for p in 0..prims.len() {
         let count = masks[0].get(p).map_or(0, Vec::len);
-        let rgba: Vec<f32> = (0..count).flat_map(|v| (0..4).map(move |c| (c, v))).map(|(c, v)| masks.get(c).and_then(|m| m.get(p)).and_then(|m| m.get(v)).copied().unwrap_or(0.0)).collect();
+        let rgba: Vec<f32> = (0..count)
+            .flat_map(|v| (0..4).map(move |c| (c, v)))
+            .map(|(c, v)| masks.get(c).and_then(|m| m.get(p)).and_then(|m| m.get(v)).copied().unwrap_or(0.0))
+            .collect();
         let (bytes, ct, normalized) = encode_unit(&rgba, format);
         let view = asset.append_buffer_view(&bytes, None, Some(ARRAY_BUFFER));
         let mut acc = json!({"bufferView": view, "componentType": ct, "count": count, "type": "VEC4"});
@@ -363,7 +454,11 @@ pub fn append_color_masks(asset: &mut Asset, mesh: usize, masks: &[Vec<Vec<f32>>
             acc["normalized"] = json!(true);
         }
         let index = asset.push("accessors", acc);
-        if let Some(attrs) = asset.json_mut().pointer_mut(&format!("/meshes/{mesh}/primitives/{p}/attributes")).and_then(Value::as_object_mut) {
+        if let Some(attrs) = asset
+            .json_mut()
+            .pointer_mut(&format!("/meshes/{mesh}/primitives/{p}/attributes"))
+            .and_then(Value::as_object_mut)
+        {
             attrs.insert(name.clone(), json!(index));
         }
     }

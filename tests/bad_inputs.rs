@@ -30,7 +30,12 @@ fn assert_rejected(name: &str, bytes: &[u8], extra_files: &[(&str, &[u8])], expe
             assert!(err.contains(e), "{command} {name}: {err:?} should contain {e:?}");
         }
         assert!(!out.exists(), "{command} {name}: no output may be written");
-        let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().flatten().map(|e| e.file_name()).filter(|n| n.to_string_lossy().ends_with(".tmp")).collect();
+        let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .filter(|n| n.to_string_lossy().ends_with(".tmp"))
+            .collect();
         assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     }
 }
@@ -56,21 +61,36 @@ fn wrong_magic() {
 
 #[test]
 fn invalid_json() {
-    assert_rejected("broken.gltf", br#"{"asset": {"version": "2.0"}, "meshes": [ }"#, &[], &["line 1 column", "invalid JSON"]);
+    assert_rejected(
+        "broken.gltf",
+        br#"{"asset": {"version": "2.0"}, "meshes": [ }"#,
+        &[],
+        &["line 1 column", "invalid JSON"],
+    );
 }
 
 #[test]
 fn missing_external_buffer() {
     let (mut json, _) = fixtures::triangle([[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
     json["buffers"][0]["uri"] = json!("geometry.bin");
-    assert_rejected("nobuf.gltf", json.to_string().as_bytes(), &[], &["geometry.bin", "/buffers/0/uri", "cannot read the external buffer"]);
+    assert_rejected(
+        "nobuf.gltf",
+        json.to_string().as_bytes(),
+        &[],
+        &["geometry.bin", "/buffers/0/uri", "cannot read the external buffer"],
+    );
 }
 
 #[test]
 fn buffer_uri_outside_the_folder() {
     let (mut json, _) = fixtures::triangle([[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
     json["buffers"][0]["uri"] = json!("../../etc/geometry.bin");
-    assert_rejected("escape.gltf", json.to_string().as_bytes(), &[], &["/buffers/0/uri", "outside the asset's folder", "--allow-outside-uris"]);
+    assert_rejected(
+        "escape.gltf",
+        json.to_string().as_bytes(),
+        &[],
+        &["/buffers/0/uri", "outside the asset's folder", "--allow-outside-uris"],
+    );
 }
 
 #[test]

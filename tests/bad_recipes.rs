@@ -14,7 +14,14 @@ fn rejected(recipe: &str, expected: &[&str]) -> String {
     std::fs::write(&path, recipe).unwrap();
     let head = assets::root().join("samples/head_10k.glb");
     let out = dir.path().join("out.glb");
-    let build = assets::morphmix_fails(&[OsStr::new("build"), path.as_os_str(), OsStr::new("-i"), head.as_os_str(), OsStr::new("-o"), out.as_os_str()]);
+    let build = assets::morphmix_fails(&[
+        OsStr::new("build"),
+        path.as_os_str(),
+        OsStr::new("-i"),
+        head.as_os_str(),
+        OsStr::new("-o"),
+        out.as_os_str(),
+    ]);
     let check = assets::morphmix_fails(&[OsStr::new("check"), path.as_os_str(), OsStr::new("-i"), head.as_os_str()]);
     assert!(!out.exists(), "nothing may be written");
     for stderr in [&build, &check] {
@@ -29,12 +36,18 @@ const HEAD: &str = "version: 1\nregions:\n  mouth: { sphere: { center: [0, -0.04
 
 #[test]
 fn unknown_field_with_did_you_mean() {
-    rejected(&format!("{HEAD}targets:\n  - name: t\n    regoins: [ {{ region: mouth, target: jawOpen }} ]\n"), &["bad.yaml:6:5", "regoins", "did you mean `regions`"]);
+    rejected(
+        &format!("{HEAD}targets:\n  - name: t\n    regoins: [ {{ region: mouth, target: jawOpen }} ]\n"),
+        &["bad.yaml:6:5", "regoins", "did you mean `regions`"],
+    );
 }
 
 #[test]
 fn unknown_target_lists_the_names() {
-    rejected(&format!("{HEAD}targets:\n  - name: t\n    regions: [ {{ region: mouth, target: jawOpn }} ]\n"), &["bad.yaml:6:", "jawOpn", "did you mean `jawOpen`", "mouthSmileLeft"]);
+    rejected(
+        &format!("{HEAD}targets:\n  - name: t\n    regions: [ {{ region: mouth, target: jawOpn }} ]\n"),
+        &["bad.yaml:6:", "jawOpn", "did you mean `jawOpen`", "mouthSmileLeft"],
+    );
 }
 
 #[test]
@@ -54,22 +67,35 @@ fn negative_radius() {
 
 #[test]
 fn mix_with_no_terms() {
-    rejected(&format!("{HEAD}targets:\n  - name: t\n    regions: [ {{ region: mouth, target: {{}} }} ]\n"), &["bad.yaml:6:", "mix of no targets"]);
+    rejected(
+        &format!("{HEAD}targets:\n  - name: t\n    regions: [ {{ region: mouth, target: {{}} }} ]\n"),
+        &["bad.yaml:6:", "mix of no targets"],
+    );
 }
 
 #[test]
 fn base_that_is_not_an_expression() {
-    rejected(&format!("{HEAD}targets:\n  - name: t\n    base: [yawn]\n    regions: [ {{ region: mouth, target: jawOpen }} ]\n"), &["bad.yaml:6:", "not an expression"]);
+    rejected(
+        &format!(
+            "{HEAD}targets:\n  - name: t\n    base: [yawn]\n    regions: [ {{ region: mouth, target: jawOpen }} ]\n"
+        ),
+        &["bad.yaml:6:", "not an expression"],
+    );
 }
 
 #[test]
 fn duplicate_of_an_existing_target_needs_replace() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("dup.yaml");
-    std::fs::write(&path, format!("{HEAD}targets:\n  - {{ name: jawOpen, regions: [ {{ region: mouth, target: jawOpen }} ] }}\n")).unwrap();
+    std::fs::write(
+        &path,
+        format!("{HEAD}targets:\n  - {{ name: jawOpen, regions: [ {{ region: mouth, target: jawOpen }} ] }}\n"),
+    )
+    .unwrap();
     let head = assets::root().join("samples/head_10k.glb");
     let out = dir.path().join("out.glb");
-    let args = [OsStr::new("build"), path.as_os_str(), OsStr::new("-i"), head.as_os_str(), OsStr::new("-o"), out.as_os_str()];
+    let args =
+        [OsStr::new("build"), path.as_os_str(), OsStr::new("-i"), head.as_os_str(), OsStr::new("-o"), out.as_os_str()];
     let err = assets::morphmix_fails(&args);
     assert!(err.contains("already has a target named \"jawOpen\"") && err.contains("--replace"), "{err}");
     assert!(!out.exists());
@@ -77,7 +103,11 @@ fn duplicate_of_an_existing_target_needs_replace() {
     with_replace.push(OsStr::new("--replace"));
     assets::morphmix_ok(&with_replace);
     let json = morphmix::gltf::Asset::load(&out, &Default::default()).unwrap();
-    assert_eq!(json.json()["meshes"][0]["primitives"][0]["targets"].as_array().unwrap().len(), 14, "replaced in place, not appended");
+    assert_eq!(
+        json.json()["meshes"][0]["primitives"][0]["targets"].as_array().unwrap().len(),
+        14,
+        "replaced in place, not appended"
+    );
 }
 
 #[test]

@@ -31,7 +31,14 @@ fn sample(name: &str) -> PathBuf {
 /// `new_names`, and the old targets keep their accessors.
 fn build_and_check(input: &Path, recipe: &Path, out: &Path, mesh: usize, new_names: &[&str]) -> Asset {
     let before = load(input);
-    assets::morphmix_ok(&[OsStr::new("build"), recipe.as_os_str(), OsStr::new("-i"), input.as_os_str(), OsStr::new("-o"), out.as_os_str()]);
+    assets::morphmix_ok(&[
+        OsStr::new("build"),
+        recipe.as_os_str(),
+        OsStr::new("-i"),
+        input.as_os_str(),
+        OsStr::new("-o"),
+        out.as_os_str(),
+    ]);
     let after = load(out);
     let m_before = &before.json()["meshes"][mesh];
     let m_after = &after.json()["meshes"][mesh];
@@ -40,7 +47,11 @@ fn build_and_check(input: &Path, recipe: &Path, out: &Path, mesh: usize, new_nam
     for (p, prim) in m_after["primitives"].as_array().unwrap().iter().enumerate() {
         let targets = prim["targets"].as_array().unwrap();
         assert_eq!(targets.len(), n_new, "primitive {p} target count");
-        assert_eq!(&targets[..n_old], &m_before["primitives"][p]["targets"].as_array().unwrap()[..], "old targets unchanged");
+        assert_eq!(
+            &targets[..n_old],
+            &m_before["primitives"][p]["targets"].as_array().unwrap()[..],
+            "old targets unchanged"
+        );
         if let Some(names) = prim.pointer("/extras/targetNames") {
             assert_eq!(names.as_array().unwrap().len(), n_new, "primitive {p} extras names");
         }
@@ -64,7 +75,8 @@ fn build_and_check(input: &Path, recipe: &Path, out: &Path, mesh: usize, new_nam
 }
 
 fn target_deltas(asset: &Asset, mesh: usize, prim: usize, target: usize) -> Vec<Vec3> {
-    let index = asset.json()["meshes"][mesh]["primitives"][prim]["targets"][target]["POSITION"].as_u64().unwrap() as usize;
+    let index =
+        asset.json()["meshes"][mesh]["primitives"][prim]["targets"][target]["POSITION"].as_u64().unwrap() as usize;
     accessor::read_vec3(asset, index, "test").unwrap()
 }
 
@@ -137,7 +149,8 @@ fn left_right_split_adds_up_to_the_symmetric_shape_away_from_the_midline() {
     let asset = load(&sample("head_10k.glb"));
     let text = std::fs::read_to_string(sample("blink_split.yaml")).unwrap();
     let recipe = parse_recipe(&text, Format::Yaml, "blink_split.yaml").unwrap();
-    let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: "blink_split.yaml" }, &Textures::new()).unwrap();
+    let plan =
+        build::plan(&asset, RecipeSource { recipe: &recipe, name: "blink_split.yaml" }, &Textures::new()).unwrap();
     let (left, right) = (&plan.targets[0], &plan.targets[1]);
     let model = plan.model(0).unwrap();
     let surprise = model.find_target("surprise").unwrap();
@@ -180,15 +193,28 @@ targets:
     // The seam really is there: vertices at one position with different UVs weld.
     let prim = &model.primitives()[0];
     let n_seam = (0..prim.n_vertices()).filter(|&v| prim.positions[v].x == 0.0 && prim.positions[v].z < -0.05).count();
-    let seam_nodes: std::collections::BTreeSet<u32> = (0..prim.n_vertices()).filter(|&v| prim.positions[v].x == 0.0 && prim.positions[v].z < -0.05).map(|v| model.node_of_vertex()[0][v]).collect();
+    let seam_nodes: std::collections::BTreeSet<u32> = (0..prim.n_vertices())
+        .filter(|&v| prim.positions[v].x == 0.0 && prim.positions[v].z < -0.05)
+        .map(|v| model.node_of_vertex()[0][v])
+        .collect();
     assert!(seam_nodes.len() < n_seam, "seam vertices weld in pairs ({n_seam} vertices, {} nodes)", seam_nodes.len());
     let mut pairs = 0;
     for (i, p) in nodes.iter().enumerate() {
         if weights[i] > 0.0 && weights[i] < 1.0 && p.x > 1e-4 {
             let mirrored = Vec3::new(-p.x, p.y, p.z);
-            let j = nodes.iter().enumerate().min_by(|a, b| a.1.distance(mirrored).total_cmp(&b.1.distance(mirrored))).unwrap().0;
+            let j = nodes
+                .iter()
+                .enumerate()
+                .min_by(|a, b| a.1.distance(mirrored).total_cmp(&b.1.distance(mirrored)))
+                .unwrap()
+                .0;
             assert!(nodes[j].distance(mirrored) < 1e-5, "the head is mirror-symmetric");
-            assert!((weights[i] - weights[j]).abs() < 1e-6, "weight {} at {p} but {} at its mirror image", weights[i], weights[j]);
+            assert!(
+                (weights[i] - weights[j]).abs() < 1e-6,
+                "weight {} at {p} but {} at its mirror image",
+                weights[i],
+                weights[j]
+            );
             pairs += 1;
         }
     }
@@ -210,14 +236,22 @@ mod shared {
         let dir = tempfile::tempdir().unwrap();
         let recipe = write_recipe(dir.path(), "version: 1\nregions:\n  mouth: { moving: { target: jawOpen, min_relative: 0.03 } }\n  left: { half_space: { point: [0, 0, 0], normal: [1, 0, 0] } }\ntargets:\n  - { name: jawOpenMasked, regions: [ { region: mouth, target: jawOpen } ] }\n  - { name: smileLeftHalf, regions: [ { region: left, target: mouthSmile_L } ] }\nmasks:\n  - { of: jawOpenMasked, attribute: COLOR }\n");
         let out = dir.path().join("ict.glb");
-        build_and_check(&assets::shared("ict-facekit/ict_facekit.glb"), &recipe, &out, 0, &["jawOpenMasked", "smileLeftHalf"]);
+        build_and_check(
+            &assets::shared("ict-facekit/ict_facekit.glb"),
+            &recipe,
+            &out,
+            0,
+            &["jawOpenMasked", "smileLeftHalf"],
+        );
     }
 
     #[test]
     fn morph_primitives_test_two_primitives() {
         let dir = tempfile::tempdir().unwrap();
         let recipe = write_recipe(dir.path(), "version: 1\nregions:\n  half: { half_space: { point: [0, 0, 0], normal: [1, 0, 0] } }\ntargets:\n  - { name: halfMorph, regions: [ { region: half, target: '#0' } ] }\n");
-        for input in ["khr-morph-primitives-test/MorphPrimitivesTest.glb", "khr-morph-primitives-test/MorphPrimitivesTest.gltf"] {
+        for input in
+            ["khr-morph-primitives-test/MorphPrimitivesTest.glb", "khr-morph-primitives-test/MorphPrimitivesTest.gltf"]
+        {
             let out = dir.path().join("prims.gltf");
             build_and_check(&assets::shared(input), &recipe, &out, 0, &["halfMorph"]);
         }
@@ -228,7 +262,13 @@ mod shared {
         let dir = tempfile::tempdir().unwrap();
         let recipe = write_recipe(dir.path(), "version: 1\nregions:\n  top: { half_space: { point: [0, 0, 0], normal: [0, 1, 0] } }\ntargets:\n  - { name: thinTop, regions: [ { region: top, target: '#0' } ] }\n");
         let out = dir.path().join("cube.glb");
-        let after = build_and_check(&assets::shared("khr-animated-morph-cube/AnimatedMorphCube.gltf"), &recipe, &out, 0, &["thinTop"]);
+        let after = build_and_check(
+            &assets::shared("khr-animated-morph-cube/AnimatedMorphCube.gltf"),
+            &recipe,
+            &out,
+            0,
+            &["thinTop"],
+        );
         let new_target = &after.json()["meshes"][0]["primitives"][0]["targets"][2];
         assert!(new_target.get("TANGENT").is_some() && new_target.get("NORMAL").is_some(), "{new_target}");
         let names = &after.json()["meshes"][0]["extras"]["targetNames"];
@@ -241,19 +281,27 @@ mod shared {
     #[test]
     fn vrm_avatars_keep_their_extension_and_target_indices() {
         let dir = tempfile::tempdir().unwrap();
-        let cases = [
-            ("vrm/catbot.vrm", "A", 0usize),
-            ("vrm/cool_loops.vrm", "blendShape1.vrc_v_aa", 0usize),
-        ];
+        let cases = [("vrm/catbot.vrm", "A", 0usize), ("vrm/cool_loops.vrm", "blendShape1.vrc_v_aa", 0usize)];
         for (input, target, mesh) in cases {
             let recipe = write_recipe(dir.path(), &format!("version: 1\nregions:\n  left: {{ half_space: {{ point: [0, 0, 0], normal: [1, 0, 0] }} }}\ntargets:\n  - {{ name: {target}_L, regions: [ {{ region: left, target: '{target}' }} ] }}\n"));
             let src = assets::shared(input);
             let out = dir.path().join("avatar.vrm");
             let before = load(&src);
-            let face_mesh = before.array("meshes").iter().position(|m| m.pointer("/primitives/0/targets").is_some()).unwrap_or(mesh);
+            let face_mesh = before
+                .array("meshes")
+                .iter()
+                .position(|m| m.pointer("/primitives/0/targets").is_some())
+                .unwrap_or(mesh);
             let after = build_and_check(&src, &recipe, &out, face_mesh, &[&format!("{target}_L")]);
-            assert_eq!(before.json()["extensions"]["VRM"], after.json()["extensions"]["VRM"], "{input}: VRM extension intact");
-            let prim_names = after.json()["meshes"][face_mesh]["primitives"][0].pointer("/extras/targetNames").and_then(Value::as_array).map(Vec::len);
+            assert_eq!(
+                before.json()["extensions"]["VRM"],
+                after.json()["extensions"]["VRM"],
+                "{input}: VRM extension intact"
+            );
+            let prim_names = after.json()["meshes"][face_mesh]["primitives"][0]
+                .pointer("/extras/targetNames")
+                .and_then(Value::as_array)
+                .map(Vec::len);
             let n = after.json()["meshes"][face_mesh]["primitives"][0]["targets"].as_array().unwrap().len();
             assert_eq!(prim_names, Some(n), "{input}: primitive extras names updated");
         }

@@ -9,7 +9,8 @@ use morphmix::gltf::{accessor, Asset, LoadOptions};
 use serde_json::json;
 
 fn asset_with(bytes: &[u8], buffer_views: serde_json::Value, accessors: serde_json::Value) -> Asset {
-    let uri = format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(bytes));
+    let uri =
+        format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(bytes));
     let doc = json!({
         "asset": {"version": "2.0"},
         "buffers": [{"byteLength": bytes.len(), "uri": uri}],
@@ -66,7 +67,11 @@ fn byte_stride_skips_interleaved_bytes() {
 #[test]
 fn matrix_columns_are_padded_to_four_bytes() {
     let bytes = [1u8, 2, 0, 0, 3, 4, 0, 0];
-    let asset = asset_with(&bytes, json!([{"buffer": 0, "byteLength": 8}]), json!([{"bufferView": 0, "componentType": 5121, "count": 1, "type": "MAT2"}]));
+    let asset = asset_with(
+        &bytes,
+        json!([{"buffer": 0, "byteLength": 8}]),
+        json!([{"bufferView": 0, "componentType": 5121, "count": 1, "type": "MAT2"}]),
+    );
     assert_eq!(accessor::read_f32(&asset, 0, "t").unwrap().1, vec![1.0, 2.0, 3.0, 4.0]);
 }
 

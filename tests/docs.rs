@@ -32,7 +32,14 @@ fn run(dir: &Path, index: usize, asset: &Path, recipe: &str) {
     std::fs::write(&recipe_path, recipe).unwrap();
     let out = dir.join(format!("block{index}.glb"));
     assets::morphmix_ok(&[OsStr::new("check"), recipe_path.as_os_str(), OsStr::new("-i"), asset.as_os_str()]);
-    assets::morphmix_ok(&[OsStr::new("build"), recipe_path.as_os_str(), OsStr::new("-i"), asset.as_os_str(), OsStr::new("-o"), out.as_os_str()]);
+    assets::morphmix_ok(&[
+        OsStr::new("build"),
+        recipe_path.as_os_str(),
+        OsStr::new("-i"),
+        asset.as_os_str(),
+        OsStr::new("-o"),
+        out.as_os_str(),
+    ]);
     if let Some(reports) = validator::validate(&[&out]) {
         assert_eq!(reports[0].errors, 0, "block {index}: {:?}", reports[0].messages);
     }
@@ -55,7 +62,14 @@ fn every_reference_recipe_runs_on_the_samples() {
         let asset: PathBuf = if spec == "built:scream" {
             let built = dir.path().join("scream_head.glb");
             let samples = assets::root().join("samples");
-            assets::morphmix_ok(&[OsStr::new("build"), samples.join("scream.yaml").as_os_str(), OsStr::new("-i"), samples.join("head_10k.glb").as_os_str(), OsStr::new("-o"), built.as_os_str()]);
+            assets::morphmix_ok(&[
+                OsStr::new("build"),
+                samples.join("scream.yaml").as_os_str(),
+                OsStr::new("-i"),
+                samples.join("head_10k.glb").as_os_str(),
+                OsStr::new("-o"),
+                built.as_os_str(),
+            ]);
             built
         } else if spec.starts_with("shared:") {
             continue; // run by the shared-assets suite below

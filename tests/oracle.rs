@@ -15,7 +15,9 @@ fn oracle_values(acc: &gltf::Accessor, buffers: &[Vec<u8>]) -> Vec<f32> {
         Dimensions::Vec2 => Iter::<[f32; 2]>::new(acc.clone(), get).expect("readable").flatten().collect(),
         Dimensions::Vec3 => Iter::<[f32; 3]>::new(acc.clone(), get).expect("readable").flatten().collect(),
         Dimensions::Vec4 => Iter::<[f32; 4]>::new(acc.clone(), get).expect("readable").flatten().collect(),
-        Dimensions::Mat4 => Iter::<[[f32; 4]; 4]>::new(acc.clone(), get).expect("readable").flatten().flatten().collect(),
+        Dimensions::Mat4 => {
+            Iter::<[[f32; 4]; 4]>::new(acc.clone(), get).expect("readable").flatten().flatten().collect()
+        }
         other => panic!("no oracle for {other:?}"),
     }
 }
@@ -26,7 +28,8 @@ fn decoder_matches_the_gltf_crate_on_every_float_accessor() {
     for path in assets::shared_assets() {
         let asset = Asset::load(&path, &LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
         let bytes = std::fs::read(&path).unwrap();
-        let doc = gltf::Gltf::from_slice_without_validation(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let doc =
+            gltf::Gltf::from_slice_without_validation(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let buffers: Vec<Vec<u8>> = asset.buffers().iter().map(|b| b.data.clone()).collect();
         for acc in doc.accessors() {
             if acc.data_type() != gltf::accessor::DataType::F32 || acc.view().is_none() {
@@ -68,7 +71,8 @@ fn inspect_reports_names_from_primitive_extras_and_vrm_expressions() {
     let cool = assets::shared("vrm/cool_loops.vrm");
     let out = assets::morphmix_ok(&[std::ffi::OsStr::new("inspect"), cool.as_os_str(), std::ffi::OsStr::new("--json")]);
     let report: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let with_targets: Vec<&serde_json::Value> = report["meshes"].as_array().unwrap().iter().filter(|m| !m["targets"].as_array().unwrap().is_empty()).collect();
+    let with_targets: Vec<&serde_json::Value> =
+        report["meshes"].as_array().unwrap().iter().filter(|m| !m["targets"].as_array().unwrap().is_empty()).collect();
     assert_eq!(with_targets.len(), 1);
     assert_eq!(with_targets[0]["names_from"], "primitive.extras");
     assert_eq!(with_targets[0]["targets"].as_array().unwrap().len(), 16);

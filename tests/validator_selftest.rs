@@ -12,7 +12,8 @@ use common::validator::{assert_valid, validate};
 
 /// The triangle (0,0,0), (1,0,0), (0,1,0), then a target moving the third vertex by
 /// +0.5 in z: 72 bytes of little-endian f32.
-const BUFFER_BASE64: &str = "AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA/";
+const BUFFER_BASE64: &str =
+    "AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA/";
 
 /// A minimal glTF with one morph target; `BUFFER_URI` and `POSITION_MIN` are replaced.
 const TRIANGLE: &str = r#"{
@@ -39,9 +40,7 @@ const TRIANGLE: &str = r#"{
 }"#;
 
 fn triangle(buffer_uri: &str, position_min: &str) -> String {
-    TRIANGLE
-        .replace("BUFFER_URI", buffer_uri)
-        .replace("POSITION_MIN", position_min)
+    TRIANGLE.replace("BUFFER_URI", buffer_uri).replace("POSITION_MIN", position_min)
 }
 
 fn embedded_uri() -> String {
@@ -57,23 +56,13 @@ fn write(dir: &Path, name: &str, contents: &str) -> std::path::PathBuf {
 #[test]
 fn valid_triangles_have_no_errors() {
     let dir = tempfile::tempdir().unwrap();
-    let embedded = write(
-        dir.path(),
-        "embedded.gltf",
-        &triangle(&embedded_uri(), "[0.0, 0.0, 0.0]"),
-    );
+    let embedded = write(dir.path(), "embedded.gltf", &triangle(&embedded_uri(), "[0.0, 0.0, 0.0]"));
     // An external buffer, read relative to the asset; the space tests URI decoding.
     use base64::Engine as _;
-    let bytes = base64::engine::general_purpose::STANDARD
-        .decode(BUFFER_BASE64)
-        .unwrap();
+    let bytes = base64::engine::general_purpose::STANDARD.decode(BUFFER_BASE64).unwrap();
     std::fs::create_dir(dir.path().join("sub")).unwrap();
     std::fs::write(dir.path().join("sub/tri angle.bin"), bytes).unwrap();
-    let external = write(
-        dir.path(),
-        "sub/external.gltf",
-        &triangle("tri%20angle.bin", "[0.0, 0.0, 0.0]"),
-    );
+    let external = write(dir.path(), "sub/external.gltf", &triangle("tri%20angle.bin", "[0.0, 0.0, 0.0]"));
 
     assert_valid(&[&embedded, &external]);
     let Some(reports) = validate(&[&embedded, &external]) else {
@@ -82,35 +71,21 @@ fn valid_triangles_have_no_errors() {
     assert_eq!(reports[0].file, embedded);
     assert_eq!(reports[1].file, external);
     for report in &reports {
-        assert!(
-            report.messages.is_empty(),
-            "expected no issues at all in {report}"
-        );
+        assert!(report.messages.is_empty(), "expected no issues at all in {report}");
     }
 }
 
 #[test]
 fn broken_triangles_have_errors() {
     let dir = tempfile::tempdir().unwrap();
-    let wrong_min = write(
-        dir.path(),
-        "wrong_min.gltf",
-        &triangle(&embedded_uri(), "[0.0, -1.0, 0.0]"),
-    );
-    let missing_buffer = write(
-        dir.path(),
-        "missing_buffer.gltf",
-        &triangle("missing.bin", "[0.0, 0.0, 0.0]"),
-    );
+    let wrong_min = write(dir.path(), "wrong_min.gltf", &triangle(&embedded_uri(), "[0.0, -1.0, 0.0]"));
+    let missing_buffer = write(dir.path(), "missing_buffer.gltf", &triangle("missing.bin", "[0.0, 0.0, 0.0]"));
 
     let Some(reports) = validate(&[&wrong_min, &missing_buffer]) else {
         return;
     };
     for (report, code) in reports.iter().zip(["ACCESSOR_MIN_MISMATCH", "IO_ERROR"]) {
         assert!(report.errors > 0, "expected errors in {report}");
-        assert!(
-            report.error_messages().any(|m| m.code == code),
-            "expected {code} in {report}"
-        );
+        assert!(report.error_messages().any(|m| m.code == code), "expected {code} in {report}");
     }
 }

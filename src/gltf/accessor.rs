@@ -68,19 +68,35 @@ impl ComponentType {
         match self {
             ComponentType::I8 => {
                 let c = b[0] as i8 as f32;
-                if normalized { (c / 127.0).max(-1.0) } else { c }
+                if normalized {
+                    (c / 127.0).max(-1.0)
+                } else {
+                    c
+                }
             }
             ComponentType::U8 => {
                 let c = b[0] as f32;
-                if normalized { c / 255.0 } else { c }
+                if normalized {
+                    c / 255.0
+                } else {
+                    c
+                }
             }
             ComponentType::I16 => {
                 let c = i16::from_le_bytes([b[0], b[1]]) as f32;
-                if normalized { (c / 32767.0).max(-1.0) } else { c }
+                if normalized {
+                    (c / 32767.0).max(-1.0)
+                } else {
+                    c
+                }
             }
             ComponentType::U16 => {
                 let c = u16::from_le_bytes([b[0], b[1]]) as f32;
-                if normalized { c / 65535.0 } else { c }
+                if normalized {
+                    c / 65535.0
+                } else {
+                    c
+                }
             }
             ComponentType::U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f32,
             ComponentType::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
@@ -211,10 +227,9 @@ fn place(index: usize) -> String {
 fn get_usize(v: &Value, key: &str, place: &str, default: Option<usize>) -> Result<usize> {
     match v.get(key) {
         None => default.ok_or_else(|| Error::invalid(place, format!("missing required \"{key}\""))),
-        Some(x) => x
-            .as_u64()
-            .and_then(|n| usize::try_from(n).ok())
-            .ok_or_else(|| Error::invalid(format!("{place}/{key}"), format!("\"{key}\" is not a non-negative integer: {x}"))),
+        Some(x) => x.as_u64().and_then(|n| usize::try_from(n).ok()).ok_or_else(|| {
+            Error::invalid(format!("{place}/{key}"), format!("\"{key}\" is not a non-negative integer: {x}"))
+        }),
     }
 }
 
@@ -235,7 +250,16 @@ pub fn info(asset: &Asset, index: usize, referenced_from: &str) -> Result<Access
         Some(_) => Some(get_usize(acc, "bufferView", &p, None)?),
     };
     let byte_offset = get_usize(acc, "byteOffset", &p, Some(0))?;
-    Ok(AccessorInfo { index, count, component_type, element_type, normalized, buffer_view, byte_offset, sparse: acc.get("sparse").is_some() })
+    Ok(AccessorInfo {
+        index,
+        count,
+        component_type,
+        element_type,
+        normalized,
+        buffer_view,
+        byte_offset,
+        sparse: acc.get("sparse").is_some(),
+    })
 }
 
 /// A bufferView's bytes and stride, bounds-checked against its buffer.
@@ -249,11 +273,19 @@ fn view_bytes<'a>(asset: &'a Asset, view_index: usize, referenced_from: &str) ->
         None => None,
         Some(_) => Some(get_usize(view, "byteStride", &p, None)?),
     };
-    let buffer = asset.buffers().get(buffer_index).ok_or_else(|| {
-        Error::invalid(format!("{p}/buffer"), format!("buffer {buffer_index} does not exist"))
-    })?;
+    let buffer = asset
+        .buffers()
+        .get(buffer_index)
+        .ok_or_else(|| Error::invalid(format!("{p}/buffer"), format!("buffer {buffer_index} does not exist")))?;
     let end = offset.checked_add(length).filter(|&e| e <= buffer.data.len()).ok_or_else(|| {
-        Error::invalid(&p, format!("bytes {offset}..{} run past the end of buffer {buffer_index} ({} bytes)", offset.saturating_add(length), buffer.data.len()))
+        Error::invalid(
+            &p,
+            format!(
+                "bytes {offset}..{} run past the end of buffer {buffer_index} ({} bytes)",
+                offset.saturating_add(length),
+                buffer.data.len()
+            ),
+        )
     })?;
     Ok((&buffer.data[offset..end], stride))
 }
@@ -277,10 +309,8 @@ fn for_each_dense(
     if count == 0 {
         return Ok(());
     }
-    let needed = (count - 1)
-        .checked_mul(stride)
-        .and_then(|x| x.checked_add(byte_offset))
-        .and_then(|x| x.checked_add(elem));
+    let needed =
+        (count - 1).checked_mul(stride).and_then(|x| x.checked_add(byte_offset)).and_then(|x| x.checked_add(elem));
     match needed {
         Some(n) if n <= bytes.len() => {}
         _ => {
@@ -305,10 +335,14 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
     let n = info.element_type.components();
     let total = info.count.checked_mul(n).ok_or_else(|| Error::invalid(&p, "count overflows"))?;
     if info.buffer_view.is_none() && !info.sparse && info.count > 1 << 28 {
-        return Err(Error::invalid(&p, format!("count {} is implausibly large for a zero-filled accessor", info.count)));
+        return Err(Error::invalid(
+            &p,
+            format!("count {} is implausibly large for a zero-filled accessor", info.count),
+        ));
     }
     let mut out = Vec::new();
-    out.try_reserve_exact(total).map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;
+    out.try_reserve_exact(total)
+        .map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;
     out.resize(total, 0.0);
     let (columns, rows) = info.element_type.columns_rows();
     let cs = info.component_type.size();
@@ -322,7 +356,9 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
         }
     };
     if let Some(view) = info.buffer_view {
-        for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| decode(&mut out[i * n..(i + 1) * n], src))?;
+        for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| {
+            decode(&mut out[i * n..(i + 1) * n], src)
+        })?;
     }
     if info.sparse {
         let (indices, values_view, values_offset) = sparse_parts(asset, &info)?;
@@ -344,7 +380,10 @@ fn sparse_parts(asset: &Asset, info: &AccessorInfo) -> Result<(Vec<u32>, usize, 
     let sparse = &acc["sparse"];
     let count = get_usize(sparse, "count", &p, None)?;
     if count == 0 || count > info.count {
-        return Err(Error::invalid(format!("{p}/count"), format!("sparse count {count} must be between 1 and the accessor's count {}", info.count)));
+        return Err(Error::invalid(
+            format!("{p}/count"),
+            format!("sparse count {count} must be between 1 and the accessor's count {}", info.count),
+        ));
     }
     let ip = format!("{p}/indices");
     let idx = &sparse["indices"];
@@ -353,7 +392,12 @@ fn sparse_parts(asset: &Asset, info: &AccessorInfo) -> Result<(Vec<u32>, usize, 
     let ict_code = get_usize(idx, "componentType", &ip, None)?;
     let ict = match ComponentType::from_gl(ict_code as u64) {
         Some(c @ (ComponentType::U8 | ComponentType::U16 | ComponentType::U32)) => c,
-        _ => return Err(Error::invalid(format!("{ip}/componentType"), format!("sparse indices componentType {ict_code} is not 5121, 5123 or 5125"))),
+        _ => {
+            return Err(Error::invalid(
+                format!("{ip}/componentType"),
+                format!("sparse indices componentType {ict_code} is not 5121, 5123 or 5125"),
+            ))
+        }
     };
     let (ibytes, _) = view_bytes(asset, iview, &ip)?;
     let needed = count.checked_mul(ict.size()).and_then(|x| x.checked_add(ioffset));
@@ -365,11 +409,17 @@ fn sparse_parts(asset: &Asset, info: &AccessorInfo) -> Result<(Vec<u32>, usize, 
         let at = ioffset + i * ict.size();
         let v = ict.read_u32(&ibytes[at..at + ict.size()]);
         if v as usize >= info.count {
-            return Err(Error::invalid(&ip, format!("sparse index {v} (entry {i}) is out of range for count {}", info.count)));
+            return Err(Error::invalid(
+                &ip,
+                format!("sparse index {v} (entry {i}) is out of range for count {}", info.count),
+            ));
         }
         if let Some(&prev) = indices.last() {
             if v <= prev {
-                return Err(Error::invalid(&ip, format!("sparse indices must strictly increase: entry {i} is {v} after {prev}")));
+                return Err(Error::invalid(
+                    &ip,
+                    format!("sparse indices must strictly increase: entry {i} is {v} after {prev}"),
+                ));
             }
         }
         indices.push(v);
@@ -388,14 +438,18 @@ pub fn read_indices(asset: &Asset, index: usize, referenced_from: &str) -> Resul
     if info.element_type != ElementType::Scalar
         || !matches!(info.component_type, ComponentType::U8 | ComponentType::U16 | ComponentType::U32)
     {
-        return Err(Error::invalid(&p, format!(
-            "indices must be SCALAR of 5121, 5123 or 5125, not {} of {}",
-            info.element_type.name(),
-            info.component_type.gl()
-        )));
+        return Err(Error::invalid(
+            &p,
+            format!(
+                "indices must be SCALAR of 5121, 5123 or 5125, not {} of {}",
+                info.element_type.name(),
+                info.component_type.gl()
+            ),
+        ));
     }
     let mut out = Vec::new();
-    out.try_reserve_exact(info.count).map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;
+    out.try_reserve_exact(info.count)
+        .map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;
     out.resize(info.count, 0u32);
     let ct = info.component_type;
     if let Some(view) = info.buffer_view {
@@ -404,7 +458,9 @@ pub fn read_indices(asset: &Asset, index: usize, referenced_from: &str) -> Resul
     if info.sparse {
         let (indices, values_view, values_offset) = sparse_parts(asset, &info)?;
         let sp = format!("{p}/sparse/values");
-        for_each_dense(asset, &info, values_view, values_offset, indices.len(), &sp, |j, src| out[indices[j] as usize] = ct.read_u32(src))?;
+        for_each_dense(asset, &info, values_view, values_offset, indices.len(), &sp, |j, src| {
+            out[indices[j] as usize] = ct.read_u32(src)
+        })?;
     }
     Ok(out)
 }
@@ -413,7 +469,10 @@ pub fn read_indices(asset: &Asset, index: usize, referenced_from: &str) -> Resul
 pub fn read_vec3(asset: &Asset, index: usize, referenced_from: &str) -> Result<Vec<glam::Vec3>> {
     let (info, flat) = read_f32(asset, index, referenced_from)?;
     if info.element_type != ElementType::Vec3 {
-        return Err(Error::invalid(place(index), format!("expected a VEC3 accessor, found {}", info.element_type.name())));
+        return Err(Error::invalid(
+            place(index),
+            format!("expected a VEC3 accessor, found {}", info.element_type.name()),
+        ));
     }
     Ok(flat.chunks_exact(3).map(|c| glam::Vec3::new(c[0], c[1], c[2])).collect())
 }

@@ -92,15 +92,20 @@ impl Asset {
         let (json_bytes, bin, container) = if glb::is_glb(bytes) {
             let chunks = glb::parse(bytes)?;
             (chunks.json, chunks.bin, Container::Glb)
-        } else if !bytes.trim_ascii_start().starts_with(b"{") && source.is_some_and(|s| Container::for_path(s) == Container::Glb) {
+        } else if !bytes.trim_ascii_start().starts_with(b"{")
+            && source.is_some_and(|s| Container::for_path(s) == Container::Glb)
+        {
             // A .glb/.vrm that is not GLB: the GLB parser explains what is wrong.
             return Err(glb::parse(bytes).err().unwrap_or_else(|| Error::new(ErrorKind::Container, "not a GLB file")));
         } else {
             (bytes, None, Container::Gltf)
         };
         let json: Value = serde_json::from_slice(json_bytes).map_err(|e| {
-            Error::new(ErrorKind::Json, format!("invalid JSON: {e}"))
-                .at(format!("line {} column {}", e.line(), e.column()))
+            Error::new(ErrorKind::Json, format!("invalid JSON: {e}")).at(format!(
+                "line {} column {}",
+                e.line(),
+                e.column()
+            ))
         })?;
         if !json.is_object() {
             return Err(Error::invalid("/", "the glTF JSON root is not an object"));
@@ -122,21 +127,31 @@ impl Asset {
         let version = self.json.pointer("/asset/version").and_then(Value::as_str);
         match version {
             Some(v) if v.starts_with("2.") => Ok(()),
-            Some(v) => Err(Error::new(ErrorKind::Unsupported, format!("glTF version {v:?}; only 2.x is supported")).at("/asset/version")),
-            None => Err(Error::invalid("/asset/version", "missing asset.version").hint("a glTF 2.0 file has \"asset\": {\"version\": \"2.0\"}")),
+            Some(v) => Err(Error::new(ErrorKind::Unsupported, format!("glTF version {v:?}; only 2.x is supported"))
+                .at("/asset/version")),
+            None => Err(Error::invalid("/asset/version", "missing asset.version")
+                .hint("a glTF 2.0 file has \"asset\": {\"version\": \"2.0\"}")),
         }
     }
 
     fn check_compression(&self) -> Result<()> {
         let listed = |key: &str| -> Vec<String> {
-            self.json.get(key).and_then(Value::as_array).into_iter().flatten().filter_map(Value::as_str).map(str::to_owned).collect()
+            self.json
+                .get(key)
+                .and_then(Value::as_array)
+                .into_iter()
+                .flatten()
+                .filter_map(Value::as_str)
+                .map(str::to_owned)
+                .collect()
         };
         let used = listed("extensionsUsed");
         let required = listed("extensionsRequired");
         for &ext in COMPRESSION_EXTENSIONS {
             // Draco keeps uncompressed fallback attributes unless it is required; meshopt's
             // fallback buffers are often empty, so any use of it is refused.
-            let blocking = required.iter().any(|e| e == ext) || (ext == "EXT_meshopt_compression" && used.iter().any(|e| e == ext));
+            let blocking = required.iter().any(|e| e == ext)
+                || (ext == "EXT_meshopt_compression" && used.iter().any(|e| e == ext));
             if blocking {
                 return Err(Error::new(ErrorKind::Unsupported, format!("the asset uses {ext}, whose compressed geometry morphmix cannot decode"))
                     .at("/extensionsUsed")
@@ -150,25 +165,35 @@ impl Asset {
         let mut buffers = Vec::new();
         for (i, buffer) in self.array("buffers").iter().enumerate() {
             let place = format!("/buffers/{i}");
-            let byte_length = buffer.get("byteLength").and_then(Value::as_u64).ok_or_else(|| {
-                Error::invalid(&place, "buffer without a valid byteLength")
-            })? as usize;
+            let byte_length = buffer
+                .get("byteLength")
+                .and_then(Value::as_u64)
+                .ok_or_else(|| Error::invalid(&place, "buffer without a valid byteLength"))?
+                as usize;
             let (mut data, origin) = match buffer.get("uri") {
                 None if i == 0 && self.container == Container::Glb => {
-                    let bin = bin.ok_or_else(|| Error::invalid(&place, "buffer 0 has no uri but the GLB has no BIN chunk"))?;
+                    let bin =
+                        bin.ok_or_else(|| Error::invalid(&place, "buffer 0 has no uri but the GLB has no BIN chunk"))?;
                     (bin.to_vec(), BufferOrigin::GlbBin)
                 }
-                None => return Err(Error::invalid(&place, "buffer without uri (only a GLB's first buffer may omit it)")),
+                None => {
+                    return Err(Error::invalid(&place, "buffer without uri (only a GLB's first buffer may omit it)"))
+                }
                 Some(Value::String(u)) => {
                     let uri_place = format!("{place}/uri");
                     match uri::parse(u, &uri_place, self.allow_outside_uris)? {
-                        uri::Uri::Data { payload, .. } => (uri::decode_data(payload, &uri_place)?, BufferOrigin::DataUri),
+                        uri::Uri::Data { payload, .. } => {
+                            (uri::decode_data(payload, &uri_place)?, BufferOrigin::DataUri)
+                        }
                         uri::Uri::Relative(rel) => {
                             let full = base_dir.join(&rel);
                             let bytes = std::fs::read(&full).map_err(|e| {
-                                Error::new(ErrorKind::Io, format!("cannot read the external buffer {}: {e}", full.display()))
-                                    .at(uri_place.clone())
-                                    .hint("keep the asset's .bin files beside it, under the names its URIs give")
+                                Error::new(
+                                    ErrorKind::Io,
+                                    format!("cannot read the external buffer {}: {e}", full.display()),
+                                )
+                                .at(uri_place.clone())
+                                .hint("keep the asset's .bin files beside it, under the names its URIs give")
                             })?;
                             (bytes, BufferOrigin::External(rel))
                         }
@@ -177,7 +202,10 @@ impl Asset {
                 Some(_) => return Err(Error::invalid(format!("{place}/uri"), "uri is not a string")),
             };
             if data.len() < byte_length {
-                return Err(Error::invalid(&place, format!("byteLength is {byte_length} but only {} bytes are present", data.len())));
+                return Err(Error::invalid(
+                    &place,
+                    format!("byteLength is {byte_length} but only {} bytes are present", data.len()),
+                ));
             }
             // A GLB BIN chunk may carry up to 3 padding bytes; the buffer is byteLength long.
             data.truncate(byte_length);
@@ -225,7 +253,10 @@ impl Asset {
     /// Element `index` of a root array, or an error naming the place that referenced it.
     pub fn element(&self, key: &str, index: usize, referenced_from: &str) -> Result<&Value> {
         self.array(key).get(index).ok_or_else(|| {
-            Error::invalid(referenced_from, format!("{key}[{index}] does not exist (the asset has {} {key})", self.array(key).len()))
+            Error::invalid(
+                referenced_from,
+                format!("{key}[{index}] does not exist (the asset has {} {key})", self.array(key).len()),
+            )
         })
     }
 

@@ -61,19 +61,15 @@ pub fn parse(bytes: &[u8]) -> Result<GlbChunks<'_>> {
     let mut bin = None;
     let mut index = 0usize;
     while at < body.len() {
-        let length = read_u32(body, at)
-            .ok_or_else(|| container_error(at, "truncated chunk header"))? as usize;
+        let length = read_u32(body, at).ok_or_else(|| container_error(at, "truncated chunk header"))? as usize;
         let kind = read_u32(body, at + 4).ok_or_else(|| container_error(at + 4, "truncated chunk header"))?;
         let start = at + 8;
-        let end = start
-            .checked_add(length)
-            .filter(|&end| end <= body.len())
-            .ok_or_else(|| {
-                container_error(
-                    at,
-                    format!("chunk {index} declares {length} bytes but only {} remain", body.len().saturating_sub(start)),
-                )
-            })?;
+        let end = start.checked_add(length).filter(|&end| end <= body.len()).ok_or_else(|| {
+            container_error(
+                at,
+                format!("chunk {index} declares {length} bytes but only {} remain", body.len().saturating_sub(start)),
+            )
+        })?;
         let data = &body[start..end];
         match (index, kind) {
             (0, CHUNK_JSON) => json = Some(data),
@@ -136,16 +132,22 @@ mod tests {
             (b"glT".to_vec(), "byte 0: file is 3 bytes"),
             (b"xxxx\x02\0\0\0\x0c\0\0\0".to_vec(), "not a GLB file"),
             (good[..good.len() - 4].to_vec(), "byte 8: header declares"),
-            ({
-                let mut g = good.clone();
-                g[12] = 200; // JSON chunk claims 200 bytes
-                g
-            }, "chunk 0 declares 200 bytes"),
-            ({
-                let mut g = good.clone();
-                g[4] = 1;
-                g
-            }, "GLB version 1"),
+            (
+                {
+                    let mut g = good.clone();
+                    g[12] = 200; // JSON chunk claims 200 bytes
+                    g
+                },
+                "chunk 0 declares 200 bytes",
+            ),
+            (
+                {
+                    let mut g = good.clone();
+                    g[4] = 1;
+                    g
+                },
+                "GLB version 1",
+            ),
         ];
         for (bytes, expected) in cases {
             let err = parse(&bytes).unwrap_err().to_string();

@@ -72,7 +72,9 @@ fn read_resource(asset: &Asset, rel: &Path, place: &str) -> Result<Vec<u8>> {
 
 fn render_glb(asset: &Asset) -> Result<Vec<u8>> {
     let mut doc = asset.clone();
-    let single_bin = doc.buffers().len() == 1 && doc.buffers()[0].origin != BufferOrigin::DataUri && !matches!(doc.buffers()[0].origin, BufferOrigin::External(_));
+    let single_bin = doc.buffers().len() == 1
+        && doc.buffers()[0].origin != BufferOrigin::DataUri
+        && !matches!(doc.buffers()[0].origin, BufferOrigin::External(_));
     if !single_bin && !doc.buffers().is_empty() {
         merge_buffers(&mut doc)?;
     }
@@ -80,7 +82,8 @@ fn render_glb(asset: &Asset) -> Result<Vec<u8>> {
     if let Some(b0) = doc.json_mut().get_mut("buffers").and_then(|b| b.get_mut(0)).and_then(Value::as_object_mut) {
         b0.remove("uri");
     }
-    let json = serde_json::to_vec(doc.json()).map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))?;
+    let json = serde_json::to_vec(doc.json())
+        .map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))?;
     let bin = doc.buffers().first().map(|b| b.data.as_slice());
     glb::write(&json, bin)
 }
@@ -100,7 +103,9 @@ fn merge_buffers(doc: &mut Asset) -> Result<()> {
     if let Some(views) = json.get_mut("bufferViews").and_then(Value::as_array_mut) {
         for (i, view) in views.iter_mut().enumerate() {
             let b = view.get("buffer").and_then(Value::as_u64).unwrap_or(0) as usize;
-            let base = *bases.get(b).ok_or_else(|| Error::invalid(format!("/bufferViews/{i}/buffer"), format!("buffer {b} does not exist")))?;
+            let base = *bases.get(b).ok_or_else(|| {
+                Error::invalid(format!("/bufferViews/{i}/buffer"), format!("buffer {b} does not exist"))
+            })?;
             let offset = view.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
             view["buffer"] = json!(0);
             if base + offset != 0 || view.get("byteOffset").is_some() {
@@ -138,7 +143,10 @@ fn embed_images(doc: &mut Asset) -> Result<()> {
         };
         let mime = match mime.or_else(|| uri::sniff_image_mime(&bytes).map(str::to_owned)) {
             Some(m) => m,
-            None => return Err(Error::invalid(&place, "cannot tell the image's MIME type to embed it").hint("add \"mimeType\" to the image")),
+            None => {
+                return Err(Error::invalid(&place, "cannot tell the image's MIME type to embed it")
+                    .hint("add \"mimeType\" to the image"))
+            }
         };
         let view = doc.append_buffer_view(&bytes, None, None);
         let image = &mut doc.json_mut()["images"][i];
@@ -156,14 +164,20 @@ fn render_gltf(asset: &Asset, path: &Path) -> Result<Vec<PendingFile>> {
     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("asset").to_owned();
     let mut doc = asset.clone();
     let mut files = Vec::new();
-    let taken: Vec<String> = doc.array("buffers").iter().chain(doc.array("images")).filter_map(|b| b.get("uri")?.as_str().map(str::to_owned)).collect();
+    let taken: Vec<String> = doc
+        .array("buffers")
+        .iter()
+        .chain(doc.array("images"))
+        .filter_map(|b| b.get("uri")?.as_str().map(str::to_owned))
+        .collect();
     let mut fresh_names = FreshNames { stem, taken };
     for (i, buffer) in asset.buffers().iter().enumerate() {
         let place = format!("/buffers/{i}/uri");
         match &buffer.origin {
             BufferOrigin::DataUri => {
                 if buffer.modified {
-                    doc.json_mut()["buffers"][i]["uri"] = json!(uri::encode_data("application/octet-stream", &buffer.data));
+                    doc.json_mut()["buffers"][i]["uri"] =
+                        json!(uri::encode_data("application/octet-stream", &buffer.data));
                 }
             }
             BufferOrigin::External(rel) if !buffer.modified => {
@@ -180,10 +194,14 @@ fn render_gltf(asset: &Asset, path: &Path) -> Result<Vec<PendingFile>> {
         let Some(u) = image.get("uri").and_then(Value::as_str) else { continue };
         let place = format!("/images/{i}/uri");
         if let uri::Uri::Relative(rel) = uri::parse(u, &place, asset.allows_outside_uris())? {
-            files.push(PendingFile { path: beside(&out_dir, &rel, &place)?, bytes: read_resource(asset, &rel, &place)? });
+            files.push(PendingFile {
+                path: beside(&out_dir, &rel, &place)?,
+                bytes: read_resource(asset, &rel, &place)?,
+            });
         }
     }
-    let mut json = serde_json::to_vec_pretty(doc.json()).map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))?;
+    let mut json = serde_json::to_vec_pretty(doc.json())
+        .map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))?;
     json.push(b'\n');
     files.insert(0, PendingFile { path: path.to_path_buf(), bytes: json });
     Ok(files)
@@ -212,9 +230,12 @@ impl FreshNames {
 /// Where a resource with relative path `rel` goes beside the output.
 fn beside(out_dir: &Path, rel: &Path, place: &str) -> Result<PathBuf> {
     if uri::escapes(rel) {
-        return Err(Error::new(ErrorKind::Unsupported, format!("{} lies outside the asset's folder and cannot be written beside a .gltf output", rel.display()))
-            .at(place)
-            .hint("write a .glb instead, which embeds the resource"));
+        return Err(Error::new(
+            ErrorKind::Unsupported,
+            format!("{} lies outside the asset's folder and cannot be written beside a .gltf output", rel.display()),
+        )
+        .at(place)
+        .hint("write a .glb instead, which embeds the resource"));
     }
     Ok(out_dir.join(rel))
 }
@@ -248,8 +269,11 @@ fn guard_input(asset: &Asset, files: &[PendingFile], options: &SaveOptions) -> R
     for file in &files[1..] {
         let clobbers = input_resources.iter().any(|r| same_file(r, &file.path));
         if clobbers && std::fs::read(&file.path).is_ok_and(|old| old != file.bytes) {
-            return Err(Error::new(ErrorKind::Usage, format!("writing {} would change a file of the input asset", file.path.display()))
-                .hint("write the output to another folder, or pass --in-place"));
+            return Err(Error::new(
+                ErrorKind::Usage,
+                format!("writing {} would change a file of the input asset", file.path.display()),
+            )
+            .hint("write the output to another folder, or pass --in-place"));
         }
     }
     Ok(())
@@ -266,8 +290,12 @@ fn commit(files: &[PendingFile]) -> Result<()> {
         let dir = file.path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
         if !dir.is_dir() {
             if files[0].path == file.path {
-                return Err(Error::io(dir, "write the output", std::io::Error::new(std::io::ErrorKind::NotFound, "the output folder does not exist"))
-                    .hint("create the folder first"));
+                return Err(Error::io(
+                    dir,
+                    "write the output",
+                    std::io::Error::new(std::io::ErrorKind::NotFound, "the output folder does not exist"),
+                )
+                .hint("create the folder first"));
             }
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create the resource folder", e))?;
         }
@@ -314,7 +342,8 @@ mod tempfile_path {
         }
 
         pub fn persist(mut self, target: &Path) -> Result<()> {
-            std::fs::rename(&self.path, target).map_err(|e| Error::io(target, "move the finished output into place", e))?;
+            std::fs::rename(&self.path, target)
+                .map_err(|e| Error::io(target, "move the finished output into place", e))?;
             self.armed = false;
             Ok(())
         }

@@ -28,23 +28,24 @@ pub enum Uri<'a> {
 /// Parses a URI; `place` names it in errors (e.g. `/buffers/0/uri`).
 pub fn parse<'a>(uri: &'a str, place: &str, allow_outside: bool) -> Result<Uri<'a>> {
     if let Some(rest) = uri.strip_prefix("data:") {
-        let (header, payload) = rest.split_once(',').ok_or_else(|| {
-            Error::invalid(place, "data URI without a ',' between header and payload")
-        })?;
-        let mime = header.strip_suffix(";base64").ok_or_else(|| {
-            Error::new(ErrorKind::Unsupported, "data URI is not base64-encoded").at(place)
-        })?;
+        let (header, payload) = rest
+            .split_once(',')
+            .ok_or_else(|| Error::invalid(place, "data URI without a ',' between header and payload"))?;
+        let mime = header
+            .strip_suffix(";base64")
+            .ok_or_else(|| Error::new(ErrorKind::Unsupported, "data URI is not base64-encoded").at(place))?;
         return Ok(Uri::Data { mime, payload });
     }
-    let has_scheme = uri
-        .split_once(':')
-        .is_some_and(|(scheme, _)| !scheme.is_empty() && scheme.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c)) && scheme.len() > 1);
+    let has_scheme = uri.split_once(':').is_some_and(|(scheme, _)| {
+        !scheme.is_empty() && scheme.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c)) && scheme.len() > 1
+    });
     if has_scheme {
         return Err(Error::new(ErrorKind::Unsupported, format!("URI {uri:?} is not a relative file reference"))
             .at(place)
             .hint("morphmix reads files next to the asset only; download the resource and reference it by a relative path"));
     }
-    let decoded = percent_decode(uri).ok_or_else(|| Error::invalid(place, format!("URI {uri:?} has a malformed %-escape")))?;
+    let decoded =
+        percent_decode(uri).ok_or_else(|| Error::invalid(place, format!("URI {uri:?} has a malformed %-escape")))?;
     let path = PathBuf::from(decoded);
     if !allow_outside && escapes(&path) {
         return Err(Error::new(ErrorKind::Unsupported, format!("URI {uri:?} points outside the asset's folder"))

@@ -124,9 +124,16 @@ fn build(pts: &[DVec3], order: &mut [usize], start: usize, end: usize, nodes: &m
     nodes.push(BoxNode { min, max, start, end, children: None });
     if end - start > LEAF_SIZE {
         let extent = max - min;
-        let axis = if extent.x >= extent.y && extent.x >= extent.z { 0 } else if extent.y >= extent.z { 1 } else { 2 };
+        let axis = if extent.x >= extent.y && extent.x >= extent.z {
+            0
+        } else if extent.y >= extent.z {
+            1
+        } else {
+            2
+        };
         let mid = (start + end) / 2;
-        order[start..end].select_nth_unstable_by(mid - start, |&i, &j| pts[i][axis].total_cmp(&pts[j][axis]).then(i.cmp(&j)));
+        order[start..end]
+            .select_nth_unstable_by(mid - start, |&i, &j| pts[i][axis].total_cmp(&pts[j][axis]).then(i.cmp(&j)));
         let l = build(pts, order, start, mid, nodes);
         let r = build(pts, order, mid, end, nodes);
         nodes[id].children = Some((l, r));
@@ -203,10 +210,12 @@ mod tests {
             }
         }
         let plane: Vec<Vec3> = (0..900).map(|i| Vec3::new((i % 30) as f32, (i / 30) as f32 * 0.7, 0.0)).collect();
-        let spiral: Vec<Vec3> = (0..700).map(|i| {
-            let t = i as f32 * 0.05;
-            Vec3::new(t.cos() * t, t.sin() * t, (t * 3.0).sin())
-        }).collect();
+        let spiral: Vec<Vec3> = (0..700)
+            .map(|i| {
+                let t = i as f32 * 0.05;
+                Vec3::new(t.cos() * t, t.sin() * t, (t * 3.0).sin())
+            })
+            .collect();
         for set in [sphere, plane, spiral] {
             assert_eq!(diameter(&set), brute(&set));
         }

@@ -257,7 +257,10 @@ impl MeshModel {
 fn decode_mesh(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) -> Result<Vec<Primitive>> {
     let mesh = asset.element("meshes", mesh_index, "/meshes")?;
     let mp = format!("/meshes/{mesh_index}");
-    let prims_json = mesh.get("primitives").and_then(Value::as_array).ok_or_else(|| Error::invalid(&mp, "mesh without primitives"))?;
+    let prims_json = mesh
+        .get("primitives")
+        .and_then(Value::as_array)
+        .ok_or_else(|| Error::invalid(&mp, "mesh without primitives"))?;
     if prims_json.is_empty() {
         return Err(Error::invalid(format!("{mp}/primitives"), "mesh with an empty primitives array"));
     }
@@ -300,7 +303,10 @@ fn target_names(mesh: &Value, n_targets: usize) -> (Vec<Option<String>>, NameSou
 fn attribute_index(attrs: &Value, name: &str, place: &str) -> Result<Option<usize>> {
     match attrs.get(name) {
         None => Ok(None),
-        Some(v) => v.as_u64().map(|i| Some(i as usize)).ok_or_else(|| Error::invalid(format!("{place}/{name}"), "attribute is not an accessor index")),
+        Some(v) => v
+            .as_u64()
+            .map(|i| Some(i as usize))
+            .ok_or_else(|| Error::invalid(format!("{place}/{name}"), "attribute is not an accessor index")),
     }
 }
 
@@ -312,21 +318,35 @@ fn read_checked_vec3(asset: &Asset, index: usize, place: &str, count: Option<usi
         return Err(Error::invalid(place, format!("{what} has {} elements but POSITION has {count}", values.len())));
     }
     if let Some(v) = values.iter().position(|p| !p.is_finite()) {
-        return Err(Error::invalid(format!("/accessors/{index}"), format!("{what} of vertex {v} is not finite ({})", values[v]))
-            .hint("re-export the asset: positions and deltas must be finite numbers"));
+        return Err(Error::invalid(
+            format!("/accessors/{index}"),
+            format!("{what} of vertex {v} is not finite ({})", values[v]),
+        )
+        .hint("re-export the asset: positions and deltas must be finite numbers"));
     }
     Ok(values)
 }
 
-fn decode_primitive(asset: &Asset, pp: &str, index: usize, prim: &Value, n_targets: usize, warnings: &mut Vec<Warning>) -> Result<Primitive> {
+fn decode_primitive(
+    asset: &Asset,
+    pp: &str,
+    index: usize,
+    prim: &Value,
+    n_targets: usize,
+    warnings: &mut Vec<Warning>,
+) -> Result<Primitive> {
     if prim.get("extensions").and_then(|e| e.get("KHR_draco_mesh_compression")).is_some() {
         // Draco with uncompressed fallback attributes: read the fallback.
         warnings.push(Warning::new(pp, "KHR_draco_mesh_compression present; reading the uncompressed attributes"));
     }
-    let attrs = prim.get("attributes").filter(|a| a.is_object()).ok_or_else(|| Error::invalid(pp, "primitive without attributes"))?;
+    let attrs = prim
+        .get("attributes")
+        .filter(|a| a.is_object())
+        .ok_or_else(|| Error::invalid(pp, "primitive without attributes"))?;
     let ap = format!("{pp}/attributes");
     let pos_index = attribute_index(attrs, "POSITION", &ap)?.ok_or_else(|| {
-        Error::invalid(&ap, "primitive without POSITION").hint("every primitive of a morphable mesh needs vertex positions")
+        Error::invalid(&ap, "primitive without POSITION")
+            .hint("every primitive of a morphable mesh needs vertex positions")
     })?;
     let positions = read_checked_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?;
     let n = positions.len();
@@ -337,15 +357,24 @@ fn decode_primitive(asset: &Asset, pp: &str, index: usize, prim: &Value, n_targe
     let has_tangents = attrs.get("TANGENT").is_some();
     let mode = match prim.get("mode") {
         None => 4,
-        Some(m) => m.as_u64().filter(|&m| m <= 6).ok_or_else(|| Error::invalid(format!("{pp}/mode"), format!("mode {m} is not 0–6")))? as u32,
+        Some(m) => {
+            m.as_u64()
+                .filter(|&m| m <= 6)
+                .ok_or_else(|| Error::invalid(format!("{pp}/mode"), format!("mode {m} is not 0–6")))? as u32
+        }
     };
     let indices: Option<Vec<u32>> = match prim.get("indices") {
         None => None,
         Some(i) => {
-            let i = i.as_u64().ok_or_else(|| Error::invalid(format!("{pp}/indices"), "indices is not an accessor index"))? as usize;
+            let i =
+                i.as_u64().ok_or_else(|| Error::invalid(format!("{pp}/indices"), "indices is not an accessor index"))?
+                    as usize;
             let idx = accessor::read_indices(asset, i, &format!("{pp}/indices"))?;
             if let Some(k) = idx.iter().position(|&v| v as usize >= n) {
-                return Err(Error::invalid(format!("{pp}/indices"), format!("index {} at position {k} is out of range: the primitive has {n} vertices", idx[k])));
+                return Err(Error::invalid(
+                    format!("{pp}/indices"),
+                    format!("index {} at position {k} is out of range: the primitive has {n} vertices", idx[k]),
+                ));
             }
             Some(idx)
         }
@@ -354,7 +383,10 @@ fn decode_primitive(asset: &Asset, pp: &str, index: usize, prim: &Value, n_targe
         unroll(mode, indices.as_deref(), n)
     } else {
         let kind = ["points", "lines", "line loop", "line strip"][mode as usize];
-        warnings.push(Warning::new(pp, format!("{kind} primitive (mode {mode}) skipped for topology; it still receives the new targets")));
+        warnings.push(Warning::new(
+            pp,
+            format!("{kind} primitive (mode {mode}) skipped for topology; it still receives the new targets"),
+        ));
         Vec::new()
     };
     let targets_json = prim.get("targets").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
@@ -366,11 +398,21 @@ fn decode_primitive(asset: &Asset, pp: &str, index: usize, prim: &Value, n_targe
         let tp = format!("{pp}/targets/{t}");
         let read = |name: &str| -> Result<Option<Vec<Vec3>>> {
             match attribute_index(target, name, &tp)? {
-                Some(i) => Ok(Some(read_checked_vec3(asset, i, &format!("{tp}/{name}"), Some(n), &format!("target {t} {name}"))?)),
+                Some(i) => Ok(Some(read_checked_vec3(
+                    asset,
+                    i,
+                    &format!("{tp}/{name}"),
+                    Some(n),
+                    &format!("target {t} {name}"),
+                )?)),
                 None => Ok(None),
             }
         };
-        targets.push(TargetAttributes { position: read("POSITION")?, normal: read("NORMAL")?, tangent: read("TANGENT")? });
+        targets.push(TargetAttributes {
+            position: read("POSITION")?,
+            normal: read("NORMAL")?,
+            tangent: read("TANGENT")?,
+        });
     }
     let attributes = attrs.as_object().map(|o| o.keys().cloned().collect()).unwrap_or_default();
     let material = prim.get("material").and_then(Value::as_u64).map(|m| m as usize);
@@ -383,9 +425,7 @@ fn unroll(mode: u32, indices: Option<&[u32]>, n_vertices: usize) -> Vec<[u32; 3]
     let len = indices.map_or(n_vertices, <[u32]>::len);
     match mode {
         4 => (0..len / 3).map(|t| [at(3 * t), at(3 * t + 1), at(3 * t + 2)]).collect(),
-        5 => (0..len.saturating_sub(2))
-            .map(|i| [at(i), at(i + 1 + i % 2), at(i + 2 - i % 2)])
-            .collect(),
+        5 => (0..len.saturating_sub(2)).map(|i| [at(i), at(i + 1 + i % 2), at(i + 2 - i % 2)]).collect(),
         6 => (1..len.saturating_sub(1)).map(|i| [at(i), at(i + 1), at(0)]).collect(),
         _ => Vec::new(),
     }

@@ -72,7 +72,9 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
     let mut next: Vec<u32> = Vec::with_capacity(total);
     let mut node_first_vertex: Vec<(u32, u32)> = Vec::with_capacity(total);
     let mut node_of_vertex = Vec::with_capacity(primitives.len());
-    let key_of = |p: Vec3| -> [i64; 3] { [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64] };
+    let key_of = |p: Vec3| -> [i64; 3] {
+        [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64]
+    };
     let close = |a: Vec3, b: Vec3| (a - b).abs().max_element() <= tolerance;
     for (pi, prim) in primitives.iter().enumerate() {
         let mut nodes = Vec::with_capacity(prim.n_vertices());
@@ -88,7 +90,8 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
                             let (fp, fv) = node_first_vertex[node as usize];
                             let other = &primitives[fp as usize];
                             let same = close(pos, other.positions[fv as usize])
-                                && (0..n_targets).all(|t| close(prim.position_delta(t, vi), other.position_delta(t, fv as usize)));
+                                && (0..n_targets)
+                                    .all(|t| close(prim.position_delta(t, vi), other.position_delta(t, fv as usize)));
                             if same && found.is_none_or(|f| node < f) {
                                 found = Some(node);
                             }

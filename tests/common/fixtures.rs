@@ -69,6 +69,9 @@ pub fn triangle_glb() -> Vec<u8> {
 /// The triangle as `.gltf` JSON with its buffer as a data URI.
 pub fn triangle_gltf(json: &Value, bin: &[u8]) -> String {
     let mut json = json.clone();
-    json["buffers"][0]["uri"] = json!(format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(bin)));
+    json["buffers"][0]["uri"] = json!(format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(bin)
+    ));
     json.to_string()
 }

@@ -1,5 +1,5 @@
 //! Helpers shared by the integration tests (`mod common;` in each test crate).
 
-pub mod validator;
 pub mod assets;
 pub mod fixtures;
+pub mod validator;

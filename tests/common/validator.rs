@@ -80,9 +80,7 @@ impl fmt::Display for Report {
             self.hints
         )?;
         for m in &self.messages {
-            let severity = ["error", "warning", "info", "hint"]
-                .get(usize::from(m.severity))
-                .unwrap_or(&"?");
+            let severity = ["error", "warning", "info", "hint"].get(usize::from(m.severity)).unwrap_or(&"?");
             write!(f, "  {severity} {} {}: {}", m.code, m.pointer, m.message)?;
             if let Some(offset) = m.offset {
                 write!(f, " (at byte {offset})")?;
@@ -125,14 +123,11 @@ fn missing_reason() -> Option<&'static str> {
 /// Panics when the installed validator is not the version `tools/package.json` pins.
 fn check_pinned_version(installed: &Path) {
     let read_json = |path: &Path| -> serde_json::Value {
-        let text = std::fs::read_to_string(path)
-            .unwrap_or_else(|err| panic!("cannot read {}: {err}", path.display()));
-        serde_json::from_str(&text)
-            .unwrap_or_else(|err| panic!("{} is not JSON: {err}", path.display()))
+        let text = std::fs::read_to_string(path).unwrap_or_else(|err| panic!("cannot read {}: {err}", path.display()));
+        serde_json::from_str(&text).unwrap_or_else(|err| panic!("{} is not JSON: {err}", path.display()))
     };
-    let pinned = read_json(&tools_dir().join("package.json"))["dependencies"]["gltf-validator"]
-        .as_str()
-        .map(str::to_owned);
+    let pinned =
+        read_json(&tools_dir().join("package.json"))["dependencies"]["gltf-validator"].as_str().map(str::to_owned);
     let found = read_json(installed)["version"].as_str().map(str::to_owned);
     assert_eq!(
         found, pinned,
@@ -161,10 +156,7 @@ pub fn validate(files: &[&Path]) -> Option<Vec<Report>> {
     if files.is_empty() {
         return Some(Vec::new());
     }
-    let absolute: Vec<PathBuf> = files
-        .iter()
-        .map(|f| std::path::absolute(f).expect("absolute path"))
-        .collect();
+    let absolute: Vec<PathBuf> = files.iter().map(|f| std::path::absolute(f).expect("absolute path")).collect();
     let out = Command::new("node")
         .arg(tools_dir().join("validate.mjs"))
         .arg("--")
@@ -176,11 +168,7 @@ pub fn validate(files: &[&Path]) -> Option<Vec<Report>> {
     let stderr = String::from_utf8_lossy(&out.stderr);
     // validate.mjs exits 0 (no errors) or 1 (some file has errors); anything else is a
     // failure of the validator itself.
-    assert!(
-        matches!(out.status.code(), Some(0 | 1)),
-        "tools/validate.mjs failed ({}):\n{stderr}{stdout}",
-        out.status
-    );
+    assert!(matches!(out.status.code(), Some(0 | 1)), "tools/validate.mjs failed ({}):\n{stderr}{stdout}", out.status);
     let lines: Vec<&str> = stdout.lines().collect();
     assert_eq!(
         lines.len(),
@@ -193,8 +181,8 @@ pub fn validate(files: &[&Path]) -> Option<Vec<Report>> {
         .iter()
         .zip(files)
         .map(|(line, file)| {
-            let mut report: Report = serde_json::from_str(line)
-                .unwrap_or_else(|err| panic!("bad validator output ({err}): {line}"));
+            let mut report: Report =
+                serde_json::from_str(line).unwrap_or_else(|err| panic!("bad validator output ({err}): {line}"));
             report.file = file.to_path_buf();
             report
         })
@@ -210,14 +198,6 @@ pub fn assert_valid(files: &[&Path]) {
     let Some(reports) = validate(files) else {
         return;
     };
-    let failed: Vec<String> = reports
-        .iter()
-        .filter(|r| r.errors > 0)
-        .map(Report::to_string)
-        .collect();
-    assert!(
-        failed.is_empty(),
-        "glTF validator errors:\n{}",
-        failed.concat()
-    );
+    let failed: Vec<String> = reports.iter().filter(|r| r.errors > 0).map(Report::to_string).collect();
+    assert!(failed.is_empty(), "glTF validator errors:\n{}", failed.concat());
 }
