@@ -1,1 +1,136 @@
-fn main() {}
+//! Benchmarks of the pipeline's stages (`cargo bench --bench pipeline`): load, weld (mesh
+//! model), one region's falloff + refinement, a 10-target recipe, save — on the
+//! procedural head at about 10k, 100k and 400k triangles and, when
+//! `MORPHMIX_SHARED_ASSETS` names the shared assets folder, on the ICT-FaceKit head.
+//! Each is run at 1 and 2 threads. `benches/compare.sh` turns whole-command timings
+//! into the ratios that matter.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use divan::Bencher;
+use morphmix::build::{self, BuildOptions, RecipeSource};
+use morphmix::falloff::{self, FalloffParams};
+use morphmix::gltf::{self, Asset, LoadOptions, SaveOptions};
+use morphmix::mesh::{diameter, Expression, MeshModel};
+use morphmix::procedural::{head_glb, HeadParams};
+use morphmix::recipe::{parse_recipe, Format, Recipe};
+use morphmix::select::Textures;
+
+fn main() {
+    divan::main();
+}
+
+const THREADS: &[usize] = &[1, 2];
+
+/// The assets benchmarked: procedural heads written once to a temp folder, plus ICT.
+fn assets() -> &'static Vec<(String, PathBuf)> {
+    static ASSETS: OnceLock<Vec<(String, PathBuf)>> = OnceLock::new();
+    ASSETS.get_or_init(|| {
+        let dir = std::env::temp_dir().join("morphmix-bench");
+        std::fs::create_dir_all(&dir).expect("temp folder");
+        let mut out = Vec::new();
+        for (label, tris) in [("head10k", 10_000), ("head100k", 100_000), ("head400k", 400_000)] {
+            let path = dir.join(format!("{label}.glb"));
+            if !path.exists() {
+                std::fs::write(&path, head_glb(&HeadParams { target_triangles: tris })).expect("write head");
+            }
+            out.push((label.to_owned(), path));
+        }
+        if let Some(shared) = std::env::var_os("MORPHMIX_SHARED_ASSETS") {
+            out.push(("ict".to_owned(), Path::new(&shared).join("ict-facekit/ict_facekit.glb")));
+        }
+        out
+    })
+}
+
+fn asset_names() -> Vec<&'static str> {
+    assets().iter().map(|(l, _)| l.as_str()).collect()
+}
+
+fn path_of(label: &str) -> &'static Path {
+    &assets().iter().find(|(l, _)| l == label).expect("known asset").1
+}
+
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool")
+}
+
+/// A one-region recipe: the mouth (what jawOpen moves) from jawOpen.
+fn one_region() -> Recipe {
+    let target = "jawOpen"; // the procedural heads and ICT both name it so
+    let text = format!("version: 1\nregions:\n  mouth: {{ moving: {{ target: {target}, min_relative: 0.03 }} }}\ntargets:\n  - {{ name: mouthOnly, regions: [ {{ region: mouth, target: {target} }} ] }}\n");
+    parse_recipe(&text, Format::Yaml, "one.yaml").expect("recipe")
+}
+
+/// Ten targets, each a left/right split or a region from another target.
+fn ten_targets(label: &str) -> Recipe {
+    let names: [&str; 10] = if label == "ict" {
+        ["jawOpen", "mouthSmile_L", "mouthSmile_R", "eyeBlink_L", "eyeBlink_R", "browInnerUp_L", "browDown_L", "cheekPuff_L", "mouthFunnel", "mouthPucker"]
+    } else {
+        ["jawOpen", "mouthSmileLeft", "mouthSmileRight", "eyeBlinkLeft", "eyeBlinkRight", "browInnerUp", "browDownLeft", "cheekPuff", "disgust", "mouthPucker"]
+    };
+    let mut text = String::from("version: 1\nregions:\n  left: { half_space: { point: [0, 0, 0], normal: [1, 0, 0] } }\ntargets:\n");
+    for (i, n) in names.iter().enumerate() {
+        text.push_str(&format!("  - {{ name: t{i}, regions: [ {{ region: left, target: {n} }} ] }}\n"));
+    }
+    parse_recipe(&text, Format::Yaml, "ten.yaml").expect("recipe")
+}
+
+#[divan::bench(args = asset_names(), consts = THREADS)]
+fn load<const N: usize>(bencher: Bencher, label: &str) {
+    let path = path_of(label);
+    let pool = pool(N);
+    bencher.bench(|| pool.install(|| Asset::load(path, &LoadOptions::default()).expect("load")));
+}
+
+#[divan::bench(args = asset_names(), consts = THREADS)]
+fn weld<const N: usize>(bencher: Bencher, label: &str) {
+    let asset = Asset::load(path_of(label), &LoadOptions::default()).expect("load");
+    let pool = pool(N);
+    bencher.bench(|| pool.install(|| MeshModel::build(&asset, 0, &mut Vec::new()).expect("model")));
+}
+
+#[divan::bench(args = asset_names(), consts = THREADS)]
+fn one_region_falloff<const N: usize>(bencher: Bencher, label: &str) {
+    let asset = Asset::load(path_of(label), &LoadOptions::default()).expect("load");
+    let model = MeshModel::build(&asset, 0, &mut Vec::new()).expect("model");
+    let jaw = model.find_target("jawOpen").expect("jawOpen");
+    let p_in = model.neutral_positions();
+    let p_t = model.expression_positions(&Expression::target(jaw));
+    let d = diameter(&p_in);
+    let selected: Vec<bool> = p_in.iter().zip(&p_t).map(|(a, b)| a.distance(*b) >= 0.03 * d).collect();
+    let sigma = falloff::sigma(model.triangle_count());
+    let params = FalloffParams::default();
+    let pool = pool(N);
+    bencher.bench(|| pool.install(|| falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, d, sigma, &params)));
+}
+
+fn bench_recipe(bencher: Bencher, label: &str, recipe: &Recipe, threads: usize) {
+    let asset = Asset::load(path_of(label), &LoadOptions::default()).expect("load");
+    let pool = pool(threads);
+    bencher.bench(|| {
+        pool.install(|| {
+            let mut a = asset.clone();
+            build::build(&mut a, RecipeSource { recipe, name: "bench" }, &Textures::new(), &BuildOptions::default()).expect("build")
+        })
+    });
+}
+
+#[divan::bench(args = asset_names(), consts = THREADS)]
+fn recipe_one_region<const N: usize>(bencher: Bencher, label: &str) {
+    bench_recipe(bencher, label, &one_region(), N);
+}
+
+#[divan::bench(args = asset_names(), consts = THREADS)]
+fn recipe_ten_targets<const N: usize>(bencher: Bencher, label: &str) {
+    bench_recipe(bencher, label, &ten_targets(label), N);
+}
+
+#[divan::bench(args = asset_names(), consts = THREADS)]
+fn save<const N: usize>(bencher: Bencher, label: &str) {
+    let asset = Asset::load(path_of(label), &LoadOptions::default()).expect("load");
+    let out = std::env::temp_dir().join(format!("morphmix-bench/save-{label}.glb"));
+    let pool = pool(N);
+    bencher.bench(|| pool.install(|| gltf::save(&asset, &out, &SaveOptions::default()).expect("save")));
+}

@@ -1,8 +1,10 @@
 //! Writes the committed sample heads: `samples/head_10k.glb` and `samples/head_100k.glb`.
 //!
 //! ```text
-//! cargo run --release --example make_samples [-- OUT_DIR]
+//! cargo run --release --example make_samples [-- [--large] OUT_DIR]
 //! ```
+//!
+//! `--large` also writes `head_400k.glb` (not committed; the benchmarks use it).
 //!
 //! The files are [`morphmix::procedural::head_glb`] at 10k and 100k skin triangles, byte
 //! for byte; a unit test in `src/procedural.rs` fails when they are stale, so run this after
@@ -17,17 +19,23 @@ use morphmix::procedural::{head_glb, skin_triangle_count, HeadParams, EYE_TRIANG
 const SAMPLES: [(&str, usize); 2] = [("head_10k.glb", 10_000), ("head_100k.glb", 100_000)];
 
 fn main() -> ExitCode {
-    let mut args = std::env::args_os().skip(1);
-    let out_dir = PathBuf::from(args.next().unwrap_or_else(|| "samples".into()));
-    if args.next().is_some() {
-        eprintln!("usage: make_samples [OUT_DIR]");
+    let mut args: Vec<std::ffi::OsString> = std::env::args_os().skip(1).collect();
+    let large = args.iter().any(|a| a == "--large");
+    args.retain(|a| a != "--large");
+    if args.len() > 1 {
+        eprintln!("usage: make_samples [--large] [OUT_DIR]");
         return ExitCode::from(2);
+    }
+    let out_dir = PathBuf::from(args.pop().unwrap_or_else(|| "samples".into()));
+    let mut samples = SAMPLES.to_vec();
+    if large {
+        samples.push(("head_400k.glb", 400_000));
     }
     if let Err(e) = std::fs::create_dir_all(&out_dir) {
         eprintln!("error: cannot create {}: {e}", out_dir.display());
         return ExitCode::FAILURE;
     }
-    for (name, target_triangles) in SAMPLES {
+    for (name, target_triangles) in samples {
         let params = HeadParams { target_triangles };
         let glb = head_glb(&params);
         let path = out_dir.join(name);

@@ -8,8 +8,12 @@
 version: 1
 mesh: Head
 regions:
+  # Skin only: the eyeballs sit inside this box, and their UV islands share the
+  # texture space with the skin, so they would paint the whole mask.
   brows:
-    box: { min: [-0.06, 0.02, 0.06], max: [0.06, 0.065, 0.12] }
+    all_of:
+      - box: { min: [-0.06, 0.02, 0.06], max: [0.06, 0.065, 0.12] }
+      - material: skin
   # The character's right is −X.
   rightBrow:
     all_of:

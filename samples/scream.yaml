@@ -8,8 +8,11 @@ version: 1
 mesh: Head
 defaults:
   # The paper's method, spelt out: rings from eq. 7 (in units of D), sine
-  # transition curve, refinement by eq. 9.
-  falloff: { rings: paper, curve: sine, refine: hausdorff }
+  # transition curve, refinement by eq. 9. Yawn and disgust differ by up to a
+  # fifth of the head's size at the mouth's border, where eq. 7 gives 40+ rings
+  # — on this 10k mesh, nearly the whole head — so `scale` keeps the falloff
+  # to the lower face.
+  falloff: { rings: paper, scale: 0.25, curve: sine, refine: hausdorff }
 regions:
   # The lips and the skin right around them.
   mouth:

@@ -52,8 +52,8 @@ use crate::error::{Error, ErrorKind, Result, Warning};
 pub const MAX_SIDE: u32 = 16_384;
 
 /// In [`UvWrap::Repeat`] mode, a triangle whose UVs span more than this many periods in u
-/// or v is skipped (and counted in [`Baked::skipped_triangles`]). Such a triangle covers
-/// the texture more than twice over, which no mask layout does on purpose, and
+/// or v is skipped (and counted in [`Baked::skipped_triangles`]). Such a triangle wraps
+/// over the texture more than twice, which no mask layout does on purpose, and
 /// rasterising it costs up to span² whole images — a UV of 10⁶ would stall the bake.
 pub const MAX_UV_SPAN: f64 = 2.0;
 
@@ -69,6 +69,8 @@ pub enum UvWrap {
     #[default]
     Repeat,
     /// Clamp each UV into [0, 1] before rasterising; the gutter stops at the image edges.
+    /// The `texture` selector always samples with repeat, so reading such a mask back
+    /// within half a texel of an edge mixes in the opposite edge's texels.
     Clamp,
 }
 
@@ -612,11 +614,7 @@ fn dilate(values: Vec<f32>, covered: &[bool], w: usize, h: usize, gutter: u32, w
     let grid = Grid { w, h, wrap };
     // Texel indices fit u32: MAX_SIDE² = 2²⁸.
     let mut source: Vec<u32> = covered.par_iter().enumerate().map(|(i, &c)| if c { i as u32 } else { NONE }).collect();
-    let mut frontier: Vec<u32> = (0..w * h)
-        .into_par_iter()
-        .filter(|&i| covered[i] && grid.neighbours(i).any(|n| !covered[n]))
-        .map(|i| i as u32)
-        .collect();
+    let mut frontier = first_frontier(covered, grid);
     for _ in 0..gutter {
         let mut next = Vec::new();
         for &f in &frontier {
@@ -650,6 +648,24 @@ fn dilate(values: Vec<f32>, covered: &[bool], w: usize, h: usize, gutter: u32, w
     source.par_iter().map(|&s| if s < PENDING { values[s as usize] } else { 0.0 }).collect()
 }
 
+/// The BFS's first frontier: covered texels with an uncovered neighbour, in index order.
+/// This scan visits every texel, so it works a row at a time on "is any of x−1, x, x+1
+/// uncovered" rather than calling [`Grid::neighbours`] eight times per texel.
+fn first_frontier(covered: &[bool], grid: Grid) -> Vec<u32> {
+    let w = grid.w;
+    (0..grid.h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            let near = grid.row_window(y).map(|r| r.map(|r| grid.uncovered_near(&covered[r * w..][..w])));
+            let row = &covered[y * w..][..w];
+            (0..w)
+                .filter(move |&x| row[x] && near.iter().flatten().any(|n| n[x]))
+                .map(move |x| (y * w + x) as u32)
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
 /// Texel adjacency for the gutter: wraps around the edges in `Repeat` mode.
 #[derive(Clone, Copy)]
 struct Grid {
@@ -659,6 +675,30 @@ struct Grid {
 }
 
 impl Grid {
+    /// Rows y−1, y, y+1, wrapped in `Repeat` mode, `None` past the edge in `Clamp` mode.
+    fn row_window(self, y: usize) -> [Option<usize>; 3] {
+        [-1i64, 0, 1].map(|dy| {
+            let ny = y as i64 + dy;
+            match self.wrap {
+                UvWrap::Repeat => Some(ny.rem_euclid(self.h as i64) as usize),
+                UvWrap::Clamp => (0..self.h as i64).contains(&ny).then_some(ny as usize),
+            }
+        })
+    }
+
+    /// For one row of coverage flags: is any of x−1, x, x+1 (wrapped or clipped) uncovered?
+    fn uncovered_near(self, row: &[bool]) -> Vec<bool> {
+        let w = row.len();
+        let repeat = self.wrap == UvWrap::Repeat;
+        (0..w)
+            .map(|x| {
+                let left = if x > 0 { Some(x - 1) } else { repeat.then_some(w - 1) };
+                let right = if x + 1 < w { Some(x + 1) } else { repeat.then_some(0) };
+                !row[x] || left.is_some_and(|l| !row[l]) || right.is_some_and(|r| !row[r])
+            })
+            .collect()
+    }
+
     /// The (up to 8) neighbours of texel `i`, in a fixed order.
     fn neighbours(self, i: usize) -> impl Iterator<Item = usize> {
         let (x, y) = ((i % self.w) as i64, (i / self.w) as i64);
@@ -825,6 +865,32 @@ mod tests {
         assert_eq!(repeat.distance2(0, 3), 1, "x = 0 and x = 3 touch across the edge");
         assert_eq!(clamp.distance2(0, 3), 9);
         assert_eq!(repeat.distance2(0, 11), 2, "(0,0) and (3,2) are diagonal neighbours on the torus");
+    }
+
+    #[test]
+    fn the_first_frontier_scan_matches_the_neighbour_definition() {
+        // Odd sizes, 1-wide images, and patterns whose only uncovered texels sit on an
+        // edge, so that the frontier depends on wrapping.
+        let patterns: [fn(usize, usize, usize) -> bool; 5] = [
+            |i, _, _| (i * 7919 + i / 3) % 5 < 2, // scattered
+            |i, w, _| i % w != 0,                 // all but the first column
+            |i, w, _| i % w != w - 1,             // all but the last column
+            |i, w, _| i >= w,                     // all but the first row
+            |i, w, h| i != w * h - 1,             // all but the last texel
+        ];
+        for ((w, h), pattern) in
+            [(7, 5), (1, 6), (6, 1), (2, 2), (13, 9)].into_iter().flat_map(|s| patterns.map(|p| (s, p)))
+        {
+            let covered: Vec<bool> = (0..w * h).map(|i| pattern(i, w, h)).collect();
+            for wrap in [UvWrap::Repeat, UvWrap::Clamp] {
+                let grid = Grid { w, h, wrap };
+                let slow: Vec<u32> = (0..w * h)
+                    .filter(|&i| covered[i] && grid.neighbours(i).any(|n| !covered[n]))
+                    .map(|i| i as u32)
+                    .collect();
+                assert_eq!(first_frontier(&covered, grid), slow, "{w}×{h} {wrap:?}");
+            }
+        }
     }
 
     #[test]

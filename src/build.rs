@@ -32,6 +32,18 @@ pub struct BuildOptions {
     pub replace: bool,
     /// Also write every region's weights as `_MASK_<TARGET>_<REGION>` float attributes.
     pub emit_weights: bool,
+    /// Write only the masks, not the new targets (`morphmix mask`).
+    pub masks_only: bool,
+}
+
+/// What [`apply`] did beyond editing the asset.
+#[derive(Debug, Clone, Default)]
+pub struct Applied {
+    /// Things worth telling the user.
+    pub warnings: Vec<Warning>,
+    /// Mask textures to write beside the output: (path relative to the output's folder,
+    /// PNG bytes).
+    pub files: Vec<(std::path::PathBuf, Vec<u8>)>,
 }
 
 /// The recipe with the name it is reported under (its path).
@@ -406,89 +418,162 @@ fn locate<T>(src: &RecipeSource<'_>, at: &Located<T>, err: Error) -> Error {
     }
 }
 
-/// Appends the planned targets (and the masks the recipe or options ask for).
-pub fn apply(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &BuildOptions) -> Result<Vec<Warning>> {
-    let mut warnings = Vec::new();
-    let mut meshes: Vec<usize> = plan.targets.iter().map(|t| t.mesh).collect();
-    meshes.sort_unstable();
-    meshes.dedup();
-    let write_options = WriteOptions { sparse: options.sparse, replace: options.replace };
-    for &m in &meshes {
-        let new: Vec<NewTarget> = plan
-            .targets
-            .iter()
-            .filter(|t| t.mesh == m)
-            .map(|t| NewTarget { name: t.name.clone(), primitives: t.deltas.clone() })
-            .collect();
-        let summary =
-            write::append_targets(asset, m, &new, write_options).map_err(|e| e.in_file(Path::new(src.name)))?;
-        warnings.extend(summary.warnings);
+/// Appends the planned targets (unless `masks_only`) and the masks the recipe or options
+/// ask for. Texture masks that are not embedded come back in [`Applied::files`].
+pub fn apply(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &BuildOptions) -> Result<Applied> {
+    let mut applied = Applied::default();
+    if !options.masks_only {
+        let mut meshes: Vec<usize> = plan.targets.iter().map(|t| t.mesh).collect();
+        meshes.sort_unstable();
+        meshes.dedup();
+        let write_options = WriteOptions { sparse: options.sparse, replace: options.replace };
+        for &m in &meshes {
+            let new: Vec<NewTarget> = plan.targets.iter().filter(|t| t.mesh == m).map(|t| NewTarget { name: t.name.clone(), primitives: t.deltas.clone() }).collect();
+            let summary = write::append_targets(asset, m, &new, write_options).map_err(|e| e.in_file(Path::new(src.name)))?;
+            applied.warnings.extend(summary.warnings);
+        }
     }
-    write_masks(asset, plan, src, options)?;
-    Ok(warnings)
+    write_masks(asset, plan, src, options, &mut applied)?;
+    Ok(applied)
 }
 
-fn write_masks(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &BuildOptions) -> Result<()> {
+/// What one mask entry asks for, resolved.
+struct MaskRequest<'r> {
+    entry: usize,
+    regions: Option<Vec<String>>,
+    attribute: Option<MaskAttribute>,
+    texture: Option<&'r recipe::Mask>,
+}
+
+fn write_masks(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &BuildOptions, applied: &mut Applied) -> Result<()> {
     let recipe = src.recipe;
-    let mut requests: Vec<(usize, Option<Vec<String>>, MaskAttribute)> = Vec::new();
+    let mut requests: Vec<MaskRequest<'_>> = Vec::new();
     for mask in &recipe.masks {
-        let entry = recipe.targets.value.iter().position(|t| t.name.value == mask.of.value).ok_or_else(|| {
-            src.error(&mask.of, format!("mask of {:?}: no recipe target has that name", mask.of.value))
-        })?;
-        if let Some(texture) = &mask.texture {
-            return Err(src
-                .error(texture, "texture masks are written by `morphmix mask`, not by `build`")
-                .hint("remove `texture:` from this mask entry, or run `morphmix mask`"));
-        }
-        let attribute = mask.attribute.unwrap_or(MaskAttribute::Float);
-        requests.push((entry, mask.regions.as_ref().map(|r| r.iter().map(|x| x.value.clone()).collect()), attribute));
+        let entry = recipe.targets.value.iter().position(|t| t.name.value == mask.of.value).ok_or_else(|| src.error(&mask.of, format!("mask of {:?}: no recipe target has that name", mask.of.value)))?;
+        requests.push(MaskRequest {
+            entry,
+            regions: mask.regions.as_ref().map(|r| r.iter().map(|x| x.value.clone()).collect()),
+            attribute: mask.attribute,
+            texture: mask.texture.as_ref().map(|_| mask),
+        });
     }
     if options.emit_weights {
         for e in 0..recipe.targets.value.len() {
-            if !requests.iter().any(|(x, _, _)| *x == e) {
-                requests.push((e, None, MaskAttribute::Float));
+            if !requests.iter().any(|r| r.entry == e && r.attribute.is_some()) {
+                requests.push(MaskRequest { entry: e, regions: None, attribute: Some(MaskAttribute::Float), texture: None });
             }
         }
     }
-    for (entry, regions, attribute) in requests {
-        for planned in plan.targets.iter().filter(|t| t.entry == entry) {
-            let model =
-                plan.model(planned.mesh).ok_or_else(|| Error::new(ErrorKind::Usage, "mask of an unplanned mesh"))?;
-            let chosen: Vec<&(String, Vec<f32>)> = match &regions {
+    for request in requests {
+        for planned in plan.targets.iter().filter(|t| t.entry == request.entry) {
+            let model = plan.model(planned.mesh).ok_or_else(|| Error::new(ErrorKind::Usage, "mask of an unplanned mesh"))?;
+            let chosen: Vec<&(String, Vec<f32>)> = match &request.regions {
                 None => planned.region_weights.iter().collect(),
                 Some(names) => names
                     .iter()
-                    .map(|n| {
-                        planned.region_weights.iter().find(|(l, _)| l == n).ok_or_else(|| {
-                            Error::new(ErrorKind::Recipe, format!("mask of {:?}: it has no region {n:?}", planned.name))
-                                .in_file(Path::new(src.name))
-                        })
-                    })
+                    .map(|n| planned.region_weights.iter().find(|(l, _)| l == n).ok_or_else(|| Error::new(ErrorKind::Recipe, format!("mask of {:?}: it has no region {n:?}", planned.name)).in_file(Path::new(src.name))))
                     .collect::<Result<_>>()?,
             };
-            let per_vertex = |w: &[f32]| -> Vec<Vec<f32>> {
-                (0..model.primitives().len()).map(|p| model.to_vertices(p, w)).collect()
-            };
-            match attribute {
-                MaskAttribute::Color => {
-                    for chunk in chosen.chunks(4) {
-                        let masks: Vec<Vec<Vec<f32>>> = chunk.iter().map(|(_, w)| per_vertex(w)).collect();
-                        write::append_color_masks(asset, planned.mesh, &masks, MaskFormat::U16)?;
-                    }
-                }
-                other => {
-                    let format = match other {
-                        MaskAttribute::U8 => MaskFormat::U8,
-                        MaskAttribute::U16 => MaskFormat::U16,
-                        _ => MaskFormat::Float,
-                    };
-                    for (label, w) in chosen {
-                        let name = format!("_MASK_{}_{}", planned.name, label);
-                        write::append_mask_attribute(asset, planned.mesh, &name, &per_vertex(w), format)?;
-                    }
-                }
+            if let Some(attribute) = request.attribute {
+                write_attribute_masks(asset, model, planned, &chosen, attribute)?;
+            }
+            if let Some(mask) = request.texture {
+                bake_texture_mask(asset, model, planned, &chosen, mask, src, applied)?;
             }
         }
+    }
+    Ok(())
+}
+
+fn write_attribute_masks(asset: &mut Asset, model: &MeshModel, planned: &PlannedTarget, chosen: &[&(String, Vec<f32>)], attribute: MaskAttribute) -> Result<()> {
+    let per_vertex = |w: &[f32]| -> Vec<Vec<f32>> { (0..model.primitives().len()).map(|p| model.to_vertices(p, w)).collect() };
+    match attribute {
+        MaskAttribute::Color => {
+            for chunk in chosen.chunks(4) {
+                let masks: Vec<Vec<Vec<f32>>> = chunk.iter().map(|(_, w)| per_vertex(w)).collect();
+                write::append_color_masks(asset, planned.mesh, &masks, MaskFormat::U16)?;
+            }
+        }
+        other => {
+            let format = match other {
+                MaskAttribute::U8 => MaskFormat::U8,
+                MaskAttribute::U16 => MaskFormat::U16,
+                _ => MaskFormat::Float,
+            };
+            for (label, w) in chosen {
+                let name = format!("_MASK_{}_{}", planned.name, label);
+                write::append_mask_attribute(asset, planned.mesh, &name, &per_vertex(w), format)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Bakes the chosen regions' weights into one PNG (grey for one region, RGBA for up to
+/// four) and embeds it or queues it for writing beside the output.
+fn bake_texture_mask(asset: &mut Asset, model: &MeshModel, planned: &PlannedTarget, chosen: &[&(String, Vec<f32>)], mask: &recipe::Mask, src: RecipeSource<'_>, applied: &mut Applied) -> Result<()> {
+    let Some(path) = &mask.texture else { return Ok(()) };
+    if chosen.is_empty() || chosen.len() > 4 {
+        return Err(src.error(path, format!("a mask texture holds 1 to 4 regions (one per channel), not {}", chosen.len())));
+    }
+    let uv = mask.uv.unwrap_or(0);
+    let uv_name = format!("TEXCOORD_{uv}");
+    let mesh_json = &asset.array("meshes")[planned.mesh];
+    let mut uvs: Vec<Option<Vec<[f32; 2]>>> = Vec::new();
+    for (p, prim) in model.primitives().iter().enumerate() {
+        let index = mesh_json.pointer(&format!("/primitives/{p}/attributes/{uv_name}")).and_then(Value::as_u64);
+        uvs.push(match index {
+            Some(i) => {
+                let (info, flat) = crate::gltf::accessor::read_f32(asset, i as usize, &format!("/meshes/{}/primitives/{p}/attributes/{uv_name}", planned.mesh))?;
+                if info.element_type.components() != 2 || info.count != prim.n_vertices() {
+                    return Err(Error::invalid(format!("/accessors/{i}"), format!("{uv_name} is not VEC2 with one entry per vertex")));
+                }
+                Some(flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect())
+            }
+            None => None,
+        });
+    }
+    if uvs.iter().all(Option::is_none) {
+        return Err(src.error(path, format!("mesh {} has no {uv_name} to lay the mask out in", mesh_label(model))).hint("choose another UV set with `uv:` or use an attribute mask"));
+    }
+    let size = mask.size.as_ref().map_or(recipe::DEFAULT_TEXTURE_SIZE, |s| s.value);
+    let bake_options = crate::bake::BakeOptions { width: size, height: size, gutter: mask.gutter.unwrap_or(recipe::DEFAULT_GUTTER), ..Default::default() };
+    let mut channels = Vec::new();
+    for (label, weights) in chosen {
+        let values: Vec<Vec<f32>> = (0..model.primitives().len()).map(|p| model.to_vertices(p, weights)).collect();
+        let prims: Vec<crate::bake::UvPrimitive<'_>> = model
+            .primitives()
+            .iter()
+            .enumerate()
+            .filter_map(|(p, prim)| uvs[p].as_ref().map(|uv| crate::bake::UvPrimitive { uvs: uv, triangles: &prim.triangles, values: &values[p] }))
+            .collect();
+        let baked = crate::bake::bake(&prims, &bake_options)?;
+        applied.warnings.extend(baked.warnings(&format!("{}/{label}", planned.name)));
+        channels.push(baked);
+    }
+    let bits = mask.bits.map_or(8, |b| b.bits());
+    let png = if channels.len() == 1 { crate::bake::encode_png_grey(&channels[0], bits)? } else { crate::bake::encode_png_rgba(&channels.iter().collect::<Vec<_>>(), bits)? };
+    let labels: Vec<&str> = chosen.iter().map(|(l, _)| l.as_str()).collect();
+    if mask.embed {
+        let view = asset.append_buffer_view(&png, None, None);
+        let image = asset.push("images", serde_json::json!({"name": format!("mask {}/{}", planned.name, labels.join("+")), "bufferView": view, "mimeType": "image/png"}));
+        let texture = asset.push("textures", serde_json::json!({"source": image}));
+        let m = &mut asset.json_mut()["meshes"][planned.mesh];
+        if !m.get("extras").is_some_and(Value::is_object) {
+            m["extras"] = serde_json::json!({});
+        }
+        let masks = m["extras"].as_object_mut().map(|e| e.entry("morphmixMasks").or_insert_with(|| serde_json::json!({})));
+        if let Some(Value::Object(masks)) = masks {
+            for (channel, label) in labels.iter().enumerate() {
+                masks.insert(format!("{}/{label}", planned.name), serde_json::json!({"texture": texture, "channel": channel}));
+            }
+        }
+    } else {
+        let rel = std::path::PathBuf::from(&path.value);
+        if crate::gltf::uri::escapes(&rel) {
+            return Err(src.error(path, "mask texture paths are relative to the output and stay inside its folder"));
+        }
+        applied.files.push((rel, png));
     }
     Ok(())
 }
@@ -500,9 +585,27 @@ pub fn build(
     textures: &Textures,
     options: &BuildOptions,
 ) -> Result<BuildReport> {
+    let (report, _) = build_with_files(asset, src, textures, options)?;
+    Ok(report)
+}
+
+/// Like [`build`], also returning the mask textures to write beside the output.
+pub fn build_with_files(asset: &mut Asset, src: RecipeSource<'_>, textures: &Textures, options: &BuildOptions) -> Result<(BuildReport, Vec<(std::path::PathBuf, Vec<u8>)>)> {
     let plan = plan(asset, src, textures)?;
-    let extra = apply(asset, &plan, src, options)?;
+    let applied = apply(asset, &plan, src, options)?;
     let mut report = plan.report;
-    report.warnings.extend(extra);
+    report.warnings.extend(applied.warnings);
+    Ok((report, applied.files))
+}
+
+/// One file-to-file build, as `morphmix build` runs it: reads the recipe (and its
+/// mask textures) and the asset, builds, and saves to `output`.
+pub fn build_file(recipe_path: &Path, input: &Path, output: &Path, options: &BuildOptions, save: &crate::gltf::SaveOptions) -> Result<BuildReport> {
+    let recipe = crate::io::read_recipe(recipe_path)?;
+    let textures = crate::io::load_textures(&recipe, recipe_path.parent().unwrap_or(Path::new(".")))?;
+    let mut asset = Asset::load(input, &crate::gltf::LoadOptions::default())?;
+    let name = recipe_path.to_string_lossy();
+    let (report, files) = build_with_files(&mut asset, RecipeSource { recipe: &recipe, name: &name }, &textures, options).map_err(|e| e.in_file(input))?;
+    crate::gltf::save_with_files(&asset, output, &files, save)?;
     Ok(report)
 }

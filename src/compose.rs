@@ -158,8 +158,9 @@ mod tests {
         let a = [0.8f32, 0.5, 0.0, 0.6];
         let b = [0.6f32, 0.5, 0.0, 0.6];
         let n = overlap_weights(&[&a, &b], 4, Overlap::Normalize);
-        assert_eq!(n[0][0], 0.8 / 1.4);
-        assert_eq!(n[1][0], 0.6 / 1.4);
+        let sum = 0.8f32 + 0.6;
+        assert_eq!(n[0][0], 0.8 / sum);
+        assert_eq!(n[1][0], 0.6 / sum);
         assert_eq!((n[0][1], n[1][1]), (0.5, 0.5), "a sum of exactly 1 is kept");
         let add = overlap_weights(&[&a, &b], 4, Overlap::Add);
         assert_eq!(add[0], a.to_vec());

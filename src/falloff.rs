@@ -19,7 +19,8 @@
 //! is not finite, gives that border no rings, because there is no scale to measure d
 //! against. NaN positions make NaN distances, which grow no rings and lower no weight.
 //! The result is deterministic and does not depend on rayon's thread count: the searches
-//! run in parallel, the merge runs in border order.
+//! run in parallel, and each node keeps the claim that wins a total order (weight, then
+//! ring, then border), whatever order the claims arrive in.
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -49,10 +50,10 @@ pub fn border_displacement(p_in: Vec3, p_t: Vec3) -> f32 {
 /// Returns 0 (no growth) when D is not a positive finite number or d is not finite; a huge
 /// ratio saturates at `u32::MAX` (callers cap it with [`FalloffParams::max_rings`]).
 pub fn ring_count_paper(d: f32, diameter: f32, sigma: u32) -> u32 {
-    match relative_to_diameter(d, diameter) {
-        Some(ratio) => sigma_times_floor(sigma, 1.0 + ratio),
-        None => 0,
+    if !eq7_defined(d, diameter) {
+        return 0;
     }
+    sigma_times_floor(sigma, 1.0 + per_hundredth_of(f64::from(d), diameter))
 }
 
 /// Nr = σ · ⌊(1 + d) / (D·10⁻²)⌋: eq. 7 exactly as printed, in model units (the
@@ -61,17 +62,21 @@ pub fn ring_count_paper(d: f32, diameter: f32, sigma: u32) -> u32 {
 ///
 /// Degenerate input as for [`ring_count_paper`].
 pub fn ring_count_paper_literal(d: f32, diameter: f32, sigma: u32) -> u32 {
-    match relative_to_diameter(d, diameter) {
-        Some(ratio) => sigma_times_floor(sigma, ratio + 100.0 / f64::from(diameter)),
-        None => 0,
+    if !eq7_defined(d, diameter) {
+        return 0;
     }
+    sigma_times_floor(sigma, per_hundredth_of(1.0 + f64::from(d), diameter))
 }
 
-/// d / (D·10⁻²), or `None` where eq. 7 has no meaning. Multiplying by 100 rather than by
-/// 10⁻² keeps exact binary inputs exact (0.01 has no exact binary form).
-fn relative_to_diameter(d: f32, diameter: f32) -> Option<f64> {
-    let usable = diameter.is_finite() && diameter > 0.0 && d.is_finite();
-    usable.then(|| f64::from(d) * 100.0 / f64::from(diameter))
+/// Eq. 7 needs a positive finite D to measure d against, and a finite d.
+fn eq7_defined(d: f32, diameter: f32) -> bool {
+    diameter.is_finite() && diameter > 0.0 && d.is_finite()
+}
+
+/// x / (D·10⁻²), computed as x·100/D: 0.01 has no exact binary form, 100 has, so exact
+/// inputs such as d = 0.25, D = 4 stay exact.
+fn per_hundredth_of(x: f64, diameter: f32) -> f64 {
+    x * 100.0 / f64::from(diameter)
 }
 
 /// σ · ⌊x⌋, saturating: `as` maps NaN and negatives to 0 and huge values to `u32::MAX`.
@@ -318,6 +323,10 @@ impl FalloffParams {
 
     fn scaled_ring_count(&self, d: f32, diameter: f32, sigma: u32) -> u32 {
         let nr = self.rings.ring_count(d, diameter, sigma);
+        if self.scale == 1.0 {
+            // Exact even where f32 cannot hold nr.
+            return nr;
+        }
         // `as` saturates: NaN and negative products give 0.
         (self.scale * nr as f32).floor() as u32
     }
@@ -420,7 +429,7 @@ impl RegionFalloff {
 
 /// The rings 0..=Nr of one border node b: ring 0 is {b}, ring k the nodes outside the
 /// selection whose shortest path to b through nodes outside the selection has k edges.
-/// Stored flat, in breadth-first order, so a region costs two allocations per border.
+/// Stored flat, in breadth-first order, so a border costs two allocations.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub(crate) struct BorderRings {
     nodes: Vec<u32>,
@@ -429,19 +438,17 @@ pub(crate) struct BorderRings {
 }
 
 impl BorderRings {
-    /// Breadth-first search from `b` through unselected nodes, stopping after ring `nr`
-    /// or at the first empty ring.
+    /// Breadth-first search from border node `b` through unselected nodes, stopping after
+    /// ring `nr` or at the first empty ring.
     fn grow(graph: &NodeGraph, b: u32, nr: u32, scratch: &mut BfsScratch) -> Self {
-        let epoch = scratch.next_epoch();
-        let mut nodes = Vec::with_capacity(scratch.size_hint);
-        nodes.push(b);
+        let epoch = scratch.reserve(1);
+        let mut nodes = vec![b];
         let mut offsets = vec![0, 1];
         let mut start = 0;
         for _ in 0..nr {
             let end = nodes.len();
             for i in start..end {
-                let u = nodes[i];
-                for &v in graph.neighbors(u) {
+                for &v in graph.neighbors(nodes[i]) {
                     let stamp = &mut scratch.stamp[v as usize];
                     // One test covers "selected" and "seen" (see `BfsScratch`).
                     if *stamp < epoch {
@@ -457,7 +464,6 @@ impl BorderRings {
             offsets.push(nodes.len() as u32);
             start = end;
         }
-        scratch.size_hint = nodes.len();
         BorderRings { nodes, offsets }
     }
 
@@ -473,100 +479,136 @@ impl BorderRings {
             _ => &[],
         }
     }
-
-    /// Keeps rings 0..n_rings only.
-    fn truncate(&mut self, n_rings: usize) {
-        if n_rings < self.n_rings() {
-            self.offsets.truncate(n_rings + 1);
-            self.nodes.truncate(self.offsets[n_rings] as usize);
-        }
-    }
 }
 
-/// Visited marks for breadth-first searches, reused across searches so that starting one
-/// clears nothing. A node is free when its stamp is below the current epoch: stamps of
-/// earlier searches are, and selected nodes hold [`BfsScratch::BLOCKED`], which no epoch
-/// reaches, so the search never enters the selection.
+/// Visit marks for breadth-first searches, reused across searches so that starting one
+/// clears nothing. Stamps are handed out in increasing order, so a node is free for a
+/// search when its stamp is below the search's first stamp; selected nodes hold
+/// [`BfsScratch::BLOCKED`], which no stamp reaches, so no search enters the selection.
 struct BfsScratch {
     stamp: Vec<u32>,
-    epoch: u32,
-    /// Length of the last search's node list, to size the next one.
-    size_hint: usize,
+    /// The last stamp handed out.
+    last: u32,
 }
 
 impl BfsScratch {
     const BLOCKED: u32 = u32::MAX;
 
     fn new(selected: &[bool]) -> Self {
-        BfsScratch {
-            stamp: selected.iter().map(|&s| if s { Self::BLOCKED } else { 0 }).collect(),
-            epoch: 0,
-            size_hint: 1,
-        }
+        let stamp = selected.iter().map(|&s| if s { Self::BLOCKED } else { 0 }).collect();
+        BfsScratch { stamp, last: 0 }
     }
 
-    fn next_epoch(&mut self) -> u32 {
-        self.epoch += 1;
-        if self.epoch == Self::BLOCKED {
-            // After 2³² − 2 searches: start the stamps over.
+    /// Hands out `count` (≥ 1) consecutive fresh stamps and returns the first.
+    fn reserve(&mut self, count: u32) -> u32 {
+        let count = count.clamp(1, Self::BLOCKED - 1);
+        if Self::BLOCKED - 1 - self.last < count {
+            // Out of stamps (after some 2³² searches): start over.
             for stamp in &mut self.stamp {
                 if *stamp != Self::BLOCKED {
                     *stamp = 0;
                 }
             }
-            self.epoch = 1;
+            self.last = 0;
         }
-        self.epoch
+        let first = self.last + 1;
+        self.last += count;
+        first
     }
 }
 
-/// What one border node offers a node on its rings: weight, ring index, border position.
-#[derive(Debug, Clone, Copy)]
-struct Claim {
-    weight: f32,
-    ring: u32,
-    owner: u32,
+/// The overlap rule of DESIGN.md §3 — higher weight, then smaller ring — packed into one
+/// integer that grows with preference: the weight's bits (which order like the weights,
+/// all being ≥ 0) above the complement of the ring index. 0 is "unclaimed". The last rule,
+/// smaller border, is applied beside the key.
+fn claim_key(weight: f32, ring: u32) -> u64 {
+    // Also maps −0.0, whose bits would sort above every weight, to 0.
+    let bits = if weight > 0.0 { weight.to_bits() } else { 0 };
+    (u64::from(bits) << 32) | u64::from(!ring)
 }
 
-impl Claim {
-    const UNCLAIMED: Claim = Claim { weight: 0.0, ring: NONE, owner: NONE };
-
-    /// The overlap rule of DESIGN.md §3 as a total order: higher weight, then smaller
-    /// ring, then smaller border (positions follow node ids). Being a total order, the
-    /// best claim is the same whatever order the claims are merged in.
-    fn beats(self, other: Claim) -> bool {
-        other.owner == NONE
-            || self.weight > other.weight
-            || (self.weight == other.weight && (self.ring, self.owner) < (other.ring, other.owner))
-    }
+/// Inverse of [`claim_key`]: (weight, ring), (0, [`NONE`]) for the unclaimed key 0.
+fn unpack_claim(key: u64) -> (f32, u32) {
+    (f32::from_bits((key >> 32) as u32), !(key as u32))
 }
 
-/// The work of one rayon job: its search scratch, the best claims of its borders, and
-/// their rings (with their border positions).
-struct Part {
-    scratch: BfsScratch,
-    claims: Vec<Claim>,
-    rings: Vec<(usize, BorderRings)>,
+/// A node's best claim among a group of borders: (node, [`claim_key`], border position).
+type Claim = (u32, u64, u32);
+
+/// Scratch of [`claim_rings`]: visit marks, the smallest border position that reaches
+/// each node at its distance, and the current and next ring.
+struct GroupScratch {
+    bfs: BfsScratch,
+    label: Vec<u32>,
+    ring: Vec<u32>,
+    next: Vec<u32>,
 }
 
-impl Part {
+impl GroupScratch {
     fn new(selected: &[bool]) -> Self {
-        Part { scratch: BfsScratch::new(selected), claims: vec![Claim::UNCLAIMED; selected.len()], rings: Vec::new() }
+        GroupScratch {
+            bfs: BfsScratch::new(selected),
+            label: vec![NONE; selected.len()],
+            ring: Vec::new(),
+            next: Vec::new(),
+        }
     }
+}
 
-    /// Grows the rings of border `b` (position `pos`) and claims their nodes.
-    fn add(&mut self, graph: &NodeGraph, curve: &Curve, pos: usize, b: u32, nr: u32) {
-        let rings = BorderRings::grow(graph, b, nr, &mut self.scratch);
-        for k in 1..rings.n_rings() {
-            let claim = Claim { weight: curve.weight(k as u32, nr), ring: k as u32, owner: pos as u32 };
-            for &v in rings.ring(k) {
-                let best = &mut self.claims[v as usize];
-                if claim.beats(*best) {
-                    *best = claim;
+/// Appends to `claims` the best claim of the borders at positions `members` (ascending),
+/// which share one Nr, on every node within Nr rings of them.
+///
+/// One breadth-first search from all of them at once gives the same claims as one search
+/// per border: the curves fall with the ring index, so among borders with one Nr the
+/// nearest wins and ties go to the smaller border; and the smallest border at distance k
+/// from a node is the smallest among those at distance k − 1 from its neighbours one ring
+/// closer. Each level gets its own stamp, so a node met again on the level that found it
+/// can still take a smaller border.
+fn claim_rings(
+    graph: &NodeGraph,
+    border: &[u32],
+    members: &[u32],
+    nr: u32,
+    curve: &Curve,
+    scratch: &mut GroupScratch,
+    claims: &mut Vec<Claim>,
+) {
+    // No search has more non-empty rings than the graph has nodes.
+    let levels = nr.min(u32::try_from(graph.n_nodes()).unwrap_or(u32::MAX));
+    if levels == 0 {
+        return;
+    }
+    let GroupScratch { bfs, label, ring, next } = scratch;
+    let first = bfs.reserve(levels);
+    ring.clear();
+    for &pos in members {
+        let b = border[pos as usize];
+        label[b as usize] = pos;
+        ring.push(b);
+    }
+    for k in 1..=levels {
+        let here = first + (k - 1);
+        next.clear();
+        for &u in ring.iter() {
+            let from = label[u as usize];
+            for &v in graph.neighbors(u) {
+                let stamp = &mut bfs.stamp[v as usize];
+                if *stamp < first {
+                    *stamp = here;
+                    label[v as usize] = from;
+                    next.push(v);
+                } else if *stamp == here {
+                    let best = &mut label[v as usize];
+                    *best = (*best).min(from);
                 }
             }
         }
-        self.rings.push((pos, rings));
+        if next.is_empty() {
+            break;
+        }
+        let key = claim_key(curve.weight(k, nr), k);
+        claims.extend(next.iter().map(|&v| (v, key, label[v as usize])));
+        std::mem::swap(ring, next);
     }
 }
 
@@ -616,78 +658,79 @@ pub fn region_falloff(
         })
         .collect();
 
-    // A few parts per thread: each costs O(nodes) to set up and to merge. How the borders
-    // are split changes nothing, since `Claim::beats` is a total order.
-    let per_part = border.len().div_ceil(4 * rayon::current_num_threads()).max(1);
-    let parts: Vec<Part> = border
+    // One search per distinct Nr rather than per border; groups in ascending Nr.
+    let mut by_nr: Vec<u32> = (0..border.len() as u32).collect();
+    by_nr.sort_by_key(|&pos| (ring_counts[pos as usize], pos));
+    let groups: Vec<&[u32]> = by_nr.chunk_by(|&a, &b| ring_counts[a as usize] == ring_counts[b as usize]).collect();
+    let group_claims: Vec<Vec<Claim>> = groups
         .par_iter()
-        .zip(ring_counts.par_iter())
-        .enumerate()
-        .with_min_len(per_part)
-        .fold(
-            || Part::new(selected),
-            |mut part, (pos, (&b, &nr))| {
-                part.add(graph, &params.curve, pos, b, nr);
-                part
+        .map_init(
+            || GroupScratch::new(selected),
+            |scratch, members| {
+                let mut claims = Vec::new();
+                let nr = ring_counts[members[0] as usize];
+                claim_rings(graph, &border, members, nr, &params.curve, scratch, &mut claims);
+                claims
             },
         )
         .collect();
     let t1 = t0.elapsed();
 
-    let mut claims = vec![Claim::UNCLAIMED; n_nodes];
-    const CHUNK: usize = 4096;
-    claims.par_chunks_mut(CHUNK).enumerate().for_each(|(i, chunk)| {
-        for part in &parts {
-            for (best, &claim) in chunk.iter_mut().zip(&part.claims[i * CHUNK..]) {
-                if claim.beats(*best) {
-                    *best = claim;
-                }
-            }
-        }
-    });
-    let mut rings = vec![BorderRings::default(); border.len()];
-    for part in parts {
-        for (pos, border_rings) in part.rings {
-            rings[pos] = border_rings;
+    // Key, then smaller border, is a total order, so the winner does not depend on the
+    // order the groups are merged in.
+    let mut keys = vec![0u64; n_nodes];
+    let mut owner = vec![NONE; n_nodes];
+    for &(v, key, pos) in group_claims.iter().flatten() {
+        let v = v as usize;
+        if key > keys[v] || (key == keys[v] && pos < owner[v]) {
+            keys[v] = key;
+            owner[v] = pos;
         }
     }
-    let mut weights: Vec<f32> =
-        claims.iter().zip(selected).map(|(claim, &s)| if s { 1.0 } else { claim.weight }).collect();
-    let owner: Vec<u32> = claims.iter().map(|claim| claim.owner).collect();
-    let ring: Vec<u32> = claims.iter().map(|claim| claim.ring).collect();
-    drop(claims);
+    drop(group_claims);
+    let (mut weights, ring): (Vec<f32>, Vec<u32>) = keys
+        .iter()
+        .zip(selected)
+        .map(|(&key, &s)| {
+            let (w, k) = unpack_claim(key);
+            (if s { 1.0 } else { w }, k)
+        })
+        .unzip();
+    drop(keys);
 
     let t2 = t0.elapsed();
     let energy_unrefined = refine::total_energy(&weights, p_in, p_t, selected);
+    let mut total_visits = 0;
     let n_lowered = if params.refine == Refine::None {
         0
     } else {
-        // Refinement of a node on ring n reads ring n − 1 of its owner: keep just those.
-        let mut needed = vec![0usize; rings.len()];
+        // A node on ring n is checked against ring n − 1 of its owner: grow each owner's
+        // rings as far as that, and no other border's.
+        let mut needed = vec![0u32; border.len()];
         for (&pos, &n) in owner.iter().zip(&ring) {
             if pos != NONE {
                 let slot = &mut needed[pos as usize];
-                *slot = (*slot).max(n as usize);
+                *slot = (*slot).max(n);
             }
         }
-        for (border_rings, &n) in rings.iter_mut().zip(&needed) {
-            if n == 0 {
-                *border_rings = BorderRings::default();
-            } else {
-                border_rings.truncate(n);
-            }
+        let owners: Vec<u32> = (0..border.len() as u32).filter(|&pos| needed[pos as usize] > 0).collect();
+        let grown: Vec<BorderRings> = owners
+            .par_iter()
+            .map_init(
+                || BfsScratch::new(selected),
+                |scratch, &pos| BorderRings::grow(graph, border[pos as usize], needed[pos as usize] - 1, scratch),
+            )
+            .collect();
+        let mut rings = vec![BorderRings::default(); border.len()];
+        for (&pos, border_rings) in owners.iter().zip(grown) {
+            rings[pos as usize] = border_rings;
         }
+        total_visits = rings.iter().map(|r| r.nodes.len()).sum::<usize>();
         refine::refine_weights(&mut weights, &owner, &ring, &rings, p_in, p_t, params.refine)
     };
     let energy = refine::total_energy(&weights, p_in, p_t, selected);
     if std::env::var("TIMING").is_ok() {
-        eprintln!(
-            "bfs {:?} merge {:?} refine {:?} total visits {}",
-            t1,
-            t2 - t1,
-            t0.elapsed() - t2,
-            rings.iter().map(|r| r.nodes.len()).sum::<usize>(),
-        );
+        eprintln!("bfs {:?} merge {:?} refine {:?} total visits {}", t1, t2 - t1, t0.elapsed() - t2, total_visits,);
     }
 
     RegionFalloff { weights, border, ring_counts, owner, ring, max_rings_hit, n_lowered, energy_unrefined, energy }
@@ -1263,6 +1306,12 @@ mod perf_tmp {
             .map(|p| {
                 let r = (*p - c).length() / (40.0 * scale);
                 let f = (-r * r).exp();
+                let q = *p - c;
+                if std::env::var_os("SWIRL").is_some() {
+                    let ang = q.y.atan2(q.x);
+                    let a = amp * (1.0 + ang.cos()) * 0.5;
+                    return *p + Vec3::new(-q.y * 10.0 * f * a, q.x * 10.0 * f * a, f * a);
+                }
                 *p + Vec3::new(0.3 * f * amp, 0.5 * f * amp, f * amp)
             })
             .collect();
@@ -1304,15 +1353,30 @@ mod perf_tmp2 {
         let (w, h) = (162u32, 162u32);
         let id = |x: u32, y: u32| y * w + x;
         let mut edges = Vec::new();
-        for y in 0..h { for x in 0..w {
-            if x + 1 < w { edges.push((id(x, y), id(x + 1, y))); }
-            if y + 1 < h { edges.push((id(x, y), id(x, y + 1))); }
-            if x + 1 < w && y + 1 < h { edges.push((id(x, y), id(x + 1, y + 1))); }
-        }}
+        for y in 0..h {
+            for x in 0..w {
+                if x + 1 < w {
+                    edges.push((id(x, y), id(x + 1, y)));
+                }
+                if y + 1 < h {
+                    edges.push((id(x, y), id(x, y + 1)));
+                }
+                if x + 1 < w && y + 1 < h {
+                    edges.push((id(x, y), id(x + 1, y + 1)));
+                }
+            }
+        }
         let n = (w * h) as usize;
         let g = NodeGraph::from_edges(n, edges);
-        let sel: Vec<bool> = (0..n as u32).map(|v| { let dx = (v % w) as f32 - 81.0; let dy = (v / w) as f32 - 81.0; (dx*dx+dy*dy).sqrt() <= 30.0 }).collect();
-        let border: Vec<u32> = (0..n as u32).filter(|&v| sel[v as usize] && g.neighbors(v).iter().any(|&u| !sel[u as usize])).collect();
+        let sel: Vec<bool> = (0..n as u32)
+            .map(|v| {
+                let dx = (v % w) as f32 - 81.0;
+                let dy = (v / w) as f32 - 81.0;
+                (dx * dx + dy * dy).sqrt() <= 30.0
+            })
+            .collect();
+        let border: Vec<u32> =
+            (0..n as u32).filter(|&v| sel[v as usize] && g.neighbors(v).iter().any(|&u| !sel[u as usize])).collect();
         let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(10);
         let claim = std::env::var_os("CLAIM").is_some();
         let mut total = 0;
@@ -1320,11 +1384,15 @@ mod perf_tmp2 {
         for _ in 0..reps {
             if claim {
                 let mut part = Part::new(&sel);
-                for (pos, &b) in border.iter().enumerate() { part.add(&g, &Curve::default(), pos, b, 64); }
+                for (pos, &b) in border.iter().enumerate() {
+                    part.add(&g, &Curve::default(), pos, b, 64);
+                }
                 total += part.rings.len();
             } else {
                 let mut scratch = BfsScratch::new(&sel);
-                for &b in &border { total += BorderRings::grow(&g, b, 64, &mut scratch).nodes.len(); }
+                for &b in &border {
+                    total += BorderRings::grow(&g, b, 64, &mut scratch, |_, _| {}).nodes.len();
+                }
             }
         }
         println!("total {total} {:?}/rep", t.elapsed() / reps as u32);

@@ -52,6 +52,7 @@
 //! ```
 
 pub mod bake;
+pub mod batch;
 pub mod build;
 pub mod compose;
 pub mod error;

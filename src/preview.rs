@@ -384,10 +384,13 @@ fn significant(x: f32) -> String {
     format!("{x:.decimals$}")
 }
 
-/// A column title: text, or text over a colour scale bar.
+/// A colour ramp over [0, 1].
+type Ramp = fn(f32) -> [f32; 3];
+
+/// A column title: text, or text over a colour scale bar (with its end labels).
 struct Title {
     text: String,
-    scale: Option<(String, String, fn(f32) -> [f32; 3])>,
+    scale: Option<(String, String, Ramp)>,
 }
 
 impl Title {
@@ -395,7 +398,7 @@ impl Title {
         Title { text: text.into(), scale: None }
     }
 
-    fn scale(text: impl Into<String>, low: &str, high: &str, ramp: fn(f32) -> [f32; 3]) -> Title {
+    fn scale(text: impl Into<String>, low: &str, high: &str, ramp: Ramp) -> Title {
         Title { text: text.into(), scale: Some((low.to_owned(), high.to_owned(), ramp)) }
     }
 }
@@ -437,7 +440,7 @@ fn draw_sheet(rows: &[Row<'_>], options: &SheetOptions) -> Result<RgbaImage> {
             fill(&mut sheet, 0, top, width as u32, font.div_ceil(2), RULE);
         }
         let header = header_scale(font);
-        let header_fit = fit(&row.header, width as u32 - 4 * font, 1, header);
+        let header_fit = fit(&row.header, width as u32 - 4 * font, |_| 1, header);
         for (l, line) in header_fit.lines.iter().enumerate() {
             draw_text(
                 &mut sheet,
@@ -466,7 +469,7 @@ fn draw_sheet(rows: &[Row<'_>], options: &SheetOptions) -> Result<RgbaImage> {
                 let image = render_panel(row.model, panel, normals, &camera, size, &options.render);
                 image::imageops::replace(&mut sheet, &image, i64::from(c as u32 * size), i64::from(y));
             }
-            let label = fit(view.name(), size, 1, font.div_ceil(2).max(1));
+            let label = fit(view.name(), size, |_| 1, font.div_ceil(2).max(1));
             draw_text(&mut sheet, 2 * font, y + 2 * font, &label.lines[0], label.scale, SUBTLE_TEXT);
         }
         // Thin rules between columns, over the panels' margins (framing keeps the mesh
@@ -512,11 +515,19 @@ fn render_panel(
 /// and a scale bar between its end labels.
 fn draw_title(sheet: &mut RgbaImage, title: &Title, left: u32, top: u32, width: u32, font: u32) {
     let inner = width - 4 * font;
-    let max_lines = if title.scale.is_some() { 1 } else { 2 };
-    let text = fit(&title.text, inner, max_lines, font);
+    // Two lines at the full scale, more at smaller ones; one above a scale bar.
+    let bar = title.scale.is_some();
+    let text = fit(&title.text, inner, |s| if bar { 1 } else { (2 * font / s) as usize }, font);
     for (l, line) in text.lines.iter().enumerate() {
         let w = text_width(line, text.scale);
-        draw_text(sheet, left + (width - w) / 2, top + font + l as u32 * LINE_H * text.scale, line, text.scale, TEXT);
+        draw_text(
+            sheet,
+            left + width.saturating_sub(w) / 2,
+            top + font + l as u32 * LINE_H * text.scale,
+            line,
+            text.scale,
+            TEXT,
+        );
     }
     if let Some((low, high, ramp)) = &title.scale {
         let y = top + font + LINE_H * font;
@@ -562,20 +573,20 @@ fn text_width(text: &str, scale: u32) -> u32 {
     (n * ADVANCE).saturating_sub(1) * scale
 }
 
-/// Breaks `text` at spaces into at most `max_lines` lines of at most `width` pixels,
-/// at the largest scale ≤ `scale` that fits; at scale 1 what does not fit is cut with
-/// an ellipsis.
-fn fit(text: &str, width: u32, max_lines: usize, scale: u32) -> Fitted {
+/// Breaks `text` at spaces into lines of at most `width` pixels, at the largest scale
+/// ≤ `scale` whose line count is within `max_lines(scale)`; at scale 1 what does not fit
+/// is cut with an ellipsis. A smaller scale may allow more lines in the same band.
+fn fit(text: &str, width: u32, max_lines: impl Fn(u32) -> usize, scale: u32) -> Fitted {
     for s in (1..=scale.max(1)).rev() {
         let per_line = ((width / s + 1) / ADVANCE).max(1) as usize;
         let lines = wrap(text, per_line);
-        if lines.len() <= max_lines {
+        if lines.len() <= max_lines(s).max(1) {
             return Fitted { scale: s, lines };
         }
     }
     let per_line = ((width + 1) / ADVANCE).max(2) as usize;
     let mut lines = wrap(text, per_line);
-    lines.truncate(max_lines);
+    lines.truncate(max_lines(1).max(1));
     if let Some(last) = lines.last_mut() {
         let kept: String = last.chars().take(per_line - 1).collect();
         *last = format!("{kept}\u{2026}");
@@ -749,16 +760,19 @@ mod tests {
     #[test]
     fn text_wraps_and_fits() {
         assert_eq!(wrap("mouth \u{2190} disgust", 7), vec!["mouth \u{2190}", "disgust"]);
-        assert_eq!(wrap("mouth \u{2190} disgust", 6), vec!["mouth", "\u{2190}", "disgust"]);
+        assert_eq!(wrap("ab \u{2190} cd", 3), vec!["ab", "\u{2190}", "cd"]);
         assert_eq!(wrap("abcdefghij", 4), vec!["abcd", "efgh", "ij"]);
         assert_eq!(wrap("", 4), vec![""]);
         // 20 characters at scale 2: 20 · 12 − 2 = 238 pixels.
-        let f = fit("aaaa bbbb cccc dddd e", 240, 1, 2);
+        let f = fit("aaaa bbbb cccc dddd e", 240, |_| 1, 2);
         assert_eq!((f.scale, f.lines.len()), (1, 1));
-        let f = fit("aaaa bbbb cccc dddd", 240, 1, 2);
+        let f = fit("aaaa bbbb cccc dddd", 240, |_| 1, 2);
         assert_eq!((f.scale, f.lines.len()), (2, 1));
         assert_eq!(text_width("aaaa bbbb cccc dddd", 2), 226);
-        let cut = fit(&"x".repeat(100), 60, 1, 1);
+        // Two lines at scale 2 or four at scale 1.
+        let f = fit(&"abcd ".repeat(12), 120, |s| (4 / s) as usize, 2);
+        assert_eq!((f.scale, f.lines.len()), (1, 3));
+        let cut = fit(&"x".repeat(100), 60, |_| 1, 1);
         assert_eq!(cut.lines, vec![format!("{}\u{2026}", "x".repeat(9))]);
         assert!(cut.lines.iter().all(|l| text_width(l, cut.scale) <= 60));
     }
@@ -781,4 +795,15 @@ mod tests {
         assert_eq!(difference_color(0.5), SELECTION_BLUE);
         assert_eq!(difference_color(1.0), DIFFERENCE_RED);
     }
+}
+
+/// Encodes a sheet as an RGB PNG (sheets are opaque, so alpha would only add bytes).
+pub fn encode_png(image: &RgbaImage) -> Result<Vec<u8>> {
+    use image::ImageEncoder as _;
+    let rgb: Vec<u8> = image.pixels().flat_map(|p| [p[0], p[1], p[2]]).collect();
+    let mut out = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut out)
+        .write_image(&rgb, image.width(), image.height(), image::ExtendedColorType::Rgb8)
+        .map_err(|e| Error::new(ErrorKind::Io, format!("cannot encode the sheet as PNG: {e}")))?;
+    Ok(out)
 }

@@ -116,10 +116,18 @@ struct Bounds {
 }
 
 impl Bounds {
+    const EMPTY: Bounds = Bounds { lo: Vec3::INFINITY, hi: Vec3::NEG_INFINITY };
+
     /// NaN coordinates are left out (`min`/`max` ignore them).
+    fn add(&mut self, p: Vec3) {
+        self.lo = self.lo.min(p);
+        self.hi = self.hi.max(p);
+    }
+
     fn of(points: impl Iterator<Item = Vec3>) -> Bounds {
-        let (lo, hi) = points.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)));
-        Bounds { lo, hi }
+        let mut bounds = Bounds::EMPTY;
+        points.for_each(|p| bounds.add(p));
+        bounds
     }
 }
 
@@ -159,6 +167,34 @@ fn result_position(w: f32, p_in: Vec3, p_t: Vec3) -> Vec3 {
     }
 }
 
+/// The nodes that have an owner, sorted by (ring, owner, node id): two stable counting
+/// sorts, owner first, over nodes taken in id order. Linear, where a comparison sort of a
+/// whole face's falloff costs more than the rest of the refinement.
+fn by_level_then_owner(owner: &[u32], ring: &[u32], n_owners: usize) -> Vec<u32> {
+    let owned: Vec<u32> = (0..owner.len() as u32).filter(|&v| owner[v as usize] != NONE).collect();
+    let by_owner = counting_sort(&owned, n_owners, |v| owner[v as usize] as usize);
+    let n_levels = owned.iter().map(|&v| ring[v as usize] as usize + 1).max().unwrap_or(0);
+    counting_sort(&by_owner, n_levels, |v| ring[v as usize] as usize)
+}
+
+/// Stable sort of `items` by `key`, which must be below `n_keys`.
+fn counting_sort(items: &[u32], n_keys: usize, key: impl Fn(u32) -> usize) -> Vec<u32> {
+    let mut starts = vec![0usize; n_keys + 1];
+    for &item in items {
+        starts[key(item) + 1] += 1;
+    }
+    for i in 0..n_keys {
+        starts[i + 1] += starts[i];
+    }
+    let mut sorted = vec![0; items.len()];
+    for &item in items {
+        let slot = &mut starts[key(item)];
+        sorted[*slot] = item;
+        *slot += 1;
+    }
+    sorted
+}
+
 /// Lowers `weights` by condition (9), DESIGN.md §4; returns how many it lowered.
 ///
 /// `owner[v]` is the position of v's owner in `rings` (or [`NONE`]) and `ring[v]` its ring
@@ -179,19 +215,13 @@ pub(crate) fn refine_weights(
     if mode == Refine::None {
         return 0;
     }
-    let t0 = std::time::Instant::now();
-    let mut order: Vec<u32> =
-        (0..weights.len() as u32).filter(|&v| owner[v as usize] != NONE && ring[v as usize] >= 1).collect();
-    order.sort_unstable_by_key(|&v| (ring[v as usize], owner[v as usize], v));
+    let order = by_level_then_owner(owner, ring, rings.len());
     let key = |v: u32| (ring[v as usize], owner[v as usize]);
     // chunk_by yields non-empty slices, so `group[0]` below exists.
     let groups: Vec<&[u32]> = order.chunk_by(|&x, &y| key(x) == key(y)).collect();
 
-    let t1 = t0.elapsed();
     let mut n_lowered = 0;
-    let mut nl = 0;
     for level in groups.chunk_by(|g, h| ring[g[0] as usize] == ring[h[0] as usize]) {
-        nl += 1;
         let snapshot: &[f32] = weights;
         let limits: Vec<f32> = level
             .par_iter()
@@ -214,10 +244,12 @@ pub(crate) fn refine_weights(
                         _ => result_position(snapshot[u], p_in[u], p_t[u]),
                     };
                     // Most rings are settled by their boxes; gather only the others.
-                    let bound = box_lower_bound(
-                        &Bounds::of(previous.iter().map(|&u| p_in[u as usize])),
-                        &Bounds::of(previous.iter().map(|&u| after_position(u as usize))),
-                    );
+                    let (mut box_before, mut box_after) = (Bounds::EMPTY, Bounds::EMPTY);
+                    for &u in previous {
+                        box_before.add(p_in[u as usize]);
+                        box_after.add(after_position(u as usize));
+                    }
+                    let bound = box_lower_bound(&box_before, &box_after);
                     if bound >= largest {
                         return bound;
                     }
@@ -239,9 +271,6 @@ pub(crate) fn refine_weights(
                 }
             }
         }
-    }
-    if std::env::var("TIMING").is_ok() {
-        eprintln!("  sort {:?} levels {:?} n_levels {nl} groups {}", t1, t0.elapsed() - t1, groups.len());
     }
     n_lowered
 }

@@ -7,10 +7,13 @@
 //! term under one [`Light`] fixed to the camera (a headlight slightly above and to the
 //! left), two-sided (a surface seen from behind is lit as its front), with per-vertex
 //! colours and normals interpolated perspective-correctly; without normals each
-//! triangle is flat-shaded with its face normal. Anti-aliasing supersamples
-//! `supersample²` points per pixel on a regular grid and box-filters them. Colours are
-//! display values in [0, 1] (no gamma conversion). [`frame`] and [`frame_points`] build
-//! a camera that fits the mesh with a margin for a [`View`] and a [`Projection`].
+//! triangle is flat-shaded with its face normal. Anti-aliasing tests coverage and depth
+//! at `supersample²` points per pixel on a regular grid and box-filters them; each
+//! triangle is shaded once per pixel, at the mean position of the samples it won
+//! (multisampling: the edges of supersampling at a fraction of the shading work).
+//! Colours are display values in [0, 1] (no gamma conversion). [`frame`] and
+//! [`frame_points`] build a camera that fits the mesh with a margin for a [`View`] and a
+//! [`Projection`].
 //!
 //! Robustness: nothing here panics on bad geometry. Triangles with an index out of
 //! range, a non-finite or behind-the-eye vertex, zero screen area, or a vertex beyond a
@@ -29,7 +32,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 use image::RgbaImage;
 use rayon::prelude::*;
 
@@ -240,7 +243,8 @@ impl Camera {
         let (x, y, depth) = (d.dot(self.right), d.dot(self.up), -d.dot(self.back));
         let (x, y) = match self.lens {
             Lens::Perspective { tan_half_y } => {
-                if !(depth > 0.0) {
+                // NaN fails this too.
+                if depth.is_nan() || depth <= 0.0 {
                     return None;
                 }
                 (x / (depth * tan_half_y * self.aspect), y / (depth * tan_half_y))
@@ -405,27 +409,28 @@ struct ScreenVertex {
     q: f32,
 }
 
-/// A triangle ready to rasterise, with vertices in a consistent screen orientation.
+/// A triangle ready to rasterise and shade, with vertices in one screen orientation
+/// and its vertex attributes copied in (shading then reads one place in memory).
 #[derive(Debug, Clone)]
 struct Triangle {
     v: [ScreenVertex; 3],
-    /// Vertex indices into the scene, in the same (possibly swapped) order as `v`.
-    index: [u32; 3],
-    scene: u32,
     inv_area: f32,
     /// Inclusive sample bounds.
     x0: i64,
     x1: i64,
     y0: i64,
     y1: i64,
+    colors: [Vec3; 3],
+    /// Vertex normals, or `None` for flat shading.
+    normals: Option<[Vec3; 3]>,
     /// Unit face normal, turned toward the camera.
     face_normal: Vec3,
-    /// Unit direction toward the camera at the triangle (for two-sided shading).
+    /// Unit direction toward the camera at the triangle, for two-sided shading.
     to_camera: Vec3,
 }
 
-/// The edge function of a → b at p, times 2: positive on the left of a → b in a y-down
-/// frame turned so that the triangle's area is positive. Exact in i64.
+/// The edge function of a → b at p: twice the signed area of (a, b, p), positive inside
+/// a triangle of positive area. Exact in i64.
 fn edge(a: ScreenVertex, b: ScreenVertex, px: i64, py: i64) -> i64 {
     (b.x - a.x) * (py - a.y) - (b.y - a.y) * (px - a.x)
 }
@@ -472,7 +477,7 @@ pub fn render(scenes: &[Scene<'_>], camera: &Camera, width: u32, height: u32, op
         let s = &scenes[scene];
         let [a, b, c] = t.map(|i| screen[scene].get(i as usize).copied().flatten());
         let mut sv = [a?, b?, c?];
-        let mut index = t;
+        let mut index = t.map(|i| i as usize);
         let mut area = edge(sv[0], sv[1], sv[2].x, sv[2].y);
         if area == 0 {
             return None;
@@ -492,7 +497,7 @@ pub fn render(scenes: &[Scene<'_>], camera: &Camera, width: u32, height: u32, op
         if x0 > x1 || y0 > y1 {
             return None;
         }
-        let p = index.map(|i| s.positions[i as usize]);
+        let p = index.map(|i| s.positions[i]);
         let to_camera = if perspective {
             (camera.eye - (p[0] + p[1] + p[2]) / 3.0).try_normalize().unwrap_or(camera.back)
         } else {
@@ -500,18 +505,9 @@ pub fn render(scenes: &[Scene<'_>], camera: &Camera, width: u32, height: u32, op
         };
         let n = (p[1] - p[0]).cross(p[2] - p[0]).try_normalize().unwrap_or(to_camera);
         let face_normal = if n.dot(to_camera) < 0.0 { -n } else { n };
-        Some(Triangle {
-            v: sv,
-            index,
-            scene: scene as u32,
-            inv_area: 1.0 / area as f32,
-            x0,
-            x1,
-            y0,
-            y1,
-            face_normal,
-            to_camera,
-        })
+        let normals = s.normals.filter(|n| n.len() == s.positions.len()).map(|n| index.map(|i| n[i]));
+        let colors = index.map(|i| Vec3::from(s.colors.get(i).copied().unwrap_or(DEFAULT_COLOR)));
+        Some(Triangle { v: sv, inv_area: 1.0 / area as f32, x0, x1, y0, y1, colors, normals, face_normal, to_camera })
     };
     let triangles: Vec<Triangle> = scenes
         .iter()
@@ -536,51 +532,60 @@ pub fn render(scenes: &[Scene<'_>], camera: &Camera, width: u32, height: u32, op
     let (right, up, back) = camera.axes();
     let l = options.light.direction;
     let light = (right * l.x + up * l.y + back * l.z).try_normalize().unwrap_or(back);
-    let shading = Shading {
-        scenes,
-        triangles: &triangles,
-        light,
-        ambient: options.light.ambient,
-        diffuse: options.light.diffuse,
-    };
-    let background = options.background.map(|c| f32::from(c) / 255.0);
+    let shading = Shading { light, ambient: options.light.ambient, diffuse: options.light.diffuse };
+    let background = Vec4::from(options.background.map(|c| f32::from(c) / 255.0));
     let row_bytes = width as usize * 4;
-    out.par_chunks_mut(BAND_ROWS as usize * row_bytes).enumerate().for_each(|(band, pixels)| {
-        let rows = pixels.len() / row_bytes;
-        let sy0 = band as i64 * band_samples;
-        let samples = Samples::raster(&triangles, &bins[band], iw as usize, rows * ss as usize, sy0);
-        let ss = ss as usize;
-        let norm = 1.0 / (ss * ss) as f32;
-        for row in 0..rows {
-            for col in 0..width as usize {
-                let mut sum = [0.0f32; 4];
-                for sy in row * ss..(row + 1) * ss {
-                    for sx in col * ss..(col + 1) * ss {
-                        let s = sy * iw as usize + sx;
-                        let rgba = match samples.triangle[s] {
-                            NO_TRIANGLE => background,
-                            t => {
-                                let [r, g, b] = shading.shade(t as usize, samples.l1[s], samples.l2[s]);
-                                [r, g, b, 1.0]
+    out.par_chunks_mut(BAND_ROWS as usize * row_bytes).enumerate().for_each_init(
+        Samples::default,
+        |samples, (band, pixels)| {
+            let rows = pixels.len() / row_bytes;
+            samples.raster(&triangles, &bins[band], iw as usize, rows * ss as usize, band as i64 * band_samples);
+            let ss = ss as usize;
+            let norm = 1.0 / (ss * ss) as f32;
+            let mut groups: Vec<(u32, f32, f32, u32)> = Vec::with_capacity(ss * ss);
+            for row in 0..rows {
+                for col in 0..width as usize {
+                    // Shade each triangle once per pixel, at the mean barycentrics of the
+                    // samples it won, weighted by their count (multisampling): the
+                    // supersampled coverage with a fraction of the shading work.
+                    groups.clear();
+                    let mut uncovered = 0u32;
+                    for sy in row * ss..(row + 1) * ss {
+                        let base = sy * iw as usize + col * ss;
+                        for s in base..base + ss {
+                            let t = samples.triangle[s];
+                            if t == NO_TRIANGLE {
+                                uncovered += 1;
+                            } else if let Some(g) = groups.iter_mut().find(|g| g.0 == t) {
+                                g.1 += samples.l1[s];
+                                g.2 += samples.l2[s];
+                                g.3 += 1;
+                            } else {
+                                groups.push((t, samples.l1[s], samples.l2[s], 1));
                             }
-                        };
-                        for (acc, c) in sum.iter_mut().zip(rgba) {
-                            *acc += c;
                         }
                     }
-                }
-                let px = &mut pixels[row * row_bytes + col * 4..][..4];
-                for (byte, c) in px.iter_mut().zip(sum) {
-                    *byte = ((c * norm).clamp(0.0, 1.0) * 255.0).round() as u8;
+                    let mut sum = background * uncovered as f32;
+                    for &(t, l1, l2, n) in &groups {
+                        let k = n as f32;
+                        sum += shading.shade(&triangles[t as usize], l1 / k, l2 / k).extend(1.0) * k;
+                    }
+                    let px = &mut pixels[row * row_bytes + col * 4..][..4];
+                    for (byte, c) in px.iter_mut().zip((sum * norm).to_array()) {
+                        *byte = (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+                    }
                 }
             }
-        }
-    });
+        },
+    );
     RgbaImage::from_raw(width, height, out).unwrap_or_default()
 }
 
-/// What a band's samples saw: the nearest triangle and its barycentrics.
+/// A band's samples: the nearest triangle and its barycentrics. Reused across bands
+/// by a thread (each band overwrites all of it first).
+#[derive(Default)]
 struct Samples {
+    depth: Vec<f32>,
     triangle: Vec<u32>,
     l1: Vec<f32>,
     l2: Vec<f32>,
@@ -589,10 +594,14 @@ struct Samples {
 impl Samples {
     /// Rasterises the triangles `bin` into the `width` × `rows` samples starting at
     /// sample row `y_start`.
-    fn raster(triangles: &[Triangle], bin: &[u32], width: usize, rows: usize, y_start: i64) -> Samples {
+    fn raster(&mut self, triangles: &[Triangle], bin: &[u32], width: usize, rows: usize, y_start: i64) {
         let n = width * rows;
-        let mut depth = vec![f32::INFINITY; n];
-        let mut out = Samples { triangle: vec![NO_TRIANGLE; n], l1: vec![0.0; n], l2: vec![0.0; n] };
+        for (buffer, value) in [(&mut self.depth, f32::INFINITY), (&mut self.l1, 0.0), (&mut self.l2, 0.0)] {
+            buffer.clear();
+            buffer.resize(n, value);
+        }
+        self.triangle.clear();
+        self.triangle.resize(n, NO_TRIANGLE);
         let y_end = y_start + rows as i64 - 1;
         for &t in bin {
             let tri = &triangles[t as usize];
@@ -601,51 +610,52 @@ impl Samples {
             // times the area.
             let edges = [1usize, 2, 0].map(|k| (tri.v[k], tri.v[(k + 1) % 3]));
             let bias = edges.map(|(a, b)| if owns_ties(b.x - a.x, b.y - a.y) { 0 } else { -1 });
-            let step_x = edges.map(|(a, b)| -(b.y - a.y) * SUBPIXEL);
+            let step = edges.map(|(a, b)| -(b.y - a.y) * SUBPIXEL);
             let sx0 = tri.x0 * SUBPIXEL + HALF;
+            let last = tri.x1 - tri.x0;
             for y in ya..=yb {
                 let sy = y * SUBPIXEL + HALF;
-                let mut e = [0, 1, 2].map(|k| edge(edges[k].0, edges[k].1, sx0, sy) + bias[k]);
-                let row = (y - y_start) as usize * width;
-                for x in tri.x0..=tri.x1 {
-                    if e[0] >= 0 && e[1] >= 0 && e[2] >= 0 {
-                        let l1 = (e[1] - bias[1]) as f32 * tri.inv_area;
-                        let l2 = (e[2] - bias[2]) as f32 * tri.inv_area;
-                        let l0 = 1.0 - l1 - l2;
-                        let z = l0 * tri.v[0].z + l1 * tri.v[1].z + l2 * tri.v[2].z;
-                        let s = row + x as usize;
-                        if z < depth[s] {
-                            depth[s] = z;
-                            out.triangle[s] = t;
-                            out.l1[s] = l1;
-                            out.l2[s] = l2;
-                        }
+                let e = [0, 1, 2].map(|k| edge(edges[k].0, edges[k].1, sx0, sy) + bias[k]);
+                // The samples of this row where every edge function is ≥ 0, solved
+                // exactly in integers (the same set a test of each sample would give).
+                let (mut lo, mut hi) = (0i64, last);
+                for k in 0..3 {
+                    match step[k].signum() {
+                        0 if e[k] < 0 => hi = -1,
+                        1 => lo = lo.max(ceil_div(-e[k], step[k])),
+                        -1 => hi = hi.min(e[k].div_euclid(-step[k])),
+                        _ => {}
                     }
-                    for k in 0..3 {
-                        e[k] += step_x[k];
+                }
+                let row = (y - y_start) as usize * width + tri.x0 as usize;
+                for i in lo..=hi {
+                    let l1 = (e[1] - bias[1] + i * step[1]) as f32 * tri.inv_area;
+                    let l2 = (e[2] - bias[2] + i * step[2]) as f32 * tri.inv_area;
+                    let z = (1.0 - l1 - l2) * tri.v[0].z + l1 * tri.v[1].z + l2 * tri.v[2].z;
+                    let s = row + i as usize;
+                    if z < self.depth[s] {
+                        self.depth[s] = z;
+                        self.triangle[s] = t;
+                        self.l1[s] = l1;
+                        self.l2[s] = l2;
                     }
                 }
             }
         }
-        out
     }
 }
 
-/// Everything shading a sample reads.
-struct Shading<'a> {
-    scenes: &'a [Scene<'a>],
-    triangles: &'a [Triangle],
-    /// Toward the light, world space, unit.
+/// The light in world space.
+struct Shading {
+    /// Toward the light, unit.
     light: Vec3,
     ambient: f32,
     diffuse: f32,
 }
 
-impl Shading<'_> {
-    /// The colour of triangle `t` at screen barycentrics (1 − l1 − l2, l1, l2).
-    fn shade(&self, t: usize, l1: f32, l2: f32) -> [f32; 3] {
-        let tri = &self.triangles[t];
-        let scene = &self.scenes[tri.scene as usize];
+impl Shading {
+    /// The colour of a triangle at screen barycentrics (1 − l1 − l2, l1, l2).
+    fn shade(&self, tri: &Triangle, l1: f32, l2: f32) -> Vec3 {
         let l = [1.0 - l1 - l2, l1, l2];
         // Perspective-correct weights: screen-space barycentrics scaled by 1/depth.
         let mut b = [0, 1, 2].map(|k| l[k] * tri.v[k].q);
@@ -653,18 +663,18 @@ impl Shading<'_> {
         if sum != 0.0 && sum.is_finite() {
             b = b.map(|x| x / sum);
         }
-        let color = |k: usize| Vec3::from(scene.colors.get(tri.index[k] as usize).copied().unwrap_or(DEFAULT_COLOR));
-        let albedo = color(0) * b[0] + color(1) * b[1] + color(2) * b[2];
-        let normal = match scene.normals.filter(|n| n.len() == scene.positions.len()) {
-            Some(normals) => {
-                let n = [0, 1, 2].iter().fold(Vec3::ZERO, |acc, &k| acc + normals[tri.index[k] as usize] * b[k]);
+        let albedo = tri.colors[0] * b[0] + tri.colors[1] * b[1] + tri.colors[2] * b[2];
+        let normal = match &tri.normals {
+            Some(n) => {
+                let n = n[0] * b[0] + n[1] * b[1] + n[2] * b[2];
+                // Two-sided: a surface seen from behind is lit like its front. Turning
+                // the interpolated normal (not each vertex's) keeps silhouettes smooth.
                 let n = if n.dot(tri.to_camera) < 0.0 { -n } else { n };
                 n.try_normalize().unwrap_or(tri.face_normal)
             }
             None => tri.face_normal,
         };
-        let intensity = self.ambient + self.diffuse * normal.dot(self.light).max(0.0);
-        (albedo * intensity).to_array()
+        albedo * (self.ambient + self.diffuse * normal.dot(self.light).max(0.0))
     }
 }
 

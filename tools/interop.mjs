@@ -259,7 +259,6 @@ async function main() {
 
   for (const asset of assets) {
     const label = path.basename(asset);
-    const ext = path.extname(asset).slice(1).toLowerCase();
     const outDir = path.join(opts.out, label.replace(/\./g, "_"));
     const outPath = path.join(outDir, label);
     const recipePath = findRecipe(opts.recipes, asset);
@@ -343,7 +342,6 @@ async function main() {
         }
       });
     }
-    void ext;
   }
 
   const failed = results.filter((r) => !r.ok);

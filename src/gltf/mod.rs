@@ -9,4 +9,4 @@ mod save;
 pub mod uri;
 
 pub use asset::{Asset, Buffer, BufferOrigin, Container, LoadOptions};
-pub use save::{render_files, save, SaveOptions};
+pub use save::{render_files, save, save_with_files, write_file_atomically, SaveOptions};

@@ -42,6 +42,24 @@ pub fn save(asset: &Asset, path: &Path, options: &SaveOptions) -> Result<()> {
     commit(&files)
 }
 
+/// Like [`save`], and writes `extra` files (paths relative to the output's folder, e.g.
+/// mask textures) in the same all-or-nothing commit.
+pub fn save_with_files(asset: &Asset, path: &Path, extra: &[(PathBuf, Vec<u8>)], options: &SaveOptions) -> Result<()> {
+    let mut files = render(asset, path)?;
+    let out_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    for (rel, bytes) in extra {
+        files.push(PendingFile { path: beside(&out_dir, rel, "mask texture")?, bytes: bytes.clone() });
+    }
+    guard_input(asset, &files, options)?;
+    commit(&files)
+}
+
+/// Writes one file through a temporary sibling and a rename, so readers never see a
+/// partial file and a failure leaves nothing behind.
+pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    commit(&[PendingFile { path: path.to_path_buf(), bytes: bytes.to_vec() }])
+}
+
 /// The files `save` would write, without writing them.
 pub fn render_files(asset: &Asset, path: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>> {
     Ok(render(asset, path)?.into_iter().map(|f| (f.path, f.bytes)).collect())

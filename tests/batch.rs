@@ -1,0 +1,62 @@
+//! `batch` runs every job of a manifest, keeps going past a failing one, reports a JSON
+//! summary and exits 1 when any job failed; its outputs equal single `build` runs.
+
+mod common;
+
+use std::ffi::OsStr;
+use std::process::Command;
+
+use common::assets;
+
+#[test]
+fn a_failing_job_does_not_stop_the_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let samples = assets::root().join("samples");
+    std::fs::create_dir(dir.path().join("heads")).unwrap();
+    for name in ["head_10k.glb", "head_100k.glb"] {
+        std::fs::copy(samples.join(name), dir.path().join("heads").join(name)).unwrap();
+    }
+    std::fs::copy(samples.join("scream.yaml"), dir.path().join("scream.yaml")).unwrap();
+    std::fs::write(dir.path().join("broken.yaml"), "version: 1\ntargets: []\n").unwrap();
+    std::fs::create_dir(dir.path().join("out")).unwrap();
+    let manifest = dir.path().join("jobs.yaml");
+    std::fs::write(
+        &manifest,
+        "jobs:\n  - { assets: \"heads/head_*.glb\", recipe: scream.yaml, output: \"out/{stem}.glb\" }\n  - { asset: heads/head_10k.glb, recipe: broken.yaml, output: out/broken.glb }\n",
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_morphmix")).args([OsStr::new("batch"), manifest.as_os_str()]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["jobs"], 3);
+    assert_eq!(summary["failed"], 1);
+    assert_eq!(summary["outcomes"][2]["ok"], false);
+    assert!(summary["outcomes"][2]["error"].as_str().unwrap().contains("broken.yaml"));
+    assert!(!dir.path().join("out/broken.glb").exists());
+
+    // Each batch output equals a plain `build` of the same inputs, byte for byte.
+    let single = dir.path().join("single.glb");
+    assets::morphmix_ok(&[OsStr::new("build"), dir.path().join("scream.yaml").as_os_str(), OsStr::new("-i"), dir.path().join("heads/head_10k.glb").as_os_str(), OsStr::new("-o"), single.as_os_str()]);
+    assert_eq!(std::fs::read(&single).unwrap(), std::fs::read(dir.path().join("out/head_10k.glb")).unwrap());
+    assert!(dir.path().join("out/head_100k.glb").is_file());
+}
+
+#[test]
+fn output_bytes_do_not_depend_on_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let samples = assets::root().join("samples");
+    let mut outputs = Vec::new();
+    for threads in ["1", "2"] {
+        for recipe in ["scream.yaml", "brows_and_mouth.yaml", "blink_split.yaml"] {
+            let out = dir.path().join(format!("{threads}-{recipe}.glb"));
+            let status = Command::new(env!("CARGO_BIN_EXE_morphmix"))
+                .env("RAYON_NUM_THREADS", threads)
+                .args([OsStr::new("build"), samples.join(recipe).as_os_str(), OsStr::new("-i"), samples.join("head_100k.glb").as_os_str(), OsStr::new("-o"), out.as_os_str()])
+                .status()
+                .unwrap();
+            assert!(status.success());
+            outputs.push(std::fs::read(&out).unwrap());
+        }
+    }
+    assert_eq!(outputs[..3], outputs[3..], "1 thread and 2 threads give the same bytes");
+}
