@@ -467,11 +467,6 @@ impl BorderRings {
         BorderRings { nodes, offsets }
     }
 
-    /// Number of rings stored, ring 0 included.
-    pub(crate) fn n_rings(&self) -> usize {
-        self.offsets.len().saturating_sub(1)
-    }
-
     /// The nodes of ring k, in breadth-first order; empty past the last ring stored.
     pub(crate) fn ring(&self, k: usize) -> &[u32] {
         match (self.offsets.get(k), self.offsets.get(k + 1)) {
@@ -714,8 +709,11 @@ pub fn region_falloff(
             }
         }
         let owners: Vec<u32> = (0..border.len() as u32).filter(|&pos| needed[pos as usize] > 0).collect();
+        // A few jobs per thread, as each job's scratch costs O(nodes) to set up.
+        let per_job = owners.len().div_ceil(4 * rayon::current_num_threads()).max(1);
         let grown: Vec<BorderRings> = owners
             .par_iter()
+            .with_min_len(per_job)
             .map_init(
                 || BfsScratch::new(selected),
                 |scratch, &pos| BorderRings::grow(graph, border[pos as usize], needed[pos as usize] - 1, scratch),
@@ -726,6 +724,7 @@ pub fn region_falloff(
             rings[pos as usize] = border_rings;
         }
         total_visits = rings.iter().map(|r| r.nodes.len()).sum::<usize>();
+        if std::env::var("TIMING").is_ok() { eprintln!("  grow {:?}", t0.elapsed() - t2); }
         refine::refine_weights(&mut weights, &owner, &ring, &rings, p_in, p_t, params.refine)
     };
     let energy = refine::total_energy(&weights, p_in, p_t, selected);
@@ -1343,58 +1342,5 @@ mod perf_tmp {
             println!("{refine:?}: tau {tau} sigma {s} border {} stats {:?} hit {} affected {} lowered {} E {} -> {}  best {:.2} ms",
                 f.border().len(), f.ring_count_stats(), f.max_rings_hit(), f.weights().iter().filter(|&&x| x > 0.0 && x < 1.0).count(), f.n_lowered(), f.energy_unrefined(), f.energy(), best * 1e3);
         }
-    }
-}
-#[cfg(test)]
-mod perf_tmp2 {
-    use super::*;
-    #[test]
-    fn perf_bfs() {
-        let (w, h) = (162u32, 162u32);
-        let id = |x: u32, y: u32| y * w + x;
-        let mut edges = Vec::new();
-        for y in 0..h {
-            for x in 0..w {
-                if x + 1 < w {
-                    edges.push((id(x, y), id(x + 1, y)));
-                }
-                if y + 1 < h {
-                    edges.push((id(x, y), id(x, y + 1)));
-                }
-                if x + 1 < w && y + 1 < h {
-                    edges.push((id(x, y), id(x + 1, y + 1)));
-                }
-            }
-        }
-        let n = (w * h) as usize;
-        let g = NodeGraph::from_edges(n, edges);
-        let sel: Vec<bool> = (0..n as u32)
-            .map(|v| {
-                let dx = (v % w) as f32 - 81.0;
-                let dy = (v / w) as f32 - 81.0;
-                (dx * dx + dy * dy).sqrt() <= 30.0
-            })
-            .collect();
-        let border: Vec<u32> =
-            (0..n as u32).filter(|&v| sel[v as usize] && g.neighbors(v).iter().any(|&u| !sel[u as usize])).collect();
-        let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(10);
-        let claim = std::env::var_os("CLAIM").is_some();
-        let mut total = 0;
-        let t = std::time::Instant::now();
-        for _ in 0..reps {
-            if claim {
-                let mut part = Part::new(&sel);
-                for (pos, &b) in border.iter().enumerate() {
-                    part.add(&g, &Curve::default(), pos, b, 64);
-                }
-                total += part.rings.len();
-            } else {
-                let mut scratch = BfsScratch::new(&sel);
-                for &b in &border {
-                    total += BorderRings::grow(&g, b, 64, &mut scratch, |_, _| {}).nodes.len();
-                }
-            }
-        }
-        println!("total {total} {:?}/rep", t.elapsed() / reps as u32);
     }
 }

@@ -215,11 +215,13 @@ pub(crate) fn refine_weights(
     if mode == Refine::None {
         return 0;
     }
+    let t0 = std::time::Instant::now();
     let order = by_level_then_owner(owner, ring, rings.len());
     let key = |v: u32| (ring[v as usize], owner[v as usize]);
     // chunk_by yields non-empty slices, so `group[0]` below exists.
     let groups: Vec<&[u32]> = order.chunk_by(|&x, &y| key(x) == key(y)).collect();
 
+    let t1 = t0.elapsed();
     let mut n_lowered = 0;
     for level in groups.chunk_by(|g, h| ring[g[0] as usize] == ring[h[0] as usize]) {
         let snapshot: &[f32] = weights;
@@ -272,6 +274,7 @@ pub(crate) fn refine_weights(
             }
         }
     }
+    if std::env::var("TIMING").is_ok() { eprintln!("  sort {:?} levels {:?}", t1, t0.elapsed() - t1); }
     n_lowered
 }
 
