@@ -554,11 +554,13 @@ impl GroupScratch {
 /// which share one Nr, on every node within Nr rings of them.
 ///
 /// One breadth-first search from all of them at once gives the same claims as one search
-/// per border: the curves fall with the ring index, so among borders with one Nr the
-/// nearest wins and ties go to the smaller border; and the smallest border at distance k
-/// from a node is the smallest among those at distance k − 1 from its neighbours one ring
-/// closer. Each level gets its own stamp, so a node met again on the level that found it
-/// can still take a smaller border.
+/// per border: weights never rise with the ring index (each curve is monotone and
+/// rounding keeps it so), so among borders with one Nr the nearest wins, an equal weight
+/// goes to the smaller ring, which is the nearest again, and then to the smaller border;
+/// and the smallest border at distance k from a node is the smallest among those at
+/// distance k − 1 from its neighbours one ring closer. Each level gets its own stamp, so
+/// a node met again on the level that found it can still take a smaller border. Cost:
+/// one visit per node per distinct Nr, instead of one per node per border.
 fn claim_rings(
     graph: &NodeGraph,
     border: &[u32],
@@ -635,7 +637,6 @@ pub fn region_falloff(
         selected.len()
     );
 
-    let t0 = std::time::Instant::now();
     let border: Vec<u32> = (0..n_nodes as u32)
         .filter(|&v| selected[v as usize] && graph.neighbors(v).iter().any(|&u| !selected[u as usize]))
         .collect();
@@ -669,7 +670,6 @@ pub fn region_falloff(
             },
         )
         .collect();
-    let t1 = t0.elapsed();
 
     // Key, then smaller border, is a total order, so the winner does not depend on the
     // order the groups are merged in.
@@ -693,9 +693,7 @@ pub fn region_falloff(
         .unzip();
     drop(keys);
 
-    let t2 = t0.elapsed();
     let energy_unrefined = refine::total_energy(&weights, p_in, p_t, selected);
-    let mut total_visits = 0;
     let n_lowered = if params.refine == Refine::None {
         0
     } else {
@@ -723,14 +721,9 @@ pub fn region_falloff(
         for (&pos, border_rings) in owners.iter().zip(grown) {
             rings[pos as usize] = border_rings;
         }
-        total_visits = rings.iter().map(|r| r.nodes.len()).sum::<usize>();
-        if std::env::var("TIMING").is_ok() { eprintln!("  grow {:?}", t0.elapsed() - t2); }
         refine::refine_weights(&mut weights, &owner, &ring, &rings, p_in, p_t, params.refine)
     };
     let energy = refine::total_energy(&weights, p_in, p_t, selected);
-    if std::env::var("TIMING").is_ok() {
-        eprintln!("bfs {:?} merge {:?} refine {:?} total visits {}", t1, t2 - t1, t0.elapsed() - t2, total_visits,);
-    }
 
     RegionFalloff { weights, border, ring_counts, owner, ring, max_rings_hit, n_lowered, energy_unrefined, energy }
 }
@@ -1110,6 +1103,17 @@ mod tests {
         assert!(f.ring_counts().iter().all(|&nr| nr == 0));
     }
 
+    #[test]
+    fn stamps_start_over_when_they_run_out() {
+        let mut scratch = BfsScratch::new(&[true, false, false]);
+        scratch.last = BfsScratch::BLOCKED - 3;
+        scratch.stamp[1] = BfsScratch::BLOCKED - 3;
+        // Two stamps are left below BLOCKED: reserving three starts over.
+        assert_eq!(scratch.reserve(3), 1);
+        assert_eq!(scratch.stamp, [BfsScratch::BLOCKED, 0, 0]);
+        assert_eq!(scratch.reserve(1), 4);
+    }
+
     /// Distances from `b` through unselected nodes, by a plain queue: the oracle.
     fn distances_from(g: &NodeGraph, sel: &[bool], b: u32) -> Vec<Option<u32>> {
         let mut dist = vec![None; g.n_nodes()];
@@ -1244,7 +1248,6 @@ mod tests {
                 for (v, (&r, &w)) in refined.weights().iter().zip(raw.weights()).enumerate() {
                     prop_assert!((0.0..=1.0).contains(&r));
                     prop_assert!(r <= w, "{:?} raised node {}: {} > {}", refine, v, r, w);
-                    prop_assert_eq!(r == 0.0 && w == 0.0, w == 0.0, "node {} gained weight", v);
                     lowered += usize::from(r < w);
                 }
                 prop_assert_eq!(lowered, refined.n_lowered());
@@ -1268,79 +1271,6 @@ mod tests {
                 prop_assert_eq!(bits(&one), bits(&two));
                 prop_assert_eq!(one, two);
             }
-        }
-    }
-}
-
-#[cfg(test)]
-mod perf_tmp {
-    use super::*;
-    #[test]
-    fn perf_tmp() {
-        let (w, h) = (162u32, 162u32);
-        let id = |x: u32, y: u32| y * w + x;
-        let mut edges = Vec::new();
-        for y in 0..h {
-            for x in 0..w {
-                if x + 1 < w {
-                    edges.push((id(x, y), id(x + 1, y)));
-                }
-                if y + 1 < h {
-                    edges.push((id(x, y), id(x, y + 1)));
-                }
-                if x + 1 < w && y + 1 < h {
-                    edges.push((id(x, y), id(x + 1, y + 1)));
-                }
-            }
-        }
-        let n = (w * h) as usize;
-        let g = NodeGraph::from_edges(n, edges);
-        let scale = 0.002f32; // 2 mm spacing, head ~ 0.32 m
-        let p_in: Vec<Vec3> =
-            (0..n as u32).map(|v| Vec3::new((v % w) as f32 * scale, (v / w) as f32 * scale, 0.0)).collect();
-        let c = Vec3::new(81.0 * scale, 81.0 * scale, 0.0);
-        let amp: f32 = std::env::var("AMP").ok().and_then(|s| s.parse().ok()).unwrap_or(0.01);
-        let p_t: Vec<Vec3> = p_in
-            .iter()
-            .map(|p| {
-                let r = (*p - c).length() / (40.0 * scale);
-                let f = (-r * r).exp();
-                let q = *p - c;
-                if std::env::var_os("SWIRL").is_some() {
-                    let ang = q.y.atan2(q.x);
-                    let a = amp * (1.0 + ang.cos()) * 0.5;
-                    return *p + Vec3::new(-q.y * 10.0 * f * a, q.x * 10.0 * f * a, f * a);
-                }
-                *p + Vec3::new(0.3 * f * amp, 0.5 * f * amp, f * amp)
-            })
-            .collect();
-        let rad: f32 = std::env::var("RAD").ok().and_then(|s| s.parse().ok()).unwrap_or(30.0);
-        let sel: Vec<bool> = p_in.iter().map(|p| (*p - c).length() <= rad * scale).collect();
-        let diameter = (p_in[0] - p_in[n - 1]).length();
-        let tau = 2 * (w as usize - 1) * (h as usize - 1);
-        let s = sigma(tau);
-        let modes: Vec<Refine> = match std::env::var("MODE").as_deref() {
-            Ok("none") => vec![Refine::None],
-            Ok("h") => vec![Refine::Hausdorff],
-            Ok("t") => vec![Refine::HausdorffTarget],
-            _ => vec![Refine::None, Refine::Hausdorff, Refine::HausdorffTarget],
-        };
-        let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(10);
-        for refine in modes {
-            let params = FalloffParams { refine, ..FalloffParams::default() };
-            let mut best = f64::MAX;
-            let mut f = None;
-            for _ in 0..reps {
-                let t = std::time::Instant::now();
-                let threads: usize = std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(2);
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-                let t = std::time::Instant::now();
-                f = Some(pool.install(|| region_falloff(&g, &p_in, &p_t, &sel, diameter, s, &params)));
-                best = best.min(t.elapsed().as_secs_f64());
-            }
-            let Some(f) = f else { continue };
-            println!("{refine:?}: tau {tau} sigma {s} border {} stats {:?} hit {} affected {} lowered {} E {} -> {}  best {:.2} ms",
-                f.border().len(), f.ring_count_stats(), f.max_rings_hit(), f.weights().iter().filter(|&&x| x > 0.0 && x < 1.0).count(), f.n_lowered(), f.energy_unrefined(), f.energy(), best * 1e3);
         }
     }
 }

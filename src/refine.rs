@@ -58,7 +58,7 @@ pub fn hausdorff_two_sided(a: &[Vec3], b: &[Vec3]) -> f32 {
 }
 
 /// Eq. 4 for a caller that only needs to know whether HD_s reaches `stop`: returns HD_s
-/// exactly when HD_s < `stop`, else some value in [`stop`, HD_s]. Refinement passes the
+/// exactly when HD_s < `stop`, else some value from `stop` up to HD_s. Refinement passes the
 /// largest energy it must compare, so sets far apart cost little.
 fn hausdorff_two_sided_until(a: &[Vec3], b: &[Vec3], stop: f32) -> f32 {
     let bound = box_lower_bound(&Bounds::of(a.iter().copied()), &Bounds::of(b.iter().copied()));
@@ -198,7 +198,7 @@ fn counting_sort(items: &[u32], n_keys: usize, key: impl Fn(u32) -> usize) -> Ve
 /// Lowers `weights` by condition (9), DESIGN.md §4; returns how many it lowered.
 ///
 /// `owner[v]` is the position of v's owner in `rings` (or [`NONE`]) and `ring[v]` its ring
-/// index there; `rings[pos]` must hold at least rings 0..ring[v] of that owner. Levels
+/// index there; `rings[pos]` must hold at least rings 0..`ring[v]` of that owner. Levels
 /// n = 1, 2, … run in order; within a level every HD_s is computed from the weights left by
 /// the levels before it, and only then are the level's weights changed, so the result does
 /// not depend on the order of nodes or on the thread count. Each (owner, n − 1) HD_s is
@@ -215,13 +215,11 @@ pub(crate) fn refine_weights(
     if mode == Refine::None {
         return 0;
     }
-    let t0 = std::time::Instant::now();
     let order = by_level_then_owner(owner, ring, rings.len());
     let key = |v: u32| (ring[v as usize], owner[v as usize]);
     // chunk_by yields non-empty slices, so `group[0]` below exists.
     let groups: Vec<&[u32]> = order.chunk_by(|&x, &y| key(x) == key(y)).collect();
 
-    let t1 = t0.elapsed();
     let mut n_lowered = 0;
     for level in groups.chunk_by(|g, h| ring[g[0] as usize] == ring[h[0] as usize]) {
         let snapshot: &[f32] = weights;
@@ -231,10 +229,13 @@ pub(crate) fn refine_weights(
                 || (Vec::new(), Vec::new()),
                 |(before, after), group| {
                     let first = group[0] as usize;
-                    let previous =
-                        rings.get(owner[first] as usize).map_or(&[][..], |r| r.ring(ring[first] as usize - 1));
+                    let previous = ring[first]
+                        .checked_sub(1)
+                        .and_then(|n| Some(rings.get(owner[first] as usize)?.ring(n as usize)))
+                        .unwrap_or_default();
                     if previous.is_empty() {
-                        // Unreachable for rings from one search; no ring, no constraint.
+                        // Unreachable (an owned node has ring ≥ 1 and its owner's rings
+                        // reach ring − 1); no ring, no constraint.
                         return f32::INFINITY;
                     }
                     let largest = group.iter().fold(0.0f32, |m, &v| {
@@ -274,7 +275,6 @@ pub(crate) fn refine_weights(
             }
         }
     }
-    if std::env::var("TIMING").is_ok() { eprintln!("  sort {:?} levels {:?}", t1, t0.elapsed() - t1); }
     n_lowered
 }
 

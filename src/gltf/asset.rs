@@ -82,25 +82,35 @@ impl Asset {
     pub fn load(path: &Path, options: &LoadOptions) -> Result<Asset> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read the asset", e))?;
         let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Asset::from_bytes(&bytes, Some(path), &base_dir, options).map_err(|e| e.in_file(path))
+        Asset::from_vec(bytes, Some(path), &base_dir, options).map_err(|e| e.in_file(path))
     }
 
     /// Parses an asset from bytes (GLB when they start with the GLB magic, else JSON).
     /// External buffers are read relative to `base_dir`; `source` names the asset in
     /// errors and guards it against being overwritten on save.
     pub fn from_bytes(bytes: &[u8], source: Option<&Path>, base_dir: &Path, options: &LoadOptions) -> Result<Asset> {
-        let (json_bytes, bin, container) = if glb::is_glb(bytes) {
-            let chunks = glb::parse(bytes)?;
-            (chunks.json, chunks.bin, Container::Glb)
+        Asset::from_vec(bytes.to_vec(), source, base_dir, options)
+    }
+
+    /// Like [`Asset::from_bytes`], taking the bytes by value: a GLB's BIN chunk then
+    /// becomes buffer 0 in place, without a second copy of the file in memory.
+    pub fn from_vec(bytes: Vec<u8>, source: Option<&Path>, base_dir: &Path, options: &LoadOptions) -> Result<Asset> {
+        let range_of = |part: &[u8]| {
+            let start = part.as_ptr() as usize - bytes.as_ptr() as usize;
+            start..start + part.len()
+        };
+        let (json_range, bin_range, container) = if glb::is_glb(&bytes) {
+            let chunks = glb::parse(&bytes)?;
+            (range_of(chunks.json), chunks.bin.map(range_of), Container::Glb)
         } else if !bytes.trim_ascii_start().starts_with(b"{")
             && source.is_some_and(|s| Container::for_path(s) == Container::Glb)
         {
             // A .glb/.vrm that is not GLB: the GLB parser explains what is wrong.
-            return Err(glb::parse(bytes).err().unwrap_or_else(|| Error::new(ErrorKind::Container, "not a GLB file")));
+            return Err(glb::parse(&bytes).err().unwrap_or_else(|| Error::new(ErrorKind::Container, "not a GLB file")));
         } else {
-            (bytes, None, Container::Gltf)
+            (0..bytes.len(), None, Container::Gltf)
         };
-        let json: Value = serde_json::from_slice(json_bytes).map_err(|e| {
+        let json: Value = serde_json::from_slice(&bytes[json_range]).map_err(|e| {
             Error::new(ErrorKind::Json, format!("invalid JSON: {e}")).at(format!(
                 "line {} column {}",
                 e.line(),
@@ -119,6 +129,12 @@ impl Asset {
         };
         asset.check_version()?;
         asset.check_compression()?;
+        let bin = bin_range.map(|r| {
+            let mut bin = bytes;
+            bin.truncate(r.end);
+            bin.drain(..r.start);
+            bin
+        });
         asset.buffers = asset.read_buffers(bin, base_dir)?;
         Ok(asset)
     }
@@ -161,7 +177,7 @@ impl Asset {
         Ok(())
     }
 
-    fn read_buffers(&self, bin: Option<&[u8]>, base_dir: &Path) -> Result<Vec<Buffer>> {
+    fn read_buffers(&self, mut bin: Option<Vec<u8>>, base_dir: &Path) -> Result<Vec<Buffer>> {
         let mut buffers = Vec::new();
         for (i, buffer) in self.array("buffers").iter().enumerate() {
             let place = format!("/buffers/{i}");
@@ -172,9 +188,10 @@ impl Asset {
                 as usize;
             let (mut data, origin) = match buffer.get("uri") {
                 None if i == 0 && self.container == Container::Glb => {
-                    let bin =
-                        bin.ok_or_else(|| Error::invalid(&place, "buffer 0 has no uri but the GLB has no BIN chunk"))?;
-                    (bin.to_vec(), BufferOrigin::GlbBin)
+                    let bin = bin
+                        .take()
+                        .ok_or_else(|| Error::invalid(&place, "buffer 0 has no uri but the GLB has no BIN chunk"))?;
+                    (bin, BufferOrigin::GlbBin)
                 }
                 None => {
                     return Err(Error::invalid(&place, "buffer without uri (only a GLB's first buffer may omit it)"))

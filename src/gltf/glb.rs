@@ -112,6 +112,22 @@ pub fn write(json: &[u8], bin: Option<&[u8]>) -> Result<Vec<u8>> {
     Ok(out)
 }
 
+/// The bytes before and after a BIN chunk of `bin_len` bytes, so that a GLB can be
+/// written as `head`, the BIN bytes as they lie, `tail` — the same bytes [`write`] makes.
+pub fn write_around(json: &[u8], bin_len: usize) -> Result<(Vec<u8>, Vec<u8>)> {
+    let mut head = write(json, Some(&[]))?;
+    let padded = bin_len.next_multiple_of(4);
+    let total = head.len() + padded;
+    let total_u32 = u32::try_from(total).map_err(|_| {
+        Error::new(ErrorKind::Usage, format!("the output would be {total} bytes, past GLB's 4 GiB limit"))
+            .hint("write a .gltf with external buffers instead")
+    })?;
+    head[8..12].copy_from_slice(&total_u32.to_le_bytes());
+    let chunk_len = head.len() - 8;
+    head[chunk_len..chunk_len + 4].copy_from_slice(&(padded as u32).to_le_bytes());
+    Ok((head, vec![0; padded - bin_len]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -152,6 +168,14 @@ mod tests {
         for (bytes, expected) in cases {
             let err = parse(&bytes).unwrap_err().to_string();
             assert!(err.contains(expected), "{err:?} should contain {expected:?}");
+        }
+    }
+
+    #[test]
+    fn writing_around_a_bin_chunk_equals_writing_it_whole() {
+        for bin in [&[][..], &[1u8][..], &[1, 2, 3, 4, 5, 6]] {
+            let (head, tail) = write_around(b"{\"a\":1}", bin.len()).unwrap();
+            assert_eq!([head, bin.to_vec(), tail].concat(), write(b"{\"a\":1}", Some(bin)).unwrap());
         }
     }
 

@@ -12,6 +12,7 @@
 //! place only when all of them are complete, so a failure leaves no partial output.
 //! The input is never overwritten unless the caller allows it.
 
+use std::borrow::Cow;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -28,10 +29,36 @@ pub struct SaveOptions {
     pub overwrite_input: bool,
 }
 
-/// One file to write: its final path and bytes.
-struct PendingFile {
+/// One file to write: its final path and its bytes, in parts so that a large buffer can
+/// be written from where it lies instead of being copied into one output array.
+struct PendingFile<'a> {
     path: PathBuf,
-    bytes: Vec<u8>,
+    parts: Vec<Cow<'a, [u8]>>,
+}
+
+impl<'a> PendingFile<'a> {
+    fn new(path: PathBuf, bytes: Vec<u8>) -> Self {
+        PendingFile { path, parts: vec![Cow::Owned(bytes)] }
+    }
+
+    fn borrowed(path: PathBuf, bytes: &'a [u8]) -> Self {
+        PendingFile { path, parts: vec![Cow::Borrowed(bytes)] }
+    }
+
+    fn concat(&self) -> Vec<u8> {
+        self.parts.concat()
+    }
+
+    fn same_as(&self, other: &[u8]) -> bool {
+        let mut rest = other;
+        for part in &self.parts {
+            match rest.split_at_checked(part.len()) {
+                Some((head, tail)) if head == part.as_ref() => rest = tail,
+                _ => return false,
+            }
+        }
+        rest.is_empty()
+    }
 }
 
 /// Writes `asset` to `path`; the container follows the extension (`.gltf` → JSON,
@@ -48,7 +75,7 @@ pub fn save_with_files(asset: &Asset, path: &Path, extra: &[(PathBuf, Vec<u8>)],
     let mut files = render(asset, path)?;
     let out_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     for (rel, bytes) in extra {
-        files.push(PendingFile { path: beside(&out_dir, rel, "mask texture")?, bytes: bytes.clone() });
+        files.push(PendingFile::borrowed(beside(&out_dir, rel, "mask texture")?, bytes));
     }
     guard_input(asset, &files, options)?;
     commit(&files)
@@ -57,17 +84,17 @@ pub fn save_with_files(asset: &Asset, path: &Path, extra: &[(PathBuf, Vec<u8>)],
 /// Writes one file through a temporary sibling and a rename, so readers never see a
 /// partial file and a failure leaves nothing behind.
 pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    commit(&[PendingFile { path: path.to_path_buf(), bytes: bytes.to_vec() }])
+    commit(&[PendingFile::borrowed(path.to_path_buf(), bytes)])
 }
 
 /// The files `save` would write, without writing them.
 pub fn render_files(asset: &Asset, path: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>> {
-    Ok(render(asset, path)?.into_iter().map(|f| (f.path, f.bytes)).collect())
+    Ok(render(asset, path)?.into_iter().map(|f| (f.path.clone(), f.concat())).collect())
 }
 
-fn render(asset: &Asset, path: &Path) -> Result<Vec<PendingFile>> {
+fn render<'a>(asset: &'a Asset, path: &Path) -> Result<Vec<PendingFile<'a>>> {
     match Container::for_path(path) {
-        Container::Glb => Ok(vec![PendingFile { path: path.to_path_buf(), bytes: render_glb(asset)? }]),
+        Container::Glb => Ok(vec![render_glb(asset, path)?]),
         Container::Gltf => render_gltf(asset, path),
     }
 }
@@ -88,11 +115,19 @@ fn read_resource(asset: &Asset, rel: &Path, place: &str) -> Result<Vec<u8>> {
     })
 }
 
-fn render_glb(asset: &Asset) -> Result<Vec<u8>> {
+fn render_glb<'a>(asset: &'a Asset, path: &Path) -> Result<PendingFile<'a>> {
+    let single_bin = asset.buffers().len() == 1
+        && matches!(asset.buffers()[0].origin, BufferOrigin::GlbBin | BufferOrigin::New);
+    let images_by_uri = asset.array("images").iter().any(|i| i.get("uri").is_some());
+    if single_bin && !images_by_uri && asset.json().pointer("/buffers/0/uri").is_none() {
+        // The common case (GLB in, GLB out): the BIN chunk is written from the asset's own
+        // buffer, not copied.
+        let json = serialise(asset.json())?;
+        let bin = &asset.buffers()[0].data;
+        let (head, tail) = glb::write_around(&json, bin.len())?;
+        return Ok(PendingFile { path: path.to_path_buf(), parts: vec![Cow::Owned(head), Cow::Borrowed(bin), Cow::Owned(tail)] });
+    }
     let mut doc = asset.clone();
-    let single_bin = doc.buffers().len() == 1
-        && doc.buffers()[0].origin != BufferOrigin::DataUri
-        && !matches!(doc.buffers()[0].origin, BufferOrigin::External(_));
     if !single_bin && !doc.buffers().is_empty() {
         merge_buffers(&mut doc)?;
     }
@@ -100,10 +135,13 @@ fn render_glb(asset: &Asset) -> Result<Vec<u8>> {
     if let Some(b0) = doc.json_mut().get_mut("buffers").and_then(|b| b.get_mut(0)).and_then(Value::as_object_mut) {
         b0.remove("uri");
     }
-    let json = serde_json::to_vec(doc.json())
-        .map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))?;
+    let json = serialise(doc.json())?;
     let bin = doc.buffers().first().map(|b| b.data.as_slice());
-    glb::write(&json, bin)
+    Ok(PendingFile::new(path.to_path_buf(), glb::write(&json, bin)?))
+}
+
+fn serialise(json: &Value) -> Result<Vec<u8>> {
+    serde_json::to_vec(json).map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))
 }
 
 /// Concatenates every buffer into buffer 0 and re-points the bufferViews.
@@ -177,7 +215,7 @@ fn embed_images(doc: &mut Asset) -> Result<()> {
     Ok(())
 }
 
-fn render_gltf(asset: &Asset, path: &Path) -> Result<Vec<PendingFile>> {
+fn render_gltf<'a>(asset: &'a Asset, path: &Path) -> Result<Vec<PendingFile<'a>>> {
     let out_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("asset").to_owned();
     let mut doc = asset.clone();
@@ -199,11 +237,11 @@ fn render_gltf(asset: &Asset, path: &Path) -> Result<Vec<PendingFile>> {
                 }
             }
             BufferOrigin::External(rel) if !buffer.modified => {
-                files.push(PendingFile { path: beside(&out_dir, rel, &place)?, bytes: buffer.data.clone() });
+                files.push(PendingFile::borrowed(beside(&out_dir, rel, &place)?, &buffer.data));
             }
             BufferOrigin::External(_) | BufferOrigin::GlbBin | BufferOrigin::New => {
                 let name = fresh_names.next(i);
-                files.push(PendingFile { path: out_dir.join(&name), bytes: buffer.data.clone() });
+                files.push(PendingFile::borrowed(out_dir.join(&name), &buffer.data));
                 doc.json_mut()["buffers"][i]["uri"] = json!(name);
             }
         }
@@ -212,16 +250,13 @@ fn render_gltf(asset: &Asset, path: &Path) -> Result<Vec<PendingFile>> {
         let Some(u) = image.get("uri").and_then(Value::as_str) else { continue };
         let place = format!("/images/{i}/uri");
         if let uri::Uri::Relative(rel) = uri::parse(u, &place, asset.allows_outside_uris())? {
-            files.push(PendingFile {
-                path: beside(&out_dir, &rel, &place)?,
-                bytes: read_resource(asset, &rel, &place)?,
-            });
+            files.push(PendingFile::new(beside(&out_dir, &rel, &place)?, read_resource(asset, &rel, &place)?));
         }
     }
     let mut json = serde_json::to_vec_pretty(doc.json())
         .map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))?;
     json.push(b'\n');
-    files.insert(0, PendingFile { path: path.to_path_buf(), bytes: json });
+    files.insert(0, PendingFile::new(path.to_path_buf(), json));
     Ok(files)
 }
 
@@ -266,7 +301,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 /// Refuses to replace the input (or its resources with other bytes) unless allowed.
-fn guard_input(asset: &Asset, files: &[PendingFile], options: &SaveOptions) -> Result<()> {
+fn guard_input(asset: &Asset, files: &[PendingFile<'_>], options: &SaveOptions) -> Result<()> {
     let Some(source) = asset.source() else { return Ok(()) };
     if options.overwrite_input {
         return Ok(());
@@ -286,7 +321,7 @@ fn guard_input(asset: &Asset, files: &[PendingFile], options: &SaveOptions) -> R
         .collect();
     for file in &files[1..] {
         let clobbers = input_resources.iter().any(|r| same_file(r, &file.path));
-        if clobbers && std::fs::read(&file.path).is_ok_and(|old| old != file.bytes) {
+        if clobbers && std::fs::read(&file.path).is_ok_and(|old| !file.same_as(&old)) {
             return Err(Error::new(
                 ErrorKind::Usage,
                 format!("writing {} would change a file of the input asset", file.path.display()),
@@ -298,11 +333,11 @@ fn guard_input(asset: &Asset, files: &[PendingFile], options: &SaveOptions) -> R
 }
 
 /// Writes every file to a temporary sibling, then renames them all into place.
-fn commit(files: &[PendingFile]) -> Result<()> {
+fn commit(files: &[PendingFile<'_>]) -> Result<()> {
     let mut temps: Vec<(tempfile_path::TempPath, &Path)> = Vec::new();
     for file in files {
         // Identical bytes already in place (a resource copied onto itself): nothing to do.
-        if std::fs::read(&file.path).is_ok_and(|b| b == file.bytes) && files[0].path != file.path {
+        if files[0].path != file.path && std::fs::read(&file.path).is_ok_and(|b| file.same_as(&b)) {
             continue;
         }
         let dir = file.path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
@@ -318,7 +353,7 @@ fn commit(files: &[PendingFile]) -> Result<()> {
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create the resource folder", e))?;
         }
         let temp = tempfile_path::TempPath::create(dir, &file.path)?;
-        temp.write_all(&file.bytes)?;
+        temp.write_all(&file.parts)?;
         temps.push((temp, &file.path));
     }
     for (temp, target) in temps {
@@ -350,10 +385,15 @@ mod tempfile_path {
             Err(Error::new(ErrorKind::Io, "cannot find a free temporary file name").in_file(target))
         }
 
-        pub fn write_all(&self, bytes: &[u8]) -> Result<()> {
+        pub fn write_all(&self, parts: &[Cow<'_, [u8]>]) -> Result<()> {
             let write = || -> std::io::Result<()> {
                 let mut f = std::fs::OpenOptions::new().write(true).truncate(true).open(&self.path)?;
-                f.write_all(bytes)?;
+                let mut w = std::io::BufWriter::with_capacity(1 << 20, &mut f);
+                for part in parts {
+                    w.write_all(part)?;
+                }
+                w.flush()?;
+                drop(w);
                 f.sync_all()
             };
             write().map_err(|e| Error::io(&self.path, "write the output", e))
