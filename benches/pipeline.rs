@@ -66,11 +66,35 @@ fn one_region() -> Recipe {
 /// Ten targets, each a left/right split or a region from another target.
 fn ten_targets(label: &str) -> Recipe {
     let names: [&str; 10] = if label == "ict" {
-        ["jawOpen", "mouthSmile_L", "mouthSmile_R", "eyeBlink_L", "eyeBlink_R", "browInnerUp_L", "browDown_L", "cheekPuff_L", "mouthFunnel", "mouthPucker"]
+        [
+            "jawOpen",
+            "mouthSmile_L",
+            "mouthSmile_R",
+            "eyeBlink_L",
+            "eyeBlink_R",
+            "browInnerUp_L",
+            "browDown_L",
+            "cheekPuff_L",
+            "mouthFunnel",
+            "mouthPucker",
+        ]
     } else {
-        ["jawOpen", "mouthSmileLeft", "mouthSmileRight", "eyeBlinkLeft", "eyeBlinkRight", "browInnerUp", "browDownLeft", "cheekPuff", "disgust", "mouthPucker"]
+        [
+            "jawOpen",
+            "mouthSmileLeft",
+            "mouthSmileRight",
+            "eyeBlinkLeft",
+            "eyeBlinkRight",
+            "browInnerUp",
+            "browDownLeft",
+            "cheekPuff",
+            "disgust",
+            "mouthPucker",
+        ]
     };
-    let mut text = String::from("version: 1\nregions:\n  left: { half_space: { point: [0, 0, 0], normal: [1, 0, 0] } }\ntargets:\n");
+    let mut text = String::from(
+        "version: 1\nregions:\n  left: { half_space: { point: [0, 0, 0], normal: [1, 0, 0] } }\ntargets:\n",
+    );
     for (i, n) in names.iter().enumerate() {
         text.push_str(&format!("  - {{ name: t{i}, regions: [ {{ region: left, target: {n} }} ] }}\n"));
     }
@@ -103,7 +127,8 @@ fn one_region_falloff<const N: usize>(bencher: Bencher, label: &str) {
     let sigma = falloff::sigma(model.triangle_count());
     let params = FalloffParams::default();
     let pool = pool(N);
-    bencher.bench(|| pool.install(|| falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, d, sigma, &params)));
+    bencher
+        .bench(|| pool.install(|| falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, d, sigma, &params)));
 }
 
 fn bench_recipe(bencher: Bencher, label: &str, recipe: &Recipe, threads: usize) {
@@ -112,7 +137,8 @@ fn bench_recipe(bencher: Bencher, label: &str, recipe: &Recipe, threads: usize) 
     bencher.bench(|| {
         pool.install(|| {
             let mut a = asset.clone();
-            build::build(&mut a, RecipeSource { recipe, name: "bench" }, &Textures::new(), &BuildOptions::default()).expect("build")
+            build::build(&mut a, RecipeSource { recipe, name: "bench" }, &Textures::new(), &BuildOptions::default())
+                .expect("build")
         })
     });
 }

@@ -781,7 +781,8 @@ mod tests {
     #[test]
     fn x_extent_clips_to_the_strip() {
         let t = tri([[0.0, 0.0], [4.0, 0.0], [0.0, 4.0]], [0.0; 3]);
-        let cases: &[(f64, f64, Option<(f64, f64)>)] = &[
+        type Case = (f64, f64, Option<(f64, f64)>);
+        let cases: &[Case] = &[
             (0.0, 1.0, Some((0.0, 4.0))),
             (1.0, 2.0, Some((0.0, 3.0))),
             (3.0, 4.0, Some((0.0, 1.0))),

@@ -53,15 +53,22 @@ enum Entry {
 pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read the manifest", e))?;
     let manifest: Manifest = if text.trim_start().starts_with('{') {
-        serde_json::from_str(&text).map_err(|e| Error::new(ErrorKind::Usage, format!("invalid manifest: {e}")).in_file(path).at_line_column(e.line() as u32, e.column() as u32))?
+        serde_json::from_str(&text).map_err(|e| {
+            Error::new(ErrorKind::Usage, format!("invalid manifest: {e}"))
+                .in_file(path)
+                .at_line_column(e.line() as u32, e.column() as u32)
+        })?
     } else {
-        serde_saphyr::from_str(&text).map_err(|e| Error::new(ErrorKind::Usage, format!("invalid manifest: {e}")).in_file(path))?
+        serde_saphyr::from_str(&text)
+            .map_err(|e| Error::new(ErrorKind::Usage, format!("invalid manifest: {e}")).in_file(path))?
     };
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut jobs = Vec::new();
     for entry in manifest.jobs {
         match entry {
-            Entry::One { asset, recipe, output } => jobs.push(Job { asset: dir.join(asset), recipe: dir.join(recipe), output: dir.join(output) }),
+            Entry::One { asset, recipe, output } => {
+                jobs.push(Job { asset: dir.join(asset), recipe: dir.join(recipe), output: dir.join(output) })
+            }
             Entry::Glob { assets, recipe, output } => {
                 let matches = glob(&dir.join(&assets)).map_err(|e| e.in_file(path))?;
                 if matches.is_empty() {
@@ -87,14 +94,21 @@ fn glob(pattern: &Path) -> Result<Vec<PathBuf>> {
         return Ok(if pattern.is_file() { vec![pattern.to_path_buf()] } else { Vec::new() });
     };
     if suffix.contains('*') || dir.to_string_lossy().contains('*') {
-        return Err(Error::new(ErrorKind::Usage, format!("{}: only one `*`, in the file name, is supported", pattern.display())));
+        return Err(Error::new(
+            ErrorKind::Usage,
+            format!("{}: only one `*`, in the file name, is supported", pattern.display()),
+        ));
     }
     let mut out: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| Error::io(dir, "list the folder", e))?
         .flatten()
         .map(|e| e.path())
         .filter(|p| p.is_file())
-        .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.len() >= prefix.len() + suffix.len() && n.starts_with(prefix) && n.ends_with(suffix)))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.len() >= prefix.len() + suffix.len() && n.starts_with(prefix) && n.ends_with(suffix))
+        })
         .collect();
     out.sort();
     Ok(out)
@@ -118,14 +132,31 @@ pub struct JobOutcome {
 
 /// Runs every job (in parallel) and returns their outcomes in job order; `on_done` is
 /// called as each finishes (from worker threads), e.g. to advance a progress bar.
-pub fn run(jobs: &[Job], options: &BuildOptions, save: &SaveOptions, on_done: &(dyn Fn(&JobOutcome) + Sync)) -> Vec<JobOutcome> {
+pub fn run(
+    jobs: &[Job],
+    options: &BuildOptions,
+    save: &SaveOptions,
+    on_done: &(dyn Fn(&JobOutcome) + Sync),
+) -> Vec<JobOutcome> {
     jobs.par_iter()
         .map(|job| {
             let start = Instant::now();
             let result = build_file(&job.recipe, &job.asset, &job.output, options, save);
             let outcome = match result {
-                Ok(report) => JobOutcome { job: job.clone(), ok: true, error: None, targets: report.targets.iter().map(|t| t.name.clone()).collect(), seconds: start.elapsed().as_secs_f64() },
-                Err(e) => JobOutcome { job: job.clone(), ok: false, error: Some(e.to_string()), targets: Vec::new(), seconds: start.elapsed().as_secs_f64() },
+                Ok(report) => JobOutcome {
+                    job: job.clone(),
+                    ok: true,
+                    error: None,
+                    targets: report.targets.iter().map(|t| t.name.clone()).collect(),
+                    seconds: start.elapsed().as_secs_f64(),
+                },
+                Err(e) => JobOutcome {
+                    job: job.clone(),
+                    ok: false,
+                    error: Some(e.to_string()),
+                    targets: Vec::new(),
+                    seconds: start.elapsed().as_secs_f64(),
+                },
             };
             on_done(&outcome);
             outcome

@@ -36,6 +36,10 @@ pub struct BuildOptions {
     pub masks_only: bool,
 }
 
+/// A mask texture to write beside the output: (path relative to the output's folder,
+/// PNG bytes).
+pub type MaskFile = (std::path::PathBuf, Vec<u8>);
+
 /// What [`apply`] did beyond editing the asset.
 #[derive(Debug, Clone, Default)]
 pub struct Applied {
@@ -43,7 +47,7 @@ pub struct Applied {
     pub warnings: Vec<Warning>,
     /// Mask textures to write beside the output: (path relative to the output's folder,
     /// PNG bytes).
-    pub files: Vec<(std::path::PathBuf, Vec<u8>)>,
+    pub files: Vec<MaskFile>,
 }
 
 /// The recipe with the name it is reported under (its path).
@@ -428,8 +432,14 @@ pub fn apply(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &Bu
         meshes.dedup();
         let write_options = WriteOptions { sparse: options.sparse, replace: options.replace };
         for &m in &meshes {
-            let new: Vec<NewTarget> = plan.targets.iter().filter(|t| t.mesh == m).map(|t| NewTarget { name: t.name.clone(), primitives: t.deltas.clone() }).collect();
-            let summary = write::append_targets(asset, m, &new, write_options).map_err(|e| e.in_file(Path::new(src.name)))?;
+            let new: Vec<NewTarget> = plan
+                .targets
+                .iter()
+                .filter(|t| t.mesh == m)
+                .map(|t| NewTarget { name: t.name.clone(), primitives: t.deltas.clone() })
+                .collect();
+            let summary =
+                write::append_targets(asset, m, &new, write_options).map_err(|e| e.in_file(Path::new(src.name)))?;
             applied.warnings.extend(summary.warnings);
         }
     }
@@ -445,11 +455,19 @@ struct MaskRequest<'r> {
     texture: Option<&'r recipe::Mask>,
 }
 
-fn write_masks(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &BuildOptions, applied: &mut Applied) -> Result<()> {
+fn write_masks(
+    asset: &mut Asset,
+    plan: &Plan,
+    src: RecipeSource<'_>,
+    options: &BuildOptions,
+    applied: &mut Applied,
+) -> Result<()> {
     let recipe = src.recipe;
     let mut requests: Vec<MaskRequest<'_>> = Vec::new();
     for mask in &recipe.masks {
-        let entry = recipe.targets.value.iter().position(|t| t.name.value == mask.of.value).ok_or_else(|| src.error(&mask.of, format!("mask of {:?}: no recipe target has that name", mask.of.value)))?;
+        let entry = recipe.targets.value.iter().position(|t| t.name.value == mask.of.value).ok_or_else(|| {
+            src.error(&mask.of, format!("mask of {:?}: no recipe target has that name", mask.of.value))
+        })?;
         requests.push(MaskRequest {
             entry,
             regions: mask.regions.as_ref().map(|r| r.iter().map(|x| x.value.clone()).collect()),
@@ -460,18 +478,29 @@ fn write_masks(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &
     if options.emit_weights {
         for e in 0..recipe.targets.value.len() {
             if !requests.iter().any(|r| r.entry == e && r.attribute.is_some()) {
-                requests.push(MaskRequest { entry: e, regions: None, attribute: Some(MaskAttribute::Float), texture: None });
+                requests.push(MaskRequest {
+                    entry: e,
+                    regions: None,
+                    attribute: Some(MaskAttribute::Float),
+                    texture: None,
+                });
             }
         }
     }
     for request in requests {
         for planned in plan.targets.iter().filter(|t| t.entry == request.entry) {
-            let model = plan.model(planned.mesh).ok_or_else(|| Error::new(ErrorKind::Usage, "mask of an unplanned mesh"))?;
+            let model =
+                plan.model(planned.mesh).ok_or_else(|| Error::new(ErrorKind::Usage, "mask of an unplanned mesh"))?;
             let chosen: Vec<&(String, Vec<f32>)> = match &request.regions {
                 None => planned.region_weights.iter().collect(),
                 Some(names) => names
                     .iter()
-                    .map(|n| planned.region_weights.iter().find(|(l, _)| l == n).ok_or_else(|| Error::new(ErrorKind::Recipe, format!("mask of {:?}: it has no region {n:?}", planned.name)).in_file(Path::new(src.name))))
+                    .map(|n| {
+                        planned.region_weights.iter().find(|(l, _)| l == n).ok_or_else(|| {
+                            Error::new(ErrorKind::Recipe, format!("mask of {:?}: it has no region {n:?}", planned.name))
+                                .in_file(Path::new(src.name))
+                        })
+                    })
                     .collect::<Result<_>>()?,
             };
             if let Some(attribute) = request.attribute {
@@ -485,8 +514,15 @@ fn write_masks(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &
     Ok(())
 }
 
-fn write_attribute_masks(asset: &mut Asset, model: &MeshModel, planned: &PlannedTarget, chosen: &[&(String, Vec<f32>)], attribute: MaskAttribute) -> Result<()> {
-    let per_vertex = |w: &[f32]| -> Vec<Vec<f32>> { (0..model.primitives().len()).map(|p| model.to_vertices(p, w)).collect() };
+fn write_attribute_masks(
+    asset: &mut Asset,
+    model: &MeshModel,
+    planned: &PlannedTarget,
+    chosen: &[&(String, Vec<f32>)],
+    attribute: MaskAttribute,
+) -> Result<()> {
+    let per_vertex =
+        |w: &[f32]| -> Vec<Vec<f32>> { (0..model.primitives().len()).map(|p| model.to_vertices(p, w)).collect() };
     match attribute {
         MaskAttribute::Color => {
             for chunk in chosen.chunks(4) {
@@ -511,10 +547,20 @@ fn write_attribute_masks(asset: &mut Asset, model: &MeshModel, planned: &Planned
 
 /// Bakes the chosen regions' weights into one PNG (grey for one region, RGBA for up to
 /// four) and embeds it or queues it for writing beside the output.
-fn bake_texture_mask(asset: &mut Asset, model: &MeshModel, planned: &PlannedTarget, chosen: &[&(String, Vec<f32>)], mask: &recipe::Mask, src: RecipeSource<'_>, applied: &mut Applied) -> Result<()> {
+fn bake_texture_mask(
+    asset: &mut Asset,
+    model: &MeshModel,
+    planned: &PlannedTarget,
+    chosen: &[&(String, Vec<f32>)],
+    mask: &recipe::Mask,
+    src: RecipeSource<'_>,
+    applied: &mut Applied,
+) -> Result<()> {
     let Some(path) = &mask.texture else { return Ok(()) };
     if chosen.is_empty() || chosen.len() > 4 {
-        return Err(src.error(path, format!("a mask texture holds 1 to 4 regions (one per channel), not {}", chosen.len())));
+        return Err(
+            src.error(path, format!("a mask texture holds 1 to 4 regions (one per channel), not {}", chosen.len()))
+        );
     }
     let uv = mask.uv.unwrap_or(0);
     let uv_name = format!("TEXCOORD_{uv}");
@@ -524,9 +570,16 @@ fn bake_texture_mask(asset: &mut Asset, model: &MeshModel, planned: &PlannedTarg
         let index = mesh_json.pointer(&format!("/primitives/{p}/attributes/{uv_name}")).and_then(Value::as_u64);
         uvs.push(match index {
             Some(i) => {
-                let (info, flat) = crate::gltf::accessor::read_f32(asset, i as usize, &format!("/meshes/{}/primitives/{p}/attributes/{uv_name}", planned.mesh))?;
+                let (info, flat) = crate::gltf::accessor::read_f32(
+                    asset,
+                    i as usize,
+                    &format!("/meshes/{}/primitives/{p}/attributes/{uv_name}", planned.mesh),
+                )?;
                 if info.element_type.components() != 2 || info.count != prim.n_vertices() {
-                    return Err(Error::invalid(format!("/accessors/{i}"), format!("{uv_name} is not VEC2 with one entry per vertex")));
+                    return Err(Error::invalid(
+                        format!("/accessors/{i}"),
+                        format!("{uv_name} is not VEC2 with one entry per vertex"),
+                    ));
                 }
                 Some(flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect())
             }
@@ -534,10 +587,17 @@ fn bake_texture_mask(asset: &mut Asset, model: &MeshModel, planned: &PlannedTarg
         });
     }
     if uvs.iter().all(Option::is_none) {
-        return Err(src.error(path, format!("mesh {} has no {uv_name} to lay the mask out in", mesh_label(model))).hint("choose another UV set with `uv:` or use an attribute mask"));
+        return Err(src
+            .error(path, format!("mesh {} has no {uv_name} to lay the mask out in", mesh_label(model)))
+            .hint("choose another UV set with `uv:` or use an attribute mask"));
     }
     let size = mask.size.as_ref().map_or(recipe::DEFAULT_TEXTURE_SIZE, |s| s.value);
-    let bake_options = crate::bake::BakeOptions { width: size, height: size, gutter: mask.gutter.unwrap_or(recipe::DEFAULT_GUTTER), ..Default::default() };
+    let bake_options = crate::bake::BakeOptions {
+        width: size,
+        height: size,
+        gutter: mask.gutter.unwrap_or(recipe::DEFAULT_GUTTER),
+        ..Default::default()
+    };
     let mut channels = Vec::new();
     for (label, weights) in chosen {
         let values: Vec<Vec<f32>> = (0..model.primitives().len()).map(|p| model.to_vertices(p, weights)).collect();
@@ -545,14 +605,24 @@ fn bake_texture_mask(asset: &mut Asset, model: &MeshModel, planned: &PlannedTarg
             .primitives()
             .iter()
             .enumerate()
-            .filter_map(|(p, prim)| uvs[p].as_ref().map(|uv| crate::bake::UvPrimitive { uvs: uv, triangles: &prim.triangles, values: &values[p] }))
+            .filter_map(|(p, prim)| {
+                uvs[p].as_ref().map(|uv| crate::bake::UvPrimitive {
+                    uvs: uv,
+                    triangles: &prim.triangles,
+                    values: &values[p],
+                })
+            })
             .collect();
         let baked = crate::bake::bake(&prims, &bake_options)?;
         applied.warnings.extend(baked.warnings(&format!("{}/{label}", planned.name)));
         channels.push(baked);
     }
     let bits = mask.bits.map_or(8, |b| b.bits());
-    let png = if channels.len() == 1 { crate::bake::encode_png_grey(&channels[0], bits)? } else { crate::bake::encode_png_rgba(&channels.iter().collect::<Vec<_>>(), bits)? };
+    let png = if channels.len() == 1 {
+        crate::bake::encode_png_grey(&channels[0], bits)?
+    } else {
+        crate::bake::encode_png_rgba(&channels.iter().collect::<Vec<_>>(), bits)?
+    };
     let labels: Vec<&str> = chosen.iter().map(|(l, _)| l.as_str()).collect();
     if mask.embed {
         let view = asset.append_buffer_view(&png, None, None);
@@ -562,10 +632,14 @@ fn bake_texture_mask(asset: &mut Asset, model: &MeshModel, planned: &PlannedTarg
         if !m.get("extras").is_some_and(Value::is_object) {
             m["extras"] = serde_json::json!({});
         }
-        let masks = m["extras"].as_object_mut().map(|e| e.entry("morphmixMasks").or_insert_with(|| serde_json::json!({})));
+        let masks =
+            m["extras"].as_object_mut().map(|e| e.entry("morphmixMasks").or_insert_with(|| serde_json::json!({})));
         if let Some(Value::Object(masks)) = masks {
             for (channel, label) in labels.iter().enumerate() {
-                masks.insert(format!("{}/{label}", planned.name), serde_json::json!({"texture": texture, "channel": channel}));
+                masks.insert(
+                    format!("{}/{label}", planned.name),
+                    serde_json::json!({"texture": texture, "channel": channel}),
+                );
             }
         }
     } else {
@@ -590,7 +664,12 @@ pub fn build(
 }
 
 /// Like [`build`], also returning the mask textures to write beside the output.
-pub fn build_with_files(asset: &mut Asset, src: RecipeSource<'_>, textures: &Textures, options: &BuildOptions) -> Result<(BuildReport, Vec<(std::path::PathBuf, Vec<u8>)>)> {
+pub fn build_with_files(
+    asset: &mut Asset,
+    src: RecipeSource<'_>,
+    textures: &Textures,
+    options: &BuildOptions,
+) -> Result<(BuildReport, Vec<MaskFile>)> {
     let plan = plan(asset, src, textures)?;
     let applied = apply(asset, &plan, src, options)?;
     let mut report = plan.report;
@@ -600,12 +679,20 @@ pub fn build_with_files(asset: &mut Asset, src: RecipeSource<'_>, textures: &Tex
 
 /// One file-to-file build, as `morphmix build` runs it: reads the recipe (and its
 /// mask textures) and the asset, builds, and saves to `output`.
-pub fn build_file(recipe_path: &Path, input: &Path, output: &Path, options: &BuildOptions, save: &crate::gltf::SaveOptions) -> Result<BuildReport> {
+pub fn build_file(
+    recipe_path: &Path,
+    input: &Path,
+    output: &Path,
+    options: &BuildOptions,
+    save: &crate::gltf::SaveOptions,
+) -> Result<BuildReport> {
     let recipe = crate::io::read_recipe(recipe_path)?;
     let textures = crate::io::load_textures(&recipe, recipe_path.parent().unwrap_or(Path::new(".")))?;
     let mut asset = Asset::load(input, &crate::gltf::LoadOptions::default())?;
     let name = recipe_path.to_string_lossy();
-    let (report, files) = build_with_files(&mut asset, RecipeSource { recipe: &recipe, name: &name }, &textures, options).map_err(|e| e.in_file(input))?;
+    let (report, files) =
+        build_with_files(&mut asset, RecipeSource { recipe: &recipe, name: &name }, &textures, options)
+            .map_err(|e| e.in_file(input))?;
     crate::gltf::save_with_files(&asset, output, &files, save)?;
     Ok(report)
 }

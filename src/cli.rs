@@ -9,8 +9,8 @@ use clap::{Parser, Subcommand};
 
 use morphmix::build::{self, BuildOptions, RecipeSource};
 use morphmix::gltf::{self, Asset, LoadOptions, SaveOptions};
-use morphmix::write::SparseMode;
 use morphmix::preview::{self, SheetOptions};
+use morphmix::write::SparseMode;
 use morphmix::{batch, inspect, io, Error, ErrorKind, Result};
 
 /// Composite glTF 2.0 morph targets from recipes, with the paper's automatic falloff.
@@ -87,7 +87,9 @@ enum Command {
     },
     /// Run many builds from a manifest, in parallel; prints a JSON summary, exits 1 if
     /// any job failed (the others still run).
-    #[command(after_help = "Manifest (YAML or JSON, paths relative to it):\n  jobs:\n    - { asset: heads/anna.glb, recipe: face.yaml, output: out/anna.glb }\n    - { assets: \"heads/*.vrm\", recipe: face.yaml, output: \"out/{stem}.vrm\" }\n\nThe same inputs give the same bytes, so a build system (Bazel, Buck2, …) can cache\neach job as a hermetic action.")]
+    #[command(
+        after_help = "Manifest (YAML or JSON, paths relative to it):\n  jobs:\n    - { asset: heads/anna.glb, recipe: face.yaml, output: out/anna.glb }\n    - { assets: \"heads/*.vrm\", recipe: face.yaml, output: \"out/{stem}.vrm\" }\n\nThe same inputs give the same bytes, so a build system (Bazel, Buck2, …) can cache\neach job as a hermetic action."
+    )]
     Batch {
         /// The manifest.
         manifest: PathBuf,
@@ -106,7 +108,9 @@ enum Command {
     },
     /// Write only the recipe's masks (vertex attributes and UV-space textures), no new
     /// target: the asset goes to OUT, non-embedded textures beside it.
-    #[command(after_help = "Example:\n  morphmix mask samples/brows_and_mouth.yaml -i samples/head_10k.glb -o out/head.glb\n  (writes out/head.glb and out/masks/face.png)")]
+    #[command(
+        after_help = "Example:\n  morphmix mask samples/brows_and_mouth.yaml -i samples/head_10k.glb -o out/head.glb\n  (writes out/head.glb and out/masks/face.png)"
+    )]
     Mask {
         /// The recipe (YAML or JSON) whose `masks:` entries to write.
         recipe: PathBuf,
@@ -127,7 +131,9 @@ enum Command {
     /// result and the weight heat map (blue selection fading to grey), from several
     /// views. With an asset instead of a recipe and `--target`, one existing target and
     /// a difference heat map.
-    #[command(after_help = "Examples:\n  morphmix preview samples/scream.yaml -i samples/head_10k.glb -o scream.png\n  morphmix preview samples/head_10k.glb --target jawOpen -o jaw.png\n  morphmix preview recipe.yaml -i face.glb -o sheet.png --size 1024 --views front,left --hard-mask")]
+    #[command(
+        after_help = "Examples:\n  morphmix preview samples/scream.yaml -i samples/head_10k.glb -o scream.png\n  morphmix preview samples/head_10k.glb --target jawOpen -o jaw.png\n  morphmix preview recipe.yaml -i face.glb -o sheet.png --size 1024 --views front,left --hard-mask"
+    )]
     Preview {
         /// A recipe (with -i ASSET), or an asset (with --target NAME).
         file: PathBuf,
@@ -228,14 +234,19 @@ pub fn run(args: Args) -> Result<()> {
         Command::Build { recipe, input, output, replace, sparse, emit_weights, in_place, json } => {
             check_output_path(&output)?;
             let options = BuildOptions { sparse: sparse.into(), replace, emit_weights, masks_only: false };
-            let report = build::build_file(&recipe, &input, &output, &options, &SaveOptions { overwrite_input: in_place })?;
+            let report =
+                build::build_file(&recipe, &input, &output, &options, &SaveOptions { overwrite_input: in_place })?;
             if json {
                 print_report(&report, true)
             } else {
                 for t in &report.targets {
                     eprintln!("added target {:?} to mesh {} ({} regions)", t.name, t.mesh, t.regions.len());
                 }
-                for w in report.warnings.iter().chain(report.targets.iter().flat_map(|t| t.regions.iter().flat_map(|r| &r.warnings))) {
+                for w in report
+                    .warnings
+                    .iter()
+                    .chain(report.targets.iter().flat_map(|t| t.regions.iter().flat_map(|r| &r.warnings)))
+                {
                     eprintln!("warning: {w}");
                 }
                 Ok(())
@@ -243,13 +254,19 @@ pub fn run(args: Args) -> Result<()> {
         }
         Command::Batch { manifest, replace, sparse, emit_weights, threads } => {
             if let Some(n) = threads {
-                rayon::ThreadPoolBuilder::new().num_threads(n).build_global().map_err(|e| Error::new(ErrorKind::Usage, e.to_string()))?;
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build_global()
+                    .map_err(|e| Error::new(ErrorKind::Usage, e.to_string()))?;
             }
             let jobs = batch::read_manifest(&manifest)?;
             let options = BuildOptions { sparse: sparse.into(), replace, emit_weights, masks_only: false };
             let bar = if std::io::stderr().is_terminal() {
                 let bar = indicatif::ProgressBar::new(jobs.len() as u64);
-                bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}")
+                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
                 Some(bar)
             } else {
                 None
@@ -272,7 +289,8 @@ pub fn run(args: Args) -> Result<()> {
             }
             let failed = outcomes.iter().filter(|o| !o.ok).count();
             let summary = serde_json::json!({ "jobs": outcomes.len(), "failed": failed, "outcomes": outcomes });
-            let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
+            let text =
+                serde_json::to_string_pretty(&summary).map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
             print_out(&format!("{text}\n"))?;
             if failed > 0 {
                 return Err(Error::new(ErrorKind::Usage, format!("{failed} of {} jobs failed", outcomes.len())));
@@ -281,17 +299,26 @@ pub fn run(args: Args) -> Result<()> {
         }
         Command::Preview { file, input, output, size, views, target, hard_mask } => {
             check_output_path(&output)?;
-            let sheet_options = |only_target| SheetOptions { size, views: views.clone(), only_target, hard_mask, ..SheetOptions::default() };
+            let sheet_options = |only_target| SheetOptions {
+                size,
+                views: views.clone(),
+                only_target,
+                hard_mask,
+                ..SheetOptions::default()
+            };
             let image = match input {
                 Some(asset_path) => {
-                    let (asset, recipe, textures) = run_recipe(&file, &asset_path, &LoadFlags { allow_outside_uris: false })?;
+                    let (asset, recipe, textures) =
+                        run_recipe(&file, &asset_path, &LoadFlags { allow_outside_uris: false })?;
                     let name = file.to_string_lossy();
-                    let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: &name }, &textures).map_err(|e| e.in_file(&asset_path))?;
+                    let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: &name }, &textures)
+                        .map_err(|e| e.in_file(&asset_path))?;
                     preview::recipe_sheet(&recipe, &plan, &sheet_options(target))?
                 }
                 None => {
                     let Some(target) = target else {
-                        return Err(Error::new(ErrorKind::Usage, "preview of an asset needs --target NAME").hint("or give a recipe with -i ASSET"));
+                        return Err(Error::new(ErrorKind::Usage, "preview of an asset needs --target NAME")
+                            .hint("or give a recipe with -i ASSET"));
                     };
                     let asset = Asset::load(&file, &LoadOptions::default())?;
                     preview::target_sheet(&asset, &target, &sheet_options(None)).map_err(|e| e.in_file(&file))?
@@ -303,7 +330,8 @@ pub fn run(args: Args) -> Result<()> {
         Command::Mask { recipe, input, output, emit_weights, in_place } => {
             check_output_path(&output)?;
             let options = BuildOptions { emit_weights, masks_only: true, ..Default::default() };
-            let report = build::build_file(&recipe, &input, &output, &options, &SaveOptions { overwrite_input: in_place })?;
+            let report =
+                build::build_file(&recipe, &input, &output, &options, &SaveOptions { overwrite_input: in_place })?;
             for w in &report.warnings {
                 eprintln!("warning: {w}");
             }

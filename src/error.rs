@@ -53,7 +53,15 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 impl Error {
     /// A new error of `kind` with a message.
     pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
-        Error(Box::new(Inner { kind, file: None, line_column: None, place: None, message: message.into(), hint: None, source: None }))
+        Error(Box::new(Inner {
+            kind,
+            file: None,
+            line_column: None,
+            place: None,
+            message: message.into(),
+            hint: None,
+            source: None,
+        }))
     }
 
     /// An [`ErrorKind::InvalidAsset`] error at a JSON pointer such as `/accessors/3`.

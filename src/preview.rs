@@ -753,6 +753,17 @@ const FONT: [[u8; 5]; 95] = [
     [0x08, 0x04, 0x08, 0x10, 0x08], // ~
 ];
 
+/// Encodes a sheet as an RGB PNG (sheets are opaque, so alpha would only add bytes).
+pub fn encode_png(image: &RgbaImage) -> Result<Vec<u8>> {
+    use image::ImageEncoder as _;
+    let rgb: Vec<u8> = image.pixels().flat_map(|p| [p[0], p[1], p[2]]).collect();
+    let mut out = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut out)
+        .write_image(&rgb, image.width(), image.height(), image::ExtendedColorType::Rgb8)
+        .map_err(|e| Error::new(ErrorKind::Io, format!("cannot encode the sheet as PNG: {e}")))?;
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -795,15 +806,4 @@ mod tests {
         assert_eq!(difference_color(0.5), SELECTION_BLUE);
         assert_eq!(difference_color(1.0), DIFFERENCE_RED);
     }
-}
-
-/// Encodes a sheet as an RGB PNG (sheets are opaque, so alpha would only add bytes).
-pub fn encode_png(image: &RgbaImage) -> Result<Vec<u8>> {
-    use image::ImageEncoder as _;
-    let rgb: Vec<u8> = image.pixels().flat_map(|p| [p[0], p[1], p[2]]).collect();
-    let mut out = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut out)
-        .write_image(&rgb, image.width(), image.height(), image::ExtendedColorType::Rgb8)
-        .map_err(|e| Error::new(ErrorKind::Io, format!("cannot encode the sheet as PNG: {e}")))?;
-    Ok(out)
 }

@@ -25,7 +25,10 @@ fn a_failing_job_does_not_stop_the_others() {
         "jobs:\n  - { assets: \"heads/head_*.glb\", recipe: scream.yaml, output: \"out/{stem}.glb\" }\n  - { asset: heads/head_10k.glb, recipe: broken.yaml, output: out/broken.glb }\n",
     )
     .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_morphmix")).args([OsStr::new("batch"), manifest.as_os_str()]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_morphmix"))
+        .args([OsStr::new("batch"), manifest.as_os_str()])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(summary["jobs"], 3);
@@ -36,7 +39,14 @@ fn a_failing_job_does_not_stop_the_others() {
 
     // Each batch output equals a plain `build` of the same inputs, byte for byte.
     let single = dir.path().join("single.glb");
-    assets::morphmix_ok(&[OsStr::new("build"), dir.path().join("scream.yaml").as_os_str(), OsStr::new("-i"), dir.path().join("heads/head_10k.glb").as_os_str(), OsStr::new("-o"), single.as_os_str()]);
+    assets::morphmix_ok(&[
+        OsStr::new("build"),
+        dir.path().join("scream.yaml").as_os_str(),
+        OsStr::new("-i"),
+        dir.path().join("heads/head_10k.glb").as_os_str(),
+        OsStr::new("-o"),
+        single.as_os_str(),
+    ]);
     assert_eq!(std::fs::read(&single).unwrap(), std::fs::read(dir.path().join("out/head_10k.glb")).unwrap());
     assert!(dir.path().join("out/head_100k.glb").is_file());
 }
@@ -51,7 +61,14 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
             let out = dir.path().join(format!("{threads}-{recipe}.glb"));
             let status = Command::new(env!("CARGO_BIN_EXE_morphmix"))
                 .env("RAYON_NUM_THREADS", threads)
-                .args([OsStr::new("build"), samples.join(recipe).as_os_str(), OsStr::new("-i"), samples.join("head_100k.glb").as_os_str(), OsStr::new("-o"), out.as_os_str()])
+                .args([
+                    OsStr::new("build"),
+                    samples.join(recipe).as_os_str(),
+                    OsStr::new("-i"),
+                    samples.join("head_100k.glb").as_os_str(),
+                    OsStr::new("-o"),
+                    out.as_os_str(),
+                ])
                 .status()
                 .unwrap();
             assert!(status.success());

@@ -16,7 +16,14 @@ use morphmix::select::Textures;
 /// Bakes region 0 of `recipe`'s first target into `masks/rt.png`, selects with it at
 /// threshold 0.5 (restricted to primitive `prim`'s material), and returns (agreeing,
 /// disagreeing) nodes of that primitive, leaving out nodes within 0.05 of the threshold.
-fn selector_round_trip(dir: &Path, asset_path: &Path, recipe: &str, target: &str, material: usize, size: u32) -> (usize, usize) {
+fn selector_round_trip(
+    dir: &Path,
+    asset_path: &Path,
+    recipe: &str,
+    target: &str,
+    material: usize,
+    size: u32,
+) -> (usize, usize) {
     mask_run(dir, &format!("{recipe}masks:\n  - {{ of: {target}, regions: [\"region0\"], texture: masks/rt.png, size: {size}, bits: 16 }}\n"), asset_path);
     let asset = Asset::load(asset_path, &LoadOptions::default()).unwrap();
     let parsed = parse_recipe(recipe, Format::Yaml, "r.yaml").unwrap();
@@ -51,7 +58,14 @@ fn mask_run(dir: &Path, recipe: &str, asset: &Path) -> std::path::PathBuf {
     let recipe_path = dir.join("masks.yaml");
     std::fs::write(&recipe_path, recipe).unwrap();
     let out = dir.join("out.glb");
-    assets::morphmix_ok(&[OsStr::new("mask"), recipe_path.as_os_str(), OsStr::new("-i"), asset.as_os_str(), OsStr::new("-o"), out.as_os_str()]);
+    assets::morphmix_ok(&[
+        OsStr::new("mask"),
+        recipe_path.as_os_str(),
+        OsStr::new("-i"),
+        asset.as_os_str(),
+        OsStr::new("-o"),
+        out.as_os_str(),
+    ]);
     out
 }
 
@@ -77,7 +91,9 @@ fn texture_masks_have_the_asked_depth_and_channels() {
 fn embedded_masks_pass_the_validator() {
     let dir = tempfile::tempdir().unwrap();
     let head = assets::root().join("samples/head_10k.glb");
-    let recipe = format!("{BACK}masks:\n  - {{ of: t, texture: masks/t.png, size: 64, embed: true }}\n  - {{ of: t, attribute: u8 }}\n");
+    let recipe = format!(
+        "{BACK}masks:\n  - {{ of: t, texture: masks/t.png, size: 64, embed: true }}\n  - {{ of: t, attribute: u8 }}\n"
+    );
     let out = mask_run(dir.path(), &recipe, &head);
     let a = Asset::load(&out, &LoadOptions::default()).unwrap();
     let masks = &a.json()["meshes"][0]["extras"]["morphmixMasks"];
@@ -95,10 +111,21 @@ fn embedded_masks_pass_the_validator() {
 fn a_baked_mask_selects_what_it_was_baked_from_and_matches_across_the_seam() {
     let dir = tempfile::tempdir().unwrap();
     let head_path = assets::root().join("samples/head_10k.glb");
-    let recipe = format!("{BACK}masks:\n  - {{ of: t, regions: [back], texture: masks/back.png, size: 1024, bits: 16 }}\n");
+    let recipe =
+        format!("{BACK}masks:\n  - {{ of: t, regions: [back], texture: masks/back.png, size: 1024, bits: 16 }}\n");
     mask_run(dir.path(), &recipe, &head_path);
 
-    let (agree, disagree) = { std::fs::create_dir_all(dir.path().join("rt")).unwrap(); selector_round_trip(&dir.path().join("rt"), &head_path, &BACK.replace("region: back", "region: back, name: region0"), "t", 0, 1024) };
+    let (agree, disagree) = {
+        std::fs::create_dir_all(dir.path().join("rt")).unwrap();
+        selector_round_trip(
+            &dir.path().join("rt"),
+            &head_path,
+            &BACK.replace("region: back", "region: back, name: region0"),
+            "t",
+            0,
+            1024,
+        )
+    };
     assert_eq!(disagree, 0, "{agree} nodes agree");
     assert!(agree > 1000);
 

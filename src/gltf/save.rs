@@ -116,8 +116,8 @@ fn read_resource(asset: &Asset, rel: &Path, place: &str) -> Result<Vec<u8>> {
 }
 
 fn render_glb<'a>(asset: &'a Asset, path: &Path) -> Result<PendingFile<'a>> {
-    let single_bin = asset.buffers().len() == 1
-        && matches!(asset.buffers()[0].origin, BufferOrigin::GlbBin | BufferOrigin::New);
+    let single_bin =
+        asset.buffers().len() == 1 && matches!(asset.buffers()[0].origin, BufferOrigin::GlbBin | BufferOrigin::New);
     let images_by_uri = asset.array("images").iter().any(|i| i.get("uri").is_some());
     if single_bin && !images_by_uri && asset.json().pointer("/buffers/0/uri").is_none() {
         // The common case (GLB in, GLB out): the BIN chunk is written from the asset's own
@@ -125,7 +125,10 @@ fn render_glb<'a>(asset: &'a Asset, path: &Path) -> Result<PendingFile<'a>> {
         let json = serialise(asset.json())?;
         let bin = &asset.buffers()[0].data;
         let (head, tail) = glb::write_around(&json, bin.len())?;
-        return Ok(PendingFile { path: path.to_path_buf(), parts: vec![Cow::Owned(head), Cow::Borrowed(bin), Cow::Owned(tail)] });
+        return Ok(PendingFile {
+            path: path.to_path_buf(),
+            parts: vec![Cow::Owned(head), Cow::Borrowed(bin), Cow::Owned(tail)],
+        });
     }
     let mut doc = asset.clone();
     if !single_bin && !doc.buffers().is_empty() {
