@@ -16,7 +16,6 @@ use morphmix::gltf::{accessor, Asset, LoadOptions};
 use morphmix::mesh::MeshModel;
 use morphmix::recipe::{parse_recipe, Format};
 use morphmix::select::Textures;
-use serde_json::Value;
 
 fn load(path: &Path) -> Asset {
     Asset::load(path, &LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"))
@@ -224,6 +223,7 @@ targets:
 #[cfg(feature = "shared-assets")]
 mod shared {
     use super::*;
+    use serde_json::Value;
 
     fn write_recipe(dir: &Path, text: &str) -> PathBuf {
         let p = dir.join("recipe.yaml");
