@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! morphmix: composite glTF 2.0 morph targets from recipes.
 //!
 //! The data flows through the modules in this order:
