@@ -160,3 +160,46 @@ fn save<const N: usize>(bencher: Bencher, label: &str) {
     let pool = pool(N);
     bencher.bench(|| pool.install(|| gltf::save(&asset, &out, &SaveOptions::default()).expect("save")));
 }
+
+/// The recipe used by the bake and preview benchmarks: the mouth region from jawOpen.
+fn planned(label: &str) -> (Recipe, Asset) {
+    let asset = Asset::load(path_of(label), &LoadOptions::default()).expect("load");
+    (one_region(), asset)
+}
+
+/// A 2048 × 2048 bake of the one-region recipe's mouth weights (issue: UV-space masks).
+#[divan::bench(args = asset_names(), consts = THREADS)]
+fn bake_2048<const N: usize>(bencher: Bencher, label: &str) {
+    let (recipe, asset) = planned(label);
+    let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: "bench" }, &Textures::new()).expect("plan");
+    let model = plan.model(0).expect("model");
+    let weights = &plan.targets[0].region_weights[0].1;
+    let uvs: Vec<Vec<[f32; 2]>> = (0..model.primitives().len())
+        .map(|p| {
+            let index =
+                asset.json()["meshes"][0]["primitives"][p]["attributes"]["TEXCOORD_0"].as_u64().expect("TEXCOORD_0");
+            let (_, flat) = morphmix::gltf::accessor::read_f32(&asset, index as usize, "bench").expect("uv");
+            flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
+        })
+        .collect();
+    let values: Vec<Vec<f32>> = (0..model.primitives().len()).map(|p| model.to_vertices(p, weights)).collect();
+    let prims: Vec<morphmix::bake::UvPrimitive<'_>> = model
+        .primitives()
+        .iter()
+        .enumerate()
+        .map(|(p, prim)| morphmix::bake::UvPrimitive { uvs: &uvs[p], triangles: &prim.triangles, values: &values[p] })
+        .collect();
+    let options = morphmix::bake::BakeOptions { width: 2048, height: 2048, ..Default::default() };
+    let pool = pool(N);
+    bencher.bench(|| pool.install(|| morphmix::bake::bake(&prims, &options).expect("bake")));
+}
+
+/// A preview sheet of the one-region recipe at 1024 px per view (front, three-quarter).
+#[divan::bench(args = asset_names(), consts = THREADS, sample_count = 5)]
+fn preview_sheet_1024<const N: usize>(bencher: Bencher, label: &str) {
+    let (recipe, asset) = planned(label);
+    let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: "bench" }, &Textures::new()).expect("plan");
+    let options = morphmix::preview::SheetOptions { size: 1024, ..Default::default() };
+    let pool = pool(N);
+    bencher.bench(|| pool.install(|| morphmix::preview::recipe_sheet(&recipe, &plan, &options).expect("sheet")));
+}
