@@ -386,11 +386,7 @@ fn plan_target(
         .zip(&strengths)
         .map(|(((_, t), f), &s)| RegionMix { target: t, strength: s, weights: f.weights() })
         .collect();
-    let overlap = match recipe.overlap_for(entry) {
-        recipe::Overlap::Normalize => Overlap::Normalize,
-        recipe::Overlap::Add => Overlap::Add,
-        recipe::Overlap::Max => Overlap::Max,
-    };
+    let overlap: Overlap = recipe.overlap_for(entry).into();
     let deltas = compose::compose(model, &base, &mixes, overlap);
     let report = TargetReport {
         name: entry.name.value.clone(),

@@ -28,6 +28,16 @@ pub enum Overlap {
     Max,
 }
 
+impl From<crate::recipe::Overlap> for Overlap {
+    fn from(o: crate::recipe::Overlap) -> Self {
+        match o {
+            crate::recipe::Overlap::Normalize => Overlap::Normalize,
+            crate::recipe::Overlap::Add => Overlap::Add,
+            crate::recipe::Overlap::Max => Overlap::Max,
+        }
+    }
+}
+
 /// One region's contribution to a composite.
 #[derive(Debug, Clone)]
 pub struct RegionMix<'a> {

@@ -204,11 +204,7 @@ pub fn recipe_sheet(recipe: &Recipe, plan: &Plan, options: &SheetOptions) -> Res
                 .zip(&hard)
                 .map(|((t, s), w)| RegionMix { target: t, strength: *s, weights: w })
                 .collect();
-            let overlap = match recipe.overlap_for(entry) {
-                recipe::Overlap::Normalize => Overlap::Normalize,
-                recipe::Overlap::Add => Overlap::Add,
-                recipe::Overlap::Max => Overlap::Max,
-            };
+            let overlap: Overlap = recipe.overlap_for(entry).into();
             let deltas = compose::compose(model, &base, &mixes, overlap);
             let positions = model
                 .primitives()
