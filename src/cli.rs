@@ -18,7 +18,7 @@ use morphmix::{batch, inspect, io, Error, ErrorKind, Result};
 /// morphmix reads a .gltf, .glb or .vrm with morph targets (blend shapes), and writes
 /// it back losslessly with new targets that mix existing ones region by region.
 #[derive(Debug, Parser)]
-#[command(name = "morphmix", version, about, long_about = None, after_help = "Examples:\n  morphmix inspect samples/head_10k.glb\n  morphmix copy in.gltf out.glb\n\nRun `morphmix <command> --help` for each command's options.")]
+#[command(name = "morphmix", version, about, long_about = None, after_help = "Typical session:\n  morphmix inspect samples/head_10k.glb                              # what targets are there\n  morphmix check samples/scream.yaml -i samples/head_10k.glb         # what the falloff will do\n  morphmix build samples/scream.yaml -i samples/head_10k.glb -o scream.glb\n  morphmix preview samples/scream.yaml -i samples/head_10k.glb -o scream.png\n\nRecipes are described in docs/recipe.md; `morphmix schema` prints their JSON Schema.\nRun `morphmix <command> --help` for each command's options. Exit codes: 0 ok, 1 failed, 2 usage.")]
 pub struct Args {
     #[command(subcommand)]
     command: Command,
