@@ -101,21 +101,21 @@ fn ten_targets(label: &str) -> Recipe {
     parse_recipe(&text, Format::Yaml, "ten.yaml").expect("recipe")
 }
 
-#[divan::bench(args = asset_names(), consts = THREADS)]
+#[divan::bench(args = asset_names(), consts = THREADS, sample_count = 10)]
 fn load<const N: usize>(bencher: Bencher, label: &str) {
     let path = path_of(label);
     let pool = pool(N);
     bencher.bench(|| pool.install(|| Asset::load(path, &LoadOptions::default()).expect("load")));
 }
 
-#[divan::bench(args = asset_names(), consts = THREADS)]
+#[divan::bench(args = asset_names(), consts = THREADS, sample_count = 10)]
 fn weld<const N: usize>(bencher: Bencher, label: &str) {
     let asset = Asset::load(path_of(label), &LoadOptions::default()).expect("load");
     let pool = pool(N);
     bencher.bench(|| pool.install(|| MeshModel::build(&asset, 0, &mut Vec::new()).expect("model")));
 }
 
-#[divan::bench(args = asset_names(), consts = THREADS)]
+#[divan::bench(args = asset_names(), consts = THREADS, sample_count = 10)]
 fn one_region_falloff<const N: usize>(bencher: Bencher, label: &str) {
     let asset = Asset::load(path_of(label), &LoadOptions::default()).expect("load");
     let model = MeshModel::build(&asset, 0, &mut Vec::new()).expect("model");
@@ -143,17 +143,17 @@ fn bench_recipe(bencher: Bencher, label: &str, recipe: &Recipe, threads: usize) 
     });
 }
 
-#[divan::bench(args = asset_names(), consts = THREADS)]
+#[divan::bench(args = asset_names(), consts = THREADS, sample_count = 10)]
 fn recipe_one_region<const N: usize>(bencher: Bencher, label: &str) {
     bench_recipe(bencher, label, &one_region(), N);
 }
 
-#[divan::bench(args = asset_names(), consts = THREADS)]
+#[divan::bench(args = asset_names(), consts = THREADS, sample_count = 10)]
 fn recipe_ten_targets<const N: usize>(bencher: Bencher, label: &str) {
     bench_recipe(bencher, label, &ten_targets(label), N);
 }
 
-#[divan::bench(args = asset_names(), consts = THREADS)]
+#[divan::bench(args = asset_names(), consts = THREADS, sample_count = 10)]
 fn save<const N: usize>(bencher: Bencher, label: &str) {
     let asset = Asset::load(path_of(label), &LoadOptions::default()).expect("load");
     let out = std::env::temp_dir().join(format!("morphmix-bench/save-{label}.glb"));
@@ -168,7 +168,7 @@ fn planned(label: &str) -> (Recipe, Asset) {
 }
 
 /// A 2048 × 2048 bake of the one-region recipe's mouth weights (issue: UV-space masks).
-#[divan::bench(args = asset_names(), consts = THREADS)]
+#[divan::bench(args = asset_names(), consts = THREADS, sample_count = 10)]
 fn bake_2048<const N: usize>(bencher: Bencher, label: &str) {
     let (recipe, asset) = planned(label);
     let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: "bench" }, &Textures::new()).expect("plan");
