@@ -4,8 +4,9 @@
 //! (1e-6 of the neutral bounding-box diagonal, per coordinate) and so does their delta
 //! in every target. Vertices are taken in order (primitives in order, vertices in
 //! order) and join the smallest-numbered matching node, so numbering is deterministic.
-//! Candidates are found through a hash grid with cells one tolerance wide, checking the
-//! 27 cells around a vertex so matches across a cell boundary are not missed.
+//! Candidates are found through a hash grid with cells 64 tolerances wide: a vertex
+//! looks up every cell its tolerance box touches, which is nearly always just its own,
+//! so matches across a cell boundary are not missed and most vertices cost one lookup.
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -64,7 +65,9 @@ fn bbox_diagonal(primitives: &[Primitive]) -> f32 {
 /// Welds the vertices of `primitives`.
 pub fn weld(primitives: &[Primitive]) -> Weld {
     let tolerance = 1e-6 * bbox_diagonal(primitives);
-    let cell = if tolerance > 0.0 { tolerance } else { f32::MIN_POSITIVE };
+    // Wide cells keep lookups to about one per vertex; welded meshes have few vertices
+    // within 64 tolerances (6.4e-5 of the diagonal) of each other beyond true duplicates.
+    let cell = if tolerance > 0.0 { 64.0 * tolerance } else { f32::MIN_POSITIVE };
     let n_targets = primitives.first().map_or(0, |p| p.targets.len());
     let total: usize = primitives.iter().map(Primitive::n_vertices).sum();
     let mut heads: CellMap = HashMap::with_capacity_and_hasher(total, Default::default());
@@ -80,18 +83,17 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
         let mut nodes = Vec::with_capacity(prim.n_vertices());
         for (vi, &pos) in prim.positions.iter().enumerate() {
             let key = key_of(pos);
+            let (lo, hi) = (key_of(pos - Vec3::splat(tolerance)), key_of(pos + Vec3::splat(tolerance)));
             let mut found: Option<u32> = None;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        let k = [key[0].saturating_add(dx), key[1].saturating_add(dy), key[2].saturating_add(dz)];
-                        let mut cursor = heads.get(&k).copied();
+            for kx in lo[0]..=hi[0] {
+                for ky in lo[1]..=hi[1] {
+                    for kz in lo[2]..=hi[2] {
+                        let mut cursor = heads.get(&[kx, ky, kz]).copied();
                         while let Some(node) = cursor {
                             let (fp, fv) = node_first_vertex[node as usize];
                             let other = &primitives[fp as usize];
                             let same = close(pos, other.positions[fv as usize])
-                                && (0..n_targets)
-                                    .all(|t| close(prim.position_delta(t, vi), other.position_delta(t, fv as usize)));
+                                && (0..n_targets).all(|t| close(prim.position_delta(t, vi), other.position_delta(t, fv as usize)));
                             if same && found.is_none_or(|f| node < f) {
                                 found = Some(node);
                             }
