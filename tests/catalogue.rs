@@ -501,7 +501,7 @@ fn document_catalogue() {
         triangle_glb(|json, _| {
             json["accessors"][0] = json!({"componentType": 5126, "count": 4_000_000_000u64, "type": "VEC3"});
         }),
-        &["/accessors/0", "count 4000000000 is implausibly large for a zero-filled accessor"],
+        &["/accessors/0", "count 4000000000 is implausibly large"],
     ));
     cases.push(bad(
         "target count 4e9 without bufferView",

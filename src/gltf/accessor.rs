@@ -291,6 +291,36 @@ fn view_bytes<'a>(asset: &'a Asset, view_index: usize, referenced_from: &str) ->
 }
 
 /// Calls `f(element, component_bytes)` for every element of a dense (non-sparse) range.
+/// A dense range's bytes, stride and element size, checked against its bufferView.
+fn dense_range<'a>(
+    asset: &'a Asset,
+    info: &AccessorInfo,
+    view_index: usize,
+    byte_offset: usize,
+    count: usize,
+    p: &str,
+) -> Result<(&'a [u8], usize, usize)> {
+    let (bytes, stride) = view_bytes(asset, view_index, p)?;
+    let elem = packed_element_size(info.component_type, info.element_type);
+    let stride = stride.unwrap_or(elem);
+    if stride < elem {
+        return Err(Error::invalid(p, format!("byteStride {stride} is smaller than one element ({elem} bytes)")));
+    }
+    if count == 0 {
+        return Ok((bytes, stride, elem));
+    }
+    let needed =
+        (count - 1).checked_mul(stride).and_then(|x| x.checked_add(byte_offset)).and_then(|x| x.checked_add(elem));
+    match needed {
+        Some(n) if n <= bytes.len() => Ok((bytes, stride, elem)),
+        _ => Err(Error::invalid(p, format!(
+            "{count} elements of {elem} bytes (stride {stride}) from offset {byte_offset} run past bufferView {view_index} ({} bytes)",
+            bytes.len()
+        ))),
+    }
+}
+
+/// Calls `f(element, component_bytes)` for every element of a dense (non-sparse) range.
 fn for_each_dense(
     asset: &Asset,
     info: &AccessorInfo,
@@ -300,31 +330,36 @@ fn for_each_dense(
     p: &str,
     mut f: impl FnMut(usize, &[u8]),
 ) -> Result<()> {
-    let (bytes, stride) = view_bytes(asset, view_index, p)?;
-    let elem = packed_element_size(info.component_type, info.element_type);
-    let stride = stride.unwrap_or(elem);
-    if stride < elem {
-        return Err(Error::invalid(p, format!("byteStride {stride} is smaller than one element ({elem} bytes)")));
-    }
-    if count == 0 {
-        return Ok(());
-    }
-    let needed =
-        (count - 1).checked_mul(stride).and_then(|x| x.checked_add(byte_offset)).and_then(|x| x.checked_add(elem));
-    match needed {
-        Some(n) if n <= bytes.len() => {}
-        _ => {
-            return Err(Error::invalid(p, format!(
-                "{count} elements of {elem} bytes (stride {stride}) from offset {byte_offset} run past bufferView {view_index} ({} bytes)",
-                bytes.len()
-            )))
-        }
-    }
+    let (bytes, stride, elem) = dense_range(asset, info, view_index, byte_offset, count, p)?;
     for i in 0..count {
         let start = byte_offset + i * stride;
         f(i, &bytes[start..start + elem]);
     }
     Ok(())
+}
+
+/// Checks, before anything is allocated, that decoding the accessor is bounded by the
+/// asset's own data: a bufferView-backed accessor must fit its view, and one without a
+/// bufferView (zeros, or sparse over zeros) may have at most one element per 4 bytes of
+/// buffer data (real attributes of that count need at least that much data elsewhere:
+/// POSITION takes 4 bytes per vertex even quantized), with a floor for tiny assets.
+fn check_bounded(asset: &Asset, info: &AccessorInfo, p: &str) -> Result<()> {
+    match info.buffer_view {
+        Some(view) => dense_range(asset, info, view, info.byte_offset, info.count, p).map(|_| ()),
+        None => {
+            let data: usize = asset.buffers().iter().map(|b| b.data.len()).sum();
+            let cap = (data / 4).max(1 << 16);
+            if info.count > cap {
+                Err(Error::invalid(p, format!(
+                    "count {} is implausibly large for an accessor without a bufferView: the asset holds {data} bytes of data",
+                    info.count
+                ))
+                .hint("an accessor without bufferView is all zeros; give it a bufferView or a smaller count"))
+            } else {
+                Ok(())
+            }
+        }
+    }
 }
 
 /// Decodes a float-valued accessor (any component type, normalized or not) into a
@@ -334,12 +369,7 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
     let p = place(index);
     let n = info.element_type.components();
     let total = info.count.checked_mul(n).ok_or_else(|| Error::invalid(&p, "count overflows"))?;
-    if info.buffer_view.is_none() && !info.sparse && info.count > 1 << 28 {
-        return Err(Error::invalid(
-            &p,
-            format!("count {} is implausibly large for a zero-filled accessor", info.count),
-        ));
-    }
+    check_bounded(asset, &info, &p)?;
     let mut out = Vec::new();
     out.try_reserve_exact(total)
         .map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;
@@ -447,6 +477,7 @@ pub fn read_indices(asset: &Asset, index: usize, referenced_from: &str) -> Resul
             ),
         ));
     }
+    check_bounded(asset, &info, &p)?;
     let mut out = Vec::new();
     out.try_reserve_exact(info.count)
         .map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;

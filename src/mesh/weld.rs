@@ -93,7 +93,8 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
                             let (fp, fv) = node_first_vertex[node as usize];
                             let other = &primitives[fp as usize];
                             let same = close(pos, other.positions[fv as usize])
-                                && (0..n_targets).all(|t| close(prim.position_delta(t, vi), other.position_delta(t, fv as usize)));
+                                && (0..n_targets)
+                                    .all(|t| close(prim.position_delta(t, vi), other.position_delta(t, fv as usize)));
                             if same && found.is_none_or(|f| node < f) {
                                 found = Some(node);
                             }
