@@ -13,6 +13,7 @@ pub mod graph;
 mod weld;
 
 use glam::Vec3;
+use rayon::prelude::*;
 use serde_json::Value;
 
 pub use diameter::diameter;
@@ -265,11 +266,22 @@ fn decode_mesh(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) ->
         return Err(Error::invalid(format!("{mp}/primitives"), "mesh with an empty primitives array"));
     }
     let n_targets = prims_json[0].get("targets").and_then(Value::as_array).map_or(0, Vec::len);
-    prims_json
-        .iter()
+    // Primitives decode in parallel; results and warnings are gathered in primitive
+    // order, and the first error in that order wins, so the outcome is deterministic.
+    let decoded: Vec<(Result<Primitive>, Vec<Warning>)> = prims_json
+        .par_iter()
         .enumerate()
-        .map(|(p, prim)| decode_primitive(asset, &format!("{mp}/primitives/{p}"), p, prim, n_targets, warnings))
-        .collect()
+        .map(|(p, prim)| {
+            let mut local = Vec::new();
+            (decode_primitive(asset, &format!("{mp}/primitives/{p}"), p, prim, n_targets, &mut local), local)
+        })
+        .collect();
+    let mut primitives = Vec::with_capacity(decoded.len());
+    for (primitive, local) in decoded {
+        warnings.extend(local);
+        primitives.push(primitive?);
+    }
+    Ok(primitives)
 }
 
 /// Decodes every primitive of every mesh, so that bad geometry (indices out of range,
