@@ -517,7 +517,7 @@ fn document_catalogue() {
         triangle_glb(|json, _| {
             json["accessors"][0] = json!({"componentType": 5126, "count": u64::MAX, "type": "VEC3"});
         }),
-        &["/accessors/0", "count overflows"],
+        &["/accessors/0", "implausibly large"],
     ));
     reject_assets("glTF document", cases);
 }
@@ -717,6 +717,57 @@ fn a_million_targets_finish_in_bounded_memory() {
         assert_eq!(copy.json()["meshes"][0]["primitives"][0]["targets"].as_array().unwrap().len(), n);
     }
     print_table("A million targets", &rows);
+}
+
+/// The million-targets case above is cheap only because its accessor has 3 vertices.
+/// Targets may share an accessor (legal glTF), and each one is decoded on its own: 10,000
+/// targets on one 100,000-vertex accessor are 2.5 MB of GLB and 12 GB decoded. It must
+/// fail fast or succeed in bounded memory (e.g. by decoding a shared accessor once).
+#[test]
+fn targets_sharing_one_large_accessor_decode_in_bounded_memory() {
+    let n = 100_000usize;
+    let targets = 10_000usize;
+    let positions: Vec<f32> = (0..n).flat_map(|i| [(i % 317) as f32 * 0.01, (i / 317) as f32 * 0.01, 0.0]).collect();
+    let deltas: Vec<f32> = (0..n).flat_map(|i| [0.0, 0.0, 0.001 * (i % 7) as f32]).collect();
+    let mut bin = fixtures::f32_bytes(&positions);
+    bin.extend(fixtures::f32_bytes(&deltas));
+    let max = [316.0 * 0.01, ((n - 1) / 317) as f32 * 0.01, 0.0];
+    let json = json!({
+        "asset": {"version": "2.0"},
+        "meshes": [{"primitives": [{
+            "attributes": {"POSITION": 0},
+            "targets": vec![json!({"POSITION": 1}); targets]
+        }]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3", "min": [0.0, 0.0, 0.0], "max": max},
+            {"bufferView": 1, "componentType": 5126, "count": n, "type": "VEC3"}
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteLength": 12 * n},
+            {"buffer": 0, "byteOffset": 12 * n, "byteLength": 12 * n}
+        ],
+        "buffers": [{"byteLength": bin.len()}]
+    });
+    let glb = morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("shared_targets.glb");
+    std::fs::write(&input, &glb).unwrap();
+    let run = run_bounded(&[OsStr::new("inspect"), input.as_os_str()]);
+    let outcome = match (&run.killed, run.code) {
+        (Some(k), _) => k.clone(),
+        (None, Some(0)) => "succeeds".to_owned(),
+        (None, Some(1)) => format!("fails: {}", headline(&run.stderr, dir.path())),
+        (None, other) => format!("exit {other:?}: {}", run.stderr.lines().next().unwrap_or("")),
+    };
+    print_table(
+        "Targets sharing one accessor",
+        &[(
+            format!("{targets} targets on one {n}-vertex accessor ({} KB GLB)", glb.len() / 1000),
+            format!("{outcome} (peak {} MiB, {:.1} s)", run.peak_kib / 1024, run.elapsed.as_secs_f32()),
+        )],
+    );
+    assert!(run.killed.is_none(), "{}", outcome);
+    assert!(matches!(run.code, Some(0 | 1)) && !run.stderr.contains("panicked"), "{outcome}");
 }
 
 // --- Recipes ------------------------------------------------------------------------------

@@ -17,7 +17,8 @@ use morphmix::mesh::{self, MeshModel};
 fn empty_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("morphmix-fuzz-empty-{}", std::process::id()));
+        // One folder for every run and fork: nothing ever writes to it.
+        let dir = std::env::temp_dir().join("morphmix-fuzz-empty");
         std::fs::create_dir_all(&dir).expect("create the empty base folder");
         dir
     })

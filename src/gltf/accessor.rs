@@ -343,7 +343,7 @@ fn for_each_dense(
 /// bufferView (zeros, or sparse over zeros) may have at most one element per 4 bytes of
 /// buffer data (real attributes of that count need at least that much data elsewhere:
 /// POSITION takes 4 bytes per vertex even quantized), with a floor for tiny assets.
-fn check_bounded(asset: &Asset, info: &AccessorInfo, p: &str) -> Result<()> {
+pub(crate) fn check_bounded(asset: &Asset, info: &AccessorInfo, p: &str) -> Result<()> {
     match info.buffer_view {
         Some(view) => dense_range(asset, info, view, info.byte_offset, info.count, p).map(|_| ()),
         None => {

@@ -355,6 +355,15 @@ fn commit(files: &[PendingFile<'_>]) -> Result<()> {
             }
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create the resource folder", e))?;
         }
+        if std::fs::symlink_metadata(&file.path).is_ok_and(|m| !m.file_type().is_file()) {
+            // Renaming over a device node, socket or symlink would replace it, not write
+            // to it: refuse anything at the output path that is not a regular file.
+            return Err(Error::new(
+                ErrorKind::Usage,
+                format!("{} exists and is not a regular file", file.path.display()),
+            )
+            .hint("write to a file path; morphmix replaces outputs by renaming a finished temporary file"));
+        }
         let temp = tempfile_path::TempPath::create(dir, &file.path)?;
         temp.write_all(&file.parts)?;
         temps.push((temp, &file.path));
@@ -371,6 +380,7 @@ mod tempfile_path {
 
     pub struct TempPath {
         path: PathBuf,
+        target: PathBuf,
         armed: bool,
     }
 
@@ -380,7 +390,7 @@ mod tempfile_path {
             for attempt in 0..1000u32 {
                 let path = dir.join(format!(".{name}.{}.{attempt}.tmp", std::process::id()));
                 match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
-                    Ok(_) => return Ok(TempPath { path, armed: true }),
+                    Ok(_) => return Ok(TempPath { path, target: target.to_path_buf(), armed: true }),
                     Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
                     Err(e) => return Err(Error::io(target, "write the output", e)),
                 }
@@ -399,7 +409,8 @@ mod tempfile_path {
                 drop(w);
                 f.sync_all()
             };
-            write().map_err(|e| Error::io(&self.path, "write the output", e))
+            // Name the output, not the temporary file that is about to be removed.
+            write().map_err(|e| Error::io(&self.target, "write the output", e))
         }
 
         pub fn persist(mut self, target: &Path) -> Result<()> {

@@ -266,6 +266,7 @@ fn decode_mesh(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) ->
         return Err(Error::invalid(format!("{mp}/primitives"), "mesh with an empty primitives array"));
     }
     let n_targets = prims_json[0].get("targets").and_then(Value::as_array).map_or(0, Vec::len);
+    check_decode_budget(asset, &mp, prims_json)?;
     // Primitives decode in parallel; results and warnings are gathered in primitive
     // order, and the first error in that order wins, so the outcome is deterministic.
     let decoded: Vec<(Result<Primitive>, Vec<Warning>)> = prims_json
@@ -282,6 +283,61 @@ fn decode_mesh(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) ->
         primitives.push(primitive?);
     }
     Ok(primitives)
+}
+
+/// Refuses, before decoding, a mesh whose attributes and targets would decode to far more
+/// memory than the asset holds data: legal glTF lets any number of targets share one
+/// accessor, so a small file can otherwise expand without bound. Real assets decode to
+/// about their own size (the ICT head: 40 MB from 41 MB); the budget is 8× the data plus
+/// 256 MiB.
+fn check_decode_budget(asset: &Asset, mp: &str, prims_json: &[Value]) -> Result<()> {
+    let data: u64 = asset.buffers().iter().map(|b| b.data.len() as u64).sum();
+    let budget = data.saturating_mul(8).saturating_add(256 << 20);
+    let accessors = asset.array("accessors");
+    let bytes_of = |index: &Value| -> u64 {
+        index
+            .as_u64()
+            .and_then(|i| accessors.get(i as usize))
+            .and_then(|a| a.get("count"))
+            .and_then(Value::as_u64)
+            .map_or(0, |count| count.saturating_mul(16))
+    };
+    let mut total: u64 = 0;
+    let mut distinct = std::collections::BTreeSet::new();
+    for prim in prims_json {
+        for attrs in prim
+            .get("attributes")
+            .into_iter()
+            .chain(prim.get("targets").and_then(Value::as_array).into_iter().flatten())
+        {
+            for index in attrs.as_object().into_iter().flat_map(|o| o.values()) {
+                total = total.saturating_add(bytes_of(index));
+                if let Some(i) = index.as_u64() {
+                    distinct.insert(i as usize);
+                }
+            }
+        }
+    }
+    // Each accessor on its own is bounded by its data (with its own, precise error);
+    // what remains is the repetition of the same accessors.
+    for i in distinct {
+        if i < accessors.len() {
+            let info = accessor::info(asset, i, mp)?;
+            accessor::check_bounded(asset, &info, &format!("/accessors/{i}"))?;
+        }
+    }
+    if total > budget {
+        return Err(Error::invalid(
+            mp,
+            format!(
+                "its attributes and morph targets would decode to {} MiB, far more than the asset's {} MiB of data",
+                total >> 20,
+                data >> 20
+            ),
+        )
+        .hint("many targets share the same accessors; this looks like a decompression bomb rather than an asset"));
+    }
+    Ok(())
 }
 
 /// Decodes every primitive of every mesh, so that bad geometry (indices out of range,
