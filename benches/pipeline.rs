@@ -173,7 +173,7 @@ fn bake_2048<const N: usize>(bencher: Bencher, label: &str) {
     let (recipe, asset) = planned(label);
     let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: "bench" }, &Textures::new()).expect("plan");
     let model = plan.model(0).expect("model");
-    let weights = &plan.targets[0].region_weights[0].1;
+    let weights = &plan.targets[0].regions[0].weights;
     let uvs: Vec<Vec<[f32; 2]>> = (0..model.primitives().len())
         .map(|p| {
             let index =
@@ -201,5 +201,5 @@ fn preview_sheet_1024<const N: usize>(bencher: Bencher, label: &str) {
     let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: "bench" }, &Textures::new()).expect("plan");
     let options = morphmix::preview::SheetOptions { size: 1024, ..Default::default() };
     let pool = pool(N);
-    bencher.bench(|| pool.install(|| morphmix::preview::recipe_sheet(&recipe, &plan, &options).expect("sheet")));
+    bencher.bench(|| pool.install(|| morphmix::preview::recipe_sheet(&plan, &options).expect("sheet")));
 }

@@ -26,9 +26,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let plan = build::plan(&asset, source, &Textures::new())?;
     for target in &plan.targets {
         let model = plan.model(target.mesh).ok_or("planned mesh missing")?;
-        for (region, weights) in &target.region_weights {
-            let in_falloff = weights.iter().filter(|w| **w > 0.0 && **w < 1.0).count();
-            println!("{}/{region}: {in_falloff} of {} nodes in the falloff", target.name, model.n_nodes());
+        for region in &target.regions {
+            let in_falloff = region.weights.iter().filter(|w| **w > 0.0 && **w < 1.0).count();
+            println!("{}/{}: {in_falloff} of {} nodes in the falloff", target.name, region.label, model.n_nodes());
         }
     }
     for t in &plan.report.targets {

@@ -1,4 +1,4 @@
-//! Bake: per-vertex region weights rasterised into a UV-space mask texture (DESIGN §7).
+//! Bake: per-vertex region weights rasterised into a UV-space mask texture (docs/method.md §7).
 //!
 //! [`bake`] takes primitives as slices (UVs, triangles, one value per vertex) and returns
 //! a [`Baked`] image of `f32` values in [0, 1]; [`encode_png_grey`] and

@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::build::{build_file, BuildOptions};
 use crate::error::{Error, ErrorKind, Result};
-use crate::gltf::SaveOptions;
+use crate::gltf::{LoadOptions, SaveOptions};
 
 /// One build: asset + recipe → output.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -54,13 +54,13 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read the manifest", e))?;
     let manifest: Manifest = if text.trim_start().starts_with('{') {
         serde_json::from_str(&text).map_err(|e| {
-            Error::new(ErrorKind::Usage, format!("invalid manifest: {e}"))
+            Error::new(ErrorKind::Manifest, format!("invalid manifest: {e}"))
                 .in_file(path)
                 .at_line_column(e.line() as u32, e.column() as u32)
         })?
     } else {
         serde_saphyr::from_str(&text)
-            .map_err(|e| Error::new(ErrorKind::Usage, format!("invalid manifest: {e}")).in_file(path))?
+            .map_err(|e| Error::new(ErrorKind::Manifest, format!("invalid manifest: {e}")).in_file(path))?
     };
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut jobs = Vec::new();
@@ -72,7 +72,7 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
             Entry::Glob { assets, recipe, output } => {
                 let matches = glob(&dir.join(&assets)).map_err(|e| e.in_file(path))?;
                 if matches.is_empty() {
-                    return Err(Error::new(ErrorKind::Usage, format!("{assets:?} matches no file")).in_file(path));
+                    return Err(Error::new(ErrorKind::Manifest, format!("{assets:?} matches no file")).in_file(path));
                 }
                 for asset in matches {
                     let stem = asset.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
@@ -95,7 +95,7 @@ fn glob(pattern: &Path) -> Result<Vec<PathBuf>> {
     };
     if suffix.contains('*') || dir.to_string_lossy().contains('*') {
         return Err(Error::new(
-            ErrorKind::Usage,
+            ErrorKind::Manifest,
             format!("{}: only one `*`, in the file name, is supported", pattern.display()),
         ));
     }
@@ -135,13 +135,14 @@ pub struct JobOutcome {
 pub fn run(
     jobs: &[Job],
     options: &BuildOptions,
+    load: &LoadOptions,
     save: &SaveOptions,
     on_done: &(dyn Fn(&JobOutcome) + Sync),
 ) -> Vec<JobOutcome> {
     jobs.par_iter()
         .map(|job| {
             let start = Instant::now();
-            let result = build_file(&job.recipe, &job.asset, &job.output, options, save);
+            let result = build_file(&job.recipe, &job.asset, &job.output, options, load, save);
             let outcome = match result {
                 Ok(report) => JobOutcome {
                     job: job.clone(),

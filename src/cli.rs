@@ -1,6 +1,9 @@
 //! Command-line flags and their translation into library calls.
 //!
-//! clap's types stay here; the library sees only its own request types.
+//! clap's types stay here; the library sees only its own request types. Each command is
+//! one function (`inspect`, `copy`, `build`, …) that turns its flags into library options,
+//! calls the library, and prints what the library rendered. Flag groups shared by
+//! several commands ([`LoadFlags`], [`BuildFlags`], [`OutputFlags`]) are defined once.
 
 use std::io::{IsTerminal as _, Write as _};
 use std::path::{Path, PathBuf};
@@ -11,17 +14,23 @@ use morphmix::build::{self, BuildOptions, RecipeSource};
 use morphmix::gltf::{self, Asset, LoadOptions, SaveOptions};
 use morphmix::preview::{self, SheetOptions};
 use morphmix::write::SparseMode;
-use morphmix::{batch, inspect, io, Error, ErrorKind, Result};
+use morphmix::{batch, inspect, io, Error, ErrorKind, Result, Warning};
 
 /// Composite glTF 2.0 morph targets from recipes, with the paper's automatic falloff.
 ///
 /// morphmix reads a .gltf, .glb or .vrm with morph targets (blend shapes), and writes
 /// it back losslessly with new targets that mix existing ones region by region.
 #[derive(Debug, Parser)]
-#[command(name = "morphmix", version, about, long_about = None, after_help = "Typical session:\n  morphmix inspect samples/head_10k.glb                              # what targets are there\n  morphmix check samples/scream.yaml -i samples/head_10k.glb         # what the falloff will do\n  morphmix build samples/scream.yaml -i samples/head_10k.glb -o scream.glb\n  morphmix preview samples/scream.yaml -i samples/head_10k.glb -o scream.png\n\nRecipes are described in docs/recipe.md; `morphmix schema` prints their JSON Schema.\nRun `morphmix <command> --help` for each command's options. Exit codes: 0 ok, 1 failed, 2 usage.")]
+#[command(name = "morphmix", version, about, long_about = None, after_help = "Typical session:\n  morphmix inspect samples/head_10k.glb                              # what targets are there\n  morphmix check samples/scream.yaml -i samples/head_10k.glb         # what the falloff will do\n  morphmix build samples/scream.yaml -i samples/head_10k.glb -o scream.glb\n  morphmix preview samples/scream.yaml -i samples/head_10k.glb -o scream.png\n\nRecipes are described in docs/recipe.md; `morphmix schema` prints their JSON Schema.\nRun `morphmix <command> --help` for each command's options. Exit codes: 0 ok, 1 failed, 2 usage.\nColours follow the terminal; NO_COLOR=1 turns them off.")]
 pub struct Args {
     #[command(subcommand)]
     command: Command,
+    /// Print errors only: no warnings, no progress.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// Also print what each command did (per-region reports after a build).
+    #[arg(short, long, global = true)]
+    verbose: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -52,9 +61,8 @@ enum Command {
         output: PathBuf,
         #[command(flatten)]
         load: LoadFlags,
-        /// Allow OUT to be the input file itself.
-        #[arg(long)]
-        in_place: bool,
+        #[command(flatten)]
+        out: OutputFlags,
     },
     /// Build the recipe's new targets into the asset and write it to OUT.
     #[command(
@@ -69,18 +77,12 @@ enum Command {
         /// Where to write (.glb/.vrm or .gltf).
         #[arg(short, long)]
         output: PathBuf,
-        /// Overwrite targets whose names already exist.
-        #[arg(long)]
-        replace: bool,
-        /// Store new targets as sparse accessors: auto (where smaller), always, never.
-        #[arg(long, value_enum, default_value = "auto")]
-        sparse: SparseFlag,
-        /// Also write each region's weights as a _MASK_<TARGET>_<REGION> float attribute.
-        #[arg(long)]
-        emit_weights: bool,
-        /// Allow OUT to be the input file itself.
-        #[arg(long)]
-        in_place: bool,
+        #[command(flatten)]
+        build: BuildFlags,
+        #[command(flatten)]
+        load: LoadFlags,
+        #[command(flatten)]
+        out: OutputFlags,
         /// Print the per-region report as JSON on stdout.
         #[arg(long)]
         json: bool,
@@ -93,15 +95,10 @@ enum Command {
     Batch {
         /// The manifest.
         manifest: PathBuf,
-        /// Overwrite targets whose names already exist.
-        #[arg(long)]
-        replace: bool,
-        /// Store new targets as sparse accessors: auto (where smaller), always, never.
-        #[arg(long, value_enum, default_value = "auto")]
-        sparse: SparseFlag,
-        /// Also write each region's weights as _MASK_ attributes.
-        #[arg(long)]
-        emit_weights: bool,
+        #[command(flatten)]
+        build: BuildFlags,
+        #[command(flatten)]
+        load: LoadFlags,
         /// Worker threads (default: one per core).
         #[arg(long)]
         threads: Option<usize>,
@@ -123,9 +120,10 @@ enum Command {
         /// Also write every region's weights as float attributes.
         #[arg(long)]
         emit_weights: bool,
-        /// Allow OUT to be the input file itself.
-        #[arg(long)]
-        in_place: bool,
+        #[command(flatten)]
+        load: LoadFlags,
+        #[command(flatten)]
+        out: OutputFlags,
     },
     /// Render a contact sheet: per recipe target the base, each region's target, the
     /// result and the weight heat map (blue selection fading to grey), from several
@@ -155,6 +153,8 @@ enum Command {
         /// Add a column with the raw selection applied without falloff.
         #[arg(long)]
         hard_mask: bool,
+        #[command(flatten)]
+        load: LoadFlags,
     },
     /// Check a recipe against an asset: per region the selected and border vertices,
     /// Nr min/median/max, affected vertices and E_T (eq. 2). Writes nothing.
@@ -174,6 +174,14 @@ enum Command {
     /// Print the recipe's JSON Schema (for editors and validation).
     #[command(after_help = "Example:\n  morphmix schema > schema/recipe.schema.json")]
     Schema,
+    /// Print a shell completion script.
+    #[command(
+        after_help = "Examples:\n  morphmix completions bash > ~/.local/share/bash-completion/completions/morphmix\n  morphmix completions zsh > ~/.zfunc/_morphmix\n  morphmix completions fish > ~/.config/fish/completions/morphmix.fish"
+    )]
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -196,6 +204,7 @@ impl From<SparseFlag> for SparseMode {
     }
 }
 
+/// How an asset is read: every command that reads one has these.
 #[derive(Debug, clap::Args)]
 struct LoadFlags {
     /// Allow buffer and image URIs outside the asset's folder (absolute or `..`).
@@ -209,150 +218,279 @@ impl LoadFlags {
     }
 }
 
-/// Runs one command.
-pub fn run(args: Args) -> Result<()> {
-    match args.command {
-        Command::Inspect { file, json, load } => {
-            let asset = Asset::load(&file, &load.options())?;
-            let report = inspect::inspect(&asset).map_err(|e| e.in_file(&file))?;
-            if json {
-                let text =
-                    serde_json::to_string_pretty(&report).map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
-                print_out(&format!("{text}\n"))
-            } else {
-                print_out(&inspect::render_text(&report))
-            }
-        }
-        Command::Copy { input, output, load, in_place } => {
-            check_output_path(&output)?;
-            let asset = Asset::load(&input, &load.options())?;
-            for warning in morphmix::mesh::check_meshes(&asset).map_err(|e| e.in_file(&input))? {
-                eprintln!("warning: {warning}");
-            }
-            gltf::save(&asset, &output, &SaveOptions { overwrite_input: in_place })
-        }
-        Command::Build { recipe, input, output, replace, sparse, emit_weights, in_place, json } => {
-            check_output_path(&output)?;
-            let options = BuildOptions { sparse: sparse.into(), replace, emit_weights, masks_only: false };
-            let report =
-                build::build_file(&recipe, &input, &output, &options, &SaveOptions { overwrite_input: in_place })?;
-            if json {
-                print_report(&report, true)
-            } else {
-                for t in &report.targets {
-                    eprintln!("added target {:?} to mesh {} ({} regions)", t.name, t.mesh, t.regions.len());
-                }
-                for w in report
-                    .warnings
-                    .iter()
-                    .chain(report.targets.iter().flat_map(|t| t.regions.iter().flat_map(|r| &r.warnings)))
-                {
-                    eprintln!("warning: {w}");
-                }
-                Ok(())
-            }
-        }
-        Command::Batch { manifest, replace, sparse, emit_weights, threads } => {
-            if let Some(n) = threads {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(n)
-                    .build_global()
-                    .map_err(|e| Error::new(ErrorKind::Usage, e.to_string()))?;
-            }
-            let jobs = batch::read_manifest(&manifest)?;
-            let options = BuildOptions { sparse: sparse.into(), replace, emit_weights, masks_only: false };
-            let bar = if std::io::stderr().is_terminal() {
-                let bar = indicatif::ProgressBar::new(jobs.len() as u64);
-                bar.set_style(
-                    indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}")
-                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-                );
-                Some(bar)
-            } else {
-                None
-            };
-            let outcomes = batch::run(&jobs, &options, &SaveOptions::default(), &|o| {
-                if let Some(bar) = &bar {
-                    bar.inc(1);
-                    bar.set_message(o.job.output.display().to_string());
-                }
-                if let Some(e) = &o.error {
-                    let line = format!("error: {e}");
-                    match &bar {
-                        Some(bar) => bar.println(line),
-                        None => eprintln!("{line}"),
-                    }
-                }
-            });
-            if let Some(bar) = bar {
-                bar.finish_and_clear();
-            }
-            let failed = outcomes.iter().filter(|o| !o.ok).count();
-            let summary = serde_json::json!({ "jobs": outcomes.len(), "failed": failed, "outcomes": outcomes });
-            let text =
-                serde_json::to_string_pretty(&summary).map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
-            print_out(&format!("{text}\n"))?;
-            if failed > 0 {
-                return Err(Error::new(ErrorKind::Usage, format!("{failed} of {} jobs failed", outcomes.len())));
-            }
-            Ok(())
-        }
-        Command::Preview { file, input, output, size, views, target, hard_mask } => {
-            check_output_path(&output)?;
-            let sheet_options = |only_target| SheetOptions {
-                size,
-                views: views.clone(),
-                only_target,
-                hard_mask,
-                ..SheetOptions::default()
-            };
-            let image = match input {
-                Some(asset_path) => {
-                    let (asset, recipe, textures) =
-                        run_recipe(&file, &asset_path, &LoadFlags { allow_outside_uris: false })?;
-                    let name = file.to_string_lossy();
-                    let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: &name }, &textures)
-                        .map_err(|e| e.in_file(&asset_path))?;
-                    preview::recipe_sheet(&recipe, &plan, &sheet_options(target))?
-                }
-                None => {
-                    let Some(target) = target else {
-                        return Err(Error::new(ErrorKind::Usage, "preview of an asset needs --target NAME")
-                            .hint("or give a recipe with -i ASSET"));
-                    };
-                    let asset = Asset::load(&file, &LoadOptions::default())?;
-                    preview::target_sheet(&asset, &target, &sheet_options(None)).map_err(|e| e.in_file(&file))?
-                }
-            };
-            let png = preview::encode_png(&image)?;
-            gltf::write_file_atomically(&output, &png)
-        }
-        Command::Mask { recipe, input, output, emit_weights, in_place } => {
-            check_output_path(&output)?;
-            let options = BuildOptions { emit_weights, masks_only: true, ..Default::default() };
-            let report =
-                build::build_file(&recipe, &input, &output, &options, &SaveOptions { overwrite_input: in_place })?;
-            for w in &report.warnings {
-                eprintln!("warning: {w}");
-            }
-            Ok(())
-        }
-        Command::Check { recipe, input, json, load } => {
-            let (asset, parsed, textures) = run_recipe(&recipe, &input, &load)?;
-            let name = recipe.to_string_lossy();
-            let plan = build::plan(&asset, RecipeSource { recipe: &parsed, name: &name }, &textures)
-                .map_err(|e| e.in_file(&input))?;
-            print_report(&plan.report, json)
-        }
-        Command::Schema => {
-            let text = serde_json::to_string_pretty(&morphmix::recipe::recipe_schema())
-                .map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
-            print_out(&format!("{text}\n"))
+/// How new targets are written: `build` and `batch`.
+#[derive(Debug, clap::Args)]
+struct BuildFlags {
+    /// Overwrite targets whose names already exist.
+    #[arg(long)]
+    replace: bool,
+    /// Store new targets as sparse accessors: auto (where smaller), always, never.
+    #[arg(long, value_enum, default_value = "auto")]
+    sparse: SparseFlag,
+    /// Also write each region's weights as a _MASK_<TARGET>_<REGION> float attribute.
+    #[arg(long)]
+    emit_weights: bool,
+}
+
+impl BuildFlags {
+    fn options(&self) -> BuildOptions {
+        BuildOptions {
+            sparse: self.sparse.into(),
+            replace: self.replace,
+            emit_weights: self.emit_weights,
+            masks_only: false,
         }
     }
 }
 
-fn run_recipe(
+/// Where an asset is written: every command that writes one has these.
+#[derive(Debug, clap::Args)]
+struct OutputFlags {
+    /// Allow OUT to be the input file itself.
+    #[arg(long)]
+    in_place: bool,
+}
+
+impl OutputFlags {
+    fn options(&self) -> SaveOptions {
+        SaveOptions { overwrite_input: self.in_place }
+    }
+}
+
+/// What the user asked to be told, and whether stderr takes colours.
+#[derive(Debug, Clone, Copy)]
+struct Reporter {
+    quiet: bool,
+    verbose: bool,
+    color: bool,
+}
+
+impl Reporter {
+    fn new(quiet: bool, verbose: bool) -> Reporter {
+        Reporter { quiet, verbose, color: stderr_has_color() }
+    }
+
+    fn warn(&self, warning: &Warning) {
+        if !self.quiet {
+            eprintln!("{} {warning}", paint(self.color, "33", "warning:"));
+        }
+    }
+
+    fn warn_all<'a>(&self, warnings: impl IntoIterator<Item = &'a Warning>) {
+        warnings.into_iter().for_each(|w| self.warn(w));
+    }
+
+    fn info(&self, line: &str) {
+        if !self.quiet {
+            eprintln!("{line}");
+        }
+    }
+
+    fn detail(&self, text: &str) {
+        if self.verbose {
+            eprint!("{text}");
+        }
+    }
+}
+
+/// Colours on stderr: only on a terminal, and never when `NO_COLOR` is set to anything
+/// but the empty string (no-color.org).
+pub fn stderr_has_color() -> bool {
+    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
+}
+
+/// `text` in the SGR colour `code` (bold), or plain.
+pub fn paint(color: bool, code: &str, text: &str) -> String {
+    if color {
+        format!("\x1b[1;{code}m{text}\x1b[0m")
+    } else {
+        text.to_owned()
+    }
+}
+
+/// The exit code of an error: 2 when the request itself was wrong, 1 for every other
+/// failure (clap exits 2 on bad flags by itself).
+pub fn exit_code(err: &Error) -> u8 {
+    match err.kind() {
+        ErrorKind::Usage => 2,
+        _ => 1,
+    }
+}
+
+/// Runs one command.
+pub fn run(args: Args) -> Result<()> {
+    let out = Reporter::new(args.quiet, args.verbose);
+    match args.command {
+        Command::Inspect { file, json, load } => inspect(&file, json, &load),
+        Command::Copy { input, output, load, out: output_flags } => copy(&input, &output, &load, &output_flags, out),
+        Command::Build { recipe, input, output, build, load, out: output_flags, json } => {
+            build_command(&recipe, &input, &output, &build, &load, &output_flags, json, out)
+        }
+        Command::Batch { manifest, build, load, threads } => batch(&manifest, &build, &load, threads, out),
+        Command::Mask { recipe, input, output, emit_weights, load, out: output_flags } => {
+            mask(&recipe, &input, &output, emit_weights, &load, &output_flags, out)
+        }
+        Command::Preview { file, input, output, size, views, target, hard_mask, load } => {
+            let options = SheetOptions { size, views, only_target: None, hard_mask, ..SheetOptions::default() };
+            preview_command(&file, input.as_deref(), &output, target, options, &load)
+        }
+        Command::Check { recipe, input, json, load } => check(&recipe, &input, json, &load),
+        Command::Schema => print_json(&morphmix::recipe::recipe_schema()),
+        Command::Completions { shell } => completions(shell),
+    }
+}
+
+fn inspect(file: &Path, json: bool, load: &LoadFlags) -> Result<()> {
+    let asset = Asset::load(file, &load.options())?;
+    let report = inspect::inspect(&asset).map_err(|e| e.in_file(file))?;
+    if json {
+        print_json(&report)
+    } else {
+        print_out(&inspect::render_text(&report))
+    }
+}
+
+fn copy(input: &Path, output: &Path, load: &LoadFlags, output_flags: &OutputFlags, out: Reporter) -> Result<()> {
+    check_output_path(output)?;
+    let asset = Asset::load(input, &load.options())?;
+    out.warn_all(&morphmix::mesh::check_meshes(&asset).map_err(|e| e.in_file(input))?);
+    gltf::save(&asset, output, &output_flags.options())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build_command(
+    recipe: &Path,
+    input: &Path,
+    output: &Path,
+    build: &BuildFlags,
+    load: &LoadFlags,
+    output_flags: &OutputFlags,
+    json: bool,
+    out: Reporter,
+) -> Result<()> {
+    check_output_path(output)?;
+    let report = build::build_file(recipe, input, output, &build.options(), &load.options(), &output_flags.options())?;
+    if json {
+        return print_json(&report);
+    }
+    for t in &report.targets {
+        let regions = match t.regions.len() {
+            1 => "1 region".to_owned(),
+            n => format!("{n} regions"),
+        };
+        out.info(&format!("added target {:?} to mesh {} ({regions})", t.name, t.mesh));
+    }
+    out.warn_all(report.all_warnings());
+    out.detail(&build::render_text(&report));
+    Ok(())
+}
+
+fn batch(manifest: &Path, build: &BuildFlags, load: &LoadFlags, threads: Option<usize>, out: Reporter) -> Result<()> {
+    if let Some(n) = threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| Error::new(ErrorKind::Usage, format!("--threads {n}: {e}")))?;
+    }
+    let jobs = batch::read_manifest(manifest)?;
+    let bar = (!out.quiet && std::io::stderr().is_terminal()).then(|| {
+        let bar = indicatif::ProgressBar::new(jobs.len() as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar
+    });
+    let outcomes = batch::run(&jobs, &build.options(), &load.options(), &SaveOptions::default(), &|o| {
+        if let Some(bar) = &bar {
+            bar.inc(1);
+            bar.set_message(o.job.output.display().to_string());
+        }
+        if let Some(e) = &o.error {
+            let line = format!("{} {e}", paint(out.color, "31", "error:"));
+            match &bar {
+                Some(bar) => bar.println(line),
+                None => eprintln!("{line}"),
+            }
+        }
+    });
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    let failed = outcomes.iter().filter(|o| !o.ok).count();
+    print_json(&serde_json::json!({ "jobs": outcomes.len(), "failed": failed, "outcomes": outcomes }))?;
+    if failed > 0 {
+        return Err(Error::new(ErrorKind::Failed, format!("{failed} of {} jobs failed", outcomes.len()))
+            .hint("each failed job's error is printed above and in the summary's `outcomes`"));
+    }
+    Ok(())
+}
+
+fn mask(
+    recipe: &Path,
+    input: &Path,
+    output: &Path,
+    emit_weights: bool,
+    load: &LoadFlags,
+    output_flags: &OutputFlags,
+    out: Reporter,
+) -> Result<()> {
+    check_output_path(output)?;
+    let options = BuildOptions { emit_weights, masks_only: true, ..Default::default() };
+    let report = build::build_file(recipe, input, output, &options, &load.options(), &output_flags.options())?;
+    out.warn_all(&report.warnings);
+    Ok(())
+}
+
+fn preview_command(
+    file: &Path,
+    input: Option<&Path>,
+    output: &Path,
+    target: Option<String>,
+    options: SheetOptions,
+    load: &LoadFlags,
+) -> Result<()> {
+    check_output_path(output)?;
+    let image = match input {
+        Some(asset_path) => {
+            let (asset, recipe, textures) = read_recipe_and_asset(file, asset_path, load)?;
+            let name = file.to_string_lossy();
+            let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: &name }, &textures)
+                .map_err(|e| e.in_file(asset_path))?;
+            preview::recipe_sheet(&plan, &SheetOptions { only_target: target, ..options })?
+        }
+        None => {
+            let Some(target) = target else {
+                return Err(Error::new(ErrorKind::Usage, "preview of an asset needs --target NAME")
+                    .hint("or give a recipe with -i ASSET"));
+            };
+            let asset = Asset::load(file, &load.options())?;
+            preview::target_sheet(&asset, &target, &options).map_err(|e| e.in_file(file))?
+        }
+    };
+    gltf::write_file_atomically(output, &preview::encode_png(&image)?)
+}
+
+fn check(recipe_path: &Path, input: &Path, json: bool, load: &LoadFlags) -> Result<()> {
+    let (asset, recipe, textures) = read_recipe_and_asset(recipe_path, input, load)?;
+    let name = recipe_path.to_string_lossy();
+    let plan =
+        build::plan(&asset, RecipeSource { recipe: &recipe, name: &name }, &textures).map_err(|e| e.in_file(input))?;
+    if json {
+        print_json(&plan.report)
+    } else {
+        print_out(&build::render_text(&plan.report))
+    }
+}
+
+fn completions(shell: clap_complete::Shell) -> Result<()> {
+    use clap::CommandFactory as _;
+    let mut script = Vec::new();
+    clap_complete::generate(shell, &mut Args::command(), "morphmix", &mut script);
+    print_out(&String::from_utf8_lossy(&script))
+}
+
+fn read_recipe_and_asset(
     recipe_path: &Path,
     input: &Path,
     load: &LoadFlags,
@@ -363,44 +501,17 @@ fn run_recipe(
     Ok((asset, recipe, textures))
 }
 
-fn print_report(report: &build::BuildReport, json: bool) -> Result<()> {
-    if json {
-        let text = serde_json::to_string_pretty(report).map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
-        return print_out(&format!("{text}\n"));
-    }
-    let mut s = String::new();
-    for t in &report.targets {
-        s.push_str(&format!(
-            "target {:?} on mesh {}{} (base {}, D = {}, σ = {})\n",
-            t.name,
-            t.mesh,
-            t.mesh_name.as_ref().map(|n| format!(" {n:?}")).unwrap_or_default(),
-            t.base,
-            t.diameter,
-            t.sigma
-        ));
-        for r in &t.regions {
-            s.push_str(&format!(
-                "  region {:<14} → {:<16} selected {:>6}  border {:>5}  Nr {}/{}/{}  affected {:>6}  lowered {:>5}  E_T {:.6} (unrefined {:.6})\n",
-                r.region, r.target, r.selected, r.border, r.rings_min, r.rings_median, r.rings_max, r.affected, r.lowered, r.energy, r.energy_unrefined
-            ));
-            for w in &r.warnings {
-                s.push_str(&format!("    warning: {w}\n"));
-            }
-        }
-    }
-    for w in &report.warnings {
-        s.push_str(&format!("warning: {w}\n"));
-    }
-    print_out(&s)
-}
-
 fn check_output_path(output: &Path) -> Result<()> {
     if output.is_dir() {
         return Err(Error::new(ErrorKind::Usage, format!("{} is a folder", output.display()))
             .hint("give a file name ending in .glb, .vrm or .gltf"));
     }
     Ok(())
+}
+
+fn print_json(value: &impl serde::Serialize) -> Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| Error::new(ErrorKind::Json, e.to_string()))?;
+    print_out(&format!("{text}\n"))
 }
 
 fn print_out(text: &str) -> Result<()> {
@@ -421,5 +532,24 @@ mod tests {
     fn clap_definition_is_consistent() {
         use clap::CommandFactory;
         Args::command().debug_assert();
+    }
+
+    #[test]
+    fn usage_errors_exit_2_and_failures_1() {
+        for (kind, code) in [
+            (ErrorKind::Usage, 2),
+            (ErrorKind::Failed, 1),
+            (ErrorKind::Recipe, 1),
+            (ErrorKind::InvalidAsset, 1),
+            (ErrorKind::Io, 1),
+        ] {
+            assert_eq!(exit_code(&Error::new(kind, "x")), code, "{kind:?}");
+        }
+    }
+
+    #[test]
+    fn paint_only_with_colour() {
+        assert_eq!(paint(false, "31", "error:"), "error:");
+        assert_eq!(paint(true, "31", "error:"), "\x1b[1;31merror:\x1b[0m");
     }
 }

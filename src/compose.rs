@@ -1,4 +1,4 @@
-//! Composite targets (DESIGN §5): mixing expressions with region weights.
+//! Composite targets (docs/method.md §5): mixing expressions with region weights.
 //!
 //! For a recipe entry with base expression E0 and regions r (target E_r, strength s_r,
 //! weights w_r per node):
@@ -26,16 +26,6 @@ pub enum Overlap {
     Add,
     /// Keep only the region with the highest weight (the first one on ties).
     Max,
-}
-
-impl From<crate::recipe::Overlap> for Overlap {
-    fn from(o: crate::recipe::Overlap) -> Self {
-        match o {
-            crate::recipe::Overlap::Normalize => Overlap::Normalize,
-            crate::recipe::Overlap::Add => Overlap::Add,
-            crate::recipe::Overlap::Max => Overlap::Max,
-        }
-    }
 }
 
 /// One region's contribution to a composite.

@@ -26,9 +26,14 @@ pub enum ErrorKind {
     Unsupported,
     /// The recipe is malformed or does not fit the asset.
     Recipe,
-    /// The request itself is wrong (an output that would overwrite the input, an unknown
-    /// mesh, …).
+    /// A batch manifest is malformed or names no file.
+    Manifest,
+    /// The request itself is wrong (an output that would overwrite the input, an option
+    /// out of range, …): the command line exits 2 for these.
     Usage,
+    /// Some of the work failed and each failure was reported on its own (a batch whose
+    /// jobs did not all succeed).
+    Failed,
 }
 
 /// An error with its place and, where known, a fix. Boxed, so `Result`s stay small on
@@ -99,6 +104,12 @@ impl Error {
         if self.0.file.is_none() {
             self.0.file = Some(path.to_path_buf());
         }
+        self
+    }
+
+    /// Keeps the typed error this one was made from, for [`std::error::Error::source`].
+    pub fn caused_by(mut self, source: impl std::error::Error + Send + Sync + 'static) -> Self {
+        self.0.source = Some(Box::new(source));
         self
     }
 

@@ -9,7 +9,7 @@
 //!    welded into nodes, with their adjacency, expressions, D, τ and σ(τ).
 //! 3. [`select`] turns a recipe region into a set of selected nodes.
 //! 4. [`falloff`] grows a selection with the paper's rings and transition curves, and
-//!    [`refine`] lowers the weights with the Hausdorff condition (eq. 9).
+//!    lowers the weights with its Hausdorff condition (eq. 9).
 //! 5. [`compose`] mixes expressions with the region weights into a new target.
 //! 6. [`gltf`] appends the new targets and masks and saves the asset.
 //!
@@ -62,10 +62,10 @@ pub mod gltf;
 pub mod inspect;
 pub mod io;
 pub mod mesh;
+pub mod names;
 pub mod preview;
 pub mod procedural;
 pub mod recipe;
-pub mod refine;
 pub mod render;
 pub mod select;
 pub mod write;

@@ -1,7 +1,8 @@
 //! The `morphmix` command: parse the command line, run the library, report.
 //!
 //! Exit codes: 0 success, 1 failure (the message names the file, the place and a fix),
-//! 2 usage error (from the argument parser).
+//! 2 usage error (from the argument parser, or a request that cannot be carried out as
+//! given, such as an output that is the input).
 
 mod cli;
 
@@ -14,8 +15,8 @@ fn main() -> ExitCode {
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err}");
-            ExitCode::from(1)
+            eprintln!("{} {err}", cli::paint(cli::stderr_has_color(), "31", "error:"));
+            ExitCode::from(cli::exit_code(&err))
         }
     }
 }

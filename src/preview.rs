@@ -1,6 +1,6 @@
 //! Contact sheets: what a recipe does, rendered (the paper's Figs. 5–6 as images).
 //!
-//! Contract: [`recipe_sheet`] takes a parsed recipe and its [`Plan`] and returns one
+//! Contract: [`recipe_sheet`] takes a [`Plan`] and returns one
 //! image, with a row per planned target (recipe order, then mesh order) and in each
 //! row one column per panel: the base expression, each region's target expression,
 //! the result (neutral positions + the planned deltas), the weights on the base (the
@@ -25,11 +25,10 @@ use glam::Vec3;
 use image::{Rgba, RgbaImage};
 
 use crate::build::Plan;
-use crate::compose::{self, Overlap, RegionMix};
+use crate::compose;
 use crate::error::{Error, ErrorKind, Result};
 use crate::gltf::Asset;
 use crate::mesh::{Expression, MeshModel};
-use crate::recipe::{self, Recipe, TargetRef};
 use crate::render::{self, Camera, Projection, RenderOptions, Scene, View};
 
 /// The mesh colour where nothing is selected (w = 0), as in the paper's figures.
@@ -106,10 +105,10 @@ fn header_scale(font_scale: u32) -> u32 {
 
 /// A contact sheet of the recipe's planned targets: see the [module](self) docs.
 ///
-/// `recipe` is the one `plan` was made from (for the base and region expressions, the
-/// strengths and the overlap rule). Fails on options out of range, an unknown
+/// Everything it shows comes from the plan: the resolved base and region expressions,
+/// strengths, overlap rule and weights. Fails on options out of range, an unknown
 /// `only_target`, or a sheet larger than [`MAX_SHEET_PIXELS`].
-pub fn recipe_sheet(recipe: &Recipe, plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
+pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
     check_options(options)?;
     let planned: Vec<_> =
         plan.targets.iter().filter(|t| options.only_target.as_ref().is_none_or(|n| *n == t.name)).collect();
@@ -130,34 +129,26 @@ pub fn recipe_sheet(recipe: &Recipe, plan: &Plan, options: &SheetOptions) -> Res
                 format!("target {:?}: the plan has no model of mesh {}", target.name, target.mesh),
             )
         })?;
-        let entry = recipe.targets.value.get(target.entry).ok_or_else(|| {
-            Error::new(ErrorKind::Usage, format!("target {:?}: the recipe has no entry {}", target.name, target.entry))
-        })?;
-        let base = resolve(model, &entry.base.value)?;
-        let base_positions = vertex_positions(model, &base);
+        let base_positions = vertex_positions(model, &target.base);
         let grey = |model: &MeshModel| -> Vec<Vec<[f32; 3]>> {
             model.primitives().iter().map(|p| vec![BASE_GREY; p.n_vertices()]).collect()
         };
 
         let mut panels = vec![Panel {
-            title: Title::text(format!("base: {}", entry.base.value)),
+            title: Title::text(format!("base: {}", target.base_label)),
             positions: base_positions.clone(),
             colors: grey(model),
         }];
-        let mut region_targets = Vec::new();
-        for (r, region_use) in entry.regions.value.iter().enumerate() {
-            let expression = resolve(model, &region_use.target.value)?;
-            let strength = recipe.strength_for(region_use);
-            let mut title = format!("{} \u{2190} {}", region_use.label(r), region_use.target.value);
-            if strength != 1.0 {
-                title.push_str(&format!(" \u{d7}{strength}"));
+        for region in &target.regions {
+            let mut title = format!("{} \u{2190} {}", region.label, region.target_label);
+            if region.strength != 1.0 {
+                title.push_str(&format!(" \u{d7}{}", region.strength));
             }
             panels.push(Panel {
                 title: Title::text(title),
-                positions: vertex_positions(model, &expression),
+                positions: vertex_positions(model, &region.target),
                 colors: grey(model),
             });
-            region_targets.push((expression, strength as f32));
         }
 
         let result: Vec<Vec<Vec3>> = model
@@ -176,8 +167,8 @@ pub fn recipe_sheet(recipe: &Recipe, plan: &Plan, options: &SheetOptions) -> Res
         panels.push(Panel { title: Title::text("result"), positions: result, colors: grey(model) });
 
         let mut strongest = vec![0.0f32; model.n_nodes()];
-        for (_, w) in &target.region_weights {
-            for (s, &x) in strongest.iter_mut().zip(w) {
+        for region in &target.regions {
+            for (s, &x) in strongest.iter_mut().zip(&region.weights) {
                 // `max` drops NaN, which then shows as unselected grey.
                 *s = s.max(x);
             }
@@ -195,17 +186,11 @@ pub fn recipe_sheet(recipe: &Recipe, plan: &Plan, options: &SheetOptions) -> Res
             // The raw selection: weight 1 where the falloff kept 1 (exactly the selected
             // nodes), 0 elsewhere, mixed by the recipe's own rule and strengths.
             let hard: Vec<Vec<f32>> = target
-                .region_weights
+                .regions
                 .iter()
-                .map(|(_, w)| w.iter().map(|&x| if x >= 1.0 { 1.0 } else { 0.0 }).collect())
+                .map(|r| r.weights.iter().map(|&x| if x >= 1.0 { 1.0 } else { 0.0 }).collect())
                 .collect();
-            let mixes: Vec<RegionMix<'_>> = region_targets
-                .iter()
-                .zip(&hard)
-                .map(|((t, s), w)| RegionMix { target: t, strength: *s, weights: w })
-                .collect();
-            let overlap: Overlap = recipe.overlap_for(entry).into();
-            let deltas = compose::compose(model, &base, &mixes, overlap);
+            let deltas = compose::compose(model, &target.base, &target.mixes(&hard), target.overlap);
             let positions = model
                 .primitives()
                 .iter()
@@ -214,7 +199,7 @@ pub fn recipe_sheet(recipe: &Recipe, plan: &Plan, options: &SheetOptions) -> Res
                 .collect();
             panels.push(Panel { title: Title::text("hard mask"), positions, colors: grey(model) });
         }
-        let header = format!("{}  (mesh {})", target.name, mesh_label(model));
+        let header = format!("{}  (mesh {})", target.name, heading(model));
         rows.push(Row { header, model, panels });
     }
     draw_sheet(&rows, options)
@@ -234,7 +219,7 @@ pub fn target_sheet(asset: &Asset, target: &str, options: &SheetOptions) -> Resu
         }
         known.extend((0..model.n_targets()).map(|t| model.target_name(t)));
     }
-    let hint = match recipe::closest(target, known.iter().map(String::as_str)) {
+    let hint = match crate::names::closest(target, known.iter().map(String::as_str)) {
         Some(c) => format!("did you mean `{c}`? targets: {}", known.join(", ")),
         None if known.is_empty() => "the asset has no morph targets".to_owned(),
         None => format!("targets: {}", known.join(", ")),
@@ -248,7 +233,7 @@ pub fn model_target_sheet(model: &MeshModel, target: usize, options: &SheetOptio
     if target >= model.n_targets() {
         return Err(Error::new(
             ErrorKind::Usage,
-            format!("target #{target} does not exist: mesh {} has {} targets", mesh_label(model), model.n_targets()),
+            format!("target #{target} does not exist: mesh {} has {} targets", model.label(), model.n_targets()),
         ));
     }
     let name = model.target_name(target);
@@ -271,7 +256,7 @@ pub fn model_target_sheet(model: &MeshModel, target: usize, options: &SheetOptio
             colors,
         },
     ];
-    let header = format!("{name}  (mesh {}; largest move {} model units)", mesh_label(model), significant(max));
+    let header = format!("{name}  (mesh {}; largest move {} model units)", heading(model), significant(max));
     draw_sheet(&[Row { header, model, panels }], options)
 }
 
@@ -287,29 +272,12 @@ fn check_options(options: &SheetOptions) -> Result<()> {
     Ok(())
 }
 
-fn mesh_label(model: &MeshModel) -> String {
+/// The mesh as a sheet's row header names it: `0 "Head"`.
+fn heading(model: &MeshModel) -> String {
     match model.name() {
         Some(n) => format!("{} \"{n}\"", model.mesh_index()),
         None => model.mesh_index().to_string(),
     }
-}
-
-/// A recipe expression as target indices of the mesh (the plan has already resolved
-/// it, so failing here means the recipe is not the plan's).
-fn resolve(model: &MeshModel, expression: &recipe::Expression) -> Result<Expression> {
-    let mut terms = Vec::new();
-    for (target, weight) in expression.terms() {
-        let index = match target {
-            TargetRef::Name(name) => model.find_target(name),
-            TargetRef::Index(i) => Some(*i).filter(|&i| i < model.n_targets()),
-        };
-        let index = index.ok_or_else(|| {
-            Error::new(ErrorKind::Recipe, format!("mesh {} has no target {target}", mesh_label(model)))
-                .hint("pass the recipe that the plan was made from")
-        })?;
-        terms.push((index, weight as f32));
-    }
-    Ok(Expression { terms })
 }
 
 /// Positions of every vertex of every primitive for an expression.

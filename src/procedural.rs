@@ -33,7 +33,9 @@
 use std::f64::consts::PI;
 
 use glam::{DVec3, Vec3};
-use serde_json::{json, Map, Value};
+use serde_json::{json, Value};
+
+use crate::gltf::{gl, Asset};
 
 /// What to build.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,8 +91,12 @@ pub fn skin_triangle_count(params: &HeadParams) -> usize {
 /// eye), [`TARGET_NAMES`] as morph targets, materials `skin` and `eye`, and an animation
 /// `blinkAndJaw` on the node's weights.
 pub fn head_glb(params: &HeadParams) -> Vec<u8> {
-    let head = build_head(params);
-    write_glb(&head)
+    crate::gltf::glb_bytes(&head_asset(params)).expect("heads are bounded by MAX_TRIANGLES, far below GLB's 4 GiB")
+}
+
+/// Builds the head as an [`Asset`] (what [`head_glb`] writes).
+pub fn head_asset(params: &HeadParams) -> Asset {
+    head_to_asset(&build_head(params))
 }
 
 /// Facial landmarks of the neutral head, in mesh space (metres), for writing recipe
@@ -819,53 +825,28 @@ fn animation_weights() -> Vec<f32> {
 }
 
 // ---------------------------------------------------------------------------------------
-// GLB writer.
+// Writing: the head becomes an `Asset`, saved by the library's one GLB writer.
 
-const ARRAY_BUFFER: u32 = 34962;
-const ELEMENT_ARRAY_BUFFER: u32 = 34963;
-const UNSIGNED_SHORT: u32 = 5123;
-const UNSIGNED_INT: u32 = 5125;
-const FLOAT: u32 = 5126;
-
-/// Collects the binary chunk, bufferViews and accessors. Every bufferView starts on a
-/// 4-byte boundary and holds exactly one array, so no accessor needs a byteOffset or a
-/// byteStride.
-#[derive(Default)]
-struct GltfBuilder {
-    bin: Vec<u8>,
-    views: Vec<Value>,
-    accessors: Vec<Value>,
+/// Appends the head's bufferViews and accessors to an [`Asset`]. Every bufferView starts
+/// on a 4-byte boundary and holds exactly one array, so no accessor needs a byteOffset or
+/// a byteStride.
+struct AccessorWriter {
+    asset: Asset,
     /// The all-zero sparse VEC3 accessor of each vertex count seen, shared by every target
     /// that does not move a primitive.
     zero_accessors: Vec<(usize, usize)>,
 }
 
-impl GltfBuilder {
-    fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.bin.len() % 4 != 0 {
-            self.bin.push(0);
-        }
-        let mut view = Map::new();
-        view.insert("buffer".into(), json!(0));
-        view.insert("byteOffset".into(), json!(self.bin.len()));
-        view.insert("byteLength".into(), json!(bytes.len()));
-        if let Some(t) = target {
-            view.insert("target".into(), json!(t));
-        }
-        self.bin.extend_from_slice(bytes);
-        self.views.push(Value::Object(view));
-        self.views.len() - 1
-    }
-
+impl AccessorWriter {
     fn accessor(&mut self, accessor: Value) -> usize {
-        self.accessors.push(accessor);
-        self.accessors.len() - 1
+        self.asset.push("accessors", accessor)
     }
 
     /// A dense VEC3 float vertex attribute; `with_bounds` adds the min/max POSITION needs.
     fn vec3(&mut self, data: &[Vec3], with_bounds: bool) -> usize {
-        let view = self.view(&f32_bytes(data.iter().flat_map(|v| v.to_array())), Some(ARRAY_BUFFER));
-        let mut a = json!({"bufferView": view, "componentType": FLOAT, "count": data.len(), "type": "VEC3"});
+        let bytes = f32_bytes(data.iter().flat_map(|v| v.to_array()));
+        let view = self.asset.append_buffer_view(&bytes, None, Some(gl::ARRAY_BUFFER));
+        let mut a = json!({"bufferView": view, "componentType": gl::FLOAT, "count": data.len(), "type": "VEC3"});
         if with_bounds {
             let (min, max) = bounds(data);
             a["min"] = min;
@@ -876,21 +857,22 @@ impl GltfBuilder {
 
     /// A dense VEC2 float vertex attribute (TEXCOORD_0).
     fn vec2(&mut self, data: &[[f32; 2]]) -> usize {
-        let view = self.view(&f32_bytes(data.iter().flatten().copied()), Some(ARRAY_BUFFER));
-        self.accessor(json!({"bufferView": view, "componentType": FLOAT, "count": data.len(), "type": "VEC2"}))
+        let bytes = f32_bytes(data.iter().flatten().copied());
+        let view = self.asset.append_buffer_view(&bytes, None, Some(gl::ARRAY_BUFFER));
+        self.accessor(json!({"bufferView": view, "componentType": gl::FLOAT, "count": data.len(), "type": "VEC2"}))
     }
 
     /// Triangle indices, as u16 when every index fits (65535 is primitive restart).
     fn indices(&mut self, indices: &[u32], n_verts: usize) -> usize {
         let (bytes, component) = index_bytes(indices, n_verts);
-        let view = self.view(&bytes, Some(ELEMENT_ARRAY_BUFFER));
+        let view = self.asset.append_buffer_view(&bytes, None, Some(gl::ELEMENT_ARRAY_BUFFER));
         self.accessor(json!({"bufferView": view, "componentType": component, "count": indices.len(), "type": "SCALAR"}))
     }
 
     /// A float scalar array for an animation sampler; inputs need min/max.
     fn scalars(&mut self, data: &[f32], with_bounds: bool) -> usize {
-        let view = self.view(&f32_bytes(data.iter().copied()), None);
-        let mut a = json!({"bufferView": view, "componentType": FLOAT, "count": data.len(), "type": "SCALAR"});
+        let view = self.asset.append_buffer_view(&f32_bytes(data.iter().copied()), None, None);
+        let mut a = json!({"bufferView": view, "componentType": gl::FLOAT, "count": data.len(), "type": "SCALAR"});
         if with_bounds {
             let min = data.iter().copied().fold(f32::INFINITY, f32::min);
             let max = data.iter().copied().fold(f32::NEG_INFINITY, f32::max);
@@ -913,11 +895,11 @@ impl GltfBuilder {
         }
         let values = f32_bytes(indices.iter().flat_map(|&v| dense[v as usize].to_array()));
         let (index_bytes, component) = index_bytes(&indices, dense.len());
-        let index_view = self.view(&index_bytes, None);
-        let value_view = self.view(&values, None);
+        let index_view = self.asset.append_buffer_view(&index_bytes, None, None);
+        let value_view = self.asset.append_buffer_view(&values, None, None);
         let (min, max) = bounds(dense);
         let a = self.accessor(json!({
-            "componentType": FLOAT,
+            "componentType": gl::FLOAT,
             "count": dense.len(),
             "type": "VEC3",
             "min": min,
@@ -945,9 +927,9 @@ fn index_bytes(indices: &[u32], n_verts: usize) -> (Vec<u8>, u32) {
     if n_verts <= usize::from(u16::MAX) {
         // Every index is below n_verts ≤ 65535, so it fits in a u16.
         let bytes = indices.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect();
-        (bytes, UNSIGNED_SHORT)
+        (bytes, gl::UNSIGNED_SHORT)
     } else {
-        (indices.iter().flat_map(|&i| i.to_le_bytes()).collect(), UNSIGNED_INT)
+        (indices.iter().flat_map(|&i| i.to_le_bytes()).collect(), gl::UNSIGNED_INT)
     }
 }
 
@@ -961,14 +943,42 @@ fn bounds(data: &[Vec3]) -> (Value, Value) {
     (to_json(min), to_json(max))
 }
 
-fn write_glb(head: &Head) -> Vec<u8> {
-    let mut b = GltfBuilder::default();
+/// The head as an [`Asset`]: the document, with its bytes in buffer 0.
+fn head_to_asset(head: &Head) -> Asset {
+    let material = |name: &str, color: [f64; 4], roughness: f64| {
+        json!({
+            "name": name,
+            "pbrMetallicRoughness": {
+                "baseColorFactor": color,
+                "metallicFactor": 0.0,
+                "roughnessFactor": roughness,
+            },
+        })
+    };
+    let document = json!({
+        "asset": {"version": "2.0", "generator": "morphmix procedural head"},
+        "scene": 0,
+        "scenes": [{"name": "Scene", "nodes": [0]}],
+        "nodes": [{"name": "Head", "mesh": 0}],
+        "meshes": [],
+        "materials": [
+            material("skin", [0.8, 0.57, 0.47, 1.0], 0.6),
+            material("eye", [0.95, 0.95, 0.93, 1.0], 0.15),
+        ],
+        // Filled below; listed now so the keys keep this order.
+        "animations": [],
+        "accessors": [],
+        "bufferViews": [],
+        "buffers": [],
+    });
+    let asset = Asset::new(document).expect("the document above is a glTF 2.0 root object");
+    let mut w = AccessorWriter { asset, zero_accessors: Vec::new() };
     let mut primitives = Vec::new();
     for prim in &head.primitives {
-        let position = b.vec3(&prim.positions, true);
-        let normal = b.vec3(&prim.normals, false);
-        let uv = b.vec2(&prim.uvs);
-        let indices = b.indices(&prim.indices, prim.positions.len());
+        let position = w.vec3(&prim.positions, true);
+        let normal = w.vec3(&prim.normals, false);
+        let uv = w.vec2(&prim.uvs);
+        let indices = w.indices(&prim.indices, prim.positions.len());
         primitives.push(json!({
             "attributes": {"POSITION": position, "NORMAL": normal, "TEXCOORD_0": uv},
             "indices": indices,
@@ -982,78 +992,35 @@ fn write_glb(head: &Head) -> Vec<u8> {
             .targets
             .iter()
             .map(|t| {
-                let position = b.sparse_delta(&t.position);
-                let normal = b.sparse_delta(&t.normal);
+                let position = w.sparse_delta(&t.position);
+                let normal = w.sparse_delta(&t.normal);
                 json!({"POSITION": position, "NORMAL": normal})
             })
             .collect();
         json_prim["targets"] = Value::Array(targets);
     }
     let times: Vec<f32> = ANIMATION_KEYS.iter().map(|k| k.0).collect();
-    let input = b.scalars(&times, true);
-    let output = b.scalars(&animation_weights(), false);
-    while b.bin.len() % 4 != 0 {
-        b.bin.push(0);
-    }
-
-    let material = |name: &str, color: [f64; 4], roughness: f64| {
+    let input = w.scalars(&times, true);
+    let output = w.scalars(&animation_weights(), false);
+    let mut asset = w.asset;
+    asset.push(
+        "meshes",
         json!({
-            "name": name,
-            "pbrMetallicRoughness": {
-                "baseColorFactor": color,
-                "metallicFactor": 0.0,
-                "roughnessFactor": roughness,
-            },
-        })
-    };
-    let doc = json!({
-        "asset": {"version": "2.0", "generator": "morphmix procedural head"},
-        "scene": 0,
-        "scenes": [{"name": "Scene", "nodes": [0]}],
-        "nodes": [{"name": "Head", "mesh": 0}],
-        "meshes": [{
             "name": "Head",
             "primitives": primitives,
             "weights": vec![0.0; TARGET_NAMES.len()],
             "extras": {"targetNames": TARGET_NAMES},
-        }],
-        "materials": [
-            material("skin", [0.8, 0.57, 0.47, 1.0], 0.6),
-            material("eye", [0.95, 0.95, 0.93, 1.0], 0.15),
-        ],
-        "animations": [{
+        }),
+    );
+    asset.push(
+        "animations",
+        json!({
             "name": "blinkAndJaw",
             "samplers": [{"input": input, "output": output, "interpolation": "LINEAR"}],
             "channels": [{"sampler": 0, "target": {"node": 0, "path": "weights"}}],
-        }],
-        "accessors": b.accessors,
-        "bufferViews": b.views,
-        "buffers": [{"byteLength": b.bin.len()}],
-    });
-    glb_container(doc.to_string().into_bytes(), b.bin)
-}
-
-/// The GLB container: 12-byte header, the JSON chunk padded with spaces and the BIN chunk
-/// padded with zeros, both to 4 bytes.
-fn glb_container(mut json: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
-    while json.len() % 4 != 0 {
-        json.push(b' ');
-    }
-    while bin.len() % 4 != 0 {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&to_u32(total).to_le_bytes());
-    out.extend_from_slice(&to_u32(json.len()).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json);
-    out.extend_from_slice(&to_u32(bin.len()).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+        }),
+    );
+    asset
 }
 
 #[cfg(test)]
@@ -1099,8 +1066,10 @@ mod tests {
         fn integers(&self, view: &Value, component: &Value, count: usize) -> Vec<u32> {
             let bytes = self.view_bytes(view);
             let all: Vec<u32> = match component.as_u64() {
-                Some(5123) => bytes.chunks_exact(2).map(|c| u32::from(u16::from_le_bytes([c[0], c[1]]))).collect(),
-                Some(5125) => bytes.chunks_exact(4).map(|c| u32_at(c, 0)).collect(),
+                Some(c) if c == u64::from(gl::UNSIGNED_SHORT) => {
+                    bytes.chunks_exact(2).map(|c| u32::from(u16::from_le_bytes([c[0], c[1]]))).collect()
+                }
+                Some(c) if c == u64::from(gl::UNSIGNED_INT) => bytes.chunks_exact(4).map(|c| u32_at(c, 0)).collect(),
                 other => panic!("unexpected index component type {other:?}"),
             };
             assert_eq!(all.len(), count, "the bufferView holds exactly the array");
@@ -1116,7 +1085,7 @@ mod tests {
         /// Float accessor as rows of `n` components; dense, or sparse over zeros.
         fn floats(&self, accessor: &Value, n: usize) -> Vec<Vec<f32>> {
             let a = &self.doc["accessors"][accessor.as_u64().unwrap() as usize];
-            assert_eq!(a["componentType"], json!(FLOAT));
+            assert_eq!(a["componentType"], json!(gl::FLOAT));
             let count = a["count"].as_u64().unwrap() as usize;
             let decode = |bytes: &[u8]| -> Vec<Vec<f32>> {
                 bytes
@@ -1239,9 +1208,9 @@ mod tests {
         };
         for prim in glb.primitives() {
             for accessor in prim["attributes"].as_object().unwrap().values() {
-                assert_eq!(target_of(accessor), Some(json!(ARRAY_BUFFER)));
+                assert_eq!(target_of(accessor), Some(json!(gl::ARRAY_BUFFER)));
             }
-            assert_eq!(target_of(&prim["indices"]), Some(json!(ELEMENT_ARRAY_BUFFER)));
+            assert_eq!(target_of(&prim["indices"]), Some(json!(gl::ELEMENT_ARRAY_BUFFER)));
         }
         for a in doc["accessors"].as_array().unwrap() {
             if let Some(sparse) = a.get("sparse") {

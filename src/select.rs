@@ -1,4 +1,4 @@
-//! Selectors: from a recipe region to the set S of selected nodes (DESIGN §8).
+//! Selectors: from a recipe region to the set S of selected nodes (docs/recipe.md).
 //!
 //! Spatial selectors read neutral positions in mesh space (or, with `space: scene`,
 //! transformed by the world matrix of the first node that shows the mesh in the

@@ -1,4 +1,5 @@
-//! Writing new morph targets and mask attributes into the document (DESIGN §6, §7).
+//! Writing new morph targets and mask attributes into the document (docs/method.md §6,
+//! §7).
 //!
 //! Only appends: accessors and bufferViews go at the end of their arrays, the new
 //! target at the end of every primitive's `targets` (the spec requires one count for
@@ -13,9 +14,8 @@ use serde_json::{json, Value};
 
 use crate::compose::PrimitiveDeltas;
 use crate::error::{Error, ErrorKind, Result, Warning};
+use crate::gltf::gl::{ARRAY_BUFFER, FLOAT, UNSIGNED_BYTE, UNSIGNED_INT, UNSIGNED_SHORT};
 use crate::gltf::{accessor, Asset};
-
-const ARRAY_BUFFER: u32 = 34962;
 
 /// When to store a target's attributes as sparse accessors.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -91,7 +91,7 @@ fn push_vec3(asset: &mut Asset, values: &[Vec3], with_bounds: bool, sparse: Spar
         SparseMode::Auto => sparse_bytes < count * 12,
     };
     let mut acc = serde_json::Map::new();
-    acc.insert("componentType".into(), json!(5126));
+    acc.insert("componentType".into(), json!(FLOAT));
     acc.insert("count".into(), json!(count));
     acc.insert("type".into(), json!("VEC3"));
     if with_bounds {
@@ -113,7 +113,7 @@ fn push_vec3(asset: &mut Asset, values: &[Vec3], with_bounds: bool, sparse: Spar
             "sparse".into(),
             json!({
                 "count": indices.len(),
-                "indices": {"bufferView": iv, "componentType": if index_size == 2 { 5123 } else { 5125 }},
+                "indices": {"bufferView": iv, "componentType": if index_size == 2 { UNSIGNED_SHORT } else { UNSIGNED_INT }},
                 "values": {"bufferView": vv}
             }),
         );
@@ -173,7 +173,7 @@ pub fn append_targets(
         let existing = names.iter().position(|n| n.as_deref() == Some(target.name.as_str()));
         if existing.is_some() && !options.replace {
             return Err(Error::new(
-                ErrorKind::Usage,
+                ErrorKind::Recipe,
                 format!("mesh {mesh} already has a target named {:?}", target.name),
             )
             .at(format!("{mp}/extras/targetNames"))
@@ -349,7 +349,7 @@ fn extend_animations(asset: &mut Asset, mesh: usize, n_old: usize, added: usize)
         let view = asset.append_buffer_view(&f32_bytes(out.iter().copied()), None, None);
         let acc = asset.push(
             "accessors",
-            json!({"bufferView": view, "componentType": 5126, "count": out.len(), "type": "SCALAR"}),
+            json!({"bufferView": view, "componentType": FLOAT, "count": out.len(), "type": "SCALAR"}),
         );
         if let Some(v) = asset.json_mut().pointer_mut(&format!("{sp}/output")) {
             *v = json!(acc);
@@ -371,11 +371,13 @@ pub enum MaskFormat {
 
 fn encode_unit(values: &[f32], format: MaskFormat) -> (Vec<u8>, u32, bool) {
     match format {
-        MaskFormat::Float => (f32_bytes(values.iter().copied()), 5126, false),
-        MaskFormat::U8 => (values.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect(), 5121, true),
+        MaskFormat::Float => (f32_bytes(values.iter().copied()), FLOAT, false),
+        MaskFormat::U8 => {
+            (values.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect(), UNSIGNED_BYTE, true)
+        }
         MaskFormat::U16 => (
             values.iter().flat_map(|v| ((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes()).collect(),
-            5123,
+            UNSIGNED_SHORT,
             true,
         ),
     }
@@ -463,4 +465,38 @@ pub fn append_color_masks(
         }
     }
     Ok(name)
+}
+
+/// Embeds a PNG mask texture: a bufferView with the bytes, an image named `image_name`,
+/// a texture, and one `mesh.extras.morphmixMasks["<target>/<region>"] = {texture,
+/// channel}` entry per key (channel = the key's position). Returns the texture index.
+pub fn embed_mask_texture(
+    asset: &mut Asset,
+    mesh: usize,
+    png: &[u8],
+    image_name: &str,
+    keys: &[String],
+) -> Result<usize> {
+    let view = asset.append_buffer_view(png, None, None);
+    let image = asset.push("images", json!({"name": image_name, "bufferView": view, "mimeType": "image/png"}));
+    let texture = asset.push("textures", json!({"source": image}));
+    let mesh_json = asset
+        .json_mut()
+        .pointer_mut(&mesh_ptr(mesh))
+        .and_then(Value::as_object_mut)
+        .ok_or_else(|| Error::invalid(mesh_ptr(mesh), "the mesh does not exist"))?;
+    let extras = mesh_json.entry("extras").or_insert_with(|| json!({}));
+    if !extras.is_object() {
+        *extras = json!({});
+    }
+    let masks = extras
+        .as_object_mut()
+        .map(|e| e.entry("morphmixMasks").or_insert_with(|| json!({})))
+        .and_then(Value::as_object_mut);
+    if let Some(masks) = masks {
+        for (channel, key) in keys.iter().enumerate() {
+            masks.insert(key.clone(), json!({"texture": texture, "channel": channel}));
+        }
+    }
+    Ok(texture)
 }

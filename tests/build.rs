@@ -89,7 +89,7 @@ fn scream_keeps_the_target_inside_and_the_base_outside() {
     let planned = &plan.targets[0];
     let model: &MeshModel = plan.model(planned.mesh).unwrap();
     let (yawn, disgust) = (model.find_target("yawn").unwrap(), model.find_target("disgust").unwrap());
-    let weights = &planned.region_weights[0].1;
+    let weights = &planned.regions[0].weights;
     let (mut inside, mut outside, mut between) = (0, 0, 0);
     for (p, prim) in model.primitives().iter().enumerate() {
         for v in 0..prim.n_vertices() {
@@ -187,7 +187,7 @@ targets:
     let recipe = parse_recipe(recipe_text, Format::Yaml, "seam.yaml").unwrap();
     let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: "seam.yaml" }, &Textures::new()).unwrap();
     let model = plan.model(0).unwrap();
-    let weights = &plan.targets[0].region_weights[0].1;
+    let weights = &plan.targets[0].regions[0].weights;
     let nodes = model.neutral_positions();
     // The seam really is there: vertices at one position with different UVs weld.
     let prim = &model.primitives()[0];

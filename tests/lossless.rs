@@ -59,8 +59,12 @@ fn copy_refuses_to_overwrite_its_input_unless_in_place() {
     let input = dir.path().join("tri.glb");
     let bytes = fixtures::triangle_glb();
     std::fs::write(&input, &bytes).unwrap();
-    let err = assets::morphmix_fails(&[OsStr::new("copy"), input.as_os_str(), input.as_os_str()]);
+    // A request that cannot be carried out as given is a usage error: exit 2.
+    let out = assets::morphmix(&[OsStr::new("copy"), input.as_os_str(), input.as_os_str()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("is the input file") && err.contains("--in-place"), "{err}");
+    assert_eq!(std::fs::read(&input).unwrap(), bytes, "the input is untouched");
     assets::morphmix_ok(&[OsStr::new("copy"), input.as_os_str(), input.as_os_str(), OsStr::new("--in-place")]);
     assert!(Asset::load(&input, &LoadOptions::default()).is_ok());
 }

@@ -29,14 +29,14 @@ fn selector_round_trip(
     let parsed = parse_recipe(recipe, Format::Yaml, "r.yaml").unwrap();
     let plan = build::plan(&asset, RecipeSource { recipe: &parsed, name: "r.yaml" }, &Textures::new()).unwrap();
     let model = plan.model(plan.targets[0].mesh).unwrap();
-    let weights = &plan.targets[0].region_weights[0].1;
+    let weights = &plan.targets[0].regions[0].weights;
     let select = format!("version: 1\nregions:\n  painted: {{ all_of: [ {{ texture: {{ path: masks/rt.png, channel: 0, threshold: 0.5 }} }}, {{ material: {material} }} ] }}\ntargets:\n  - {{ name: p, regions: [ {{ region: painted, target: \"#0\" }} ] }}\n");
     let select_path = dir.join("select.yaml");
     std::fs::write(&select_path, &select).unwrap();
     let parsed_select = morphmix::io::read_recipe(&select_path).unwrap();
     let textures = morphmix::io::load_textures(&parsed_select, dir).unwrap();
     let plan2 = build::plan(&asset, RecipeSource { recipe: &parsed_select, name: "select.yaml" }, &textures).unwrap();
-    let by_texture = &plan2.targets[0].region_weights[0].1;
+    let by_texture = &plan2.targets[0].regions[0].weights;
     let prim = model.primitives().iter().position(|p| p.material == Some(material)).unwrap();
     let nodes: std::collections::BTreeSet<u32> = model.node_of_vertex()[prim].iter().copied().collect();
     let (mut agree, mut disagree) = (0, 0);

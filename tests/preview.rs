@@ -13,7 +13,6 @@ use morphmix::build::{self, Plan, RecipeSource};
 use morphmix::gltf::{Asset, LoadOptions};
 use morphmix::mesh::MeshModel;
 use morphmix::preview::{self, sheet_layout, SheetOptions};
-use morphmix::recipe::Recipe;
 use morphmix::render::{self, Projection, RenderOptions, Scene, View};
 use morphmix::select::Textures;
 use morphmix::ErrorKind;
@@ -28,12 +27,10 @@ fn head() -> Asset {
 
 /// The recipe `samples/<name>` and its plan on the 10k head (`plan` ignores the
 /// recipe's `masks:`, so brows_and_mouth's texture mask needs no file).
-fn plan_sample(asset: &Asset, name: &str) -> (Recipe, Plan) {
+fn plan_sample(asset: &Asset, name: &str) -> Plan {
     let path = root().join("samples").join(name);
     let recipe = morphmix::io::read_recipe(&path).unwrap_or_else(|e| panic!("{e}"));
-    let plan =
-        build::plan(asset, RecipeSource { recipe: &recipe, name }, &Textures::new()).unwrap_or_else(|e| panic!("{e}"));
-    (recipe, plan)
+    build::plan(asset, RecipeSource { recipe: &recipe, name }, &Textures::new()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
@@ -85,23 +82,23 @@ fn renders_are_identical_across_runs_and_thread_counts() {
         assert!(first.pixels().any(|p| p.0 != [255; 4]), "the head is drawn");
     }
     // The whole sheet pipeline too (planning, normals, panels, labels).
-    let (recipe, plan) = plan_sample(&asset, "scream.yaml");
+    let plan = plan_sample(&asset, "scream.yaml");
     let options = SheetOptions { size: 64, hard_mask: true, ..SheetOptions::default() };
-    let sheet = |threads| with_threads(threads, || preview::recipe_sheet(&recipe, &plan, &options).unwrap());
+    let sheet = |threads| with_threads(threads, || preview::recipe_sheet(&plan, &options).unwrap());
     assert_eq!(sheet(1).as_raw(), sheet(2).as_raw(), "sheets differ between 1 and 2 threads");
 }
 
 #[test]
 fn a_recipe_sheet_has_one_row_per_target_and_blue_weights() {
     let asset = head();
-    let (recipe, plan) = plan_sample(&asset, "scream.yaml");
+    let plan = plan_sample(&asset, "scream.yaml");
     let size = 128;
     let layout = sheet_layout(size);
     let views = 2;
     // Columns: base, one region's target, result, weights (+ hard mask).
     for (hard_mask, columns) in [(false, 4), (true, 5)] {
         let options = SheetOptions { size, hard_mask, ..SheetOptions::default() };
-        let sheet = preview::recipe_sheet(&recipe, &plan, &options).unwrap();
+        let sheet = preview::recipe_sheet(&plan, &options).unwrap();
         let rows = 1;
         assert_eq!(
             sheet.dimensions(),
@@ -119,20 +116,20 @@ fn a_recipe_sheet_has_one_row_per_target_and_blue_weights() {
     }
 
     // Two targets, two rows; `only_target` keeps one.
-    let (recipe, plan) = plan_sample(&asset, "brows_and_mouth.yaml");
+    let plan = plan_sample(&asset, "brows_and_mouth.yaml");
     let options = SheetOptions { size: 64, views: vec![View::Front], ..SheetOptions::default() };
     let layout = sheet_layout(64);
     let row = layout.header_height + layout.title_height + 64;
     // base, two regions, result, weights.
-    assert_eq!(preview::recipe_sheet(&recipe, &plan, &options).unwrap().dimensions(), (5 * 64, 2 * row));
+    assert_eq!(preview::recipe_sheet(&plan, &options).unwrap().dimensions(), (5 * 64, 2 * row));
     let one = SheetOptions { only_target: Some("browsUpSmile".into()), ..options.clone() };
-    assert_eq!(preview::recipe_sheet(&recipe, &plan, &one).unwrap().dimensions(), (5 * 64, row));
+    assert_eq!(preview::recipe_sheet(&plan, &one).unwrap().dimensions(), (5 * 64, row));
     let unknown = SheetOptions { only_target: Some("browsUp".into()), ..options.clone() };
-    let err = preview::recipe_sheet(&recipe, &plan, &unknown).unwrap_err();
+    let err = preview::recipe_sheet(&plan, &unknown).unwrap_err();
     assert_eq!(err.kind(), ErrorKind::Usage);
     assert!(err.fix().unwrap().contains("rightBrowUpSmile, browsUpSmile"), "{err}");
     for bad in [SheetOptions { size: 0, ..options.clone() }, SheetOptions { views: Vec::new(), ..options.clone() }] {
-        assert_eq!(preview::recipe_sheet(&recipe, &plan, &bad).unwrap_err().kind(), ErrorKind::Usage);
+        assert_eq!(preview::recipe_sheet(&plan, &bad).unwrap_err().kind(), ErrorKind::Usage);
     }
 }
 
@@ -167,9 +164,9 @@ fn a_target_sheet_shows_the_difference_on_a_scale() {
 const DOCS_IMAGES: [(&str, &str); 2] = [("scream.png", "scream.yaml"), ("brows_and_mouth.png", "brows_and_mouth.yaml")];
 
 fn docs_sheet(asset: &Asset, recipe: &str) -> image::RgbaImage {
-    let (recipe, plan) = plan_sample(asset, recipe);
+    let plan = plan_sample(asset, recipe);
     let options = SheetOptions { size: 256, hard_mask: true, ..SheetOptions::default() };
-    preview::recipe_sheet(&recipe, &plan, &options).unwrap()
+    preview::recipe_sheet(&plan, &options).unwrap()
 }
 
 /// Writes an opaque sheet as 8-bit RGB at the best compression, to keep the committed

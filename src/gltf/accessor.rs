@@ -9,35 +9,36 @@
 use serde_json::Value;
 
 use crate::error::{Error, Result};
-use crate::gltf::Asset;
+use crate::gltf::{gl, Asset};
 
 /// A component type (`componentType`) of an accessor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ComponentType {
-    /// 5120
+    /// [`gl::BYTE`]
     I8,
-    /// 5121
+    /// [`gl::UNSIGNED_BYTE`]
     U8,
-    /// 5122
+    /// [`gl::SHORT`]
     I16,
-    /// 5123
+    /// [`gl::UNSIGNED_SHORT`]
     U16,
-    /// 5125
+    /// [`gl::UNSIGNED_INT`]
     U32,
-    /// 5126
+    /// [`gl::FLOAT`]
     F32,
 }
 
 impl ComponentType {
     /// From the glTF enum value.
     pub fn from_gl(code: u64) -> Option<Self> {
+        let code = u32::try_from(code).ok()?;
         Some(match code {
-            5120 => ComponentType::I8,
-            5121 => ComponentType::U8,
-            5122 => ComponentType::I16,
-            5123 => ComponentType::U16,
-            5125 => ComponentType::U32,
-            5126 => ComponentType::F32,
+            gl::BYTE => ComponentType::I8,
+            gl::UNSIGNED_BYTE => ComponentType::U8,
+            gl::SHORT => ComponentType::I16,
+            gl::UNSIGNED_SHORT => ComponentType::U16,
+            gl::UNSIGNED_INT => ComponentType::U32,
+            gl::FLOAT => ComponentType::F32,
             _ => return None,
         })
     }
@@ -45,12 +46,12 @@ impl ComponentType {
     /// The glTF enum value.
     pub fn gl(self) -> u32 {
         match self {
-            ComponentType::I8 => 5120,
-            ComponentType::U8 => 5121,
-            ComponentType::I16 => 5122,
-            ComponentType::U16 => 5123,
-            ComponentType::U32 => 5125,
-            ComponentType::F32 => 5126,
+            ComponentType::I8 => gl::BYTE,
+            ComponentType::U8 => gl::UNSIGNED_BYTE,
+            ComponentType::I16 => gl::SHORT,
+            ComponentType::U16 => gl::UNSIGNED_SHORT,
+            ComponentType::U32 => gl::UNSIGNED_INT,
+            ComponentType::F32 => gl::FLOAT,
         }
     }
 
@@ -425,7 +426,12 @@ fn sparse_parts(asset: &Asset, info: &AccessorInfo) -> Result<(Vec<u32>, usize, 
         _ => {
             return Err(Error::invalid(
                 format!("{ip}/componentType"),
-                format!("sparse indices componentType {ict_code} is not 5121, 5123 or 5125"),
+                format!(
+                    "sparse indices componentType {ict_code} is not {}, {} or {}",
+                    gl::UNSIGNED_BYTE,
+                    gl::UNSIGNED_SHORT,
+                    gl::UNSIGNED_INT
+                ),
             ))
         }
     };
@@ -471,7 +477,10 @@ pub fn read_indices(asset: &Asset, index: usize, referenced_from: &str) -> Resul
         return Err(Error::invalid(
             &p,
             format!(
-                "indices must be SCALAR of 5121, 5123 or 5125, not {} of {}",
+                "indices must be SCALAR of {}, {} or {}, not {} of {}",
+                gl::UNSIGNED_BYTE,
+                gl::UNSIGNED_SHORT,
+                gl::UNSIGNED_INT,
                 info.element_type.name(),
                 info.component_type.gl()
             ),

@@ -139,6 +139,23 @@ impl Asset {
         Ok(asset)
     }
 
+    /// A new asset from a document built in code, with no buffers yet (appends create
+    /// buffer 0). Fails when the document is not a JSON object of glTF version 2.x.
+    pub fn new(document: Value) -> Result<Asset> {
+        if !document.is_object() {
+            return Err(Error::invalid("/", "the glTF JSON root is not an object"));
+        }
+        let asset = Asset {
+            json: document,
+            buffers: Vec::new(),
+            source: None,
+            container: Container::Glb,
+            allow_outside_uris: false,
+        };
+        asset.check_version()?;
+        Ok(asset)
+    }
+
     fn check_version(&self) -> Result<()> {
         let version = self.json.pointer("/asset/version").and_then(Value::as_str);
         match version {

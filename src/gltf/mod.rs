@@ -4,9 +4,10 @@
 
 pub mod accessor;
 mod asset;
+pub mod gl;
 pub mod glb;
 mod save;
 pub mod uri;
 
 pub use asset::{Asset, Buffer, BufferOrigin, Container, LoadOptions};
-pub use save::{render_files, save, save_with_files, write_file_atomically, SaveOptions};
+pub use save::{glb_bytes, render_files, save, save_with_files, write_file_atomically, SaveOptions};

@@ -87,6 +87,12 @@ pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     commit(&[PendingFile::borrowed(path.to_path_buf(), bytes)])
 }
 
+/// The asset as one GLB file in memory: what [`save`] writes to a `.glb` path when every
+/// resource can be embedded.
+pub fn glb_bytes(asset: &Asset) -> Result<Vec<u8>> {
+    Ok(render_glb(asset, Path::new("asset.glb"))?.concat())
+}
+
 /// The files `save` would write, without writing them.
 pub fn render_files(asset: &Asset, path: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>> {
     Ok(render(asset, path)?.into_iter().map(|f| (f.path.clone(), f.concat())).collect())

@@ -1,4 +1,4 @@
-//! The mesh model (DESIGN §2): one glTF mesh seen as one surface.
+//! The mesh model (docs/method.md §2): one glTF mesh seen as one surface.
 //!
 //! All triangle primitives of the mesh are taken together. glTF splits vertices at UV
 //! and normal seams, so vertices are *welded* into nodes: equal base positions within
@@ -230,6 +230,14 @@ impl MeshModel {
         self.weld_tolerance
     }
 
+    /// How the mesh is named in messages: `3 ("Face")`, or `3` when it has no name.
+    pub fn label(&self) -> String {
+        match self.name() {
+            Some(n) => format!("{} ({n:?})", self.mesh_index),
+            None => self.mesh_index.to_string(),
+        }
+    }
+
     /// Node positions of an expression: base plus the weighted target deltas.
     pub fn expression_positions(&self, expression: &Expression) -> Vec<Vec3> {
         self.node_first_vertex
@@ -250,6 +258,34 @@ impl MeshModel {
     /// Copies per-node values to the vertices of primitive `p`.
     pub fn to_vertices<T: Copy>(&self, p: usize, node_values: &[T]) -> Vec<T> {
         self.node_of_vertex[p].iter().map(|&n| node_values[n as usize]).collect()
+    }
+
+    /// `TEXCOORD_<set>` of every primitive, in primitive order; `None` for a primitive
+    /// without that set. Fails on an accessor that is not VEC2 with one entry per vertex.
+    pub fn read_uvs(&self, asset: &Asset, set: u32) -> Result<Vec<Option<Vec<[f32; 2]>>>> {
+        let name = format!("TEXCOORD_{set}");
+        let mesh = asset.element("meshes", self.mesh_index, "/meshes")?;
+        let mut uvs = Vec::with_capacity(self.primitives.len());
+        for (p, prim) in self.primitives.iter().enumerate() {
+            let place = format!("/meshes/{}/primitives/{p}/attributes", self.mesh_index);
+            let index = match mesh.pointer(&format!("/primitives/{p}/attributes")) {
+                Some(attrs) => attribute_index(attrs, &name, &place)?,
+                None => None,
+            };
+            let Some(i) = index else {
+                uvs.push(None);
+                continue;
+            };
+            let (info, flat) = accessor::read_f32(asset, i, &format!("{place}/{name}"))?;
+            if info.element_type.components() != 2 || info.count != prim.n_vertices() {
+                return Err(Error::invalid(
+                    format!("/accessors/{i}"),
+                    format!("{name} is not VEC2 with one entry per vertex"),
+                ));
+            }
+            uvs.push(Some(flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect()));
+        }
+        Ok(uvs)
     }
 }
 

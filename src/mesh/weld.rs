@@ -1,4 +1,4 @@
-//! Welding glTF vertices into nodes (DESIGN §2).
+//! Welding glTF vertices into nodes (docs/method.md §2).
 //!
 //! Two vertices are one node when their base positions agree within the tolerance
 //! (1e-6 of the neutral bounding-box diagonal, per coordinate) and so does their delta

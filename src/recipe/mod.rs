@@ -1,4 +1,4 @@
-//! Recipes: what new morph targets to composite, read from YAML or JSON (DESIGN §8).
+//! Recipes: what new morph targets to composite, read from YAML or JSON (docs/recipe.md).
 //!
 //! A recipe names regions of the mesh ([`Selector`]s), and lists new targets, each a
 //! base [`Expression`] with regions morphed toward other expressions, plus the falloff
@@ -23,7 +23,6 @@ mod selector;
 mod settings;
 mod validate;
 
-pub(crate) use error::closest;
 pub use error::{RecipeError, RecipeErrorKind};
 pub use expr::{Expression, MixTerm, NameOrIndex, TargetRef, NEUTRAL};
 pub use located::{Located, Position};

@@ -1,6 +1,6 @@
 //! The recipe document: its top-level shape, target entries, region uses and masks.
 //!
-//! These are plain data, the way DESIGN §8 writes them, with `#[serde(deny_unknown_fields)]`
+//! These are plain data, the way docs/recipe.md writes them, with `#[serde(deny_unknown_fields)]`
 //! everywhere so that typos are errors and doc comments that become the JSON Schema's
 //! descriptions. Defaults are resolved by the accessors here ([`Recipe::falloff_for`],
 //! [`Recipe::strength_for`], …), not filled in while reading, so a recipe serializes
@@ -47,7 +47,7 @@ pub struct Recipe {
     pub regions: RegionDefs,
     /// The new morph targets, in the order they are appended.
     pub targets: Located<Vec<TargetEntry>>,
-    // DESIGN §7.
+    // docs/method.md §7.
     /// Region weights to export for engines (for masked blending), per recipe target.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub masks: Vec<Mask>,
@@ -291,7 +291,7 @@ impl JsonSchema for RegionSource {
     }
 }
 
-// DESIGN §7.
+// docs/method.md §7.
 /// How a mask is stored as a vertex attribute.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]

@@ -1,4 +1,4 @@
-//! Selectors: how a recipe says which part of the mesh a region is (DESIGN §8).
+//! Selectors: how a recipe says which part of the mesh a region is (docs/recipe.md).
 //!
 //! A [`Selector`] is a one-key map, externally tagged in snake_case: `sphere: {…}`,
 //! `half_space: {…}`, `any_of: […]`, `region: mouth`… This file defines the shapes and

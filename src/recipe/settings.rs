@@ -1,6 +1,6 @@
 //! The falloff and overlap settings of a recipe, and how overrides merge.
 //!
-//! DESIGN §3 defines what they mean; here they are only named and defaulted.
+//! docs/method.md §3 defines what they mean; here they are only named and defaulted.
 //! `defaults.falloff` and each region use's `falloff` are a [`FalloffOverride`] (every
 //! field optional); merging one over a resolved [`Falloff`] replaces exactly the fields
 //! it sets, so a region can change its curve and keep the recipe's rings. The ring
@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize, Serializer};
 
 use super::located::Located;
 
-// DESIGN §3. Doc comments of recipe types are the schema's descriptions: user-facing.
+// docs/method.md §3. Doc comments of recipe types are the schema's descriptions: user-facing.
 /// How many rings each border node of a region grows (the paper's eq. 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
@@ -181,7 +181,7 @@ impl JsonSchema for Curve {
     }
 }
 
-// DESIGN §4.
+// docs/method.md §4.
 /// How the falloff weights are refined (the paper's §4, eq. 9).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
@@ -197,7 +197,7 @@ pub enum Refine {
     None,
 }
 
-// DESIGN §5.
+// docs/method.md §5.
 /// How the weights of several regions of one target combine where they overlap.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
@@ -226,7 +226,7 @@ pub struct Falloff {
     pub refine: Refine,
 }
 
-/// The cap on Nr when a recipe sets none (DESIGN §3).
+/// The cap on Nr when a recipe sets none (docs/method.md §3).
 pub const DEFAULT_MAX_RINGS: u32 = 64;
 
 impl Default for Falloff {

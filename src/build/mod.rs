@@ -1,0 +1,359 @@
+//! Recipe → new targets: the pipeline that ties select, falloff and compose together, and
+//! writes the results through [`crate::write`].
+//!
+//! [`plan`] computes everything (selections, falloff weights, composite deltas, the
+//! per-region report) without touching the asset; [`apply`] appends the planned
+//! targets and masks; [`build`] does both. `check` is `plan` plus its report. The plan
+//! carries what it resolved — each target's base and region expressions, strengths,
+//! overlap rule and weights — so that nothing after it (preview, masks, write) goes back
+//! to the recipe. Recipe types become model types in [`resolve`] only.
+//!
+//! Recipe entries are planned in parallel and collected in recipe order, and the falloff
+//! merges its parallel work deterministically, so output bytes do not depend on thread
+//! count.
+
+mod masks;
+mod report;
+mod resolve;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use crate::compose::{self, Overlap, PrimitiveDeltas, RegionMix};
+use crate::error::{Result, Warning};
+use crate::falloff::{self, RegionFalloff, RingRule};
+use crate::gltf::Asset;
+use crate::mesh::{diameter, Expression, MeshModel};
+use crate::recipe::Recipe;
+use crate::select::{self, SelectContext, Textures};
+use crate::write::{self, NewTarget, SparseMode, WriteOptions};
+
+pub use report::{render_text, BuildReport, RegionReport, TargetReport};
+pub use resolve::{falloff_params, overlap};
+
+/// Options of a build.
+#[derive(Debug, Clone, Default)]
+pub struct BuildOptions {
+    /// Sparse or dense target accessors.
+    pub sparse: SparseMode,
+    /// Replace targets whose name already exists instead of failing.
+    pub replace: bool,
+    /// Also write every region's weights as `_MASK_<TARGET>_<REGION>` float attributes.
+    pub emit_weights: bool,
+    /// Write only the masks, not the new targets (`morphmix mask`).
+    pub masks_only: bool,
+}
+
+/// A mask texture to write beside the output: (path relative to the output's folder,
+/// PNG bytes).
+pub type MaskFile = (PathBuf, Vec<u8>);
+
+/// What [`apply`] did beyond editing the asset.
+#[derive(Debug, Clone, Default)]
+pub struct Applied {
+    /// Things worth telling the user.
+    pub warnings: Vec<Warning>,
+    /// Mask textures to write beside the output.
+    pub files: Vec<MaskFile>,
+}
+
+/// The recipe with the name it is reported under (its path).
+#[derive(Debug, Clone, Copy)]
+pub struct RecipeSource<'a> {
+    /// The parsed recipe.
+    pub recipe: &'a Recipe,
+    /// Its file name, for error positions.
+    pub name: &'a str,
+}
+
+/// One region of a planned target, resolved on its mesh.
+#[derive(Debug, Clone)]
+pub struct PlannedRegion {
+    /// The region's label (its name, or `region<i>` for an inline selector).
+    pub label: String,
+    /// The expression the region morphs toward.
+    pub target: Expression,
+    /// The expression as the recipe wrote it (for titles and reports).
+    pub target_label: String,
+    /// Strength s_r.
+    pub strength: f32,
+    /// The refined falloff weight per node (before the overlap rule and strength).
+    pub weights: Vec<f32>,
+}
+
+/// A planned target on one mesh, ready to write.
+#[derive(Debug, Clone)]
+pub struct PlannedTarget {
+    /// Recipe entry index.
+    pub entry: usize,
+    /// Mesh index.
+    pub mesh: usize,
+    /// The new target's name.
+    pub name: String,
+    /// The base expression E0.
+    pub base: Expression,
+    /// The base as the recipe wrote it.
+    pub base_label: String,
+    /// How the regions' weights combine where they overlap.
+    pub overlap: Overlap,
+    /// The regions, in recipe order.
+    pub regions: Vec<PlannedRegion>,
+    /// Deltas per primitive.
+    pub deltas: Vec<PrimitiveDeltas>,
+}
+
+impl PlannedTarget {
+    /// The regions as [`compose`] takes them, with other weights per region (for a hard
+    /// mask, say) or their own.
+    pub fn mixes<'a>(&'a self, weights: &'a [Vec<f32>]) -> Vec<RegionMix<'a>> {
+        self.regions
+            .iter()
+            .zip(weights)
+            .map(|(r, w)| RegionMix { target: &r.target, strength: r.strength, weights: w })
+            .collect()
+    }
+}
+
+/// The result of [`plan`].
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// Targets in recipe order, then mesh order.
+    pub targets: Vec<PlannedTarget>,
+    /// The report.
+    pub report: BuildReport,
+    models: HashMap<usize, MeshModel>,
+}
+
+impl Plan {
+    /// The mesh model a target was planned on.
+    pub fn model(&self, mesh: usize) -> Option<&MeshModel> {
+        self.models.get(&mesh)
+    }
+}
+
+/// Plans every recipe target: selections, falloff, refinement and composite deltas.
+pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result<Plan> {
+    let mut warnings = Vec::new();
+    let mut models = HashMap::new();
+    for m in 0..asset.array("meshes").len() {
+        models.insert(m, MeshModel::build(asset, m, &mut warnings)?);
+    }
+    let meshes = resolve::meshes(&src, asset, &models)?;
+    let jobs: Vec<(usize, usize)> =
+        (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
+    let planned: Vec<Result<(PlannedTarget, TargetReport)>> =
+        jobs.par_iter().map(|&(e, m)| plan_target(asset, &src, &models[&m], e, textures)).collect();
+    let mut targets = Vec::new();
+    let mut reports = Vec::new();
+    for p in planned {
+        let (t, r) = p?;
+        targets.push(t);
+        reports.push(r);
+    }
+    Ok(Plan { targets, report: BuildReport { targets: reports, warnings }, models })
+}
+
+fn plan_target(
+    asset: &Asset,
+    src: &RecipeSource<'_>,
+    model: &MeshModel,
+    e: usize,
+    textures: &Textures,
+) -> Result<(PlannedTarget, TargetReport)> {
+    let recipe = src.recipe;
+    let entry = &recipe.targets.value[e];
+    let base = resolve::expression(src, model, &entry.base)?;
+    let p_in = model.expression_positions(&base);
+    let d = diameter(&p_in);
+    let sigma = falloff::sigma(model.triangle_count());
+    let resolver =
+        |x: &crate::recipe::Expression| resolve::expression(src, model, &crate::recipe::Located::new(x.clone()));
+    let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver };
+    let mut regions = Vec::new();
+    let mut reports = Vec::new();
+    for (r, region_use) in entry.regions.value.iter().enumerate() {
+        let label = region_use.label(r).into_owned();
+        let selector = recipe
+            .selector_of(region_use)
+            .ok_or_else(|| src.error(&region_use.region, format!("region {label:?} is not defined")))?;
+        let selected = select::select(&ctx, selector).map_err(|err| resolve::locate(src, &region_use.region, err))?;
+        let n_selected = selected.iter().filter(|&&s| s).count();
+        if n_selected == 0 {
+            return Err(src.error(&region_use.region, format!("region {label:?} of target {:?} selects no vertex of mesh {}", entry.name.value, model.label()))
+                .hint("check the selector's coordinates against `morphmix inspect` (positions are in mesh space unless `space: scene`)"));
+        }
+        let target = resolve::expression(src, model, &region_use.target)?;
+        let p_t = model.expression_positions(&target);
+        let params = falloff_params(&recipe.falloff_for(region_use))
+            .map_err(|err| src.error(&region_use.region, err.to_string()).caused_by(err))?;
+        let result = falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, d, sigma, &params);
+        let place = format!("{}/{}", entry.name.value, label);
+        let region_warnings = region_warnings(&place, &result, &params, n_selected == model.n_nodes(), d);
+        reports.push(region_report(&label, region_use.target.value.to_string(), &selected, &result, region_warnings));
+        regions.push(PlannedRegion {
+            label,
+            target,
+            target_label: region_use.target.value.to_string(),
+            strength: recipe.strength_for(region_use) as f32,
+            weights: result.into_weights(),
+        });
+    }
+    let overlap = overlap(recipe.overlap_for(entry));
+    let weights: Vec<&[f32]> = regions.iter().map(|r| r.weights.as_slice()).collect();
+    let mixes: Vec<RegionMix<'_>> = regions
+        .iter()
+        .zip(weights)
+        .map(|(r, w)| RegionMix { target: &r.target, strength: r.strength, weights: w })
+        .collect();
+    let deltas = compose::compose(model, &base, &mixes, overlap);
+    drop(mixes);
+    let report = TargetReport {
+        name: entry.name.value.clone(),
+        mesh: model.mesh_index(),
+        mesh_name: model.name().map(str::to_owned),
+        base: entry.base.value.to_string(),
+        diameter: d,
+        sigma,
+        regions: reports,
+    };
+    let planned = PlannedTarget {
+        entry: e,
+        mesh: model.mesh_index(),
+        name: entry.name.value.clone(),
+        base,
+        base_label: entry.base.value.to_string(),
+        overlap,
+        regions,
+        deltas,
+    };
+    Ok((planned, report))
+}
+
+/// What is worth telling about one region's falloff.
+fn region_warnings(
+    place: &str,
+    result: &RegionFalloff,
+    params: &falloff::FalloffParams,
+    covers_mesh: bool,
+    diameter: f32,
+) -> Vec<Warning> {
+    let mut warnings = Vec::new();
+    if covers_mesh {
+        warnings.push(Warning::new(
+            place,
+            "the region covers the whole mesh: there is no border, so the result is the target itself",
+        ));
+    }
+    if result.max_rings_hit() > 0 {
+        warnings.push(Warning::new(
+            place,
+            format!(
+                "{} border nodes were capped at max_rings = {}; raise max_rings or lower scale",
+                result.max_rings_hit(),
+                params.max_rings
+            ),
+        ));
+    }
+    if params.rings == RingRule::PaperLiteral && !(10.0..=1000.0).contains(&diameter) {
+        warnings.push(Warning::new(place, format!("rings: paper-literal assumes D ≈ 100 model units but D = {diameter}; the falloff will over- or under-grow (use rings: paper)")));
+    }
+    warnings
+}
+
+fn region_report(
+    label: &str,
+    target: String,
+    selected: &[bool],
+    result: &RegionFalloff,
+    warnings: Vec<Warning>,
+) -> RegionReport {
+    let stats = result.ring_count_stats();
+    let affected = result.weights().iter().zip(selected).filter(|(w, s)| !**s && **w > 0.0).count();
+    RegionReport {
+        region: label.to_owned(),
+        target,
+        selected: selected.iter().filter(|&&s| s).count(),
+        border: result.border().len(),
+        rings_min: stats.map_or(0, |s| s.min),
+        rings_median: stats.map_or(0, |s| s.median),
+        rings_max: stats.map_or(0, |s| s.max),
+        affected,
+        lowered: result.n_lowered(),
+        energy: result.energy(),
+        energy_unrefined: result.energy_unrefined(),
+        warnings,
+    }
+}
+
+/// Appends the planned targets (unless `masks_only`) and the masks the recipe or options
+/// ask for. Texture masks that are not embedded come back in [`Applied::files`].
+pub fn apply(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &BuildOptions) -> Result<Applied> {
+    let mut applied = Applied::default();
+    if !options.masks_only {
+        let mut meshes: Vec<usize> = plan.targets.iter().map(|t| t.mesh).collect();
+        meshes.sort_unstable();
+        meshes.dedup();
+        let write_options = WriteOptions { sparse: options.sparse, replace: options.replace };
+        for &m in &meshes {
+            let new: Vec<NewTarget> = plan
+                .targets
+                .iter()
+                .filter(|t| t.mesh == m)
+                .map(|t| NewTarget { name: t.name.clone(), primitives: t.deltas.clone() })
+                .collect();
+            let summary =
+                write::append_targets(asset, m, &new, write_options).map_err(|e| e.in_file(Path::new(src.name)))?;
+            applied.warnings.extend(summary.warnings);
+        }
+    }
+    masks::write_masks(asset, plan, src, options, &mut applied)?;
+    Ok(applied)
+}
+
+/// Plans and applies a recipe; returns the report and all warnings.
+pub fn build(
+    asset: &mut Asset,
+    src: RecipeSource<'_>,
+    textures: &Textures,
+    options: &BuildOptions,
+) -> Result<BuildReport> {
+    let (report, _) = build_with_files(asset, src, textures, options)?;
+    Ok(report)
+}
+
+/// Like [`build`], also returning the mask textures to write beside the output.
+pub fn build_with_files(
+    asset: &mut Asset,
+    src: RecipeSource<'_>,
+    textures: &Textures,
+    options: &BuildOptions,
+) -> Result<(BuildReport, Vec<MaskFile>)> {
+    let plan = plan(asset, src, textures)?;
+    let applied = apply(asset, &plan, src, options)?;
+    let mut report = plan.report;
+    report.warnings.extend(applied.warnings);
+    Ok((report, applied.files))
+}
+
+/// One file-to-file build, as `morphmix build` runs it: reads the recipe (and its
+/// mask textures) and the asset, builds, and saves to `output`.
+pub fn build_file(
+    recipe_path: &Path,
+    input: &Path,
+    output: &Path,
+    options: &BuildOptions,
+    load: &crate::gltf::LoadOptions,
+    save: &crate::gltf::SaveOptions,
+) -> Result<BuildReport> {
+    let recipe = crate::io::read_recipe(recipe_path)?;
+    let textures = crate::io::load_textures(&recipe, recipe_path.parent().unwrap_or(Path::new(".")))?;
+    let mut asset = Asset::load(input, load)?;
+    let name = recipe_path.to_string_lossy();
+    let (report, files) =
+        build_with_files(&mut asset, RecipeSource { recipe: &recipe, name: &name }, &textures, options)
+            .map_err(|e| e.in_file(input))?;
+    crate::gltf::save_with_files(&asset, output, &files, save)?;
+    Ok(report)
+}

@@ -1,0 +1,104 @@
+//! What `check` and `build --json` report: per planned target and region, the numbers of
+//! the falloff (|S|, |B|, Nr, affected nodes, E_T) and the warnings, as data and as the
+//! text `check` prints.
+//!
+//! The text form is rendered here, beside the data, the way [`crate::inspect`] renders
+//! its own; the command line only prints it.
+
+use serde::Serialize;
+
+use crate::error::Warning;
+
+/// One region's numbers, as `check` prints them.
+#[derive(Debug, Clone, Serialize)]
+pub struct RegionReport {
+    /// The region's label (its name, or `region<i>` for inline selectors).
+    pub region: String,
+    /// The expression it morphs toward.
+    pub target: String,
+    /// Selected nodes (|S|).
+    pub selected: usize,
+    /// Border nodes (|B|).
+    pub border: usize,
+    /// Smallest Nr over the border.
+    pub rings_min: u32,
+    /// Median Nr.
+    pub rings_median: u32,
+    /// Largest Nr.
+    pub rings_max: u32,
+    /// Nodes outside S with a weight above 0.
+    pub affected: usize,
+    /// Nodes whose weight the refinement lowered.
+    pub lowered: usize,
+    /// E_T (eq. 2) after refinement.
+    pub energy: f32,
+    /// E_T before refinement.
+    pub energy_unrefined: f32,
+    /// Warnings for this region.
+    pub warnings: Vec<Warning>,
+}
+
+/// One planned target on one mesh.
+#[derive(Debug, Clone, Serialize)]
+pub struct TargetReport {
+    /// The new target's name.
+    pub name: String,
+    /// The mesh index.
+    pub mesh: usize,
+    /// The mesh name.
+    pub mesh_name: Option<String>,
+    /// The base expression.
+    pub base: String,
+    /// D of the base expression.
+    pub diameter: f32,
+    /// σ(τ).
+    pub sigma: u32,
+    /// Per region.
+    pub regions: Vec<RegionReport>,
+}
+
+/// Everything `check` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct BuildReport {
+    /// Planned targets.
+    pub targets: Vec<TargetReport>,
+    /// Warnings not tied to one region.
+    pub warnings: Vec<Warning>,
+}
+
+impl BuildReport {
+    /// Every warning: the report's own, then each region's, in plan order.
+    pub fn all_warnings(&self) -> impl Iterator<Item = &Warning> {
+        self.warnings.iter().chain(self.targets.iter().flat_map(|t| t.regions.iter().flat_map(|r| &r.warnings)))
+    }
+}
+
+/// The report as `morphmix check` prints it: a line per target, a line per region, the
+/// region's warnings under it, then the report's own warnings.
+pub fn render_text(report: &BuildReport) -> String {
+    let mut s = String::new();
+    for t in &report.targets {
+        s.push_str(&format!(
+            "target {:?} on mesh {}{} (base {}, D = {}, σ = {})\n",
+            t.name,
+            t.mesh,
+            t.mesh_name.as_ref().map(|n| format!(" {n:?}")).unwrap_or_default(),
+            t.base,
+            t.diameter,
+            t.sigma
+        ));
+        for r in &t.regions {
+            s.push_str(&format!(
+                "  region {:<14} → {:<16} selected {:>6}  border {:>5}  Nr {}/{}/{}  affected {:>6}  lowered {:>5}  E_T {:.6} (unrefined {:.6})\n",
+                r.region, r.target, r.selected, r.border, r.rings_min, r.rings_median, r.rings_max, r.affected, r.lowered, r.energy, r.energy_unrefined
+            ));
+            for w in &r.warnings {
+                s.push_str(&format!("    warning: {w}\n"));
+            }
+        }
+    }
+    for w in &report.warnings {
+        s.push_str(&format!("warning: {w}\n"));
+    }
+    s
+}

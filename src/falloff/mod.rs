@@ -1,0 +1,641 @@
+//! The automatic falloff of Ilie, Negrescu and Stanomir, *Energy minimization tool for
+//! generating composite facial expressions in 3D facial animations*: rings around a
+//! selection sized by how far base and target differ (§3), lowered by a Hausdorff
+//! condition (§4) — read as docs/method.md §3 and §4 fix its loose points.
+//!
+//! [`region_falloff`] takes the node graph of one mesh, the node positions of the input
+//! (base) and target expressions, a selection, the diameter D and σ(τ), and returns one
+//! weight per node in [0, 1]: 1 on the selection; on ring k (1 ≤ k ≤ Nr(b)) of each border
+//! node b the transition curve of eq. 5; the highest weight where the rings of several
+//! border nodes overlap; 0 everywhere else; then lowered by eq. 9 unless
+//! [`Refine::None`] is asked for. Positions, d(b) and D are in model units; Nr and ring
+//! indices count graph edges; weights have no unit.
+//!
+//! | eq. | what | function | file |
+//! |---|---|---|---|
+//! | 1 | energy E_v(w) = w·‖p_in − p_t‖ | [`energy`] | `energy.rs` |
+//! | 2 | total energy E_T outside S | [`total_energy`] | `energy.rs` |
+//! | 3 | Hausdorff distance HD(A, B) | [`hausdorff`] | `energy.rs` |
+//! | 4 | two-sided Hausdorff HD_s | [`hausdorff_two_sided`] | `energy.rs` |
+//! | 5 | transition curves T_l, T_s, T_c | [`linear`], [`sine`], [`cosine`], [`Curve::weight`] | `curves.rs` |
+//! | 6 | border displacement d(b) | [`border_displacement`] | `rings.rs` |
+//! | 7 | ring count Nr | [`ring_count_paper`], [`ring_count_paper_literal`] | `rings.rs` |
+//! | 8 | σ(τ) = 1 + ⌊τ/10⁴⌋ | [`sigma`] | `rings.rs` |
+//! | 9 | refinement condition | [`refined_weight`], `refine_weights` | `refine.rs` |
+//!
+//! The submodules depend only downward (`energy` ← `rings`, `curves` ← `refine` ← this
+//! file), and nothing here imports the recipe: [`FalloffParams`] is the falloff's own
+//! vocabulary, which the build resolves recipes into. A second falloff method can sit
+//! beside the paper's as a sibling file and a [`Refine`] variant without touching it.
+//!
+//! Degenerate input never panics (only slices whose length differs from the graph's node
+//! count do): an empty selection gives all-zero weights and no border; a selection that
+//! covers every node (or every node of its connected components) has no border, so only
+//! its 1s; NaN positions make NaN distances, which grow no rings and lower no weight.
+//! The result is deterministic and does not depend on rayon's thread count.
+
+mod curves;
+mod energy;
+mod refine;
+mod rings;
+#[cfg(test)]
+mod testing;
+
+use glam::Vec3;
+
+use crate::mesh::NodeGraph;
+
+pub use curves::{cosine, linear, sine, smoothstep, Curve, CurveError, CurveShape};
+pub use energy::{energy, hausdorff, hausdorff_two_sided, total_energy};
+pub use refine::refined_weight;
+pub use rings::{border_displacement, ring_count_paper, ring_count_paper_literal, sigma, RingRule};
+
+use rings::NONE;
+
+/// Which refinement of paper §4 (eq. 9) lowers the weights (docs/method.md §4, `refine`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Refine {
+    /// Compare ring n − 1 of the owner in the input with the same nodes in the result
+    /// (the reading the paper's Fig. 4 explains).
+    #[default]
+    Hausdorff,
+    /// Compare ring n − 1 in the input with the same nodes in the target (the text's
+    /// literal reading).
+    HausdorffTarget,
+    /// Keep the weights of §3 as they are.
+    None,
+}
+
+/// How a region grows: docs/method.md §3's `rings`, `scale`, `max_rings`, `curve` and §4's
+/// `refine`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FalloffParams {
+    /// How Nr is found per border node.
+    pub rings: RingRule,
+    /// Multiplies Nr, rounding down (Nr = ⌊scale · Nr_rule⌋, in f32 so that decimal
+    /// scales such as 0.7 × 10 give 7). Negative or NaN scales give 0 rings.
+    pub scale: f32,
+    /// Caps Nr after scaling; [`RegionFalloff::max_rings_hit`] counts the capped borders.
+    pub max_rings: u32,
+    /// The transition curve of eq. 5.
+    pub curve: Curve,
+    /// The refinement of eq. 9.
+    pub refine: Refine,
+}
+
+impl Default for FalloffParams {
+    fn default() -> Self {
+        FalloffParams {
+            rings: RingRule::Paper,
+            scale: 1.0,
+            max_rings: 64,
+            curve: Curve::default(),
+            refine: Refine::Hausdorff,
+        }
+    }
+}
+
+impl FalloffParams {
+    /// Nr of a border node that travels `d`: the rule, times `scale`, capped at
+    /// `max_rings`.
+    pub fn ring_count(&self, d: f32, diameter: f32, sigma: u32) -> u32 {
+        self.scaled_ring_count(d, diameter, sigma).min(self.max_rings)
+    }
+
+    fn scaled_ring_count(&self, d: f32, diameter: f32, sigma: u32) -> u32 {
+        let nr = self.rings.ring_count(d, diameter, sigma);
+        if self.scale == 1.0 {
+            // Exact even where f32 cannot hold nr.
+            return nr;
+        }
+        // `as` saturates: NaN and negative products give 0.
+        (self.scale * nr as f32).floor() as u32
+    }
+}
+
+/// Smallest, median and largest Nr of a region's border nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RingCountStats {
+    /// Smallest Nr.
+    pub min: u32,
+    /// Median Nr; for an even count, the lower of the two middle values.
+    pub median: u32,
+    /// Largest Nr.
+    pub max: u32,
+}
+
+/// The falloff of one region: weights per node and how they came about.
+///
+/// Invariants: `weights`, `owner` and `ring` have one entry per graph node; `border` is
+/// sorted ascending and `ring_counts` is parallel to it; a node has an owner exactly when
+/// it is outside the selection and within Nr(b) rings of some border node b.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegionFalloff {
+    weights: Vec<f32>,
+    border: Vec<u32>,
+    ring_counts: Vec<u32>,
+    /// Position in `border` of each node's owner, or [`NONE`].
+    owner: Vec<u32>,
+    /// Each node's ring index in its owner's rings, or [`NONE`].
+    ring: Vec<u32>,
+    max_rings_hit: usize,
+    n_lowered: usize,
+    energy_unrefined: f32,
+    energy: f32,
+}
+
+impl RegionFalloff {
+    /// One weight per node, in [0, 1]: 1 on the selection, 0 where no ring reaches.
+    pub fn weights(&self) -> &[f32] {
+        &self.weights
+    }
+
+    /// The weights, without copying.
+    pub fn into_weights(self) -> Vec<f32> {
+        self.weights
+    }
+
+    /// The border B: selected nodes with a neighbour outside the selection, ascending.
+    pub fn border(&self) -> &[u32] {
+        &self.border
+    }
+
+    /// Nr of each border node, in the order of [`RegionFalloff::border`], after scale and
+    /// cap.
+    pub fn ring_counts(&self) -> &[u32] {
+        &self.ring_counts
+    }
+
+    /// The border node whose rings gave `node` its weight; `None` on the selection, where
+    /// no ring reaches, and for nodes out of range.
+    pub fn owner(&self, node: u32) -> Option<u32> {
+        let pos = *self.owner.get(node as usize)?;
+        self.border.get(pos as usize).copied()
+    }
+
+    /// The ring index n (≥ 1) of `node` in its owner's rings; `None` where
+    /// [`RegionFalloff::owner`] is `None`.
+    pub fn ring(&self, node: u32) -> Option<u32> {
+        self.ring.get(node as usize).copied().filter(|&n| n != NONE)
+    }
+
+    /// How many border nodes had their Nr capped at [`FalloffParams::max_rings`] (the CLI
+    /// warns when this is not 0).
+    pub fn max_rings_hit(&self) -> usize {
+        self.max_rings_hit
+    }
+
+    /// How many weights the refinement lowered.
+    pub fn n_lowered(&self) -> usize {
+        self.n_lowered
+    }
+
+    /// E_T of eq. 2 for the final weights, in model units.
+    pub fn energy(&self) -> f32 {
+        self.energy
+    }
+
+    /// E_T of eq. 2 before refinement; refinement exists to lower it.
+    pub fn energy_unrefined(&self) -> f32 {
+        self.energy_unrefined
+    }
+
+    /// Smallest, median and largest Nr; `None` when there is no border.
+    pub fn ring_count_stats(&self) -> Option<RingCountStats> {
+        let mut sorted = self.ring_counts.clone();
+        sorted.sort_unstable();
+        Some(RingCountStats { min: *sorted.first()?, median: sorted[(sorted.len() - 1) / 2], max: *sorted.last()? })
+    }
+}
+
+/// The falloff of one region (docs/method.md §3), refined per §4 unless `params.refine` is
+/// [`Refine::None`].
+///
+/// `p_in` and `p_t` are the node positions of the input (base) and target expressions,
+/// `selected` the region's selection, `diameter` D of the input expression and `sigma`
+/// σ(τ) (see [`sigma`]). Degenerate input is described in the module documentation.
+///
+/// # Panics
+/// When `p_in`, `p_t` or `selected` does not have one entry per graph node.
+pub fn region_falloff(
+    graph: &NodeGraph,
+    p_in: &[Vec3],
+    p_t: &[Vec3],
+    selected: &[bool],
+    diameter: f32,
+    sigma: u32,
+    params: &FalloffParams,
+) -> RegionFalloff {
+    let n_nodes = graph.n_nodes();
+    assert!(
+        p_in.len() == n_nodes && p_t.len() == n_nodes && selected.len() == n_nodes,
+        "region_falloff: {n_nodes} graph nodes but {} input positions, {} target positions, \
+         {} selection flags",
+        p_in.len(),
+        p_t.len(),
+        selected.len()
+    );
+
+    let rings::Rings { border, ring_counts, owner, ring, mut weights, max_rings_hit } =
+        rings::grow(graph, p_in, p_t, selected, diameter, sigma, params);
+    let energy_unrefined = total_energy(&weights, p_in, p_t, selected);
+    let n_lowered = if params.refine == Refine::None {
+        0
+    } else {
+        let rings = rings::owner_rings(graph, selected, &border, &owner, &ring);
+        refine::refine_weights(&mut weights, &owner, &ring, &rings, p_in, p_t, params.refine)
+    };
+    let energy = total_energy(&weights, p_in, p_t, selected);
+
+    RegionFalloff { weights, border, ring_counts, owner, ring, max_rings_hit, n_lowered, energy_unrefined, energy }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testing::{along_x, close, grid, params, path, select};
+    use super::*;
+    use proptest::prelude::*;
+    use std::collections::VecDeque;
+
+    #[test]
+    fn scale_and_cap() {
+        let with = |rings, scale, max_rings| FalloffParams { rings, scale, max_rings, ..FalloffParams::default() };
+        // (params, d, D, σ, Nr)
+        for (p, d, dia, s, want) in [
+            (with(RingRule::Paper, 0.5, 64), 4.0, 100.0, 1, 2),   // ⌊0.5·⌊5⌋⌋ = 2
+            (with(RingRule::Fixed(10), 0.7, 64), 0.0, 1.0, 1, 7), // ⌊0.7·10⌋ = 7, not 6
+            (with(RingRule::Fixed(10), 1.0, 4), 0.0, 1.0, 1, 4),  // capped
+            (with(RingRule::Fixed(10), f32::NAN, 64), 0.0, 1.0, 1, 0),
+            (with(RingRule::Fixed(10), -1.0, 64), 0.0, 1.0, 1, 0),
+            (with(RingRule::Paper, 1.0, 64), 1e30, 1e-30, 9, 64), // saturated, then capped
+        ] {
+            assert_eq!(p.ring_count(d, dia, s), want, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn rings_on_a_path() {
+        // 0-1-2-3-4-5-6, selection {3}, Nr = 2, linear: ring 1 = {2, 4} at 2/3,
+        // ring 2 = {1, 5} at 1/3, nodes 0 and 6 lie past Nr.
+        let g = path(7);
+        let p = along_x(7);
+        let sel = select(7, &[3]);
+        let f = region_falloff(&g, &p, &p, &sel, 6.0, 1, &params(RingRule::Fixed(2), CurveShape::Linear, Refine::None));
+        assert_eq!(f.border(), &[3]);
+        assert_eq!(f.ring_counts(), &[2]);
+        let third = 1.0 / 3.0;
+        let want = [0.0, third, 2.0 * third, 1.0, 2.0 * third, third, 0.0];
+        for (v, (&got, want)) in f.weights().iter().zip(want).enumerate() {
+            assert!(close(got, want), "node {v}: {got} vs {want}");
+        }
+        let rings: Vec<Option<u32>> = (0..7).map(|v| f.ring(v)).collect();
+        assert_eq!(rings, [None, Some(2), Some(1), None, Some(1), Some(2), None]);
+        let owners: Vec<Option<u32>> = (0..7).map(|v| f.owner(v)).collect();
+        assert_eq!(owners, [None, Some(3), Some(3), None, Some(3), Some(3), None]);
+        assert_eq!(f.owner(99), None);
+        assert_eq!(f.max_rings_hit(), 0);
+    }
+
+    #[test]
+    fn overlap_keeps_the_highest_weight() {
+        // Path 0..6, selection {0, 6}, paper rule with D = 100, σ = 1:
+        // d(0) = 3 → Nr = ⌊1 + 3⌋ = 4; d(6) = 1 → Nr = 2. Linear weights:
+        // from 0: node 1..4 at 4/5, 3/5, 2/5, 1/5; from 6: node 5 at 2/3, node 4 at 1/3.
+        // Node 4: max(1/5, 1/3) = 1/3 from border 6, ring 2.
+        let g = path(7);
+        let p_in = along_x(7);
+        let mut p_t = p_in.clone();
+        p_t[0].y += 3.0;
+        p_t[6].z += 1.0;
+        let sel = select(7, &[0, 6]);
+        let f =
+            region_falloff(&g, &p_in, &p_t, &sel, 100.0, 1, &params(RingRule::Paper, CurveShape::Linear, Refine::None));
+        assert_eq!(f.border(), &[0, 6]);
+        assert_eq!(f.ring_counts(), &[4, 2]);
+        let want = [1.0, 0.8, 0.6, 0.4, 1.0 / 3.0, 2.0 / 3.0, 1.0];
+        for (v, (&got, want)) in f.weights().iter().zip(want).enumerate() {
+            assert!(close(got, want), "node {v}: {got} vs {want}");
+        }
+        assert_eq!((f.owner(3), f.ring(3)), (Some(0), Some(3)));
+        assert_eq!((f.owner(4), f.ring(4)), (Some(6), Some(2)));
+        assert_eq!(f.ring_count_stats(), Some(RingCountStats { min: 2, median: 2, max: 4 }));
+    }
+
+    #[test]
+    fn overlap_ties_go_to_the_smaller_ring_then_the_smaller_border() {
+        // Path 0-1-2-3, selection {0, 3}, D = 100, σ = 1: d(0) = 2 → Nr 3, d(3) = 0 → Nr 1.
+        // Node 2: from 0 ring 2 → (3+1−2)/4 = 1/2; from 3 ring 1 → (1+1−1)/2 = 1/2.
+        // Equal weights: the smaller ring wins, so border 3 although 0 < 3.
+        let g = path(4);
+        let p_in = along_x(4);
+        let mut p_t = p_in.clone();
+        p_t[0].y += 2.0;
+        let sel = select(4, &[0, 3]);
+        let f =
+            region_falloff(&g, &p_in, &p_t, &sel, 100.0, 1, &params(RingRule::Paper, CurveShape::Linear, Refine::None));
+        assert_eq!(f.ring_counts(), &[3, 1]);
+        assert_eq!(f.weights()[2], 0.5);
+        assert_eq!((f.owner(2), f.ring(2)), (Some(3), Some(1)));
+
+        // Path 0..4, selection {0, 4}, Nr 2 both: node 2 is ring 2 of both at 1/3, so the
+        // smaller border id, 0, owns it.
+        let g = path(5);
+        let p = along_x(5);
+        let f = region_falloff(
+            &g,
+            &p,
+            &p,
+            &select(5, &[0, 4]),
+            4.0,
+            1,
+            &params(RingRule::Fixed(2), CurveShape::Sine, Refine::None),
+        );
+        assert_eq!((f.owner(2), f.ring(2)), (Some(0), Some(2)));
+        assert_eq!((f.owner(3), f.ring(3)), (Some(4), Some(1)));
+    }
+
+    #[test]
+    fn rings_on_a_grid() {
+        // 20×20 grid, selection the 4×4 block x, y ∈ 8..=11; its 12 perimeter nodes are
+        // the border. Fixed Nr = 3 with the sine curve.
+        let (w, h) = (20, 20);
+        let g = grid(w, h);
+        let id = |x: u32, y: u32| y * w + x;
+        let sel: Vec<bool> = (0..w * h).map(|v| (8..=11).contains(&(v % w)) && (8..=11).contains(&(v / w))).collect();
+        let p: Vec<Vec3> = (0..w * h).map(|v| Vec3::new((v % w) as f32, (v / w) as f32, 0.0)).collect();
+        let f =
+            region_falloff(&g, &p, &p, &sel, 27.0, 1, &params(RingRule::Fixed(3), CurveShape::Sine, Refine::Hausdorff));
+        assert_eq!(f.border().len(), 12);
+        assert!(!f.border().contains(&id(9, 9)), "interior node");
+        assert_eq!(f.ring_counts(), &[3; 12]);
+        // (node, ring): straight out, along the diagonal edge, and across it.
+        for (x, y, ring) in [
+            (12, 9, 1),
+            (13, 9, 2),
+            (14, 9, 3),
+            (12, 12, 1), // edge (11, 11)–(12, 12)
+            (7, 7, 1),   // edge (7, 7)–(8, 8)
+            (12, 7, 2),  // no edge (11, 8)–(12, 7)
+            (14, 14, 3),
+        ] {
+            let v = id(x, y);
+            assert_eq!(f.ring(v), Some(ring), "ring of ({x}, {y})");
+            assert_eq!(f.weights()[v as usize], sine(ring, 3), "weight of ({x}, {y})");
+        }
+        for (x, y) in [(15, 9), (4, 9), (9, 15), (15, 15), (0, 0)] {
+            assert_eq!(f.weights()[id(x, y) as usize], 0.0, "({x}, {y}) lies past Nr");
+            assert_eq!(f.owner(id(x, y)), None);
+        }
+        // Input equals target: nothing moves, so the refinement has nothing to lower.
+        assert_eq!(f.n_lowered(), 0);
+        assert_eq!(f.energy(), 0.0);
+    }
+
+    #[test]
+    fn paper_rule_on_a_grid_grows_where_the_border_moves() {
+        // 20×20 grid, selection column x = 0. Only border node (0, 10) moves, by 2 with
+        // D = 100 and σ = 2: Nr = 2·⌊1 + 2⌋ = 6 there, 2·⌊1⌋ = 2 elsewhere.
+        let (w, h) = (20, 20);
+        let g = grid(w, h);
+        let sel: Vec<bool> = (0..w * h).map(|v| v % w == 0).collect();
+        let p_in: Vec<Vec3> = (0..w * h).map(|v| Vec3::new((v % w) as f32, (v / w) as f32, 0.0)).collect();
+        let mut p_t = p_in.clone();
+        p_t[(10 * w) as usize].z += 2.0;
+        let f =
+            region_falloff(&g, &p_in, &p_t, &sel, 100.0, 2, &params(RingRule::Paper, CurveShape::Linear, Refine::None));
+        assert_eq!(f.border().len(), 20);
+        for (&b, &nr) in f.border().iter().zip(f.ring_counts()) {
+            assert_eq!(nr, if b == 10 * w { 6 } else { 2 }, "border {b}");
+        }
+        assert_eq!(f.weights()[(10 * w + 6) as usize], linear(6, 6));
+        assert_eq!(f.weights()[(10 * w + 7) as usize], 0.0);
+        assert_eq!(f.weights()[(2 * w + 3) as usize], 0.0, "far from the moving node");
+        assert_eq!(f.ring_count_stats(), Some(RingCountStats { min: 2, median: 2, max: 6 }));
+    }
+
+    #[test]
+    fn degenerate_selections() {
+        let g = grid(5, 5);
+        let p: Vec<Vec3> = (0..25).map(|v| Vec3::new(v as f32, 0.0, 0.0)).collect();
+        let mut t = p.clone();
+        t.iter_mut().for_each(|q| q.y += 1.0);
+        let defaults = FalloffParams::default();
+
+        let none = region_falloff(&g, &p, &t, &[false; 25], 10.0, 1, &defaults);
+        assert!(none.weights().iter().all(|&w| w == 0.0));
+        assert!(none.border().is_empty());
+        assert_eq!(none.ring_count_stats(), None);
+        assert_eq!(none.energy(), 0.0);
+
+        let all = region_falloff(&g, &p, &t, &[true; 25], 10.0, 1, &defaults);
+        assert!(all.weights().iter().all(|&w| w == 1.0));
+        assert!(all.border().is_empty());
+        assert_eq!(all.energy(), 0.0, "E_T sums over nodes outside the selection only");
+
+        // D = 0 (every input node in one point): no growth under the paper rule.
+        let mut sel = [false; 25];
+        sel[12] = true;
+        let flat = region_falloff(&g, &p, &t, &sel, 0.0, 1, &defaults);
+        assert_eq!(flat.border(), &[12]);
+        assert_eq!(flat.ring_counts(), &[0]);
+        assert_eq!(flat.weights().iter().filter(|&&w| w > 0.0).count(), 1);
+
+        // d(b) = 0 under the paper rule still grows σ·1 rings.
+        let still = region_falloff(&g, &p, &p, &sel, 10.0, 3, &defaults);
+        assert_eq!(still.ring_counts(), &[3]);
+
+        // Empty graph.
+        let empty = region_falloff(&NodeGraph::default(), &[], &[], &[], 1.0, 1, &defaults);
+        assert!(empty.weights().is_empty() && empty.border().is_empty());
+    }
+
+    #[test]
+    fn max_rings_cap_is_counted() {
+        let g = path(30);
+        let p = along_x(30);
+        let p_params = FalloffParams { rings: RingRule::Fixed(10), max_rings: 3, ..FalloffParams::default() };
+        let f = region_falloff(&g, &p, &p, &select(30, &[10, 20]), 29.0, 1, &p_params);
+        assert_eq!(f.ring_counts(), &[3, 3]);
+        assert_eq!(f.max_rings_hit(), 2);
+        assert_eq!(f.weights()[6], 0.0, "4 rings from node 10");
+        assert!(f.weights()[7] > 0.0, "3 rings from node 10");
+    }
+
+    #[test]
+    fn nan_positions_do_not_panic() {
+        let g = grid(6, 6);
+        let mut p: Vec<Vec3> = (0..36).map(|v| Vec3::new((v % 6) as f32, (v / 6) as f32, 0.0)).collect();
+        let mut t: Vec<Vec3> = p.iter().map(|q| *q + Vec3::new(0.0, 0.0, 0.5)).collect();
+        p[14] = Vec3::NAN;
+        t[15] = Vec3::new(f32::NAN, 0.0, f32::INFINITY);
+        t[20] = Vec3::NAN;
+        let sel: Vec<bool> = (0..36).map(|v| v % 6 < 2).collect();
+        for refine in [Refine::Hausdorff, Refine::HausdorffTarget, Refine::None] {
+            let f = region_falloff(&g, &p, &t, &sel, 8.0, 1, &FalloffParams { refine, ..FalloffParams::default() });
+            assert!(f.weights().iter().all(|w| (0.0..=1.0).contains(w)), "{refine:?}: {:?}", f.weights());
+        }
+        // A NaN diameter grows nothing.
+        let f = region_falloff(&g, &p, &t, &sel, f32::NAN, 1, &FalloffParams::default());
+        assert!(f.ring_counts().iter().all(|&nr| nr == 0));
+    }
+
+    /// Distances from `b` through unselected nodes, by a plain queue: the oracle.
+    fn distances_from(g: &NodeGraph, sel: &[bool], b: u32) -> Vec<Option<u32>> {
+        let mut dist = vec![None; g.n_nodes()];
+        dist[b as usize] = Some(0);
+        let mut queue = VecDeque::from([b]);
+        while let Some(u) = queue.pop_front() {
+            let du = dist[u as usize].unwrap_or(0);
+            for &v in g.neighbors(u) {
+                if !sel[v as usize] && dist[v as usize].is_none() {
+                    dist[v as usize] = Some(du + 1);
+                    queue.push_back(v);
+                }
+            }
+        }
+        dist
+    }
+
+    #[derive(Debug, Clone)]
+    struct Case {
+        w: u32,
+        h: u32,
+        sel: Vec<bool>,
+        p_in: Vec<Vec3>,
+        p_t: Vec<Vec3>,
+        diameter: f32,
+        sigma: u32,
+        params: FalloffParams,
+    }
+
+    impl Case {
+        fn run(&self, params: &FalloffParams) -> RegionFalloff {
+            region_falloff(&grid(self.w, self.h), &self.p_in, &self.p_t, &self.sel, self.diameter, self.sigma, params)
+        }
+    }
+
+    fn vec3() -> impl Strategy<Value = Vec3> {
+        (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+    }
+
+    fn case() -> impl Strategy<Value = Case> {
+        let rule =
+            prop_oneof![Just(RingRule::Paper), Just(RingRule::PaperLiteral), (0u32..6).prop_map(RingRule::Fixed),];
+        let curve = prop_oneof![
+            proptest::sample::select(CurveShape::ALL.to_vec()).prop_map(Curve::pure),
+            (0.0f32..1.0, 0.01f32..1.0).prop_map(|(a, b)| Curve::mix([
+                (CurveShape::Linear, a),
+                (CurveShape::Cosine, b)
+            ])
+            .unwrap_or_default()),
+        ];
+        let refine = proptest::sample::select(vec![Refine::Hausdorff, Refine::HausdorffTarget, Refine::None]);
+        (2u32..10, 2u32..10)
+            .prop_flat_map(move |(w, h)| {
+                let n = (w * h) as usize;
+                (
+                    Just(w),
+                    Just(h),
+                    proptest::collection::vec(proptest::bool::weighted(0.3), n),
+                    proptest::collection::vec(vec3(), n),
+                    proptest::collection::vec(vec3(), n),
+                    0.5f32..40.0,
+                    1u32..3,
+                    rule.clone(),
+                    curve.clone(),
+                    refine.clone(),
+                    0.5f32..2.0,
+                )
+            })
+            .prop_map(|(w, h, sel, p_in, delta, diameter, sigma, rings, curve, refine, scale)| {
+                let p_t = p_in.iter().zip(&delta).map(|(p, d)| *p + 0.3 * *d).collect();
+                Case {
+                    w,
+                    h,
+                    sel,
+                    p_in,
+                    p_t,
+                    diameter,
+                    sigma,
+                    params: FalloffParams { rings, scale, max_rings: 8, curve, refine },
+                }
+            })
+    }
+
+    proptest! {
+        #[test]
+        fn weights_match_the_ring_oracle(c in case()) {
+            let unrefined = FalloffParams { refine: Refine::None, ..c.params };
+            let f = c.run(&unrefined);
+            let g = grid(c.w, c.h);
+            let n = g.n_nodes();
+            // Best (weight, ring, border) per node by the tie rules, from plain searches.
+            let mut best: Vec<Option<(f32, u32, u32)>> = vec![None; n];
+            for (&b, &nr) in f.border().iter().zip(f.ring_counts()) {
+                let d = border_displacement(c.p_in[b as usize], c.p_t[b as usize]);
+                prop_assert_eq!(nr, c.params.ring_count(d, c.diameter, c.sigma));
+                for (v, dist) in distances_from(&g, &c.sel, b).into_iter().enumerate() {
+                    let Some(k) = dist.filter(|&k| k >= 1 && k <= nr) else { continue };
+                    let w = c.params.curve.weight(k, nr);
+                    let better = match best[v] {
+                        None => true,
+                        Some((bw, bk, _)) => w > bw || (w == bw && k < bk),
+                    };
+                    if better {
+                        best[v] = Some((w, k, b));
+                    }
+                }
+            }
+            for (v, &got) in f.weights().iter().enumerate() {
+                prop_assert!((0.0..=1.0).contains(&got));
+                if c.sel[v] {
+                    prop_assert_eq!(got, 1.0);
+                    prop_assert_eq!(f.owner(v as u32), None);
+                } else if let Some((w, k, b)) = best[v] {
+                    prop_assert_eq!(got, w);
+                    prop_assert!(got > 0.0);
+                    prop_assert_eq!(f.owner(v as u32), Some(b));
+                    prop_assert_eq!(f.ring(v as u32), Some(k));
+                } else {
+                    prop_assert_eq!(got, 0.0, "node {} lies past every border's Nr", v);
+                    prop_assert_eq!(f.owner(v as u32), None);
+                }
+            }
+        }
+
+        #[test]
+        fn refinement_only_lowers(c in case()) {
+            let raw = c.run(&FalloffParams { refine: Refine::None, ..c.params });
+            for refine in [Refine::Hausdorff, Refine::HausdorffTarget] {
+                let refined = c.run(&FalloffParams { refine, ..c.params });
+                prop_assert_eq!(refined.border(), raw.border());
+                let mut lowered = 0;
+                for (v, (&r, &w)) in refined.weights().iter().zip(raw.weights()).enumerate() {
+                    prop_assert!((0.0..=1.0).contains(&r));
+                    prop_assert!(r <= w, "{:?} raised node {}: {} > {}", refine, v, r, w);
+                    lowered += usize::from(r < w);
+                }
+                prop_assert_eq!(lowered, refined.n_lowered());
+                prop_assert_eq!(refined.energy_unrefined(), raw.energy());
+                prop_assert!(refined.energy() <= raw.energy());
+            }
+        }
+
+        #[test]
+        fn thread_count_does_not_change_the_result(c in case()) {
+            let run_on = |threads| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .map(|pool| pool.install(|| c.run(&c.params)))
+            };
+            let (one, two) = (run_on(1), run_on(2));
+            prop_assert!(one.is_ok() && two.is_ok(), "thread pools");
+            if let (Ok(one), Ok(two)) = (one, two) {
+                let bits = |f: &RegionFalloff| f.weights().iter().map(|w| w.to_bits()).collect::<Vec<_>>();
+                prop_assert_eq!(bits(&one), bits(&two));
+                prop_assert_eq!(one, two);
+            }
+        }
+    }
+}
