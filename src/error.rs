@@ -170,19 +170,6 @@ impl std::error::Error for Error {
     }
 }
 
-impl From<crate::recipe::RecipeError> for Error {
-    fn from(e: crate::recipe::RecipeError) -> Self {
-        let mut err = Error::new(ErrorKind::Recipe, e.message()).in_file(Path::new(e.source_name()));
-        if let Some(p) = e.position() {
-            err = err.at_line_column(p.line, p.column);
-        }
-        if let Some(h) = e.hint() {
-            err = err.hint(h);
-        }
-        err
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

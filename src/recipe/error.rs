@@ -233,6 +233,22 @@ pub(crate) fn list_names<'a>(names: impl IntoIterator<Item = &'a str>) -> String
     names.into_iter().map(|name| format!("`{name}`")).collect::<Vec<_>>().join(", ")
 }
 
+/// A recipe error as the library's [`crate::Error`]: kind `Recipe`, the recipe file, its
+/// line and column, and the hint.
+impl From<RecipeError> for crate::Error {
+    fn from(e: RecipeError) -> Self {
+        let mut err =
+            crate::Error::new(crate::ErrorKind::Recipe, e.message()).in_file(std::path::Path::new(e.source_name()));
+        if let Some(p) = e.position() {
+            err = err.at_line_column(p.line, p.column);
+        }
+        if let Some(h) = e.hint() {
+            err = err.hint(h);
+        }
+        err
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
