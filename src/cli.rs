@@ -535,6 +535,31 @@ mod tests {
     }
 
     #[test]
+    fn shared_flag_groups_are_on_every_command_that_needs_them() {
+        use clap::CommandFactory;
+        let mut command = Args::command();
+        // Global flags reach the subcommands when the command is built.
+        command.build();
+        let has = |sub: &str, flag: &str| {
+            command.find_subcommand(sub).is_some_and(|c| c.get_arguments().any(|a| a.get_long() == Some(flag)))
+        };
+        for sub in ["inspect", "copy", "build", "batch", "mask", "preview", "check"] {
+            assert!(has(sub, "allow-outside-uris"), "{sub} reads an asset but has no --allow-outside-uris");
+        }
+        for sub in ["build", "batch"] {
+            for flag in ["replace", "sparse", "emit-weights"] {
+                assert!(has(sub, flag), "{sub} has no --{flag}");
+            }
+        }
+        for sub in ["copy", "build", "mask"] {
+            assert!(has(sub, "in-place"), "{sub} writes an asset but has no --in-place");
+        }
+        for sub in ["inspect", "schema", "completions"] {
+            assert!(has(sub, "quiet") && has(sub, "verbose"), "{sub} lacks the global -q/-v");
+        }
+    }
+
+    #[test]
     fn usage_errors_exit_2_and_failures_1() {
         for (kind, code) in [
             (ErrorKind::Usage, 2),
