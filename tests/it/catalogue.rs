@@ -11,15 +11,13 @@
 //! samples the child's peak resident size (`VmHWM` in `/proc/PID/status`) every few
 //! milliseconds and kills it past [`MAX_RSS_KIB`].
 
-mod common;
-
 use std::ffi::{OsStr, OsString};
 use std::io::Read as _;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{assets, fixtures, validator};
+use crate::common::{assets, fixtures, validator};
 use serde_json::{json, Value};
 
 /// Peak resident memory allowed to one morphmix run on a bad input.
@@ -266,7 +264,7 @@ fn container_catalogue() {
     let mut cases = Vec::new();
 
     // Truncated chunks, with the header's total patched to the cut length (a plain
-    // truncation is tests/bad_inputs.rs's "header declares").
+    // truncation is tests/it/bad_inputs.rs's "header declares").
     let cut = |at: usize| {
         let mut g = good[..at].to_vec();
         set_u32(&mut g, 8, at as u32);
@@ -425,7 +423,7 @@ fn document_catalogue() {
         }),
         &["/accessors/1/sparse/count", "sparse count 4 must be between 1 and the accessor's count 3"],
     ));
-    // Non-finite values in a target (tests/bad_inputs.rs covers the base).
+    // Non-finite values in a target (tests/it/bad_inputs.rs covers the base).
     cases.push(bad(
         "+inf in a target's POSITION delta",
         "target_inf.glb",

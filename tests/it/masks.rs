@@ -2,12 +2,10 @@
 //! asked bit depth and channels; the `texture` selector reads a baked mask back as the
 //! region it was baked from; weights match across UV seams.
 
-mod common;
-
 use std::ffi::OsStr;
 use std::path::Path;
 
-use common::{assets, validator};
+use crate::common::{assets, validator};
 use morphmix::build::{self, RecipeSource};
 use morphmix::gltf::{Asset, LoadOptions};
 use morphmix::recipe::{parse_recipe, Format};

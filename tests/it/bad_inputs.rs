@@ -1,12 +1,10 @@
 //! Malformed input gives exit code 1, a message naming the file and the place, and no
 //! output file. One case per way of breaking a file.
 
-mod common;
-
 use std::ffi::OsStr;
 use std::path::Path;
 
-use common::{assets, fixtures};
+use crate::common::{assets, fixtures};
 use serde_json::json;
 
 /// Writes `bytes` as `name`, runs `copy` on it and checks the failure.

@@ -12,9 +12,8 @@
 //! or calls [`assert_valid`]. An installed validator whose version differs from
 //! `tools/package.json` is always a panic (`npm ci --prefix tools` fixes it).
 //!
-//! The self-tests are in `tests/validator_selftest.rs`, so that they run once and not in
-//! every test crate that includes this module.
-#![allow(dead_code)] // each test crate uses only part of this module
+//! The self-tests are in `tests/it/validator_selftest.rs`.
+#![allow(dead_code)] // not every helper is used in every feature set
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -3,7 +3,7 @@
 //! parser rejects for shape, and every `samples/*.yaml` recipe satisfies it and parses.
 //!
 //! To regenerate the committed schema after changing the recipe types:
-//! `MORPHMIX_BLESS=1 cargo test --test recipe_schema` (later also
+//! `MORPHMIX_BLESS=1 cargo test --test it recipe_schema::` (later also
 //! `cargo run -- schema > schema/recipe.schema.json`).
 
 use std::path::{Path, PathBuf};
@@ -62,7 +62,7 @@ fn committed_schema_is_current() {
             .map_or_else(|| "the end".to_owned(), |i| format!("line {}", i + 1));
         panic!(
             "schema/recipe.schema.json differs from the recipe types (first at {line}). \
-             Regenerate it with `MORPHMIX_BLESS=1 cargo test --test recipe_schema` (or \
+             Regenerate it with `MORPHMIX_BLESS=1 cargo test --test it recipe_schema::` (or \
              `cargo run -- schema > schema/recipe.schema.json` once the CLI has it) and \
              commit the result."
         );

@@ -3,11 +3,9 @@
 //! GLB → GLB keeps the BIN chunk byte for byte. Every written file passes the Khronos
 //! validator when it is installed (CI requires it).
 
-mod common;
-
 use std::path::Path;
 
-use common::{assets, validator};
+use crate::common::{assets, validator};
 use morphmix::gltf::{accessor, glb, Asset, Container, LoadOptions};
 use serde_json::Value;
 

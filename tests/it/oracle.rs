@@ -2,9 +2,7 @@
 //! float accessor of the shared third-party assets.
 #![cfg(feature = "shared-assets")]
 
-mod common;
-
-use common::assets;
+use crate::common::assets;
 use gltf::accessor::{Dimensions, Iter};
 use morphmix::gltf::{accessor, Asset, LoadOptions};
 

@@ -4,11 +4,9 @@
 //! fails. Needs no shared assets; skipped, with a message, when the validator is not
 //! installed and `MORPHMIX_REQUIRE_VALIDATOR` is not `1`.
 
-mod common;
-
 use std::path::Path;
 
-use common::validator::{assert_valid, validate};
+use crate::common::validator::{assert_valid, validate};
 
 /// The triangle (0,0,0), (1,0,0), (0,1,0), then a target moving the third vertex by
 /// +0.5 in z: 72 bytes of little-endian f32.

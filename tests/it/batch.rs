@@ -1,12 +1,10 @@
 //! `batch` runs every job of a manifest, keeps going past a failing one, reports a JSON
 //! summary and exits 1 when any job failed; its outputs equal single `build` runs.
 
-mod common;
-
 use std::ffi::OsStr;
 use std::process::Command;
 
-use common::assets;
+use crate::common::assets;
 
 #[test]
 fn a_failing_job_does_not_stop_the_others() {

@@ -2,11 +2,9 @@
 //! animations), unknown root properties, extras and `KHR_animation_pointer` channels,
 //! through every container conversion.
 
-mod common;
-
 use std::ffi::OsStr;
 
-use common::{assets, fixtures};
+use crate::common::{assets, fixtures};
 use morphmix::gltf::{Asset, LoadOptions};
 
 #[test]

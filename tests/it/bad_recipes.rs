@@ -1,11 +1,9 @@
 //! Bad recipes stop `build` and `check` with exit code 1, a message that names the
 //! recipe's line and column and what would fix it, and no output file.
 
-mod common;
-
 use std::ffi::OsStr;
 
-use common::assets;
+use crate::common::assets;
 
 /// Runs build and check with `recipe` on the 10k head; returns build's stderr.
 fn rejected(recipe: &str, expected: &[&str]) -> String {

@@ -2,12 +2,10 @@
 //! against the asset named in the `<!-- asset: … -->` comment above it (default: the
 //! 10k procedural head), and the output passes the validator.
 
-mod common;
-
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 
-use common::{assets, validator};
+use crate::common::{assets, validator};
 
 /// (asset spec, recipe text) for every YAML block of the reference.
 fn blocks() -> Vec<(String, String)> {

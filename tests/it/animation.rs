@@ -3,11 +3,9 @@
 //! `KHR_animation_pointer` — gets an output with the old values and a 0 for each new
 //! target, per key (and per in-tangent, value, out-tangent for CUBICSPLINE).
 
-mod common;
-
 use std::ffi::OsStr;
 
-use common::{assets, fixtures, validator};
+use crate::common::{assets, fixtures, validator};
 use morphmix::gltf::{accessor, Asset, LoadOptions};
 use serde_json::json;
 

@@ -4,12 +4,10 @@
 //! DESIGN §5 guarantees: the target exactly inside a selection, the base exactly where
 //! every weight is 0.
 
-mod common;
-
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 
-use common::{assets, validator};
+use crate::common::{assets, validator};
 use glam::Vec3;
 use morphmix::build::{self, RecipeSource};
 use morphmix::gltf::{accessor, Asset, LoadOptions};

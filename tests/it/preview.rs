@@ -4,7 +4,7 @@
 //! are exactly what the current code renders.
 //!
 //! Regenerate the committed sheets after an intended change of the look with
-//! `MORPHMIX_BLESS=1 cargo test --test preview docs_images`.
+//! `MORPHMIX_BLESS=1 cargo test --test it preview::docs_images`.
 
 use std::path::{Path, PathBuf};
 

@@ -11,15 +11,13 @@
 //!
 //! Every test prints a table `fault → outcome` (see it with `--nocapture`).
 
-mod common;
-
 use std::ffi::OsStr;
 use std::os::unix::fs::PermissionsExt as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{assets, fixtures};
+use crate::common::{assets, fixtures};
 
 fn print_table(title: &str, rows: &[(String, String)]) {
     let mut table = format!("\n{title}\n| fault | outcome |\n| --- | --- |\n");

@@ -1,0 +1,29 @@
+//! The integration tests, as one test crate: one module per area (the CLI end to end,
+//! the decoder, bad inputs and faults, recipes and their schema, masks, previews, the
+//! docs, house rules), sharing the harness in `common/`.
+//!
+//! One crate instead of one per file: the library and its dependencies are linked once,
+//! not once per file. Run one area with `cargo test --test it MODULE::` (for example
+//! `cargo test --test it faults::`). Tests over the third-party assets are compiled
+//! with `--features shared-assets`, as before.
+
+mod common;
+
+mod animation;
+mod bad_inputs;
+mod bad_recipes;
+mod bake;
+mod batch;
+mod build;
+mod catalogue;
+mod decoder;
+mod docs;
+mod faults;
+mod lossless;
+mod masks;
+mod oracle;
+mod preview;
+mod recipe_schema;
+mod roundtrip;
+mod tidy;
+mod validator_selftest;
