@@ -510,6 +510,9 @@ fn out_of_range_and_nan_values_are_clamped_per_vertex() {
     assert!(baked.values.iter().all(|v| (0.0..=1.0).contains(v)));
 }
 
+// Failing cases found here are saved to, and replayed first from,
+// tests/proptest-regressions/bake.txt: proptest's default place for a module of the test
+// crate rooted at tests/it/main.rs (tidy checks that the file has its module).
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
