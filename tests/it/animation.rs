@@ -3,9 +3,8 @@
 //! `KHR_animation_pointer` — gets an output with the old values and a 0 for each new
 //! target, per key (and per in-tangent, value, out-tangent for CUBICSPLINE).
 
-use std::ffi::OsStr;
-
-use crate::common::{assets, fixtures, validator};
+use crate::common::assets::{self, args};
+use crate::common::{fixtures, validator};
 use morphmix::gltf::{accessor, Asset, LoadOptions};
 use serde_json::json;
 
@@ -42,14 +41,7 @@ fn every_interpolation_gets_a_zero_column_for_the_new_target() {
     let recipe = dir.path().join("r.yaml");
     std::fs::write(&recipe, "version: 1\nregions:\n  corner: { sphere: { center: [0, 0, 0], radius: 0.1 } }\ntargets:\n  - { name: upCorner, regions: [ { region: corner, target: up } ] }\n").unwrap();
     let out = dir.path().join("out.glb");
-    assets::morphmix_ok(&[
-        OsStr::new("build"),
-        recipe.as_os_str(),
-        OsStr::new("-i"),
-        input.as_os_str(),
-        OsStr::new("-o"),
-        out.as_os_str(),
-    ]);
+    assets::morphmix_ok(args!["build", recipe, "-i", input, "-o", out]);
 
     let after = Asset::load(&out, &LoadOptions::default()).unwrap();
     let output = |a: usize, s: usize| {

@@ -1,10 +1,10 @@
 //! Malformed input gives exit code 1, a message naming the file and the place, and no
 //! output file. One case per way of breaking a file.
 
-use std::ffi::OsStr;
 use std::path::Path;
 
-use crate::common::{assets, fixtures};
+use crate::common::assets::{self, args};
+use crate::common::fixtures;
 use serde_json::json;
 
 /// Writes `bytes` as `name`, runs `copy` on it and checks the failure.
@@ -17,12 +17,11 @@ fn assert_rejected(name: &str, bytes: &[u8], extra_files: &[(&str, &[u8])], expe
     }
     for command in ["copy", "inspect"] {
         let out = dir.path().join("out.glb");
-        let args: Vec<&OsStr> = if command == "copy" {
-            vec![OsStr::new(command), input.as_os_str(), out.as_os_str()]
+        let err = if command == "copy" {
+            assets::morphmix_fails(args![command, input, out])
         } else {
-            vec![OsStr::new(command), input.as_os_str()]
+            assets::morphmix_fails(args![command, input])
         };
-        let err = assets::morphmix_fails(&args);
         assert!(err.contains(name), "{command} {name}: message should name the file: {err}");
         for e in expected {
             assert!(err.contains(e), "{command} {name}: {err:?} should contain {e:?}");
@@ -124,7 +123,7 @@ fn nothing_is_written_when_the_output_folder_is_missing() {
     let input = dir.path().join("tri.glb");
     std::fs::write(&input, fixtures::triangle_glb()).unwrap();
     let out = dir.path().join("no/such/dir/out.glb");
-    let err = assets::morphmix_fails(&[OsStr::new("copy"), input.as_os_str(), out.as_os_str()]);
+    let err = assets::morphmix_fails(args!["copy", input, out]);
     assert!(err.contains("folder does not exist"), "{err}");
     assert!(!Path::new(&out).exists());
 }

@@ -3,7 +3,7 @@
 
 use std::ffi::OsStr;
 
-use crate::common::assets;
+use crate::common::assets::{self, args};
 
 /// Runs build and check with `recipe` on the 10k head; returns build's stderr.
 fn rejected(recipe: &str, expected: &[&str]) -> String {
@@ -12,15 +12,8 @@ fn rejected(recipe: &str, expected: &[&str]) -> String {
     std::fs::write(&path, recipe).unwrap();
     let head = assets::root().join("samples/head_10k.glb");
     let out = dir.path().join("out.glb");
-    let build = assets::morphmix_fails(&[
-        OsStr::new("build"),
-        path.as_os_str(),
-        OsStr::new("-i"),
-        head.as_os_str(),
-        OsStr::new("-o"),
-        out.as_os_str(),
-    ]);
-    let check = assets::morphmix_fails(&[OsStr::new("check"), path.as_os_str(), OsStr::new("-i"), head.as_os_str()]);
+    let build = assets::morphmix_fails(args!["build", path, "-i", head, "-o", out]);
+    let check = assets::morphmix_fails(args!["check", path, "-i", head]);
     assert!(!out.exists(), "nothing may be written");
     for stderr in [&build, &check] {
         for e in expected {
@@ -92,14 +85,11 @@ fn duplicate_of_an_existing_target_needs_replace() {
     .unwrap();
     let head = assets::root().join("samples/head_10k.glb");
     let out = dir.path().join("out.glb");
-    let args =
-        [OsStr::new("build"), path.as_os_str(), OsStr::new("-i"), head.as_os_str(), OsStr::new("-o"), out.as_os_str()];
-    let err = assets::morphmix_fails(&args);
+    let args = args!["build", path, "-i", head, "-o", out];
+    let err = assets::morphmix_fails(args);
     assert!(err.contains("already has a target named \"jawOpen\"") && err.contains("--replace"), "{err}");
     assert!(!out.exists());
-    let mut with_replace = args.to_vec();
-    with_replace.push(OsStr::new("--replace"));
-    assets::morphmix_ok(&with_replace);
+    assets::morphmix_ok(args.into_iter().chain([OsStr::new("--replace")]));
     let json = morphmix::gltf::Asset::load(&out, &Default::default()).unwrap();
     assert_eq!(
         json.json()["meshes"][0]["primitives"][0]["targets"].as_array().unwrap().len(),
@@ -114,7 +104,7 @@ fn whole_mesh_region_is_legal_with_a_warning() {
     let path = dir.path().join("all.yaml");
     std::fs::write(&path, "version: 1\nregions:\n  all: { box: { min: [-1, -1, -1], max: [1, 1, 1] } }\ntargets:\n  - { name: everything, regions: [ { region: all, target: jawOpen } ] }\n").unwrap();
     let head = assets::root().join("samples/head_10k.glb");
-    let out = assets::morphmix(&[OsStr::new("check"), path.as_os_str(), OsStr::new("-i"), head.as_os_str()]);
+    let out = assets::morphmix(args!["check", path, "-i", head]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("covers the whole mesh"), "{text}");

@@ -1,10 +1,7 @@
 //! `batch` runs every job of a manifest, keeps going past a failing one, reports a JSON
 //! summary and exits 1 when any job failed; its outputs equal single `build` runs.
 
-use std::ffi::OsStr;
-use std::process::Command;
-
-use crate::common::assets;
+use crate::common::assets::{self, args};
 
 #[test]
 fn a_failing_job_does_not_stop_the_others() {
@@ -23,10 +20,7 @@ fn a_failing_job_does_not_stop_the_others() {
         "jobs:\n  - { assets: \"heads/head_*.glb\", recipe: scream.yaml, output: \"out/{stem}.glb\" }\n  - { asset: heads/head_10k.glb, recipe: broken.yaml, output: out/broken.glb }\n",
     )
     .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_morphmix"))
-        .args([OsStr::new("batch"), manifest.as_os_str()])
-        .output()
-        .unwrap();
+    let out = assets::morphmix(args!["batch", manifest]);
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(summary["jobs"], 3);
@@ -37,14 +31,8 @@ fn a_failing_job_does_not_stop_the_others() {
 
     // Each batch output equals a plain `build` of the same inputs, byte for byte.
     let single = dir.path().join("single.glb");
-    assets::morphmix_ok(&[
-        OsStr::new("build"),
-        dir.path().join("scream.yaml").as_os_str(),
-        OsStr::new("-i"),
-        dir.path().join("heads/head_10k.glb").as_os_str(),
-        OsStr::new("-o"),
-        single.as_os_str(),
-    ]);
+    let (recipe, head) = (dir.path().join("scream.yaml"), dir.path().join("heads/head_10k.glb"));
+    assets::morphmix_ok(args!["build", recipe, "-i", head, "-o", single]);
     assert_eq!(std::fs::read(&single).unwrap(), std::fs::read(dir.path().join("out/head_10k.glb")).unwrap());
     assert!(dir.path().join("out/head_100k.glb").is_file());
 }
@@ -57,16 +45,9 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
     for threads in ["1", "2"] {
         for recipe in ["scream.yaml", "brows_and_mouth.yaml", "blink_split.yaml"] {
             let out = dir.path().join(format!("{threads}-{recipe}.glb"));
-            let status = Command::new(env!("CARGO_BIN_EXE_morphmix"))
+            let (recipe, head) = (samples.join(recipe), samples.join("head_100k.glb"));
+            let status = assets::morphmix_cmd(args!["build", recipe, "-i", head, "-o", out])
                 .env("RAYON_NUM_THREADS", threads)
-                .args([
-                    OsStr::new("build"),
-                    samples.join(recipe).as_os_str(),
-                    OsStr::new("-i"),
-                    samples.join("head_100k.glb").as_os_str(),
-                    OsStr::new("-o"),
-                    out.as_os_str(),
-                ])
                 .status()
                 .unwrap();
             assert!(status.success());

@@ -4,10 +4,10 @@
 //! DESIGN §5 guarantees: the target exactly inside a selection, the base exactly where
 //! every weight is 0.
 
-use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 
-use crate::common::{assets, validator};
+use crate::common::assets::{self, args};
+use crate::common::validator;
 use glam::Vec3;
 use morphmix::build::{self, RecipeSource};
 use morphmix::gltf::{accessor, Asset, LoadOptions};
@@ -28,14 +28,7 @@ fn sample(name: &str) -> PathBuf {
 /// `new_names`, and the old targets keep their accessors.
 fn build_and_check(input: &Path, recipe: &Path, out: &Path, mesh: usize, new_names: &[&str]) -> Asset {
     let before = load(input);
-    assets::morphmix_ok(&[
-        OsStr::new("build"),
-        recipe.as_os_str(),
-        OsStr::new("-i"),
-        input.as_os_str(),
-        OsStr::new("-o"),
-        out.as_os_str(),
-    ]);
+    assets::morphmix_ok(args!["build", recipe, "-i", input, "-o", out]);
     let after = load(out);
     let m_before = &before.json()["meshes"][mesh];
     let m_after = &after.json()["meshes"][mesh];

@@ -14,10 +14,11 @@
 use std::ffi::{OsStr, OsString};
 use std::io::Read as _;
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use crate::common::{assets, fixtures, validator};
+use crate::common::assets::{self, args};
+use crate::common::{fixtures, validator};
 use serde_json::{json, Value};
 
 /// Peak resident memory allowed to one morphmix run on a bad input.
@@ -44,15 +45,22 @@ fn peak_rss_kib(pid: u32) -> Option<u64> {
 }
 
 /// Runs morphmix with `args`, killing it past [`MAX_RSS_KIB`] or [`MAX_TIME`].
-fn run_bounded<S: AsRef<OsStr>>(args: &[S]) -> Run {
+fn run_bounded<I, S>(args: I) -> Run
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
     run_bounded_with(args, MAX_RSS_KIB)
 }
 
 /// [`run_bounded`] with another memory limit, for large legal inputs.
-fn run_bounded_with<S: AsRef<OsStr>>(args: &[S], max_rss_kib: u64) -> Run {
+fn run_bounded_with<I, S>(args: I, max_rss_kib: u64) -> Run
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
     let started = Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_morphmix"))
-        .args(args)
+    let mut child = assets::morphmix_cmd(args)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -222,11 +230,8 @@ fn reject_assets(title: &str, cases: Vec<BadAsset>) -> Vec<(String, String)> {
         let out = dir.path().join("out.glb");
         let mut message = String::new();
         for command in ["copy", "inspect"] {
-            let args: Vec<&OsStr> = if command == "copy" {
-                vec![OsStr::new(command), input.as_os_str(), out.as_os_str()]
-            } else {
-                vec![OsStr::new(command), input.as_os_str()]
-            };
+            let args: Vec<&OsStr> =
+                if command == "copy" { args![command, input, out].to_vec() } else { args![command, input].to_vec() };
             let run = run_bounded(&args);
             if let Err(e) = check_failure(&run, &case.expected) {
                 wrong.push(format!("{command} {}: {e}", case.input));
@@ -528,7 +533,7 @@ fn reject_bomb(input: &'static str, file: &'static str, bytes: Vec<u8>, expected
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join(file);
     std::fs::write(&path, &bytes).unwrap();
-    let run = run_bounded(&[OsStr::new("inspect"), path.as_os_str()]);
+    let run = run_bounded(args!["inspect", path]);
     let message = match &run.killed {
         Some(k) => k.clone(),
         None if run.code.is_none() => format!("aborted by a signal: {}", run.stderr.lines().next().unwrap_or("")),
@@ -659,9 +664,9 @@ fn overlapping_buffer_views_load() {
     let input = dir.path().join("overlap.glb");
     std::fs::write(&input, &glb).unwrap();
     let out = dir.path().join("out.glb");
-    let report = assets::morphmix_ok(&[OsStr::new("inspect"), input.as_os_str()]);
+    let report = assets::morphmix_ok(args!["inspect", input]);
     assert!(report.contains("up") && report.contains("again"), "{report}");
-    assets::morphmix_ok(&[OsStr::new("copy"), input.as_os_str(), out.as_os_str()]);
+    assets::morphmix_ok(args!["copy", input, out]);
     let copy = morphmix::gltf::Asset::load(&out, &Default::default()).unwrap();
     let original = morphmix::gltf::Asset::load(&input, &Default::default()).unwrap();
     for a in [0, 1, 5] {
@@ -692,9 +697,7 @@ fn a_million_targets_finish_in_bounded_memory() {
     std::fs::write(&input, &glb).unwrap();
     let out = dir.path().join("out.glb");
     let mut rows = Vec::new();
-    for args in
-        [vec![OsStr::new("inspect"), input.as_os_str()], vec![OsStr::new("copy"), input.as_os_str(), out.as_os_str()]]
-    {
+    for args in [args!["inspect", input].to_vec(), args!["copy", input, out].to_vec()] {
         // 17 MB of JSON: a serde_json Value per entry and a decoded target each, so
         // allow more than for a small file (it peaks under 1 GiB today).
         let run = run_bounded_with(&args, 4 << 20);
@@ -750,7 +753,7 @@ fn targets_sharing_one_large_accessor_decode_in_bounded_memory() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("shared_targets.glb");
     std::fs::write(&input, &glb).unwrap();
-    let run = run_bounded(&[OsStr::new("inspect"), input.as_os_str()]);
+    let run = run_bounded(args!["inspect", input]);
     let outcome = match (&run.killed, run.code) {
         (Some(k), _) => k.clone(),
         (None, Some(0)) => "succeeds".to_owned(),
@@ -782,15 +785,8 @@ fn reject_recipes(cases: Vec<(&'static str, &'static str, Vec<u8>, Vec<&'static 
         let recipe = dir.path().join(file);
         std::fs::write(&recipe, &bytes).unwrap();
         let out = dir.path().join("out.glb");
-        let build = [
-            OsStr::new("build"),
-            recipe.as_os_str(),
-            OsStr::new("-i"),
-            head.as_os_str(),
-            OsStr::new("-o"),
-            out.as_os_str(),
-        ];
-        let check = [OsStr::new("check"), recipe.as_os_str(), OsStr::new("-i"), head.as_os_str()];
+        let build = args!["build", recipe, "-i", head, "-o", out];
+        let check = args!["check", recipe, "-i", head];
         let mut message = String::new();
         for args in [&build[..], &check[..]] {
             let run = run_bounded(args);
@@ -1043,14 +1039,7 @@ fn awkward_geometry_builds() {
         let path = dir.path().join(format!("awkward{i}.glb"));
         std::fs::write(&path, &glb).unwrap();
         let out = dir.path().join(format!("awkward{i}.out.glb"));
-        let run = run_bounded(&[
-            OsStr::new("build"),
-            recipe.as_os_str(),
-            OsStr::new("-i"),
-            path.as_os_str(),
-            OsStr::new("-o"),
-            out.as_os_str(),
-        ]);
+        let run = run_bounded(args!["build", recipe, "-i", path, "-o", out]);
         assert!(run.killed.is_none() && run.code == Some(0), "{input}: build failed ({:?}): {}", run.code, run.stderr);
         assert!(!run.stderr.contains("panicked"), "{}", run.stderr);
         if let Some(w) = warning {
@@ -1059,7 +1048,7 @@ fn awkward_geometry_builds() {
         assert_eq!(std::fs::read(&path).unwrap(), glb, "{input}: the input changed");
         let built = morphmix::gltf::Asset::load(&out, &Default::default()).unwrap();
         assert_eq!(built.json()["meshes"][0]["extras"]["targetNames"], json!(["lift", "leftLift"]), "{input}");
-        let report = assets::morphmix_ok(&[OsStr::new("inspect"), out.as_os_str()]);
+        let report = assets::morphmix_ok(args!["inspect", out]);
         let moved = report.lines().find(|l| l.contains("leftLift")).unwrap_or("").trim().to_owned();
         let warnings: Vec<&str> = run.stderr.lines().filter(|l| l.starts_with("warning:")).collect();
         let note = if warnings.is_empty() { String::new() } else { format!("; {}", warnings.join("; ")) };

@@ -2,10 +2,10 @@
 //! against the asset named in the `<!-- asset: … -->` comment above it (default: the
 //! 10k procedural head), and the output passes the validator.
 
-use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 
-use crate::common::{assets, validator};
+use crate::common::assets::{self, args};
+use crate::common::validator;
 
 /// (asset spec, recipe text) for every YAML block of the reference.
 fn blocks() -> Vec<(String, String)> {
@@ -29,15 +29,8 @@ fn run(dir: &Path, index: usize, asset: &Path, recipe: &str) {
     let recipe_path = dir.join(format!("block{index}.yaml"));
     std::fs::write(&recipe_path, recipe).unwrap();
     let out = dir.join(format!("block{index}.glb"));
-    assets::morphmix_ok(&[OsStr::new("check"), recipe_path.as_os_str(), OsStr::new("-i"), asset.as_os_str()]);
-    assets::morphmix_ok(&[
-        OsStr::new("build"),
-        recipe_path.as_os_str(),
-        OsStr::new("-i"),
-        asset.as_os_str(),
-        OsStr::new("-o"),
-        out.as_os_str(),
-    ]);
+    assets::morphmix_ok(args!["check", recipe_path, "-i", asset]);
+    assets::morphmix_ok(args!["build", recipe_path, "-i", asset, "-o", out]);
     if let Some(reports) = validator::validate(&[&out]) {
         assert_eq!(reports[0].errors, 0, "block {index}: {:?}", reports[0].messages);
     }
@@ -60,14 +53,8 @@ fn every_reference_recipe_runs_on_the_samples() {
         let asset: PathBuf = if spec == "built:scream" {
             let built = dir.path().join("scream_head.glb");
             let samples = assets::root().join("samples");
-            assets::morphmix_ok(&[
-                OsStr::new("build"),
-                samples.join("scream.yaml").as_os_str(),
-                OsStr::new("-i"),
-                samples.join("head_10k.glb").as_os_str(),
-                OsStr::new("-o"),
-                built.as_os_str(),
-            ]);
+            let (recipe, head) = (samples.join("scream.yaml"), samples.join("head_10k.glb"));
+            assets::morphmix_ok(args!["build", recipe, "-i", head, "-o", built]);
             built
         } else if spec.starts_with("shared:") {
             continue; // run by the shared-assets suite below

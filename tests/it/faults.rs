@@ -11,13 +11,14 @@
 //!
 //! Every test prints a table `fault → outcome` (see it with `--nocapture`).
 
-use std::ffi::OsStr;
+use std::ffi::OsString;
 use std::os::unix::fs::PermissionsExt as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::common::{assets, fixtures};
+use crate::common::assets::{self, args};
+use crate::common::fixtures;
 
 fn print_table(title: &str, rows: &[(String, String)]) {
     let mut table = format!("\n{title}\n| fault | outcome |\n| --- | --- |\n");
@@ -118,33 +119,19 @@ impl Inputs {
         files
     }
 
-    fn build_args(&self, out: &Path) -> Vec<std::ffi::OsString> {
-        [
-            "build".into(),
-            self.path("scream.yaml").into(),
-            "-i".into(),
-            self.path("head.glb").into(),
-            "-o".into(),
-            out.into(),
-        ]
-        .to_vec()
+    fn build_args(&self, out: &Path) -> Vec<OsString> {
+        args!["build", self.path("scream.yaml"), "-i", self.path("head.glb"), "-o", out].map(OsString::from).into()
     }
 
-    fn copy_args(&self, out: &Path) -> Vec<std::ffi::OsString> {
-        ["copy".into(), self.path("head.glb").into(), out.into()].to_vec()
+    fn copy_args(&self, out: &Path) -> Vec<OsString> {
+        args!["copy", self.path("head.glb"), out].map(OsString::from).into()
     }
 }
 
 /// Runs a failing command and checks the invariants: exit 1 and no panic, the message
 /// contains `expected`, the inputs unchanged, and `out` holding exactly `old` (None:
 /// no file) with no temporary file beside it. Returns the message.
-fn fails_cleanly(
-    inputs: &Inputs,
-    args: &[std::ffi::OsString],
-    out: &Path,
-    old: Option<&[u8]>,
-    expected: &[&str],
-) -> String {
+fn fails_cleanly(inputs: &Inputs, args: &[OsString], out: &Path, old: Option<&[u8]>, expected: &[&str]) -> String {
     let before = inputs.snapshot();
     let stderr = assets::morphmix_fails(args);
     for e in expected {
@@ -264,7 +251,7 @@ fn device_node_as_output() {
         return;
     }
     let before = inputs.snapshot();
-    let out = assets::morphmix(&[OsStr::new("copy"), inputs.path("tri.glb").as_os_str(), node.as_os_str()]);
+    let out = assets::morphmix(args!["copy", inputs.path("tri.glb"), node]);
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(inputs.snapshot() == before, "the inputs changed");
@@ -290,18 +277,8 @@ fn interrupted_build() {
     let recipe = assets::root().join("samples/scream.yaml");
     let input_bytes = std::fs::read(&head).unwrap();
     let build = |out: &Path| {
-        let mut command = Command::new(env!("CARGO_BIN_EXE_morphmix"));
-        command
-            .args([
-                OsStr::new("build"),
-                recipe.as_os_str(),
-                OsStr::new("-i"),
-                head.as_os_str(),
-                OsStr::new("-o"),
-                out.as_os_str(),
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null());
+        let mut command = assets::morphmix_cmd(args!["build", recipe, "-i", head, "-o", out]);
+        command.stdout(Stdio::null()).stderr(Stdio::null());
         command
     };
 

@@ -2,9 +2,8 @@
 //! animations), unknown root properties, extras and `KHR_animation_pointer` channels,
 //! through every container conversion.
 
-use std::ffi::OsStr;
-
-use crate::common::{assets, fixtures};
+use crate::common::assets::{self, args};
+use crate::common::fixtures;
 use morphmix::gltf::{Asset, LoadOptions};
 
 #[test]
@@ -15,9 +14,9 @@ fn unknown_content_survives_glb_and_gltf_copies() {
     let original = Asset::load(&input, &LoadOptions::default()).unwrap();
     let gltf = dir.path().join("out/tri.gltf");
     std::fs::create_dir(dir.path().join("out")).unwrap();
-    assets::morphmix_ok(&[OsStr::new("copy"), input.as_os_str(), gltf.as_os_str()]);
+    assets::morphmix_ok(args!["copy", input, gltf]);
     let back = dir.path().join("back.glb");
-    assets::morphmix_ok(&[OsStr::new("copy"), gltf.as_os_str(), back.as_os_str()]);
+    assets::morphmix_ok(args!["copy", gltf, back]);
     for path in [&gltf, &back] {
         let copy = Asset::load(path, &LoadOptions::default()).unwrap();
         let json = copy.json();
@@ -40,7 +39,7 @@ fn key_order_and_number_text_survive() {
     let input = dir.path().join("tri.gltf");
     std::fs::write(&input, &text).unwrap();
     let out = dir.path().join("copy.gltf");
-    assets::morphmix_ok(&[OsStr::new("copy"), input.as_os_str(), out.as_os_str()]);
+    assets::morphmix_ok(args!["copy", input, out]);
     let written = std::fs::read_to_string(&out).unwrap();
     let keys = |s: &str| -> Vec<String> {
         let v: serde_json::Value = serde_json::from_str(s).unwrap();
@@ -57,8 +56,8 @@ fn copy_refuses_to_overwrite_its_input_unless_in_place() {
     let input = dir.path().join("tri.glb");
     let bytes = fixtures::triangle_glb();
     std::fs::write(&input, &bytes).unwrap();
-    let err = assets::morphmix_fails(&[OsStr::new("copy"), input.as_os_str(), input.as_os_str()]);
+    let err = assets::morphmix_fails(args!["copy", input, input]);
     assert!(err.contains("is the input file") && err.contains("--in-place"), "{err}");
-    assets::morphmix_ok(&[OsStr::new("copy"), input.as_os_str(), input.as_os_str(), OsStr::new("--in-place")]);
+    assets::morphmix_ok(args!["copy", input, input, "--in-place"]);
     assert!(Asset::load(&input, &LoadOptions::default()).is_ok());
 }

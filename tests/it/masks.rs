@@ -2,10 +2,10 @@
 //! asked bit depth and channels; the `texture` selector reads a baked mask back as the
 //! region it was baked from; weights match across UV seams.
 
-use std::ffi::OsStr;
 use std::path::Path;
 
-use crate::common::{assets, validator};
+use crate::common::assets::{self, args};
+use crate::common::validator;
 use morphmix::build::{self, RecipeSource};
 use morphmix::gltf::{Asset, LoadOptions};
 use morphmix::recipe::{parse_recipe, Format};
@@ -56,14 +56,7 @@ fn mask_run(dir: &Path, recipe: &str, asset: &Path) -> std::path::PathBuf {
     let recipe_path = dir.join("masks.yaml");
     std::fs::write(&recipe_path, recipe).unwrap();
     let out = dir.join("out.glb");
-    assets::morphmix_ok(&[
-        OsStr::new("mask"),
-        recipe_path.as_os_str(),
-        OsStr::new("-i"),
-        asset.as_os_str(),
-        OsStr::new("-o"),
-        out.as_os_str(),
-    ]);
+    assets::morphmix_ok(args!["mask", recipe_path, "-i", asset, "-o", out]);
     out
 }
 

@@ -2,7 +2,7 @@
 //! float accessor of the shared third-party assets.
 #![cfg(feature = "shared-assets")]
 
-use crate::common::assets;
+use crate::common::assets::{self, args};
 use gltf::accessor::{Dimensions, Iter};
 use morphmix::gltf::{accessor, Asset, LoadOptions};
 
@@ -47,7 +47,7 @@ fn decoder_matches_the_gltf_crate_on_every_float_accessor() {
 #[test]
 fn inspect_reports_the_ict_head() {
     let ict = assets::shared("ict-facekit/ict_facekit.glb");
-    let out = assets::morphmix_ok(&[std::ffi::OsStr::new("inspect"), ict.as_os_str(), std::ffi::OsStr::new("--json")]);
+    let out = assets::morphmix_ok(args!["inspect", ict, "--json"]);
     let report: serde_json::Value = serde_json::from_str(&out).unwrap();
     let meshes = report["meshes"].as_array().unwrap();
     assert_eq!(meshes.len(), 1);
@@ -67,7 +67,7 @@ fn inspect_reports_the_ict_head() {
 #[test]
 fn inspect_reports_names_from_primitive_extras_and_vrm_expressions() {
     let cool = assets::shared("vrm/cool_loops.vrm");
-    let out = assets::morphmix_ok(&[std::ffi::OsStr::new("inspect"), cool.as_os_str(), std::ffi::OsStr::new("--json")]);
+    let out = assets::morphmix_ok(args!["inspect", cool, "--json"]);
     let report: serde_json::Value = serde_json::from_str(&out).unwrap();
     let with_targets: Vec<&serde_json::Value> =
         report["meshes"].as_array().unwrap().iter().filter(|m| !m["targets"].as_array().unwrap().is_empty()).collect();
@@ -76,7 +76,7 @@ fn inspect_reports_names_from_primitive_extras_and_vrm_expressions() {
     assert_eq!(with_targets[0]["targets"].as_array().unwrap().len(), 16);
     assert_eq!(report["vrm_expressions"].as_array().unwrap().len(), 8);
     let cube = assets::shared("khr-animated-morph-cube/AnimatedMorphCube.gltf");
-    let out = assets::morphmix_ok(&[std::ffi::OsStr::new("inspect"), cube.as_os_str(), std::ffi::OsStr::new("--json")]);
+    let out = assets::morphmix_ok(args!["inspect", cube, "--json"]);
     let report: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(report["weight_animations"][0]["channels"][0]["keys"], 127);
     assert_eq!(report["meshes"][0]["nodes"], 8, "a cube's 24 split vertices weld into 8 corners");

@@ -5,7 +5,8 @@
 
 use std::path::Path;
 
-use crate::common::{assets, validator};
+use crate::common::assets::{self, args};
+use crate::common::validator;
 use morphmix::gltf::{accessor, glb, Asset, Container, LoadOptions};
 use serde_json::Value;
 
@@ -53,7 +54,7 @@ fn check_round_trip(input: &Path) {
     let mut written = Vec::new();
     for ext in ["glb", "gltf"] {
         let out = dir.path().join(format!("copy.{ext}"));
-        assets::morphmix_ok(&[std::ffi::OsStr::new("copy"), input.as_os_str(), out.as_os_str()]);
+        assets::morphmix_ok(args!["copy", input, out]);
         let copy = load(&out);
         let changed = original.container() != Container::for_path(&out);
         let what = format!("{} → .{ext}", input.display());
@@ -98,13 +99,13 @@ fn unknown_extensions_extras_and_root_properties_survive() {
     let catbot = assets::shared("vrm/catbot.vrm");
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("catbot.gltf");
-    assets::morphmix_ok(&[std::ffi::OsStr::new("copy"), catbot.as_os_str(), out.as_os_str()]);
+    assets::morphmix_ok(args!["copy", catbot, out]);
     let copy = load(&out);
     // VRM 0.x's extension, and the misspelt root property UniGLTF writes.
     assert!(copy.json().pointer("/extensions/VRM/blendShapeMaster").is_some());
     assert!(copy.json().get("extensionUsed").is_some());
     let cool = assets::shared("vrm/cool_loops.vrm");
     let out = dir.path().join("cool.glb");
-    assets::morphmix_ok(&[std::ffi::OsStr::new("copy"), cool.as_os_str(), out.as_os_str()]);
+    assets::morphmix_ok(args!["copy", cool, out]);
     assert_eq!(load(&cool).json(), load(&out).json());
 }

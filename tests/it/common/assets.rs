@@ -7,6 +7,7 @@
 
 #![allow(dead_code)]
 
+use std::ffi::{OsStr, OsString};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -70,14 +71,53 @@ pub fn shared_assets() -> Vec<PathBuf> {
     files
 }
 
-/// Runs the built `morphmix` binary with `args`.
-pub fn morphmix(args: &[&std::ffi::OsStr]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_morphmix")).args(args).output().expect("morphmix runs")
+/// The arguments of a `morphmix` run, each anything that is `AsRef<OsStr>` (`&str`,
+/// `&Path`, `PathBuf`, `OsString`, …), as an array of `&OsStr`:
+/// `morphmix_ok(args!["build", recipe, "-i", input, "-o", out])`. The array borrows
+/// its arguments, so it lives as long as the statement that builds it.
+macro_rules! args {
+    ($($arg:expr),* $(,)?) => {
+        [$(::std::ffi::OsStr::new(&$arg)),*]
+    };
+}
+pub(crate) use args;
+
+/// The `morphmix` binary with `args`, to add environment variables, standard input or
+/// pipes before running it.
+pub fn morphmix_cmd<I, S>(args: I) -> Command
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    let mut command = Command::new(env!("CARGO_BIN_EXE_morphmix"));
+    command.args(args);
+    command
 }
 
-/// Runs `morphmix` with string-like arguments and asserts success, returning stdout.
-pub fn morphmix_ok<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> String {
-    let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_ref()).collect();
+/// Runs the built `morphmix` binary with `args`.
+pub fn morphmix<I, S>(args: I) -> Output
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    morphmix_cmd(args).output().expect("morphmix runs")
+}
+
+fn owned<I, S>(args: I) -> Vec<OsString>
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    args.into_iter().map(|a| a.as_ref().to_owned()).collect()
+}
+
+/// Runs `morphmix` with `args` and asserts success, returning stdout.
+pub fn morphmix_ok<I, S>(args: I) -> String
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    let args = owned(args);
     let out = morphmix(&args);
     assert!(
         out.status.success(),
@@ -89,9 +129,13 @@ pub fn morphmix_ok<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> String {
     String::from_utf8(out.stdout).expect("utf-8 stdout")
 }
 
-/// Runs `morphmix` and asserts exit code 1, returning stderr.
-pub fn morphmix_fails<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> String {
-    let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_ref()).collect();
+/// Runs `morphmix` with `args` and asserts exit code 1, returning stderr.
+pub fn morphmix_fails<I, S>(args: I) -> String
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    let args = owned(args);
     let out = morphmix(&args);
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert_eq!(out.status.code(), Some(1), "morphmix {args:?} should fail with exit 1; stderr:\n{stderr}");
