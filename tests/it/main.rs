@@ -1,6 +1,6 @@
 //! The integration tests, as one test crate: one module per area (the CLI end to end,
 //! the decoder, bad inputs and faults, recipes and their schema, masks, previews, the
-//! docs, house rules), sharing the harness in `common/`.
+//! docs, byte identity of outputs, house rules), sharing the harness in `common/`.
 //!
 //! One crate instead of one per file: the library and its dependencies are linked once,
 //! not once per file. Run one area with `cargo test --test it MODULE::` (for example
@@ -19,6 +19,7 @@ mod catalogue;
 mod decoder;
 mod docs;
 mod faults;
+mod interop_hashes;
 mod lossless;
 mod masks;
 mod oracle;
