@@ -1,6 +1,7 @@
 //! The integration tests, as one test crate: one module per area (the CLI end to end,
 //! the decoder, bad inputs and faults, recipes and their schema, masks, previews, the
-//! docs, byte identity of outputs, house rules), sharing the harness in `common/`.
+//! docs and the README, byte identity of outputs, house rules), sharing the harness in
+//! `common/`.
 //!
 //! One crate instead of one per file: the library and its dependencies are linked once,
 //! not once per file. Run one area with `cargo test --test it MODULE::` (for example
@@ -24,6 +25,7 @@ mod lossless;
 mod masks;
 mod oracle;
 mod preview;
+mod readme;
 mod recipe_schema;
 mod roundtrip;
 mod tidy;
