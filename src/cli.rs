@@ -63,6 +63,8 @@ enum Command {
         load: LoadFlags,
         #[command(flatten)]
         out: OutputFlags,
+        #[command(flatten)]
+        timings: TimingFlags,
     },
     /// Build the recipe's new targets into the asset and write it to OUT.
     #[command(
@@ -86,6 +88,8 @@ enum Command {
         /// Print the per-region report as JSON on stdout.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        timings: TimingFlags,
     },
     /// Run many builds from a manifest, in parallel; prints a JSON summary, exits 1 if
     /// any job failed (the others still run).
@@ -170,6 +174,8 @@ enum Command {
         json: bool,
         #[command(flatten)]
         load: LoadFlags,
+        #[command(flatten)]
+        timings: TimingFlags,
     },
     /// Print the recipe's JSON Schema (for editors and validation).
     #[command(after_help = "Example:\n  morphmix schema > schema/recipe.schema.json")]
@@ -216,6 +222,15 @@ impl LoadFlags {
     fn options(&self) -> LoadOptions {
         LoadOptions { allow_outside_uris: self.allow_outside_uris }
     }
+}
+
+/// Where the time goes: `copy`, `build` and `check`.
+#[derive(Debug, Clone, Copy, clap::Args)]
+struct TimingFlags {
+    /// Print the wall time of each phase (read, parse JSON, decode, weld, diameter, plan,
+    /// encode, write JSON, write bytes) to stderr when done.
+    #[arg(long)]
+    timings: bool,
 }
 
 /// How new targets are written: `build` and `batch`.
@@ -317,13 +332,33 @@ pub fn exit_code(err: &Error) -> u8 {
     }
 }
 
-/// Runs one command.
+/// Runs one command; with `--timings`, prints the phase table to stderr afterwards
+/// (also after a failure, since where a failing run spent its time can matter too).
 pub fn run(args: Args) -> Result<()> {
+    let timings = match &args.command {
+        Command::Copy { timings, .. } | Command::Build { timings, .. } | Command::Check { timings, .. } => {
+            timings.timings
+        }
+        _ => false,
+    };
+    if !timings {
+        return run_command(args);
+    }
+    morphmix::timings::enable();
+    let started = std::time::Instant::now();
+    let result = run_command(args);
+    eprint!("{}", morphmix::timings::render_text(&morphmix::timings::snapshot(), started.elapsed()));
+    result
+}
+
+fn run_command(args: Args) -> Result<()> {
     let out = Reporter::new(args.quiet, args.verbose);
     match args.command {
         Command::Inspect { file, json, load } => inspect(&file, json, &load),
-        Command::Copy { input, output, load, out: output_flags } => copy(&input, &output, &load, &output_flags, out),
-        Command::Build { recipe, input, output, build, load, out: output_flags, json } => {
+        Command::Copy { input, output, load, out: output_flags, .. } => {
+            copy(&input, &output, &load, &output_flags, out)
+        }
+        Command::Build { recipe, input, output, build, load, out: output_flags, json, .. } => {
             build_command(&recipe, &input, &output, &build, &load, &output_flags, json, out)
         }
         Command::Batch { manifest, build, load, threads } => batch(&manifest, &build, &load, threads, out),
@@ -334,7 +369,7 @@ pub fn run(args: Args) -> Result<()> {
             let options = SheetOptions { size, views, only_target: None, hard_mask, ..SheetOptions::default() };
             preview_command(&file, input.as_deref(), &output, target, options, &load)
         }
-        Command::Check { recipe, input, json, load } => check(&recipe, &input, json, &load),
+        Command::Check { recipe, input, json, load, .. } => check(&recipe, &input, json, &load),
         Command::Schema => print_json(&morphmix::recipe::recipe_schema()),
         Command::Completions { shell } => completions(shell),
     }

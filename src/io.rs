@@ -6,10 +6,13 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, ErrorKind, Result};
 use crate::recipe::{self, Format, Recipe, Selector};
 use crate::select::{MaskImage, Textures};
+use crate::timings::{self, Phase};
 
 /// Reads and parses a recipe file (YAML or JSON by its extension or content).
 pub fn read_recipe(path: &Path) -> Result<Recipe> {
+    let read = timings::span(Phase::Read);
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read the recipe", e))?;
+    drop(read);
     let text = String::from_utf8(bytes).map_err(|e| {
         Error::new(ErrorKind::Recipe, format!("the recipe is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()))
             .in_file(path)
@@ -54,7 +57,9 @@ pub fn load_textures(recipe: &Recipe, recipe_dir: &Path) -> Result<Textures> {
 
 /// Decodes a PNG into a [`MaskImage`] (8- or 16-bit, grey or colour) with values in [0, 1].
 pub fn read_mask_png(path: &Path) -> Result<MaskImage> {
+    let read = timings::span(Phase::Read);
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read the mask texture", e))?;
+    drop(read);
     let image = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
         .map_err(|e| Error::new(ErrorKind::Recipe, format!("cannot decode the PNG: {e}")).in_file(path))?;
     let (width, height) = (image.width(), image.height());

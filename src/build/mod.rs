@@ -28,6 +28,7 @@ use crate::gltf::Asset;
 use crate::mesh::{diameter, Expression, MeshModel};
 use crate::recipe::Recipe;
 use crate::select::{self, SelectContext, Textures};
+use crate::timings::{self, Phase};
 use crate::write::{self, NewTarget, SparseMode, WriteOptions};
 
 pub use report::{render_text, BuildReport, RegionReport, TargetReport};
@@ -143,8 +144,13 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
     let meshes = resolve::meshes(&src, asset, &models)?;
     let jobs: Vec<(usize, usize)> =
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
+    let started = std::time::Instant::now();
+    let diameter_before = timings::total(Phase::Diameter);
     let planned: Vec<Result<(PlannedTarget, TargetReport)>> =
         jobs.par_iter().map(|&(e, m)| plan_target(asset, &src, &models[&m], e, textures)).collect();
+    // The diameter is computed inside the jobs and timed on its own.
+    let inner = timings::total(Phase::Diameter).saturating_sub(diameter_before);
+    timings::add(Phase::Plan, started.elapsed().saturating_sub(inner));
     let mut targets = Vec::new();
     let mut reports = Vec::new();
     for p in planned {
@@ -166,7 +172,9 @@ fn plan_target(
     let entry = &recipe.targets.value[e];
     let base = resolve::expression(src, model, &entry.base)?;
     let p_in = model.expression_positions(&base);
+    let span = timings::span(Phase::Diameter);
     let d = diameter(&p_in);
+    drop(span);
     let sigma = falloff::sigma(model.triangle_count());
     let resolver =
         |x: &crate::recipe::Expression| resolve::expression(src, model, &crate::recipe::Located::new(x.clone()));
@@ -290,6 +298,7 @@ fn region_report(
 /// Appends the planned targets (unless `masks_only`) and the masks the recipe or options
 /// ask for. Texture masks that are not embedded come back in [`Applied::files`].
 pub fn apply(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &BuildOptions) -> Result<Applied> {
+    let _encode = timings::span(Phase::Encode);
     let mut applied = Applied::default();
     if !options.masks_only {
         let mut meshes: Vec<usize> = plan.targets.iter().map(|t| t.mesh).collect();

@@ -13,6 +13,7 @@ use serde_json::{json, Map, Value};
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::gltf::{glb, uri};
+use crate::timings::{self, Phase};
 
 /// How a file is packaged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,7 +81,9 @@ const COMPRESSION_EXTENSIONS: &[&str] = &["EXT_meshopt_compression", "KHR_draco_
 impl Asset {
     /// Reads a `.gltf`, `.glb` or `.vrm` file and every buffer it references.
     pub fn load(path: &Path, options: &LoadOptions) -> Result<Asset> {
+        let read = timings::span(Phase::Read);
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read the asset", e))?;
+        drop(read);
         let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Asset::from_vec(bytes, Some(path), &base_dir, options).map_err(|e| e.in_file(path))
     }
@@ -110,6 +113,7 @@ impl Asset {
         } else {
             (0..bytes.len(), None, Container::Gltf)
         };
+        let parse = timings::span(Phase::ParseJson);
         let json: Value = serde_json::from_slice(&bytes[json_range]).map_err(|e| {
             Error::new(ErrorKind::Json, format!("invalid JSON: {e}")).at(format!(
                 "line {} column {}",
@@ -129,6 +133,7 @@ impl Asset {
         };
         asset.check_version()?;
         asset.check_compression()?;
+        drop(parse);
         let bin = bin_range.map(|r| {
             let mut bin = bytes;
             bin.truncate(r.end);
@@ -221,6 +226,7 @@ impl Asset {
                         }
                         uri::Uri::Relative(rel) => {
                             let full = base_dir.join(&rel);
+                            let _read = timings::span(Phase::Read);
                             let bytes = std::fs::read(&full).map_err(|e| {
                                 Error::new(
                                     ErrorKind::Io,

@@ -21,6 +21,7 @@ use serde_json::{json, Value};
 use crate::error::{Error, ErrorKind, Result};
 use crate::gltf::asset::{Buffer, BufferOrigin, Container};
 use crate::gltf::{glb, uri, Asset};
+use crate::timings::{self, Phase};
 
 /// Options for [`save`].
 #[derive(Debug, Clone, Default)]
@@ -112,6 +113,7 @@ fn source_dir(asset: &Asset) -> PathBuf {
 /// Reads an external resource of the asset (image or buffer) by its relative path.
 fn read_resource(asset: &Asset, rel: &Path, place: &str) -> Result<Vec<u8>> {
     let full = source_dir(asset).join(rel);
+    let _span = timings::span(Phase::Read);
     std::fs::read(&full).map_err(|e| {
         let mut err = Error::new(ErrorKind::Io, format!("cannot read {}: {e}", full.display())).at(place);
         if let Some(source) = asset.source() {
@@ -150,6 +152,7 @@ fn render_glb<'a>(asset: &'a Asset, path: &Path) -> Result<PendingFile<'a>> {
 }
 
 fn serialise(json: &Value) -> Result<Vec<u8>> {
+    let _span = timings::span(Phase::WriteJson);
     serde_json::to_vec(json).map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))
 }
 
@@ -262,9 +265,11 @@ fn render_gltf<'a>(asset: &'a Asset, path: &Path) -> Result<Vec<PendingFile<'a>>
             files.push(PendingFile::new(beside(&out_dir, &rel, &place)?, read_resource(asset, &rel, &place)?));
         }
     }
+    let span = timings::span(Phase::WriteJson);
     let mut json = serde_json::to_vec_pretty(doc.json())
         .map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))?;
     json.push(b'\n');
+    drop(span);
     files.insert(0, PendingFile::new(path.to_path_buf(), json));
     Ok(files)
 }
@@ -343,6 +348,7 @@ fn guard_input(asset: &Asset, files: &[PendingFile<'_>], options: &SaveOptions) 
 
 /// Writes every file to a temporary sibling, then renames them all into place.
 fn commit(files: &[PendingFile<'_>]) -> Result<()> {
+    let _span = timings::span(Phase::WriteBytes);
     let mut temps: Vec<(tempfile_path::TempPath, &Path)> = Vec::new();
     for file in files {
         // Identical bytes already in place (a resource copied onto itself): nothing to do.

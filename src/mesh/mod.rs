@@ -21,6 +21,7 @@ pub use graph::NodeGraph;
 
 use crate::error::{Error, Result, Warning};
 use crate::gltf::{accessor, Asset};
+use crate::timings::{self, Phase};
 
 /// Morph target attributes of one primitive. Absent attributes mean zero deltas.
 #[derive(Debug, Clone, Default)]
@@ -125,9 +126,12 @@ impl MeshModel {
     /// Warnings (skipped points/lines primitives, …) are appended to `warnings`.
     pub fn build(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) -> Result<MeshModel> {
         let mesh = asset.element("meshes", mesh_index, "/meshes")?;
+        let decode = timings::span(Phase::Decode);
         let primitives = decode_mesh(asset, mesh_index, warnings)?;
+        drop(decode);
         let n_targets = primitives[0].targets.len();
         let (target_names, name_source) = target_names(mesh, n_targets);
+        let _weld = timings::span(Phase::Weld);
         let weld = weld::weld(&primitives);
         let mut edges = Vec::new();
         let mut triangle_count = 0;
@@ -381,6 +385,7 @@ fn check_decode_budget(asset: &Asset, mp: &str, prims_json: &[Value]) -> Result<
 /// written. Returns the warnings met.
 pub fn check_meshes(asset: &Asset) -> Result<Vec<Warning>> {
     let mut warnings = Vec::new();
+    let _decode = timings::span(Phase::Decode);
     for m in mesh_indices(asset) {
         decode_mesh(asset, m, &mut warnings)?;
     }
