@@ -132,6 +132,8 @@ pub struct JobOutcome {
 
 /// Runs every job (in parallel) and returns their outcomes in job order; `on_done` is
 /// called as each finishes (from worker threads), e.g. to advance a progress bar.
+/// Output folders are created as needed (an output template usually names folders that
+/// do not exist yet), whatever `save.create_dirs` says.
 pub fn run(
     jobs: &[Job],
     options: &BuildOptions,
@@ -139,10 +141,11 @@ pub fn run(
     save: &SaveOptions,
     on_done: &(dyn Fn(&JobOutcome) + Sync),
 ) -> Vec<JobOutcome> {
+    let save = SaveOptions { create_dirs: true, ..save.clone() };
     jobs.par_iter()
         .map(|job| {
             let start = Instant::now();
-            let result = build_file(&job.recipe, &job.asset, &job.output, options, load, save);
+            let result = build_file(&job.recipe, &job.asset, &job.output, options, load, &save);
             let outcome = match result {
                 Ok(report) => JobOutcome {
                     job: job.clone(),

@@ -213,14 +213,34 @@ impl From<SparseFlag> for SparseMode {
 /// How an asset is read: every command that reads one has these.
 #[derive(Debug, clap::Args)]
 struct LoadFlags {
-    /// Allow buffer and image URIs outside the asset's folder (absolute or `..`).
+    /// Allow buffer, image and mask-texture paths outside the asset's (or recipe's)
+    /// folder: absolute, `..`, or through a symlink that leads out. Only regular files
+    /// are read either way.
     #[arg(long)]
     allow_outside_uris: bool,
+    /// Accept a document that breaks glTF's structural rules (a bufferView past its
+    /// buffer, an accessor past its bufferView, an index to nothing, …) with a warning
+    /// each; the output then keeps those errors. Geometry morphmix decodes is still checked.
+    #[arg(long)]
+    allow_invalid: bool,
+    /// Read an asset whose extensionsRequired names extensions morphmix does not know as
+    /// plain glTF, with a warning, instead of refusing it.
+    #[arg(long)]
+    allow_unknown_extensions: bool,
+    /// The largest image file (beside the asset, or a painted mask texture) to read, in
+    /// bytes.
+    #[arg(long, value_name = "BYTES", default_value_t = gltf::uri::DEFAULT_MAX_IMAGE_BYTES)]
+    max_image_bytes: u64,
 }
 
 impl LoadFlags {
     fn options(&self) -> LoadOptions {
-        LoadOptions { allow_outside_uris: self.allow_outside_uris }
+        LoadOptions {
+            allow_outside_uris: self.allow_outside_uris,
+            allow_invalid: self.allow_invalid,
+            allow_unknown_extensions: self.allow_unknown_extensions,
+            max_image_bytes: self.max_image_bytes,
+        }
     }
 }
 
@@ -268,7 +288,13 @@ struct OutputFlags {
 
 impl OutputFlags {
     fn options(&self) -> SaveOptions {
-        SaveOptions { overwrite_input: self.in_place }
+        SaveOptions { overwrite_input: self.in_place, create_dirs: false }
+    }
+
+    /// For commands that build (`build`, `mask`): the output's folder is created, as
+    /// build systems expect of a build step.
+    fn build_options(&self) -> SaveOptions {
+        SaveOptions { create_dirs: true, ..self.options() }
     }
 }
 
@@ -354,7 +380,7 @@ pub fn run(args: Args) -> Result<()> {
 fn run_command(args: Args) -> Result<()> {
     let out = Reporter::new(args.quiet, args.verbose);
     match args.command {
-        Command::Inspect { file, json, load } => inspect(&file, json, &load),
+        Command::Inspect { file, json, load } => inspect(&file, json, &load, out),
         Command::Copy { input, output, load, out: output_flags, .. } => {
             copy(&input, &output, &load, &output_flags, out)
         }
@@ -367,16 +393,17 @@ fn run_command(args: Args) -> Result<()> {
         }
         Command::Preview { file, input, output, size, views, target, hard_mask, load } => {
             let options = SheetOptions { size, views, only_target: None, hard_mask, ..SheetOptions::default() };
-            preview_command(&file, input.as_deref(), &output, target, options, &load)
+            preview_command(&file, input.as_deref(), &output, target, options, &load, out)
         }
-        Command::Check { recipe, input, json, load, .. } => check(&recipe, &input, json, &load),
+        Command::Check { recipe, input, json, load, .. } => check(&recipe, &input, json, &load, out),
         Command::Schema => print_json(&morphmix::recipe::recipe_schema()),
         Command::Completions { shell } => completions(shell),
     }
 }
 
-fn inspect(file: &Path, json: bool, load: &LoadFlags) -> Result<()> {
+fn inspect(file: &Path, json: bool, load: &LoadFlags, out: Reporter) -> Result<()> {
     let asset = Asset::load(file, &load.options())?;
+    out.warn_all(asset.load_warnings());
     let report = inspect::inspect(&asset).map_err(|e| e.in_file(file))?;
     if json {
         print_json(&report)
@@ -388,6 +415,7 @@ fn inspect(file: &Path, json: bool, load: &LoadFlags) -> Result<()> {
 fn copy(input: &Path, output: &Path, load: &LoadFlags, output_flags: &OutputFlags, out: Reporter) -> Result<()> {
     check_output_path(output)?;
     let asset = Asset::load(input, &load.options())?;
+    out.warn_all(asset.load_warnings());
     out.warn_all(&morphmix::mesh::check_meshes(&asset).map_err(|e| e.in_file(input))?);
     gltf::save(&asset, output, &output_flags.options())
 }
@@ -404,7 +432,8 @@ fn build_command(
     out: Reporter,
 ) -> Result<()> {
     check_output_path(output)?;
-    let report = build::build_file(recipe, input, output, &build.options(), &load.options(), &output_flags.options())?;
+    let report =
+        build::build_file(recipe, input, output, &build.options(), &load.options(), &output_flags.build_options())?;
     if json {
         return print_json(&report);
     }
@@ -472,7 +501,7 @@ fn mask(
 ) -> Result<()> {
     check_output_path(output)?;
     let options = BuildOptions { emit_weights, masks_only: true, ..Default::default() };
-    let report = build::build_file(recipe, input, output, &options, &load.options(), &output_flags.options())?;
+    let report = build::build_file(recipe, input, output, &options, &load.options(), &output_flags.build_options())?;
     out.warn_all(&report.warnings);
     Ok(())
 }
@@ -484,11 +513,12 @@ fn preview_command(
     target: Option<String>,
     options: SheetOptions,
     load: &LoadFlags,
+    out: Reporter,
 ) -> Result<()> {
     check_output_path(output)?;
     let image = match input {
         Some(asset_path) => {
-            let (asset, recipe, textures) = read_recipe_and_asset(file, asset_path, load)?;
+            let (asset, recipe, textures) = read_recipe_and_asset(file, asset_path, load, out)?;
             let name = file.to_string_lossy();
             let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: &name }, &textures)
                 .map_err(|e| e.in_file(asset_path))?;
@@ -500,14 +530,15 @@ fn preview_command(
                     .hint("or give a recipe with -i ASSET"));
             };
             let asset = Asset::load(file, &load.options())?;
+            out.warn_all(asset.load_warnings());
             preview::target_sheet(&asset, &target, &options).map_err(|e| e.in_file(file))?
         }
     };
     gltf::write_file_atomically(output, &preview::encode_png(&image)?)
 }
 
-fn check(recipe_path: &Path, input: &Path, json: bool, load: &LoadFlags) -> Result<()> {
-    let (asset, recipe, textures) = read_recipe_and_asset(recipe_path, input, load)?;
+fn check(recipe_path: &Path, input: &Path, json: bool, load: &LoadFlags, out: Reporter) -> Result<()> {
+    let (asset, recipe, textures) = read_recipe_and_asset(recipe_path, input, load, out)?;
     let name = recipe_path.to_string_lossy();
     let plan =
         build::plan(&asset, RecipeSource { recipe: &recipe, name: &name }, &textures).map_err(|e| e.in_file(input))?;
@@ -529,10 +560,13 @@ fn read_recipe_and_asset(
     recipe_path: &Path,
     input: &Path,
     load: &LoadFlags,
+    out: Reporter,
 ) -> Result<(Asset, morphmix::recipe::Recipe, morphmix::select::Textures)> {
     let recipe = io::read_recipe(recipe_path)?;
-    let textures = io::load_textures(&recipe, recipe_path.parent().unwrap_or(Path::new(".")))?;
+    let textures = io::load_textures_with(&recipe, recipe_path.parent().unwrap_or(Path::new(".")), &load.options())
+        .map_err(|e| e.in_file(recipe_path))?;
     let asset = Asset::load(input, &load.options())?;
+    out.warn_all(asset.load_warnings());
     Ok((asset, recipe, textures))
 }
 

@@ -1,9 +1,15 @@
 //! File input beside the glTF asset: recipe files and the mask textures of `texture`
 //! selectors. (The asset itself is read by [`crate::gltf`].)
+//!
+//! Mask textures follow the asset's rules for the files it names: a path stays inside
+//! the recipe's folder (by its text and by its canonical path, so a symlink cannot lead
+//! out) unless outside paths are allowed, only regular files are read, and never more
+//! than the image cap.
 
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, ErrorKind, Result};
+use crate::gltf::{uri, LoadOptions};
 use crate::recipe::{self, Format, Recipe, Selector};
 use crate::select::{MaskImage, Textures};
 use crate::timings::{self, Phase};
@@ -21,9 +27,9 @@ pub fn read_recipe(path: &Path) -> Result<Recipe> {
     Ok(recipe::parse_recipe(&text, Format::from_file_name(&name), &name)?)
 }
 
-fn collect_textures<'a>(selector: &'a Selector, out: &mut Vec<&'a str>) {
+fn collect_textures<'a>(selector: &'a Selector, out: &mut Vec<&'a recipe::Located<String>>) {
     if let Selector::Texture(t) = selector {
-        out.push(&t.path.value);
+        out.push(&t.path);
     }
     for child in selector.children() {
         collect_textures(child, out);
@@ -31,8 +37,13 @@ fn collect_textures<'a>(selector: &'a Selector, out: &mut Vec<&'a str>) {
 }
 
 /// Loads every PNG that the recipe's `texture` selectors name, relative to the
-/// recipe's folder.
+/// recipe's folder, with the default [`LoadOptions`].
 pub fn load_textures(recipe: &Recipe, recipe_dir: &Path) -> Result<Textures> {
+    load_textures_with(recipe, recipe_dir, &LoadOptions::default())
+}
+
+/// Like [`load_textures`], with the options' folder rule and image cap.
+pub fn load_textures_with(recipe: &Recipe, recipe_dir: &Path, options: &LoadOptions) -> Result<Textures> {
     let mut paths = Vec::new();
     for region in recipe.regions.iter() {
         collect_textures(&region.selector, &mut paths);
@@ -45,20 +56,42 @@ pub fn load_textures(recipe: &Recipe, recipe_dir: &Path) -> Result<Textures> {
         }
     }
     let mut textures = Textures::new();
-    for p in paths {
+    let jail = uri::Jail::new(recipe_dir, options.allow_outside_uris);
+    for located in paths {
+        let p = located.value.as_str();
         if textures.contains_key(p) {
             continue;
         }
-        let full: PathBuf = recipe_dir.join(p);
-        textures.insert(p.to_owned(), read_mask_png(&full)?);
+        // Errors point at the selector's `path:` in the recipe.
+        // (Not for errors that already name the PNG as their file.)
+        let at = |e: Error| match located.position {
+            Some(pos) if e.file().is_none() => e.at_line_column(pos.line, pos.column),
+            _ => e,
+        };
+        let rel = Path::new(p);
+        if !options.allow_outside_uris && uri::escapes(rel) {
+            return Err(at(Error::new(
+                ErrorKind::Unsupported,
+                format!("the mask texture {p:?} lies outside the recipe's folder"),
+            )
+            .hint("keep painted masks beside the recipe, or pass --allow-outside-uris if you trust this recipe")));
+        }
+        let full: PathBuf = jail.resolve(rel, "path", "the mask texture").map_err(at)?;
+        textures.insert(p.to_owned(), read_mask_png_with(&full, options.max_image_bytes).map_err(at)?);
     }
     Ok(textures)
 }
 
 /// Decodes a PNG into a [`MaskImage`] (8- or 16-bit, grey or colour) with values in [0, 1].
 pub fn read_mask_png(path: &Path) -> Result<MaskImage> {
+    read_mask_png_with(path, LoadOptions::default().max_image_bytes)
+}
+
+/// Like [`read_mask_png`], reading at most `max_bytes` of a regular file.
+pub fn read_mask_png_with(path: &Path, max_bytes: u64) -> Result<MaskImage> {
     let read = timings::span(Phase::Read);
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read the mask texture", e))?;
+    let limit = uri::ReadLimit::AtMost(max_bytes, "--max-image-bytes");
+    let bytes = uri::read_regular(path, limit, "the mask texture")?;
     drop(read);
     let image = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
         .map_err(|e| Error::new(ErrorKind::Recipe, format!("cannot decode the PNG: {e}")).in_file(path))?;

@@ -134,16 +134,10 @@ fn target_count(asset: &Asset, mesh: usize) -> usize {
         .map_or(0, Vec::len)
 }
 
-/// Current names: mesh extras, else first primitive's extras.
+/// Current names, read as the mesh model reads them (a list of the wrong length names
+/// the targets it reaches).
 fn current_names(asset: &Asset, mesh: usize, n: usize) -> Vec<Option<String>> {
-    let m = &asset.json()["meshes"][mesh];
-    for names in [m.pointer("/extras/targetNames"), m.pointer("/primitives/0/extras/targetNames")].into_iter().flatten()
-    {
-        if let Some(a) = names.as_array().filter(|a| a.len() == n) {
-            return a.iter().map(|v| v.as_str().map(str::to_owned)).collect();
-        }
-    }
-    vec![None; n]
+    crate::mesh::document_target_names(&asset.json()["meshes"][mesh], mesh, n).0
 }
 
 /// Appends (or, with `replace`, replaces by name) the targets of one mesh.

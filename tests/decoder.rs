@@ -17,7 +17,10 @@ fn asset_with(bytes: &[u8], buffer_views: serde_json::Value, accessors: serde_js
         "bufferViews": buffer_views,
         "accessors": accessors,
     });
-    Asset::from_bytes(doc.to_string().as_bytes(), None, Path::new("."), &LoadOptions::default()).unwrap()
+    // The decoder's own checks are under test, so the load's document checks (which would
+    // refuse the lying accessors first) let the document through.
+    let options = LoadOptions { allow_invalid: true, ..LoadOptions::default() };
+    Asset::from_bytes(doc.to_string().as_bytes(), None, Path::new("."), &options).unwrap()
 }
 
 fn f32s(values: &[f32]) -> Vec<u8> {

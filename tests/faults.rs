@@ -168,7 +168,9 @@ fn missing_output_folder() {
     let inputs = Inputs::new();
     let out = inputs.path("no/such/folder/out.glb");
     let mut rows = Vec::new();
-    for (command, args) in [("build", inputs.build_args(&out)), ("copy", inputs.copy_args(&out))] {
+    // `build` creates a missing output folder, as build systems expect (tests/load_checks.rs);
+    // `copy` is not a build step and refuses.
+    for (command, args) in [("copy", inputs.copy_args(&out))] {
         let message =
             fails_cleanly(&inputs, &args, &out, None, &["no/such/folder", "the output folder does not exist"]);
         rows.push((format!("{command}: output folder missing"), message));

@@ -357,12 +357,14 @@ pub fn build_file(
     save: &crate::gltf::SaveOptions,
 ) -> Result<BuildReport> {
     let recipe = crate::io::read_recipe(recipe_path)?;
-    let textures = crate::io::load_textures(&recipe, recipe_path.parent().unwrap_or(Path::new(".")))?;
+    let textures = crate::io::load_textures_with(&recipe, recipe_path.parent().unwrap_or(Path::new(".")), load)
+        .map_err(|e| e.in_file(recipe_path))?;
     let mut asset = Asset::load(input, load)?;
     let name = recipe_path.to_string_lossy();
-    let (report, files) =
+    let (mut report, files) =
         build_with_files(&mut asset, RecipeSource { recipe: &recipe, name: &name }, &textures, options)
             .map_err(|e| e.in_file(input))?;
+    report.warnings.splice(0..0, asset.load_warnings().iter().cloned());
     crate::gltf::save_with_files(&asset, output, &files, save)?;
     Ok(report)
 }

@@ -62,6 +62,20 @@ pub(super) fn expression(
     let mut terms = Vec::new();
     for (target, weight) in expr.value.terms() {
         let index = match target {
+            TargetRef::Name(name) if model.targets_named(name).len() > 1 => {
+                let indices: Vec<String> = model.targets_named(name).iter().map(|i| format!("\"#{i}\"")).collect();
+                return Err(src
+                    .error(
+                        expr,
+                        format!(
+                            "mesh {} has {} targets named {name:?} ({}), so the name does not say which",
+                            model.label(),
+                            indices.len(),
+                            indices.join(", ")
+                        ),
+                    )
+                    .hint(format!("name one by its index instead: {}", indices.join(" or "))));
+            }
             TargetRef::Name(name) => model.find_target(name).ok_or_else(|| {
                 let names: Vec<String> = (0..model.n_targets()).map(|t| model.target_name(t)).collect();
                 let hint = match crate::names::closest(name, names.iter().map(String::as_str)) {

@@ -404,6 +404,14 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
     Ok((info, out))
 }
 
+/// Checks a sparse accessor's indices (in range, strictly increasing, inside their
+/// bufferView) and that its values fit their bufferView, without decoding the values.
+pub(crate) fn check_sparse(asset: &Asset, info: &AccessorInfo) -> Result<()> {
+    let (indices, values_view, values_offset) = sparse_parts(asset, info)?;
+    let sp = format!("{}/sparse/values", place(info.index));
+    dense_range(asset, info, values_view, values_offset, indices.len(), &sp).map(|_| ())
+}
+
 /// The sparse indices (checked in range and strictly increasing) and where the values are.
 fn sparse_parts(asset: &Asset, info: &AccessorInfo) -> Result<(Vec<u32>, usize, usize)> {
     let p = format!("{}/sparse", place(info.index));

@@ -11,8 +11,8 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{json, Map, Value};
 
-use crate::error::{Error, ErrorKind, Result};
-use crate::gltf::{glb, uri};
+use crate::error::{Error, ErrorKind, Result, Warning};
+use crate::gltf::{glb, uri, validate};
 use crate::timings::{self, Phase};
 
 /// How a file is packaged.
@@ -58,11 +58,35 @@ pub struct Buffer {
     pub modified: bool,
 }
 
-/// Options for [`Asset::load`].
-#[derive(Debug, Clone, Default)]
+/// Options for [`Asset::load`] (and for the painted mask textures a recipe names).
+#[derive(Debug, Clone)]
 pub struct LoadOptions {
-    /// Allow URIs that point outside the asset's folder (absolute or climbing `..`).
+    /// Allow URIs that point outside the asset's folder (absolute, climbing `..`, or
+    /// through a symlink that leads out). Files must still be regular files.
     pub allow_outside_uris: bool,
+    /// Accept a document that breaks glTF's structural rules that morphmix checks at
+    /// load (a bufferView past its buffer, an accessor past its bufferView, an index to
+    /// nothing, …), with a warning for each, instead of refusing it. The output then
+    /// inherits the same errors; geometry that morphmix decodes is still checked.
+    pub allow_invalid: bool,
+    /// Accept `extensionsRequired` entries that morphmix does not know, with a warning,
+    /// instead of refusing the asset (such an extension may encode geometry in a way
+    /// morphmix would misread).
+    pub allow_unknown_extensions: bool,
+    /// The largest image file read from beside the asset, and the largest painted mask
+    /// texture, in bytes ([`uri::DEFAULT_MAX_IMAGE_BYTES`] by default).
+    pub max_image_bytes: u64,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions {
+            allow_outside_uris: false,
+            allow_invalid: false,
+            allow_unknown_extensions: false,
+            max_image_bytes: uri::DEFAULT_MAX_IMAGE_BYTES,
+        }
+    }
 }
 
 /// A loaded glTF asset.
@@ -72,7 +96,9 @@ pub struct Asset {
     buffers: Vec<Buffer>,
     source: Option<PathBuf>,
     container: Container,
-    allow_outside_uris: bool,
+    jail: uri::Jail,
+    options: LoadOptions,
+    warnings: Vec<Warning>,
 }
 
 /// Extensions whose data morphmix cannot decode; the hint says how to get rid of them.
@@ -82,7 +108,7 @@ impl Asset {
     /// Reads a `.gltf`, `.glb` or `.vrm` file and every buffer it references.
     pub fn load(path: &Path, options: &LoadOptions) -> Result<Asset> {
         let read = timings::span(Phase::Read);
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read the asset", e))?;
+        let bytes = uri::read_regular(path, uri::ReadLimit::Whole, "the asset")?;
         drop(read);
         let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Asset::from_vec(bytes, Some(path), &base_dir, options).map_err(|e| e.in_file(path))
@@ -129,10 +155,13 @@ impl Asset {
             buffers: Vec::new(),
             source: source.map(Path::to_path_buf),
             container,
-            allow_outside_uris: options.allow_outside_uris,
+            jail: uri::Jail::new(base_dir, options.allow_outside_uris),
+            options: options.clone(),
+            warnings: Vec::new(),
         };
         asset.check_version()?;
         asset.check_compression()?;
+        asset.warnings = validate::check_extensions(&asset.json, options)?;
         drop(parse);
         let bin = bin_range.map(|r| {
             let mut bin = bytes;
@@ -140,7 +169,30 @@ impl Asset {
             bin.drain(..r.start);
             bin
         });
-        asset.buffers = asset.read_buffers(bin, base_dir)?;
+        asset.buffers = asset.read_buffers(bin)?;
+        let check = timings::span(Phase::ParseJson);
+        let problems = validate::check_document(&asset);
+        if let Some(first) = problems.first() {
+            if !options.allow_invalid {
+                // The first problem is the error's place; a few more follow on their own
+                // lines, so one run shows what a re-export has to fix.
+                const LISTED: usize = 5;
+                let mut message = first.message.clone();
+                for p in problems.iter().skip(1).take(LISTED - 1) {
+                    message += &format!("\n  also: {}: {}", p.place, p.message);
+                }
+                if problems.len() > LISTED {
+                    message += &format!("\n  … and {} more", problems.len() - LISTED);
+                }
+                return Err(Error::invalid(&first.place, message)
+                    .hint("the Khronos glTF-Validator reports this as an error, and the output would inherit it; re-export the asset, or pass --allow-invalid to write it through as it is"));
+            }
+            asset.warnings.extend(problems.into_iter().map(|p| {
+                Warning::new(p.place, format!("{} (let through by --allow-invalid; the output keeps it)", p.message))
+            }));
+        }
+        drop(check);
+        asset.check_image_files()?;
         Ok(asset)
     }
 
@@ -155,7 +207,9 @@ impl Asset {
             buffers: Vec::new(),
             source: None,
             container: Container::Glb,
-            allow_outside_uris: false,
+            jail: uri::Jail::new(Path::new("."), false),
+            options: LoadOptions::default(),
+            warnings: Vec::new(),
         };
         asset.check_version()?;
         Ok(asset)
@@ -199,7 +253,7 @@ impl Asset {
         Ok(())
     }
 
-    fn read_buffers(&self, mut bin: Option<Vec<u8>>, base_dir: &Path) -> Result<Vec<Buffer>> {
+    fn read_buffers(&self, mut bin: Option<Vec<u8>>) -> Result<Vec<Buffer>> {
         let mut buffers = Vec::new();
         for (i, buffer) in self.array("buffers").iter().enumerate() {
             let place = format!("/buffers/{i}");
@@ -220,21 +274,18 @@ impl Asset {
                 }
                 Some(Value::String(u)) => {
                     let uri_place = format!("{place}/uri");
-                    match uri::parse(u, &uri_place, self.allow_outside_uris)? {
+                    match uri::parse(u, &uri_place, self.jail.allows_outside())? {
                         uri::Uri::Data { payload, .. } => {
                             (uri::decode_data(payload, &uri_place)?, BufferOrigin::DataUri)
                         }
                         uri::Uri::Relative(rel) => {
-                            let full = base_dir.join(&rel);
                             let _read = timings::span(Phase::Read);
-                            let bytes = std::fs::read(&full).map_err(|e| {
-                                Error::new(
-                                    ErrorKind::Io,
-                                    format!("cannot read the external buffer {}: {e}", full.display()),
-                                )
-                                .at(uri_place.clone())
-                                .hint("keep the asset's .bin files beside it, under the names its URIs give")
-                            })?;
+                            let full = self.jail.resolve(&rel, &uri_place, "the external buffer")?;
+                            // Never more than the declared length: a longer file is read
+                            // only that far, a shorter one is an error.
+                            let limit = uri::ReadLimit::Exact(byte_length as u64);
+                            let bytes = uri::read_regular(&full, limit, "the external buffer")
+                                .map_err(|e| e.at(uri_place.clone()))?;
                             (bytes, BufferOrigin::External(rel))
                         }
                     }
@@ -252,6 +303,53 @@ impl Asset {
             buffers.push(Buffer { data, origin, modified: false });
         }
         Ok(buffers)
+    }
+
+    /// Checks, before any work, that every image a relative URI names is a regular file
+    /// inside the folder and within the image cap; saving reads them with the same rules.
+    fn check_image_files(&self) -> Result<()> {
+        for (i, image) in self.array("images").iter().enumerate() {
+            let Some(u) = image.get("uri").and_then(Value::as_str) else { continue };
+            let place = format!("/images/{i}/uri");
+            if let uri::Uri::Relative(rel) = uri::parse(u, &place, self.jail.allows_outside())? {
+                let full = self.jail.resolve(&rel, &place, "the image")?;
+                let len = std::fs::metadata(&full).map_err(|e| Error::io(&full, "read the image", e).at(&place))?.len();
+                if len > self.options.max_image_bytes {
+                    return Err(Error::new(
+                        ErrorKind::Unsupported,
+                        format!(
+                            "the image {} is {len} bytes, more than the cap of {} bytes",
+                            rel.display(),
+                            self.options.max_image_bytes
+                        ),
+                    )
+                    .at(place)
+                    .hint("raise the cap with --max-image-bytes if the file is what you expect"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads a file that the document names by the relative path `rel` (an image), by
+    /// the load's rules: inside the asset's folder unless allowed, a regular file, at
+    /// most the image cap.
+    pub fn read_resource(&self, rel: &Path, place: &str) -> Result<Vec<u8>> {
+        let _read = timings::span(Phase::Read);
+        let full = self.jail.resolve(rel, place, "the image")?;
+        let limit = uri::ReadLimit::AtMost(self.options.max_image_bytes, "--max-image-bytes");
+        uri::read_regular(&full, limit, "the image").map_err(|e| e.at(place))
+    }
+
+    /// Warnings met while loading (what `--allow-invalid` or `--allow-unknown-extensions`
+    /// let through).
+    pub fn load_warnings(&self) -> &[Warning] {
+        &self.warnings
+    }
+
+    /// The folder that relative URIs are resolved against.
+    pub fn base_dir(&self) -> &Path {
+        self.jail.dir()
     }
 
     /// The glTF JSON document.
@@ -282,7 +380,7 @@ impl Asset {
 
     /// Whether URIs outside the asset's folder were allowed at load.
     pub fn allows_outside_uris(&self) -> bool {
-        self.allow_outside_uris
+        self.jail.allows_outside()
     }
 
     /// A root array such as `"accessors"`, empty when absent.

@@ -8,6 +8,7 @@ pub mod gl;
 pub mod glb;
 mod save;
 pub mod uri;
+pub mod validate;
 
 pub use asset::{Asset, Buffer, BufferOrigin, Container, LoadOptions};
 pub use save::{glb_bytes, render_files, save, save_with_files, write_file_atomically, SaveOptions};

@@ -28,6 +28,9 @@ use crate::timings::{self, Phase};
 pub struct SaveOptions {
     /// Allow writing over the file the asset was loaded from (`--in-place`).
     pub overwrite_input: bool,
+    /// Create the output's folder (and its parents) when it does not exist, as build
+    /// systems expect of a build step; otherwise a missing folder is an error.
+    pub create_dirs: bool,
 }
 
 /// One file to write: its final path and its bytes, in parts so that a large buffer can
@@ -67,7 +70,7 @@ impl<'a> PendingFile<'a> {
 pub fn save(asset: &Asset, path: &Path, options: &SaveOptions) -> Result<()> {
     let files = render(asset, path)?;
     guard_input(asset, &files, options)?;
-    commit(&files)
+    commit(&files, options.create_dirs)
 }
 
 /// Like [`save`], and writes `extra` files (paths relative to the output's folder, e.g.
@@ -79,13 +82,13 @@ pub fn save_with_files(asset: &Asset, path: &Path, extra: &[(PathBuf, Vec<u8>)],
         files.push(PendingFile::borrowed(beside(&out_dir, rel, "mask texture")?, bytes));
     }
     guard_input(asset, &files, options)?;
-    commit(&files)
+    commit(&files, options.create_dirs)
 }
 
 /// Writes one file through a temporary sibling and a rename, so readers never see a
 /// partial file and a failure leaves nothing behind.
 pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    commit(&[PendingFile::borrowed(path.to_path_buf(), bytes)])
+    commit(&[PendingFile::borrowed(path.to_path_buf(), bytes)], false)
 }
 
 /// The asset as one GLB file in memory: what [`save`] writes to a `.glb` path when every
@@ -107,19 +110,14 @@ fn render<'a>(asset: &'a Asset, path: &Path) -> Result<Vec<PendingFile<'a>>> {
 }
 
 fn source_dir(asset: &Asset) -> PathBuf {
-    asset.source().and_then(Path::parent).map(Path::to_path_buf).unwrap_or_default()
+    asset.base_dir().to_path_buf()
 }
 
-/// Reads an external resource of the asset (image or buffer) by its relative path.
+/// Reads an external image of the asset by its relative path, by the load's rules.
 fn read_resource(asset: &Asset, rel: &Path, place: &str) -> Result<Vec<u8>> {
-    let full = source_dir(asset).join(rel);
-    let _span = timings::span(Phase::Read);
-    std::fs::read(&full).map_err(|e| {
-        let mut err = Error::new(ErrorKind::Io, format!("cannot read {}: {e}", full.display())).at(place);
-        if let Some(source) = asset.source() {
-            err = err.in_file(source);
-        }
-        err
+    asset.read_resource(rel, place).map_err(|err| match asset.source() {
+        Some(source) => err.in_file(source),
+        None => err,
     })
 }
 
@@ -347,17 +345,19 @@ fn guard_input(asset: &Asset, files: &[PendingFile<'_>], options: &SaveOptions) 
 }
 
 /// Writes every file to a temporary sibling, then renames them all into place.
-fn commit(files: &[PendingFile<'_>]) -> Result<()> {
+fn commit(files: &[PendingFile<'_>], create_dirs: bool) -> Result<()> {
     let _span = timings::span(Phase::WriteBytes);
     let mut temps: Vec<(tempfile_path::TempPath, &Path)> = Vec::new();
     for file in files {
         // Identical bytes already in place (a resource copied onto itself): nothing to do.
-        if files[0].path != file.path && std::fs::read(&file.path).is_ok_and(|b| file.same_as(&b)) {
+        // Only a regular file is read for that; anything else is refused below.
+        let is_file = std::fs::symlink_metadata(&file.path).is_ok_and(|m| m.file_type().is_file());
+        if files[0].path != file.path && is_file && std::fs::read(&file.path).is_ok_and(|b| file.same_as(&b)) {
             continue;
         }
         let dir = file.path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
         if !dir.is_dir() {
-            if files[0].path == file.path {
+            if files[0].path == file.path && !create_dirs {
                 return Err(Error::io(
                     dir,
                     "write the output",
@@ -365,7 +365,12 @@ fn commit(files: &[PendingFile<'_>]) -> Result<()> {
                 )
                 .hint("create the folder first"));
             }
-            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create the resource folder", e))?;
+            let what = if files[0].path == file.path {
+                "write the output (creating its folder)"
+            } else {
+                "create the resource folder"
+            };
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, what, e))?;
         }
         if std::fs::symlink_metadata(&file.path).is_ok_and(|m| !m.file_type().is_file()) {
             // Renaming over a device node, socket or symlink would replace it, not write

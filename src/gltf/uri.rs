@@ -1,10 +1,17 @@
-//! URIs of buffers and images: data URIs and relative references (glTF 2.0 §2.8).
+//! URIs of buffers and images: data URIs and relative references (glTF 2.0 §2.8), and
+//! the one way morphmix reads a file that a document or recipe names.
 //!
 //! A relative URI is resolved against the asset's folder and, unless the caller allows
 //! it, must stay inside that folder: no absolute paths, no scheme, no `..` that climbs
-//! out. That keeps a build step from reading (or, on save, writing) files it was never
-//! pointed at.
+//! out ([`parse`], by the text), and no symlink that leads out ([`Jail::resolve`], by
+//! the canonical path). That keeps a build step that takes uploaded assets from reading
+//! (or, on save, copying into its output) host files it was never pointed at.
+//!
+//! [`read_regular`] reads only regular files (never a device such as `/dev/zero`, a
+//! FIFO or a folder), opened without blocking and checked again on the open handle, and
+//! never more than its limit: a buffer's declared `byteLength` exactly, an image's cap.
 
+use std::io::Read as _;
 use std::path::{Component, Path, PathBuf};
 
 use base64::Engine as _;
@@ -53,6 +60,188 @@ pub fn parse<'a>(uri: &'a str, place: &str, allow_outside: bool) -> Result<Uri<'
             .hint("move the file beside the asset, or pass --allow-outside-uris if you trust this asset"));
     }
     Ok(Uri::Relative(path))
+}
+
+/// The folder that relative references must stay inside, compared by canonical path so
+/// that a symlink inside the folder cannot lead out of it.
+#[derive(Debug, Clone)]
+pub struct Jail {
+    dir: PathBuf,
+    allow_outside: bool,
+}
+
+impl Jail {
+    /// A jail at `dir` (the empty path is the current folder). With `allow_outside`,
+    /// [`Jail::resolve`] still requires regular files but lets paths leave the folder.
+    pub fn new(dir: &Path, allow_outside: bool) -> Jail {
+        let dir = if dir.as_os_str().is_empty() { PathBuf::from(".") } else { dir.to_path_buf() };
+        Jail { dir, allow_outside }
+    }
+
+    /// The folder as given.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Whether paths may leave the folder.
+    pub fn allows_outside(&self) -> bool {
+        self.allow_outside
+    }
+
+    /// The canonical path of `rel` (relative to the folder), checked to lie inside the
+    /// folder's canonical path (unless allowed) and to be a regular file. `place` (a
+    /// JSON pointer, or a recipe position) and `what` ("the external buffer") name it
+    /// in errors.
+    pub fn resolve(&self, rel: &Path, place: &str, what: &str) -> Result<PathBuf> {
+        let joined = self.dir.join(rel);
+        let canonical = std::fs::canonicalize(&joined).map_err(|e| {
+            Error::new(ErrorKind::Io, format!("cannot read {what} {}: {e}", joined.display()))
+                .at(place)
+                .hint("keep the files an asset names beside it, under the names its URIs give")
+        })?;
+        if !self.allow_outside {
+            let root = std::fs::canonicalize(&self.dir)
+                .map_err(|e| Error::io(&self.dir, "resolve the asset's folder", e).at(place))?;
+            if !canonical.starts_with(&root) {
+                return Err(Error::new(
+                    ErrorKind::Unsupported,
+                    format!(
+                        "{what} {} resolves to {}, outside the folder {}",
+                        rel.display(),
+                        canonical.display(),
+                        root.display()
+                    ),
+                )
+                .at(place)
+                .hint("a symlink leads out of the folder: copy the file in, or pass --allow-outside-uris if you trust this input"));
+            }
+        }
+        let meta = std::fs::metadata(&canonical).map_err(|e| {
+            Error::new(ErrorKind::Io, format!("cannot read {what} {}: {e}", joined.display())).at(place)
+        })?;
+        if !meta.is_file() {
+            return Err(not_regular(&joined, &meta, what).at(place));
+        }
+        Ok(canonical)
+    }
+}
+
+/// How much of a file [`read_regular`] may read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReadLimit {
+    /// Exactly this many bytes: a shorter file is an error, a longer one is read only
+    /// this far (a buffer's `byteLength`).
+    Exact(u64),
+    /// At most this many bytes: a longer file is an error (an image's cap). The `&str`
+    /// names the flag that raises the cap.
+    AtMost(u64, &'static str),
+    /// The whole file (the asset or recipe the user named).
+    Whole,
+}
+
+/// The default cap on one image file read from beside an asset, or one painted mask
+/// texture: 256 MiB, far above any real texture (an 8K × 8K RGBA PNG is at most 256 MiB
+/// uncompressed, and compressed files are smaller).
+pub const DEFAULT_MAX_IMAGE_BYTES: u64 = 256 << 20;
+
+fn not_regular(path: &Path, meta: &std::fs::Metadata, what: &str) -> Error {
+    let kind = file_kind(meta);
+    Error::new(ErrorKind::Unsupported, format!("{what} {} is {kind}, not a regular file", path.display()))
+        .hint("morphmix reads only regular files; point the URI at the file itself")
+}
+
+fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+    let t = meta.file_type();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt as _;
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() {
+        "a folder"
+    } else if t.is_symlink() {
+        "a symlink"
+    } else {
+        "not a file"
+    }
+}
+
+/// Reads a regular file within `limit`; `what` names it in errors ("the asset", "the
+/// external buffer"). The file is opened without blocking (so a FIFO swapped in after a
+/// check cannot hang the open) and its type and length are taken from the open handle,
+/// so what is read is what was checked. One exact-size read fills the buffer.
+pub fn read_regular(path: &Path, limit: ReadLimit, what: &str) -> Result<Vec<u8>> {
+    let action = format!("read {what}");
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        options.custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY);
+    }
+    let file = options.open(path).map_err(|e| Error::io(path, &action, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, &action, e))?;
+    if !meta.is_file() {
+        return Err(not_regular(path, &meta, what).in_file(path));
+    }
+    let len = meta.len();
+    let want = match limit {
+        ReadLimit::Exact(n) if len < n => {
+            return Err(Error::new(
+                ErrorKind::InvalidAsset,
+                format!("{what} {} is {len} bytes, shorter than its declared byteLength {n}", path.display()),
+            )
+            .hint("the file is truncated, or the document's byteLength is wrong"))
+        }
+        ReadLimit::Exact(n) => n,
+        ReadLimit::AtMost(cap, flag) if len > cap => {
+            return Err(Error::new(
+                ErrorKind::Unsupported,
+                format!("{what} {} is {len} bytes, more than the cap of {cap} bytes", path.display()),
+            )
+            .hint(format!("raise the cap with {flag} if the file is what you expect")))
+        }
+        ReadLimit::AtMost(..) | ReadLimit::Whole => len,
+    };
+    let capacity = usize::try_from(want).map_err(|_| {
+        Error::new(ErrorKind::Unsupported, format!("{what} is too large for this machine")).in_file(path)
+    })?;
+    let mut data = Vec::new();
+    data.try_reserve_exact(capacity).map_err(|_| {
+        Error::new(ErrorKind::Io, format!("{what} ({want} bytes) does not fit in memory")).in_file(path)
+    })?;
+    // One byte more than expected tells a file that grew under us from one that did not;
+    // `take` bounds the read whatever the file does meanwhile.
+    let bound = match limit {
+        ReadLimit::Exact(n) => n,
+        _ => want.saturating_add(1),
+    };
+    (&file).take(bound).read_to_end(&mut data).map_err(|e| Error::io(path, &action, e))?;
+    let got = data.len() as u64;
+    if got < want {
+        return Err(Error::new(
+            ErrorKind::Io,
+            format!("{what} {} shrank while it was read ({got} of {want} bytes)", path.display()),
+        ));
+    }
+    if got > want {
+        return Err(Error::new(
+            ErrorKind::Io,
+            format!("{what} {} grew while it was read (past {want} bytes)", path.display()),
+        ));
+    }
+    Ok(data)
 }
 
 /// Decodes a data URI's base64 payload.

@@ -130,7 +130,8 @@ impl MeshModel {
         let primitives = decode_mesh(asset, mesh_index, warnings)?;
         drop(decode);
         let n_targets = primitives[0].targets.len();
-        let (target_names, name_source) = target_names(mesh, n_targets);
+        let (target_names, name_source, names_warning) = document_target_names(mesh, mesh_index, n_targets);
+        warnings.extend(names_warning);
         let _weld = timings::span(Phase::Weld);
         let weld = weld::weld(&primitives);
         let mut edges = Vec::new();
@@ -196,7 +197,13 @@ impl MeshModel {
         self.name_source
     }
 
-    /// Finds a target by name or by `#index`.
+    /// Every target named `name`, in index order (more than one when the asset repeats
+    /// a name; a recipe must then name one by `#index`).
+    pub fn targets_named(&self, name: &str) -> Vec<usize> {
+        (0..self.target_names.len()).filter(|&i| self.target_names[i].as_deref() == Some(name)).collect()
+    }
+
+    /// Finds a target by name (the first of that name) or by `#index`.
     pub fn find_target(&self, name: &str) -> Option<usize> {
         if let Some(i) = self.target_names.iter().position(|n| n.as_deref() == Some(name)) {
             return Some(i);
@@ -392,21 +399,41 @@ pub fn check_meshes(asset: &Asset) -> Result<Vec<Warning>> {
     Ok(warnings)
 }
 
-fn target_names(mesh: &Value, n_targets: usize) -> (Vec<Option<String>>, NameSource) {
-    let read = |v: Option<&Value>| -> Option<Vec<Option<String>>> {
-        let names = v?.as_array()?;
-        if names.len() != n_targets {
-            return None;
-        }
-        Some(names.iter().map(|n| n.as_str().map(str::to_owned)).collect())
+/// The target names of mesh `mesh_index` as its document gives them: `mesh.extras.targetNames`,
+/// else the first primitive's `extras.targetNames`, else none. A list of the right length
+/// wins; failing that, a list of the wrong length still names the targets it reaches
+/// (the rest are `#i`), with a warning, rather than losing every name.
+pub fn document_target_names(
+    mesh: &Value,
+    mesh_index: usize,
+    n_targets: usize,
+) -> (Vec<Option<String>>, NameSource, Option<Warning>) {
+    let lists = [
+        ("/extras/targetNames", NameSource::MeshExtras),
+        ("/primitives/0/extras/targetNames", NameSource::PrimitiveExtras),
+    ];
+    let read = |names: &[Value]| -> Vec<Option<String>> {
+        (0..n_targets).map(|i| names.get(i).and_then(Value::as_str).map(str::to_owned)).collect()
     };
-    if let Some(names) = read(mesh.pointer("/extras/targetNames")) {
-        return (names, NameSource::MeshExtras);
+    for (pointer, source) in lists {
+        if let Some(names) = mesh.pointer(pointer).and_then(Value::as_array).filter(|a| a.len() == n_targets) {
+            return (read(names), source, None);
+        }
     }
-    if let Some(names) = read(mesh.pointer("/primitives/0/extras/targetNames")) {
-        return (names, NameSource::PrimitiveExtras);
+    for (pointer, source) in lists {
+        if let Some(names) = mesh.pointer(pointer).and_then(Value::as_array).filter(|a| !a.is_empty()) {
+            let warning = Warning::new(
+                format!("/meshes/{mesh_index}{pointer}"),
+                format!(
+                    "{} names for {n_targets} morph targets: using the first {}, and #i for the rest",
+                    names.len(),
+                    names.len().min(n_targets)
+                ),
+            );
+            return (read(names), source, Some(warning));
+        }
     }
-    (vec![None; n_targets], NameSource::Index)
+    (vec![None; n_targets], NameSource::Index, None)
 }
 
 fn attribute_index(attrs: &Value, name: &str, place: &str) -> Result<Option<usize>> {

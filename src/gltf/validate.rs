@@ -1,0 +1,349 @@
+//! Load-time checks of the document's structure: what the Khronos glTF-Validator reports
+//! as an error and what morphmix's own output would inherit if the document were
+//! written through as it is.
+//!
+//! Saving rewrites nothing it does not edit, so a bufferView that runs past its buffer,
+//! an accessor that runs past its bufferView or an index to nothing would reach the
+//! output even where no decoded mesh uses them (an image's bufferView, an animation's
+//! accessor). [`check_document`] finds them all, each with its JSON pointer; the loader
+//! refuses the first (naming how many more there are) unless the caller allows invalid
+//! input. The checks use the accessor decoder's own bounds checks, so a problem has the
+//! same message whether it is found here or while decoding.
+//!
+//! [`check_extensions`] refuses `extensionsRequired` entries that morphmix does not know:
+//! a required extension may change how geometry is encoded, and reading it as plain
+//! glTF would build from the wrong numbers.
+
+use serde_json::Value;
+
+use crate::error::{Error, ErrorKind, Result, Warning};
+use crate::gltf::{accessor, Asset, LoadOptions};
+
+/// The root arrays of glTF 2.0, each of which must not be empty when present.
+const ROOT_ARRAYS: &[&str] = &[
+    "extensionsUsed",
+    "extensionsRequired",
+    "accessors",
+    "animations",
+    "buffers",
+    "bufferViews",
+    "cameras",
+    "images",
+    "materials",
+    "meshes",
+    "nodes",
+    "samplers",
+    "scenes",
+    "skins",
+    "textures",
+];
+
+/// One structural problem: where (a JSON pointer) and what.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Problem {
+    /// The JSON pointer of the offending value or object.
+    pub place: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// Extensions that morphmix may pass through untouched even when required: they change
+/// materials, textures, lights, instancing or metadata, never how a mesh's accessors are
+/// read (KHR_mesh_quantization only widens the component types, which the decoder reads).
+const KNOWN_EXTENSIONS: &[&str] = &[
+    "KHR_mesh_quantization",
+    "KHR_lights_punctual",
+    "KHR_animation_pointer",
+    "KHR_xmp_json_ld",
+    "KHR_draco_mesh_compression",
+    "EXT_mesh_gpu_instancing",
+    "EXT_lights_image_based",
+    "VRM",
+];
+
+/// Families of pass-through extensions, by prefix: materials, textures and VRM 1.0.
+const KNOWN_PREFIXES: &[&str] = &["KHR_materials_", "KHR_texture_", "EXT_texture_", "MSFT_texture_", "VRMC_"];
+
+/// True when morphmix knows `name` to leave geometry as plain glTF reads it.
+pub fn is_known_extension(name: &str) -> bool {
+    KNOWN_EXTENSIONS.contains(&name) || KNOWN_PREFIXES.iter().any(|p| name.starts_with(p))
+}
+
+/// Refuses required extensions morphmix does not know (listing them all), or with
+/// `allow_unknown_extensions` returns a warning naming them.
+pub fn check_extensions(json: &Value, options: &LoadOptions) -> Result<Vec<Warning>> {
+    let unknown: Vec<&str> = json
+        .get("extensionsRequired")
+        .and_then(Value::as_array)
+        .into_iter()
+        .flatten()
+        .filter_map(Value::as_str)
+        .filter(|e| !is_known_extension(e))
+        .collect();
+    if unknown.is_empty() {
+        return Ok(Vec::new());
+    }
+    let list = unknown.join(", ");
+    if options.allow_unknown_extensions {
+        return Ok(vec![Warning::new(
+            "/extensionsRequired",
+            format!("the asset requires extensions morphmix does not know ({list}); read as plain glTF because of --allow-unknown-extensions"),
+        )]);
+    }
+    Err(Error::new(
+        ErrorKind::Unsupported,
+        format!("the asset requires extensions morphmix does not know: {list}"),
+    )
+    .at("/extensionsRequired")
+    .hint("a required extension may encode geometry differently; remove it with your exporter, or pass --allow-unknown-extensions to read the asset as plain glTF"))
+}
+
+/// Every structural problem of a loaded asset's document, in document order (buffers,
+/// bufferViews, accessors, images, then references between objects).
+pub fn check_document(asset: &Asset) -> Vec<Problem> {
+    let mut problems = Vec::new();
+    let json = asset.json();
+    let len = |key: &str| asset.array(key).len();
+    let mut problem = |place: String, message: String| problems.push(Problem { place, message });
+
+    // Every root array of glTF's schema has at least one item.
+    for (key, value) in json.as_object().into_iter().flatten() {
+        if ROOT_ARRAYS.contains(&key.as_str()) && value.as_array().is_some_and(Vec::is_empty) {
+            problem(format!("/{key}"), format!("{key} is an empty array (leave it out instead)"));
+        }
+    }
+    for (i, buffer) in asset.array("buffers").iter().enumerate() {
+        if !buffer.get("byteLength").and_then(Value::as_u64).is_some_and(|n| n >= 1) {
+            problem(format!("/buffers/{i}/byteLength"), "byteLength must be an integer of at least 1".into());
+        }
+    }
+    let buffer_lengths: Vec<Option<u64>> =
+        asset.array("buffers").iter().map(|b| b.get("byteLength").and_then(Value::as_u64)).collect();
+    for (i, view) in asset.array("bufferViews").iter().enumerate() {
+        let p = format!("/bufferViews/{i}");
+        let Some(b) = view.get("buffer").and_then(Value::as_u64) else {
+            problem(format!("{p}/buffer"), "missing or not an integer".into());
+            continue;
+        };
+        let Some(&buffer_len) = buffer_lengths.get(b as usize) else {
+            problem(format!("{p}/buffer"), missing("buffers", b, len("buffers")));
+            continue;
+        };
+        let offset = match view.get("byteOffset") {
+            None => Some(0),
+            Some(v) => v.as_u64(),
+        };
+        let length = view.get("byteLength").and_then(Value::as_u64);
+        match (offset, length) {
+            (None, _) => problem(format!("{p}/byteOffset"), "byteOffset is not a non-negative integer".into()),
+            (_, None) => problem(format!("{p}/byteLength"), "missing or not a non-negative integer".into()),
+            (_, Some(0)) => problem(format!("{p}/byteLength"), "byteLength must be at least 1".into()),
+            (Some(offset), Some(length)) => {
+                let buffer_len = buffer_len.unwrap_or(0);
+                if offset.checked_add(length).is_none_or(|end| end > buffer_len) {
+                    // The same words as the accessor decoder's check of a view it reads.
+                    problem(
+                        p.clone(),
+                        format!(
+                            "bytes {offset}..{} run past the end of buffer {b} ({buffer_len} bytes)",
+                            offset.saturating_add(length)
+                        ),
+                    );
+                }
+            }
+        }
+        if let Some(stride) = view.get("byteStride") {
+            if !stride.as_u64().is_some_and(|s| (4..=252).contains(&s) && s % 4 == 0) {
+                problem(format!("{p}/byteStride"), format!("byteStride {stride} is not a multiple of 4 from 4 to 252"));
+            }
+        }
+    }
+    for (i, acc) in asset.array("accessors").iter().enumerate() {
+        let p = format!("/accessors/{i}");
+        let info = match accessor::info(asset, i, &p) {
+            Ok(info) => info,
+            Err(e) => {
+                problem(e.place().unwrap_or(&p).to_owned(), e.message().to_owned());
+                continue;
+            }
+        };
+        if info.count == 0 {
+            problem(format!("{p}/count"), "count must be at least 1".into());
+            continue;
+        }
+        if info.buffer_view.is_some() {
+            if let Err(e) = accessor::check_bounded(asset, &info, &p) {
+                problem(e.place().unwrap_or(&p).to_owned(), e.message().to_owned());
+                continue;
+            }
+        }
+        let size = info.component_type.size();
+        if info.byte_offset % size != 0 {
+            problem(
+                format!("{p}/byteOffset"),
+                format!("byteOffset {} is not a multiple of the component size {size}", info.byte_offset),
+            );
+            continue;
+        }
+        if acc.get("sparse").is_some() {
+            if let Err(e) = accessor::check_sparse(asset, &info) {
+                problem(e.place().unwrap_or(&p).to_owned(), e.message().to_owned());
+            }
+        }
+    }
+    for (i, image) in asset.array("images").iter().enumerate() {
+        let p = format!("/images/{i}");
+        match (image.get("uri"), image.get("bufferView")) {
+            (Some(_), Some(_)) => problem(p, "an image has either a uri or a bufferView, not both".into()),
+            (None, None) => problem(p, "an image needs a uri or a bufferView".into()),
+            (None, Some(view)) => {
+                match view.as_u64() {
+                    Some(v) if (v as usize) < len("bufferViews") => {
+                        if asset.array("bufferViews")[v as usize].get("byteStride").is_some() {
+                            problem(format!("{p}/bufferView"), format!("bufferView {v} of an image has a byteStride"));
+                        }
+                    }
+                    Some(v) => problem(format!("{p}/bufferView"), missing("bufferViews", v, len("bufferViews"))),
+                    None => problem(format!("{p}/bufferView"), "not an integer".into()),
+                }
+                if image.get("mimeType").and_then(Value::as_str).is_none() {
+                    problem(format!("{p}/mimeType"), "an image in a bufferView needs a mimeType".into());
+                }
+            }
+            (Some(_), None) => {}
+        }
+    }
+    check_references(json, &mut problems);
+    problems
+}
+
+fn missing(key: &str, index: u64, len: usize) -> String {
+    format!("{key}[{index}] does not exist (the asset has {len} {key})")
+}
+
+/// Indices from one object to another (`textures/0/source` → `images`, …) that point
+/// at nothing.
+fn check_references(json: &Value, problems: &mut Vec<Problem>) {
+    let len = |key: &str| json.get(key).and_then(Value::as_array).map_or(0, Vec::len);
+    let mut check = |value: Option<&Value>, place: String, key: &str| {
+        let Some(value) = value else { return };
+        match value.as_u64() {
+            Some(i) if (i as usize) < len(key) => {}
+            Some(i) => problems.push(Problem { place, message: missing(key, i, len(key)) }),
+            None => problems.push(Problem { place, message: format!("{value} is not an index into {key}") }),
+        }
+    };
+    let each = |key: &str| json.get(key).and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+    for (m, mesh) in each("meshes").iter().enumerate() {
+        for (p, prim) in mesh.get("primitives").and_then(Value::as_array).into_iter().flatten().enumerate() {
+            let pp = format!("/meshes/{m}/primitives/{p}");
+            for (name, index) in prim.get("attributes").and_then(Value::as_object).into_iter().flatten() {
+                check(Some(index), format!("{pp}/attributes/{name}"), "accessors");
+            }
+            check(prim.get("indices"), format!("{pp}/indices"), "accessors");
+            check(prim.get("material"), format!("{pp}/material"), "materials");
+            for (t, target) in prim.get("targets").and_then(Value::as_array).into_iter().flatten().enumerate() {
+                for (name, index) in target.as_object().into_iter().flatten() {
+                    check(Some(index), format!("{pp}/targets/{t}/{name}"), "accessors");
+                }
+            }
+        }
+    }
+    for (i, node) in each("nodes").iter().enumerate() {
+        let np = format!("/nodes/{i}");
+        check(node.get("mesh"), format!("{np}/mesh"), "meshes");
+        check(node.get("skin"), format!("{np}/skin"), "skins");
+        check(node.get("camera"), format!("{np}/camera"), "cameras");
+        for (c, child) in node.get("children").and_then(Value::as_array).into_iter().flatten().enumerate() {
+            check(Some(child), format!("{np}/children/{c}"), "nodes");
+        }
+    }
+    for (i, scene) in each("scenes").iter().enumerate() {
+        for (n, node) in scene.get("nodes").and_then(Value::as_array).into_iter().flatten().enumerate() {
+            check(Some(node), format!("/scenes/{i}/nodes/{n}"), "nodes");
+        }
+    }
+    check(json.get("scene"), "/scene".into(), "scenes");
+    for (i, skin) in each("skins").iter().enumerate() {
+        check(skin.get("inverseBindMatrices"), format!("/skins/{i}/inverseBindMatrices"), "accessors");
+        check(skin.get("skeleton"), format!("/skins/{i}/skeleton"), "nodes");
+        for (j, joint) in skin.get("joints").and_then(Value::as_array).into_iter().flatten().enumerate() {
+            check(Some(joint), format!("/skins/{i}/joints/{j}"), "nodes");
+        }
+    }
+    for (i, texture) in each("textures").iter().enumerate() {
+        check(texture.get("source"), format!("/textures/{i}/source"), "images");
+        check(texture.get("sampler"), format!("/textures/{i}/sampler"), "samplers");
+    }
+    for (i, material) in each("materials").iter().enumerate() {
+        let mp = format!("/materials/{i}");
+        for (path, value) in [
+            ("pbrMetallicRoughness/baseColorTexture", material.pointer("/pbrMetallicRoughness/baseColorTexture")),
+            (
+                "pbrMetallicRoughness/metallicRoughnessTexture",
+                material.pointer("/pbrMetallicRoughness/metallicRoughnessTexture"),
+            ),
+            ("normalTexture", material.get("normalTexture")),
+            ("occlusionTexture", material.get("occlusionTexture")),
+            ("emissiveTexture", material.get("emissiveTexture")),
+        ] {
+            if let Some(info) = value {
+                check(info.get("index"), format!("{mp}/{path}/index"), "textures");
+            }
+        }
+    }
+    let mut channel_problems = Vec::new();
+    for (a, animation) in each("animations").iter().enumerate() {
+        let ap = format!("/animations/{a}");
+        let samplers = animation.get("samplers").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+        for (s, sampler) in samplers.iter().enumerate() {
+            check(sampler.get("input"), format!("{ap}/samplers/{s}/input"), "accessors");
+            check(sampler.get("output"), format!("{ap}/samplers/{s}/output"), "accessors");
+        }
+        for (c, channel) in animation.get("channels").and_then(Value::as_array).into_iter().flatten().enumerate() {
+            let cp = format!("{ap}/channels/{c}");
+            match channel.get("sampler").and_then(Value::as_u64) {
+                Some(s) if (s as usize) < samplers.len() => {}
+                Some(s) => channel_problems.push(Problem {
+                    place: format!("{cp}/sampler"),
+                    message: format!("sampler {s} does not exist (the animation has {} samplers)", samplers.len()),
+                }),
+                None => channel_problems
+                    .push(Problem { place: format!("{cp}/sampler"), message: "missing or not an index".into() }),
+            }
+            check(channel.pointer("/target/node"), format!("{cp}/target/node"), "nodes");
+        }
+    }
+    problems.extend(channel_problems);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pass_through_extensions_are_known_and_others_are_not() {
+        for known in
+            ["KHR_materials_emissive_strength", "KHR_texture_transform", "VRMC_vrm", "VRM", "KHR_mesh_quantization"]
+        {
+            assert!(is_known_extension(known), "{known}");
+        }
+        for unknown in ["EXT_meshopt_compression_v2", "ACME_geometry", "KHR_gaussian_splatting"] {
+            assert!(!is_known_extension(unknown), "{unknown}");
+        }
+    }
+
+    #[test]
+    fn unknown_required_extensions_are_listed_or_warned() {
+        let json = serde_json::json!({"extensionsRequired": ["KHR_texture_transform", "ACME_a", "ACME_b"]});
+        let err = check_extensions(&json, &LoadOptions::default()).unwrap_err().to_string();
+        assert!(
+            err.contains("/extensionsRequired: the asset requires extensions morphmix does not know: ACME_a, ACME_b"),
+            "{err}"
+        );
+        let allowed = LoadOptions { allow_unknown_extensions: true, ..LoadOptions::default() };
+        let warnings = check_extensions(&json, &allowed).unwrap();
+        assert_eq!(warnings.len(), 1);
+        assert!(warnings[0].message.contains("ACME_a, ACME_b"));
+    }
+}

@@ -1,0 +1,433 @@
+//! Files that an asset or a recipe names are read only from inside its folder and only
+//! when they are what they claim: a symlink that leads out of the folder (to a host file,
+//! to `/dev/zero`), a FIFO, a folder or an oversized image is refused with exit 1 within
+//! a second, the JSON pointer (or texture path) named, no output written and nothing of
+//! the outside file in any output. `--allow-outside-uris` lifts the folder rule, never
+//! the regular-file rule; `--max-image-bytes` raises the image cap.
+//!
+//! Every test prints its rows as `input → message` (run with `--nocapture`).
+
+#![cfg(unix)]
+
+mod common;
+
+use std::ffi::OsString;
+use std::io::Read as _;
+use std::os::unix::fs::symlink;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::fixtures;
+use serde_json::json;
+
+/// A refusal must come this fast: nothing is read before the checks.
+const FAST: Duration = Duration::from_secs(1);
+/// A run still going after this is killed (and fails the test).
+const KILL_AFTER: Duration = Duration::from_secs(20);
+
+/// A bytes marker that must never reach an output.
+const SECRET: &[u8] =
+    b"HOST-SECRET-7f3a9c HOST-SECRET-7f3a9c HOST-SECRET-7f3a9c HOST-SECRET-7f3a9c HOST-SECRET-7f3a9c!";
+
+struct Run {
+    code: Option<i32>,
+    stderr: String,
+    elapsed: Duration,
+}
+
+/// Runs morphmix, killing it after [`KILL_AFTER`].
+fn run(args: &[OsString]) -> Run {
+    let started = Instant::now();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_morphmix"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("morphmix starts");
+    let mut stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = stderr.read_to_string(&mut s);
+        s
+    });
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > KILL_AFTER {
+            let _ = child.kill();
+            break child.wait().unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    Run { code: status.code(), stderr: reader.join().unwrap(), elapsed: started.elapsed() }
+}
+
+fn args(list: &[&dyn AsRef<std::ffi::OsStr>]) -> Vec<OsString> {
+    list.iter().map(|a| a.as_ref().to_os_string()).collect()
+}
+
+fn mkfifo(path: &Path) {
+    let c = std::ffi::CString::new(path.as_os_str().as_encoded_bytes()).unwrap();
+    // SAFETY: `c` is a valid NUL-terminated path for the duration of the call.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0, "mkfifo {}", path.display());
+}
+
+/// Every file under `dir`, recursively.
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let p = e.path();
+            let t = e.file_type().unwrap();
+            if t.is_dir() {
+                stack.push(p);
+            } else if t.is_file() {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// An asset folder and a separate "host" folder that stands for the rest of the machine.
+struct Setup {
+    _root: tempfile::TempDir,
+    dir: PathBuf,
+    host: PathBuf,
+    out: PathBuf,
+}
+
+impl Setup {
+    fn new() -> Setup {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("asset");
+        let host = root.path().join("host");
+        let out = root.path().join("out");
+        for d in [&dir, &host, &out] {
+            std::fs::create_dir(d).unwrap();
+        }
+        // The secret is exactly as long as the triangle's buffer, so a read past the
+        // checks would succeed and land in the output.
+        let (_, bin) = fixtures::triangle(TRIANGLE);
+        let mut secret = SECRET.to_vec();
+        secret.resize(bin.len(), b'!');
+        std::fs::write(host.join("secret.bin"), &secret).unwrap();
+        std::fs::write(host.join("secret.png"), &secret).unwrap();
+        Setup { dir, host, out, _root: root }
+    }
+
+    /// Writes `asset.gltf` whose buffer 0 has `buffer_uri` (or the real bytes beside it
+    /// as `geometry.bin` when `None`) and, when given, one image with `image_uri`.
+    fn gltf(&self, buffer_uri: Option<&str>, image_uri: Option<&str>) -> PathBuf {
+        let (mut json, bin) = fixtures::triangle(TRIANGLE);
+        match buffer_uri {
+            Some(u) => json["buffers"][0]["uri"] = json!(u),
+            None => {
+                std::fs::write(self.dir.join("geometry.bin"), &bin).unwrap();
+                json["buffers"][0]["uri"] = json!("geometry.bin");
+            }
+        }
+        if let Some(u) = image_uri {
+            json["images"] = json!([{"uri": u, "mimeType": "image/png"}]);
+            json["textures"] = json!([{"source": 0}]);
+        }
+        let path = self.dir.join("asset.gltf");
+        std::fs::write(&path, json.to_string()).unwrap();
+        path
+    }
+
+    /// Asserts nothing was written to the output folder (no file, no temporary file).
+    fn assert_no_output(&self, what: &str) {
+        let left = files_under(&self.out);
+        assert!(left.is_empty(), "{what}: files written: {left:?}");
+    }
+
+    /// Asserts no output file holds the secret.
+    fn assert_secret_absent(&self, what: &str) {
+        for f in files_under(&self.out) {
+            let bytes = std::fs::read(&f).unwrap();
+            assert!(
+                !bytes.windows(18).any(|w| w == &SECRET[..18]),
+                "{what}: {} holds the host file's bytes",
+                f.display()
+            );
+        }
+    }
+}
+
+const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+
+fn print_table(title: &str, rows: &[(String, String)]) {
+    let mut table = format!("\n{title}\n| input | message |\n| --- | --- |\n");
+    for (input, message) in rows {
+        table += &format!("| {input} | {} |\n", message.replace('|', "\\|"));
+    }
+    eprintln!("{table}");
+}
+
+fn headline(stderr: &str, setup: &Setup) -> String {
+    let root = setup.dir.parent().unwrap();
+    let line = stderr.lines().find(|l| l.starts_with("error: ")).unwrap_or("");
+    line.trim_start_matches("error: ").replace(&format!("{}/", root.display()), "").chars().take(220).collect()
+}
+
+/// Runs `copy` to a .glb and to a .gltf on `input` and checks each refusal: exit 1 within
+/// [`FAST`], every `expected` text in the message, nothing written.
+fn refuse_copy(setup: &Setup, input: &Path, extra: &[&str], expected: &[&str]) -> String {
+    let mut message = String::new();
+    for out in ["out.glb", "out.gltf"] {
+        let out = setup.out.join(out);
+        let mut a = args(&[&"copy", &input, &out]);
+        a.extend(extra.iter().map(OsString::from));
+        let r = run(&a);
+        assert_eq!(r.code, Some(1), "copy {} should exit 1: {}", out.display(), r.stderr);
+        assert!(r.elapsed < FAST, "copy took {:?}: {}", r.elapsed, r.stderr);
+        assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+        for e in expected {
+            assert!(r.stderr.contains(e), "the message lacks {e:?}: {}", r.stderr);
+        }
+        setup.assert_no_output(&format!("copy to {}", out.display()));
+        message = headline(&r.stderr, setup);
+    }
+    message
+}
+
+#[test]
+fn buffer_uris_that_lead_out_or_are_not_files_are_refused() {
+    let mut rows = Vec::new();
+    let cases: Vec<(&str, Box<dyn Fn(&Setup) -> PathBuf>, Vec<&str>)> = vec![
+        (
+            "symlink to a host file",
+            Box::new(|s| {
+                symlink(s.host.join("secret.bin"), s.dir.join("geometry.bin")).unwrap();
+                s.gltf(Some("geometry.bin"), None)
+            }),
+            vec!["/buffers/0/uri", "outside the folder", "--allow-outside-uris"],
+        ),
+        (
+            "symlink to /etc/passwd",
+            Box::new(|s| {
+                symlink("/etc/passwd", s.dir.join("geometry.bin")).unwrap();
+                s.gltf(Some("geometry.bin"), None)
+            }),
+            vec!["/buffers/0/uri", "outside the folder"],
+        ),
+        (
+            "symlinked subfolder that leads out",
+            Box::new(|s| {
+                symlink(&s.host, s.dir.join("sub")).unwrap();
+                s.gltf(Some("sub/secret.bin"), None)
+            }),
+            vec!["/buffers/0/uri", "outside the folder"],
+        ),
+        (
+            "symlink to /dev/zero",
+            Box::new(|s| {
+                symlink("/dev/zero", s.dir.join("geometry.bin")).unwrap();
+                s.gltf(Some("geometry.bin"), None)
+            }),
+            vec!["/buffers/0/uri", "outside the folder"],
+        ),
+        (
+            "a FIFO",
+            Box::new(|s| {
+                mkfifo(&s.dir.join("geometry.bin"));
+                s.gltf(Some("geometry.bin"), None)
+            }),
+            vec!["/buffers/0/uri", "is a FIFO, not a regular file"],
+        ),
+        (
+            "a folder",
+            Box::new(|s| {
+                std::fs::create_dir(s.dir.join("geometry.bin")).unwrap();
+                s.gltf(Some("geometry.bin"), None)
+            }),
+            vec!["/buffers/0/uri", "is a folder, not a regular file"],
+        ),
+        (
+            "a file shorter than byteLength",
+            Box::new(|s| {
+                std::fs::write(s.dir.join("geometry.bin"), [0u8; 10]).unwrap();
+                s.gltf(Some("geometry.bin"), None)
+            }),
+            vec!["/buffers/0/uri", "is 10 bytes, shorter than its declared byteLength 96"],
+        ),
+    ];
+    for (label, make, expected) in cases {
+        let setup = Setup::new();
+        let input = make(&setup);
+        rows.push((label.to_owned(), refuse_copy(&setup, &input, &[], &expected)));
+    }
+    print_table("Buffer URIs", &rows);
+}
+
+#[test]
+fn image_uris_that_lead_out_or_are_not_files_are_refused() {
+    let mut rows = Vec::new();
+    let cases: Vec<(&str, Box<dyn Fn(&Setup)>, Vec<&str>)> = vec![
+        (
+            "symlink to a host file",
+            Box::new(|s| symlink(s.host.join("secret.png"), s.dir.join("tex.png")).unwrap()),
+            vec!["/images/0/uri", "outside the folder"],
+        ),
+        (
+            "symlink to /etc/passwd",
+            Box::new(|s| symlink("/etc/passwd", s.dir.join("tex.png")).unwrap()),
+            vec!["/images/0/uri", "outside the folder"],
+        ),
+        (
+            "symlink to /dev/zero",
+            Box::new(|s| symlink("/dev/zero", s.dir.join("tex.png")).unwrap()),
+            vec!["/images/0/uri", "outside the folder"],
+        ),
+        ("a FIFO", Box::new(|s| mkfifo(&s.dir.join("tex.png"))), vec!["/images/0/uri", "is a FIFO"]),
+        (
+            "a folder",
+            Box::new(|s| std::fs::create_dir(s.dir.join("tex.png")).unwrap()),
+            vec!["/images/0/uri", "is a folder"],
+        ),
+    ];
+    for (label, make, expected) in cases {
+        let setup = Setup::new();
+        make(&setup);
+        let input = setup.gltf(None, Some("tex.png"));
+        rows.push((label.to_owned(), refuse_copy(&setup, &input, &[], &expected)));
+    }
+    print_table("Image URIs", &rows);
+}
+
+#[test]
+fn allowing_outside_uris_still_reads_only_regular_files() {
+    // A symlink to a regular file outside is then read...
+    let setup = Setup::new();
+    let (_, bin) = fixtures::triangle(TRIANGLE);
+    std::fs::write(setup.host.join("real.bin"), &bin).unwrap();
+    symlink(setup.host.join("real.bin"), setup.dir.join("geometry.bin")).unwrap();
+    let input = setup.gltf(Some("geometry.bin"), None);
+    let out = setup.out.join("out.glb");
+    let r = run(&args(&[&"copy", &input, &out, &"--allow-outside-uris"]));
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    // ...but /dev/zero, a FIFO and a folder never are.
+    for (label, make) in [
+        (
+            "/dev/zero",
+            Box::new(|s: &Setup| symlink("/dev/zero", s.dir.join("geometry.bin")).unwrap()) as Box<dyn Fn(&Setup)>,
+        ),
+        ("a FIFO", Box::new(|s: &Setup| mkfifo(&s.dir.join("geometry.bin")))),
+    ] {
+        let setup = Setup::new();
+        make(&setup);
+        let input = setup.gltf(Some("geometry.bin"), None);
+        let message = refuse_copy(&setup, &input, &["--allow-outside-uris"], &["/buffers/0/uri", "not a regular file"]);
+        eprintln!("--allow-outside-uris, {label}: {message}");
+    }
+}
+
+#[test]
+fn a_buffer_file_longer_than_byte_length_is_read_only_that_far() {
+    let setup = Setup::new();
+    let (_, bin) = fixtures::triangle(TRIANGLE);
+    let mut long = bin.clone();
+    long.extend_from_slice(SECRET);
+    std::fs::write(setup.dir.join("geometry.bin"), &long).unwrap();
+    let input = setup.gltf(Some("geometry.bin"), None);
+    let out = setup.out.join("out.glb");
+    let r = run(&args(&[&"copy", &input, &out]));
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    setup.assert_secret_absent("copy of a long .bin");
+    let asset = morphmix::gltf::Asset::load(&out, &Default::default()).unwrap();
+    assert_eq!(asset.buffers()[0].data, bin);
+}
+
+#[test]
+fn images_past_the_cap_are_refused_and_the_flag_raises_it() {
+    let setup = Setup::new();
+    let png = {
+        let mut p = b"\x89PNG\r\n\x1a\n".to_vec();
+        p.resize(5000, 7);
+        p
+    };
+    std::fs::write(setup.dir.join("tex.png"), &png).unwrap();
+    let input = setup.gltf(None, Some("tex.png"));
+    let message = refuse_copy(
+        &setup,
+        &input,
+        &["--max-image-bytes", "4096"],
+        &["/images/0/uri", "5000 bytes, more than the cap of 4096 bytes", "--max-image-bytes"],
+    );
+    print_table("Image cap", &[("5000-byte image, --max-image-bytes 4096".into(), message)]);
+    let out = setup.out.join("out.glb");
+    let r = run(&args(&[&"copy", &input, &out, &"--max-image-bytes", &"8192"]));
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(std::fs::read(&out).unwrap().windows(png.len()).any(|w| w == png.as_slice()), "the image is embedded");
+}
+
+/// A recipe whose `texture` selector names `path`, beside the sample head.
+fn texture_recipe(dir: &Path, path: &str) -> PathBuf {
+    let recipe = dir.join("recipe.yaml");
+    std::fs::write(
+        &recipe,
+        format!(
+            "version: 1\nregions:\n  painted: {{ texture: {{ path: {path:?}, channel: 0, threshold: 0.5 }} }}\ntargets:\n  - {{ name: painted, regions: [ {{ region: painted, target: jawOpen }} ] }}\n"
+        ),
+    )
+    .unwrap();
+    recipe
+}
+
+#[test]
+fn painted_mask_textures_follow_the_same_rules() {
+    let head = common::assets::root().join("samples/head_10k.glb");
+    let mut rows = Vec::new();
+    let cases: Vec<(&str, &str, Box<dyn Fn(&Setup)>, Vec<&str>)> = vec![
+        (
+            "symlink to a host file",
+            "mask.png",
+            Box::new(|s| symlink(s.host.join("secret.png"), s.dir.join("mask.png")).unwrap()),
+            vec!["mask.png", "outside the folder"],
+        ),
+        (
+            "symlink to /dev/zero",
+            "mask.png",
+            Box::new(|s| symlink("/dev/zero", s.dir.join("mask.png")).unwrap()),
+            vec!["mask.png", "outside the folder"],
+        ),
+        ("a FIFO", "mask.png", Box::new(|s| mkfifo(&s.dir.join("mask.png"))), vec!["mask.png", "is a FIFO"]),
+        (
+            "a folder",
+            "mask.png",
+            Box::new(|s| std::fs::create_dir(s.dir.join("mask.png")).unwrap()),
+            vec!["mask.png", "is a folder"],
+        ),
+        ("an absolute path", "/etc/passwd", Box::new(|_| {}), vec!["/etc/passwd", "outside the recipe's folder"]),
+        ("a path climbing out", "../host/secret.png", Box::new(|_| {}), vec!["outside the recipe's folder"]),
+    ];
+    for (label, path, make, expected) in cases {
+        let setup = Setup::new();
+        make(&setup);
+        let recipe = texture_recipe(&setup.dir, path);
+        for command in ["build", "check"] {
+            let out = setup.out.join("out.glb");
+            let a = if command == "build" {
+                args(&[&command, &recipe, &"-i", &head, &"-o", &out])
+            } else {
+                args(&[&command, &recipe, &"-i", &head])
+            };
+            let r = run(&a);
+            assert_eq!(r.code, Some(1), "{command} with {label}: {}", r.stderr);
+            assert!(r.elapsed < FAST, "{command} with {label} took {:?}", r.elapsed);
+            for e in &expected {
+                assert!(r.stderr.contains(e), "{command} with {label}: the message lacks {e:?}: {}", r.stderr);
+            }
+            setup.assert_no_output(label);
+            if command == "build" {
+                rows.push((label.to_owned(), headline(&r.stderr, &setup)));
+            }
+        }
+    }
+    print_table("Painted mask textures", &rows);
+}

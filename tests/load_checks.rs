@@ -1,0 +1,340 @@
+//! Inputs that are not what they claim, refused at load (or, where a user may want them,
+//! accepted with an explicit flag that says what it lets through), and the first-use
+//! surprises of issue 14: unknown required extensions, repeated target names, name
+//! lists of the wrong length, output folders that do not exist yet.
+//!
+//! Every refusal is run through the CLI: exit 1 within a second, the JSON pointer named,
+//! no output written. Where the Khronos validator is installed, each broken document is
+//! also checked to be one the validator reports as an error (so the refusal is not a
+//! rule of our own), and every output is validated.
+
+mod common;
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use common::{assets, fixtures, validator};
+use serde_json::{json, Value};
+
+const FAST: Duration = Duration::from_secs(1);
+const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+
+fn run(args: &[OsString]) -> (Option<i32>, String, Duration) {
+    let started = Instant::now();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_morphmix")).args(args).output().expect("morphmix runs");
+    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned(), started.elapsed())
+}
+
+fn os(list: &[&dyn AsRef<std::ffi::OsStr>]) -> Vec<OsString> {
+    list.iter().map(|a| a.as_ref().to_os_string()).collect()
+}
+
+/// The triangle GLB after `edit`.
+fn triangle_glb(edit: impl FnOnce(&mut Value, &mut Vec<u8>)) -> Vec<u8> {
+    let (mut json, mut bin) = fixtures::triangle(TRIANGLE);
+    edit(&mut json, &mut bin);
+    morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).unwrap()
+}
+
+/// Appends `bytes` (4-aligned) as a new bufferView; returns its index.
+fn append_view(json: &mut Value, bin: &mut Vec<u8>, bytes: &[u8]) -> usize {
+    bin.resize(bin.len().next_multiple_of(4), 0);
+    let offset = bin.len();
+    bin.extend_from_slice(bytes);
+    let views = json["bufferViews"].as_array_mut().unwrap();
+    views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()}));
+    let index = views.len() - 1;
+    json["buffers"][0]["byteLength"] = json!(bin.len());
+    index
+}
+
+/// A tiny PNG-looking payload (the validator only sniffs the header of embedded images).
+fn png_bytes() -> Vec<u8> {
+    let image = image::GrayImage::from_pixel(2, 2, image::Luma([128]));
+    let mut out = std::io::Cursor::new(Vec::new());
+    image.write_to(&mut out, image::ImageFormat::Png).unwrap();
+    out.into_inner()
+}
+
+/// The triangle with an embedded image (bufferView 5) used by a texture.
+fn with_image(json: &mut Value, bin: &mut Vec<u8>) -> usize {
+    let view = append_view(json, bin, &png_bytes());
+    json["images"] = json!([{"bufferView": view, "mimeType": "image/png"}]);
+    json["textures"] = json!([{"source": 0}]);
+    json["materials"] = json!([{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]);
+    json["meshes"][0]["primitives"][0]["material"] = json!(0);
+    view
+}
+
+struct Refusal {
+    label: &'static str,
+    glb: Vec<u8>,
+    /// Texts the message must hold (the pointer first).
+    expected: Vec<&'static str>,
+    /// The validator's code for it, when the validator reports one.
+    code: Option<&'static str>,
+}
+
+/// Each GLB: `copy` exits 1 within [`FAST`] naming the pointer and writes nothing; the
+/// validator (when installed) reports an error on it too; and with `--allow-invalid`,
+/// `copy` writes it through with a warning saying so.
+fn refuse_all(title: &str, cases: Vec<Refusal>) {
+    let mut rows = Vec::new();
+    for case in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("in.glb");
+        std::fs::write(&input, &case.glb).unwrap();
+        if let Some(reports) = validator::validate(&[&input]) {
+            let report = &reports[0];
+            assert!(
+                report.errors > 0,
+                "{}: the validator finds no error, so morphmix should not refuse it",
+                case.label
+            );
+            if let Some(code) = case.code {
+                assert!(report.has_code(code), "{}: the validator does not report {code}: {report:?}", case.label);
+            }
+        }
+        let out = dir.path().join("out").join("out.glb");
+        std::fs::create_dir(out.parent().unwrap()).unwrap();
+        let (code, stderr, elapsed) = run(&os(&[&"copy", &input, &out]));
+        assert_eq!(code, Some(1), "{}: {stderr}", case.label);
+        assert!(elapsed < FAST, "{}: took {elapsed:?}", case.label);
+        for e in &case.expected {
+            assert!(stderr.contains(e), "{}: the message lacks {e:?}: {stderr}", case.label);
+        }
+        assert!(!out.exists(), "{}: an output was written", case.label);
+        assert_eq!(std::fs::read_dir(out.parent().unwrap()).unwrap().count(), 0, "{}: files left", case.label);
+        let (code, allowed, _) = run(&os(&[&"copy", &input, &out, &"--allow-invalid"]));
+        assert_eq!(code, Some(0), "{} with --allow-invalid: {allowed}", case.label);
+        assert!(allowed.contains("warning:") && allowed.contains("--allow-invalid"), "{}: {allowed}", case.label);
+        assert!(allowed.contains(case.expected[0]), "{}: the warning lacks the pointer: {allowed}", case.label);
+        let first = stderr.lines().next().unwrap_or("").replace(&format!("{}/", dir.path().display()), "");
+        rows.push((case.label, first));
+    }
+    let mut table = format!("\n{title}\n| input | message |\n| --- | --- |\n");
+    for (input, message) in rows {
+        table += &format!("| {input} | {} |\n", message.replace('|', "\\|"));
+    }
+    eprintln!("{table}");
+}
+
+#[test]
+fn views_and_references_that_the_output_would_inherit_are_refused() {
+    let cases = vec![
+        Refusal {
+            label: "image bufferView 100 bytes past its buffer",
+            glb: triangle_glb(|json, bin| {
+                let view = with_image(json, bin);
+                let len = json["bufferViews"][view]["byteLength"].as_u64().unwrap();
+                json["bufferViews"][view]["byteLength"] = json!(len + 100);
+            }),
+            expected: vec!["/bufferViews/5", "run past the end of buffer 0"],
+            code: Some("BUFFER_VIEW_TOO_LONG"),
+        },
+        Refusal {
+            label: "bufferView used by nothing, past its buffer",
+            glb: triangle_glb(|json, bin| {
+                let view = append_view(json, bin, &[0; 8]);
+                json["bufferViews"][view]["byteLength"] = json!(4000);
+            }),
+            expected: vec!["/bufferViews/5", "run past the end of buffer 0"],
+            code: Some("BUFFER_VIEW_TOO_LONG"),
+        },
+        Refusal {
+            label: "animation accessor past its bufferView",
+            glb: triangle_glb(|json, _| json["accessors"][4]["count"] = json!(40)),
+            expected: vec!["/accessors/4", "run past bufferView 4"],
+            code: Some("ACCESSOR_TOO_LONG"),
+        },
+        Refusal {
+            label: "image in a bufferView without mimeType",
+            glb: triangle_glb(|json, bin| {
+                with_image(json, bin);
+                json["images"][0].as_object_mut().unwrap().remove("mimeType");
+            }),
+            expected: vec!["/images/0/mimeType", "needs a mimeType"],
+            code: None,
+        },
+        Refusal {
+            label: "texture source 3 of 1 image",
+            glb: triangle_glb(|json, bin| {
+                with_image(json, bin);
+                json["textures"][0]["source"] = json!(3);
+            }),
+            expected: vec!["/textures/0/source", "images[3] does not exist"],
+            code: Some("UNRESOLVED_REFERENCE"),
+        },
+        Refusal {
+            label: "node mesh 7 of 1 mesh",
+            glb: triangle_glb(|json, _| {
+                json["nodes"].as_array_mut().unwrap().push(json!({"mesh": 7}));
+            }),
+            expected: vec!["/nodes/1/mesh", "meshes[7] does not exist"],
+            code: Some("UNRESOLVED_REFERENCE"),
+        },
+        Refusal {
+            label: "an empty extensionsUsed",
+            glb: triangle_glb(|json, _| json["extensionsUsed"] = json!([])),
+            expected: vec!["/extensionsUsed", "empty"],
+            code: Some("EMPTY_ENTITY"),
+        },
+        Refusal {
+            label: "bufferView byteStride 6",
+            glb: triangle_glb(|json, _| json["bufferViews"][3]["byteStride"] = json!(6)),
+            expected: vec!["/bufferViews/3/byteStride", "not a multiple of 4"],
+            code: None,
+        },
+    ];
+    refuse_all("Load checks", cases);
+}
+
+#[cfg(feature = "shared-assets")]
+#[test]
+fn morph_stress_test_with_a_doubled_buffer_view_is_refused() {
+    let source = std::fs::read(assets::shared("khr-morph-stress-test/MorphStressTest.glb")).unwrap();
+    let chunks = morphmix::gltf::glb::parse(&source).unwrap();
+    let mut json: Value = serde_json::from_slice(chunks.json).unwrap();
+    let len = json["bufferViews"][0]["byteLength"].as_u64().unwrap();
+    json["bufferViews"][0]["byteLength"] = json!(len * 2);
+    let glb = morphmix::gltf::glb::write(json.to_string().as_bytes(), chunks.bin).unwrap();
+    refuse_all(
+        "MorphStressTest",
+        vec![Refusal {
+            label: "MorphStressTest, bufferViews[0].byteLength doubled",
+            glb,
+            expected: vec!["/bufferViews/0", "run past the end of buffer 0"],
+            code: Some("BUFFER_VIEW_TOO_LONG"),
+        }],
+    );
+}
+
+#[test]
+fn unknown_required_extensions_are_refused_unless_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("ext.glb");
+    std::fs::write(
+        &input,
+        triangle_glb(|json, _| {
+            json["extensionsUsed"] = json!(["KHR_texture_transform", "ACME_packed_positions", "ACME_other"]);
+            json["extensionsRequired"] = json!(["KHR_texture_transform", "ACME_packed_positions", "ACME_other"]);
+        }),
+    )
+    .unwrap();
+    let out = dir.path().join("out.glb");
+    let (code, stderr, elapsed) = run(&os(&[&"copy", &input, &out]));
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(elapsed < FAST);
+    assert!(stderr.contains("/extensionsRequired"), "{stderr}");
+    assert!(stderr.contains("does not know: ACME_packed_positions, ACME_other"), "{stderr}");
+    assert!(stderr.contains("--allow-unknown-extensions"), "{stderr}");
+    assert!(!out.exists());
+    let (code, stderr, _) = run(&os(&[&"copy", &input, &out, &"--allow-unknown-extensions"]));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stderr.contains("warning:") && stderr.contains("ACME_packed_positions, ACME_other"), "{stderr}");
+    eprintln!("unknown required extensions: {}", stderr.lines().next().unwrap_or(""));
+
+    // Known pass-through extensions stay accepted without a flag.
+    let input = dir.path().join("known.glb");
+    std::fs::write(
+        &input,
+        triangle_glb(|json, _| {
+            let known = json!(["KHR_texture_transform", "KHR_materials_unlit", "KHR_mesh_quantization", "VRMC_vrm"]);
+            json["extensionsUsed"] = known.clone();
+            json["extensionsRequired"] = known;
+        }),
+    )
+    .unwrap();
+    let (code, stderr, _) = run(&os(&[&"copy", &input, &out]));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(!stderr.contains("warning"), "{stderr}");
+}
+
+/// The triangle with two targets (sharing one accessor) named `names`, and no animation.
+fn two_targets(names: Value) -> Vec<u8> {
+    triangle_glb(|json, _| {
+        json.as_object_mut().unwrap().remove("animations");
+        json.as_object_mut().unwrap().remove("extensionsUsed");
+        json["meshes"][0]["primitives"][0]["targets"] = json!([{"POSITION": 1}, {"POSITION": 1}]);
+        json["meshes"][0]["weights"] = json!([0.0, 0.0]);
+        json["meshes"][0]["extras"]["targetNames"] = names;
+    })
+}
+
+fn recipe(dir: &Path, target: &str) -> PathBuf {
+    let path = dir.join("recipe.yaml");
+    std::fs::write(
+        &path,
+        format!(
+            "version: 1\nregions:\n  near: {{ sphere: {{ center: [0, 0, 0], radius: 0.5 }} }}\ntargets:\n  - {{ name: mixed, regions: [ {{ region: near, target: {target:?} }} ] }}\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn a_repeated_target_name_is_an_error_listing_the_indices() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("twins.glb");
+    std::fs::write(&input, two_targets(json!(["up", "up"]))).unwrap();
+    let out = dir.path().join("out.glb");
+    let (code, stderr, _) = run(&os(&[&"build", &recipe(dir.path(), "up"), &"-i", &input, &"-o", &out]));
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("2 targets named \"up\""), "{stderr}");
+    assert!(stderr.contains("\"#0\"") && stderr.contains("\"#1\""), "{stderr}");
+    assert!(!out.exists());
+    eprintln!("repeated name: {}", stderr.lines().next().unwrap_or(""));
+    // Naming one by index builds.
+    let (code, stderr, _) = run(&os(&[&"build", &recipe(dir.path(), "#1"), &"-i", &input, &"-o", &out]));
+    assert_eq!(code, Some(0), "{stderr}");
+    validator::assert_valid(&[&out]);
+}
+
+#[test]
+fn target_names_of_the_wrong_length_name_what_they_reach() {
+    for (names, label) in [(json!(["up"]), "shorter"), (json!(["up", "down", "extra"]), "longer")] {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("names.glb");
+        std::fs::write(&input, two_targets(names.clone())).unwrap();
+        let inspect = assets::morphmix_ok(&[OsString::from("inspect"), input.clone().into(), "--json".into()]);
+        let report: Value = serde_json::from_str(&inspect).unwrap();
+        let got: Vec<&str> =
+            report["meshes"][0]["targets"].as_array().unwrap().iter().map(|t| t["name"].as_str().unwrap()).collect();
+        let expected = if label == "shorter" { vec!["up", "#1"] } else { vec!["up", "down"] };
+        assert_eq!(got, expected, "{label}");
+        let out = dir.path().join("out.glb");
+        let (code, stderr, _) = run(&os(&[&"build", &recipe(dir.path(), "up"), &"-i", &input, &"-o", &out]));
+        assert_eq!(code, Some(0), "{label}: {stderr}");
+        assert!(stderr.contains("warning:") && stderr.contains("/meshes/0/extras/targetNames"), "{label}: {stderr}");
+        assert!(stderr.contains(&format!("{} names for 2 morph targets", names.as_array().unwrap().len())), "{stderr}");
+        eprintln!("{label} names: {}", stderr.lines().find(|l| l.contains("names for")).unwrap_or(""));
+        let written = morphmix::gltf::Asset::load(&out, &Default::default()).unwrap();
+        let names = &written.json()["meshes"][0]["extras"]["targetNames"];
+        let want = if label == "shorter" { json!(["up", "target_1", "mixed"]) } else { json!(["up", "down", "mixed"]) };
+        assert_eq!(names, &want, "{label}");
+        validator::assert_valid(&[&out]);
+    }
+}
+
+#[test]
+fn build_and_batch_create_output_folders() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("tri.glb");
+    std::fs::write(&input, two_targets(json!(["up", "down"]))).unwrap();
+    let recipe = recipe(dir.path(), "up");
+    let out = dir.path().join("new/deeper/out.glb");
+    let (code, stderr, _) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(out.is_file());
+    let manifest = dir.path().join("jobs.yaml");
+    std::fs::write(
+        &manifest,
+        "jobs:\n  - { assets: \"*.glb\", recipe: recipe.yaml, output: \"built/{stem}/{name}\" }\n",
+    )
+    .unwrap();
+    let (code, stderr, _) = run(&os(&[&"batch", &manifest]));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(dir.path().join("built/tri/tri.glb").is_file());
+}
