@@ -25,7 +25,7 @@ use crate::compose::{self, Overlap, PrimitiveDeltas, RegionMix};
 use crate::error::{Result, Warning};
 use crate::falloff::{self, RegionFalloff, RingRule};
 use crate::gltf::Asset;
-use crate::mesh::{diameter, Expression, MeshModel};
+use crate::mesh::{diameter, DecodeNeeds, Expression, MeshModel, TargetIndex};
 use crate::recipe::Recipe;
 use crate::select::{self, SelectContext, Textures};
 use crate::timings::{self, Phase};
@@ -135,22 +135,27 @@ impl Plan {
 }
 
 /// Plans every recipe target: selections, falloff, refinement and composite deltas.
+///
+/// Only the meshes the recipe applies to are decoded (each once, welded once), with the
+/// NORMAL and TANGENT deltas of only the targets its expressions name; D is computed
+/// once per mesh and base expression, however many entries share them.
 pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result<Plan> {
     let mut warnings = Vec::new();
+    let indices: HashMap<usize, TargetIndex> =
+        (0..asset.array("meshes").len()).map(|m| (m, TargetIndex::of(asset, m))).collect();
+    let meshes = resolve::meshes(&src, asset, &indices)?;
     let mut models = HashMap::new();
-    for m in 0..asset.array("meshes").len() {
-        models.insert(m, MeshModel::build(asset, m, &mut warnings)?);
+    for &m in &meshes {
+        let needs = DecodeNeeds::normals_of(resolve::composed_targets(&src, &indices[&m]));
+        models.insert(m, MeshModel::build_with(asset, m, &needs, &mut warnings)?);
     }
-    let meshes = resolve::meshes(&src, asset, &models)?;
     let jobs: Vec<(usize, usize)> =
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
-    let started = std::time::Instant::now();
-    let diameter_before = timings::total(Phase::Diameter);
+    let diameters = diameters(&src, &models, &jobs);
+    let plan_span = timings::span(Phase::Plan);
     let planned: Vec<Result<(PlannedTarget, TargetReport)>> =
-        jobs.par_iter().map(|&(e, m)| plan_target(asset, &src, &models[&m], e, textures)).collect();
-    // The diameter is computed inside the jobs and timed on its own.
-    let inner = timings::total(Phase::Diameter).saturating_sub(diameter_before);
-    timings::add(Phase::Plan, started.elapsed().saturating_sub(inner));
+        jobs.par_iter().map(|&(e, m)| plan_target(asset, &src, &models[&m], e, textures, &diameters)).collect();
+    drop(plan_span);
     let mut targets = Vec::new();
     let mut reports = Vec::new();
     for p in planned {
@@ -161,20 +166,51 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
     Ok(Plan { targets, report: BuildReport { targets: reports, warnings }, models })
 }
 
+/// A base expression as a map key (weights by their bits, so equal keys are equal
+/// expressions).
+type BaseKey = (usize, Vec<(usize, u32)>);
+
+fn base_key(mesh: usize, base: &Expression) -> BaseKey {
+    (mesh, base.terms.iter().map(|&(t, w)| (t, w.to_bits())).collect())
+}
+
+/// D of every distinct (mesh, base expression) among the jobs, computed once each (in
+/// parallel) before the jobs run. A base that does not resolve is left out; its job
+/// reports the error in job order.
+fn diameters(
+    src: &RecipeSource<'_>,
+    models: &HashMap<usize, MeshModel>,
+    jobs: &[(usize, usize)],
+) -> HashMap<BaseKey, f32> {
+    let _span = timings::span(Phase::Diameter);
+    let mut bases: Vec<(BaseKey, usize, Expression)> = Vec::new();
+    for &(e, m) in jobs {
+        if let Ok(base) = resolve::expression(src, &models[&m], &src.recipe.targets.value[e].base) {
+            let key = base_key(m, &base);
+            if !bases.iter().any(|(k, _, _)| *k == key) {
+                bases.push((key, m, base));
+            }
+        }
+    }
+    bases.into_par_iter().map(|(key, m, base)| (key, diameter(&models[&m].expression_positions(&base)))).collect()
+}
+
 fn plan_target(
     asset: &Asset,
     src: &RecipeSource<'_>,
     model: &MeshModel,
     e: usize,
     textures: &Textures,
+    diameters: &HashMap<BaseKey, f32>,
 ) -> Result<(PlannedTarget, TargetReport)> {
     let recipe = src.recipe;
     let entry = &recipe.targets.value[e];
     let base = resolve::expression(src, model, &entry.base)?;
     let p_in = model.expression_positions(&base);
-    let span = timings::span(Phase::Diameter);
-    let d = diameter(&p_in);
-    drop(span);
+    let d = match diameters.get(&base_key(model.mesh_index(), &base)) {
+        Some(&d) => d,
+        None => diameter(&p_in),
+    };
     let sigma = falloff::sigma(model.triangle_count());
     let resolver =
         |x: &crate::recipe::Expression| resolve::expression(src, model, &crate::recipe::Located::new(x.clone()));

@@ -17,7 +17,7 @@ use crate::compose;
 use crate::error::{Error, ErrorKind, Result};
 use crate::falloff::{self, Curve, CurveError, CurveShape, FalloffParams, RingRule};
 use crate::gltf::Asset;
-use crate::mesh::{Expression, MeshModel};
+use crate::mesh::{Expression, MeshModel, TargetIndex};
 use crate::recipe::{self, Located, NameOrIndex, TargetRef};
 
 impl RecipeSource<'_> {
@@ -97,6 +97,29 @@ pub(super) fn expression(
     Ok(Expression { terms })
 }
 
+/// The targets of `index` that the recipe's expressions compose from (every entry's base
+/// and region targets, by name or `#index`): the only ones whose NORMAL and TANGENT
+/// deltas a build needs. Names that resolve to nothing are left to [`expression`] to
+/// report.
+pub(super) fn composed_targets(src: &RecipeSource<'_>, index: &TargetIndex) -> Vec<usize> {
+    let mut out = Vec::new();
+    for entry in &src.recipe.targets.value {
+        let mut refs: Vec<&TargetRef> = entry.base.value.terms().into_iter().map(|(t, _)| t).collect();
+        for r in &entry.regions.value {
+            refs.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
+        }
+        for t in refs {
+            match t {
+                TargetRef::Name(n) => out.extend(index.find(n)),
+                TargetRef::Index(i) => out.push(*i),
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
 /// Falloff parameters from a resolved recipe falloff. Fails only on a curve mix that
 /// [`Curve::mix`] refuses (recipe validation already refuses those, so this is a second
 /// line for recipes built in code).
@@ -135,8 +158,13 @@ pub fn overlap(o: recipe::Overlap) -> compose::Overlap {
 }
 
 /// The meshes a recipe applies to: `mesh:` if given, else every mesh that has all the
-/// targets the recipe names.
-pub(super) fn meshes(src: &RecipeSource<'_>, asset: &Asset, models: &HashMap<usize, MeshModel>) -> Result<Vec<usize>> {
+/// targets the recipe names. Decided from the document's target names alone, so that
+/// only these meshes are decoded.
+pub(super) fn meshes(
+    src: &RecipeSource<'_>,
+    asset: &Asset,
+    models: &HashMap<usize, TargetIndex>,
+) -> Result<Vec<usize>> {
     let recipe = src.recipe;
     if let Some(m) = &recipe.mesh {
         let meshes = asset.array("meshes");
@@ -161,8 +189,8 @@ pub(super) fn meshes(src: &RecipeSource<'_>, asset: &Asset, models: &HashMap<usi
             wanted.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
         }
     }
-    let has = |model: &MeshModel, t: &TargetRef| match t {
-        TargetRef::Name(n) => model.find_target(n).is_some(),
+    let has = |model: &TargetIndex, t: &TargetRef| match t {
+        TargetRef::Name(n) => !model.find(n).is_empty(),
         TargetRef::Index(i) => *i < model.n_targets(),
     };
     let mut chosen: Vec<usize> =

@@ -412,6 +412,49 @@ pub(crate) fn check_sparse(asset: &Asset, info: &AccessorInfo) -> Result<()> {
     dense_range(asset, info, values_view, values_offset, indices.len(), &sp).map(|_| ())
 }
 
+/// The first element (index and components) of a float-valued accessor for which
+/// `matches` holds, with every check of [`read_f32`] made. A dense accessor is scanned
+/// in place, without decoding it into memory, which is how values that a caller does not
+/// keep (a `copy`'s geometry, target normals no recipe entry composes) are still checked;
+/// sparse and zero-filled accessors are decoded first.
+pub fn find_f32(
+    asset: &Asset,
+    index: usize,
+    referenced_from: &str,
+    matches: impl Fn(&[f32]) -> bool,
+) -> Result<(AccessorInfo, Option<(usize, Vec<f32>)>)> {
+    let info = info(asset, index, referenced_from)?;
+    let p = place(index);
+    let n = info.element_type.components();
+    let view = match info.buffer_view {
+        Some(view) if !info.sparse => view,
+        _ => {
+            let (info, flat) = read_f32(asset, index, referenced_from)?;
+            let found = flat.chunks_exact(n.max(1)).position(&matches);
+            return Ok((info, found.map(|i| (i, flat[i * n..(i + 1) * n].to_vec()))));
+        }
+    };
+    info.count.checked_mul(n).ok_or_else(|| Error::invalid(&p, "count overflows"))?;
+    let (bytes, stride, _) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
+    let (columns, rows) = info.element_type.columns_rows();
+    let cs = info.component_type.size();
+    let column_bytes = if columns == 1 { rows * cs } else { (rows * cs).next_multiple_of(4) };
+    let mut element = vec![0.0f32; n];
+    for i in 0..info.count {
+        let src = &bytes[info.byte_offset + i * stride..];
+        for c in 0..columns {
+            for r in 0..rows {
+                let at = c * column_bytes + r * cs;
+                element[c * rows + r] = info.component_type.read(&src[at..at + cs], info.normalized);
+            }
+        }
+        if matches(&element) {
+            return Ok((info, Some((i, element))));
+        }
+    }
+    Ok((info, None))
+}
+
 /// The sparse indices (checked in range and strictly increasing) and where the values are.
 fn sparse_parts(asset: &Asset, info: &AccessorInfo) -> Result<(Vec<u32>, usize, usize)> {
     let p = format!("{}/sparse", place(info.index));

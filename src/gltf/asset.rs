@@ -107,11 +107,41 @@ const COMPRESSION_EXTENSIONS: &[&str] = &["EXT_meshopt_compression", "KHR_draco_
 impl Asset {
     /// Reads a `.gltf`, `.glb` or `.vrm` file and every buffer it references.
     pub fn load(path: &Path, options: &LoadOptions) -> Result<Asset> {
-        let read = timings::span(Phase::Read);
-        let bytes = uri::read_regular(path, uri::ReadLimit::Whole, "the asset")?;
-        drop(read);
         let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Asset::from_vec(bytes, Some(path), &base_dir, options).map_err(|e| e.in_file(path))
+        let read = timings::span(Phase::Read);
+        let (file, len) = uri::open_regular(path, "the asset")?;
+        let mut head = uri::read_from(&file, path, 20.min(len), "the asset")?;
+        if !glb::is_glb(&head) || head.len() < 20 {
+            head.extend(uri::read_from(&file, path, len - head.len() as u64, "the asset")?);
+            uri::expect_end(&file, path, "the asset")?;
+            drop(read);
+            return Asset::from_vec(head, Some(path), &base_dir, options).map_err(|e| e.in_file(path));
+        }
+        // A GLB is read in two parts: everything before the BIN chunk's data, and the
+        // BIN data into a buffer of its own, which becomes buffer 0 without a copy.
+        let json_len = u32::from_le_bytes([head[12], head[13], head[14], head[15]]);
+        let split = (glb::bin_data_offset(json_len) as u64).min(len);
+        head.extend(uri::read_from(&file, path, split - head.len() as u64, "the asset")?);
+        let mut tail = uri::read_from(&file, path, len - split, "the asset")?;
+        uri::expect_end(&file, path, "the asset")?;
+        drop(read);
+        let at = |at: usize| -> Option<u32> {
+            let byte = |i: usize| if i < head.len() { head.get(i) } else { tail.get(i - head.len()) }.copied();
+            Some(u32::from_le_bytes([byte(at)?, byte(at + 1)?, byte(at + 2)?, byte(at + 3)?]))
+        };
+        let layout = glb::layout(len as usize, at).map_err(|e| e.in_file(path))?;
+        let bin = match layout.bin {
+            Some(r) if r.start == head.len() => {
+                tail.truncate(r.len());
+                Some(tail)
+            }
+            // The BIN chunk is always the second chunk, so it starts where `tail` does;
+            // anything else was refused by the layout.
+            Some(r) => Some([head.as_slice(), tail.as_slice()].concat()[r].to_vec()),
+            None => None,
+        };
+        let json = head.get(layout.json).unwrap_or_default();
+        Asset::from_parts(json, bin, Container::Glb, Some(path), &base_dir, options).map_err(|e| e.in_file(path))
     }
 
     /// Parses an asset from bytes (GLB when they start with the GLB magic, else JSON).
@@ -139,8 +169,30 @@ impl Asset {
         } else {
             (0..bytes.len(), None, Container::Gltf)
         };
+        let Some(r) = bin_range else {
+            return Asset::from_parts(&bytes[json_range], None, container, source, base_dir, options);
+        };
+        // The JSON is copied (it is small) so that the file's bytes can become the BIN
+        // buffer in place.
+        let json = bytes[json_range].to_vec();
+        let mut bin = bytes;
+        bin.truncate(r.end);
+        bin.drain(..r.start);
+        Asset::from_parts(&json, Some(bin), container, source, base_dir, options)
+    }
+
+    /// The asset from its JSON text and, for a GLB, its BIN chunk's data (which becomes
+    /// buffer 0 as it is).
+    fn from_parts(
+        json_bytes: &[u8],
+        bin: Option<Vec<u8>>,
+        container: Container,
+        source: Option<&Path>,
+        base_dir: &Path,
+        options: &LoadOptions,
+    ) -> Result<Asset> {
         let parse = timings::span(Phase::ParseJson);
-        let json: Value = serde_json::from_slice(&bytes[json_range]).map_err(|e| {
+        let json: Value = serde_json::from_slice(json_bytes).map_err(|e| {
             Error::new(ErrorKind::Json, format!("invalid JSON: {e}")).at(format!(
                 "line {} column {}",
                 e.line(),
@@ -163,12 +215,6 @@ impl Asset {
         asset.check_compression()?;
         asset.warnings = validate::check_extensions(&asset.json, options)?;
         drop(parse);
-        let bin = bin_range.map(|r| {
-            let mut bin = bytes;
-            bin.truncate(r.end);
-            bin.drain(..r.start);
-            bin
-        });
         asset.buffers = asset.read_buffers(bin)?;
         let check = timings::span(Phase::ParseJson);
         let problems = validate::check_document(&asset);

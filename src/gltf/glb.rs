@@ -35,42 +35,69 @@ fn container_error(at: usize, message: impl Into<String>) -> Error {
     Error::new(ErrorKind::Container, message).at(format!("byte {at}"))
 }
 
+/// Where the chunks of a GLB file lie, as byte ranges of the file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GlbLayout {
+    /// The JSON chunk's data, padding included.
+    pub json: std::ops::Range<usize>,
+    /// The BIN chunk's data, padding included, if the file has one.
+    pub bin: Option<std::ops::Range<usize>>,
+}
+
+/// The byte offset where a GLB file's BIN chunk data starts when the JSON chunk is
+/// `json_len` bytes (the header, the JSON chunk header and data, the BIN chunk header),
+/// so that a reader can read everything before it and the BIN data into separate
+/// buffers.
+pub fn bin_data_offset(json_len: u32) -> usize {
+    12 + 8 + json_len as usize + 8
+}
+
 /// Splits a GLB file into its chunks.
 pub fn parse(bytes: &[u8]) -> Result<GlbChunks<'_>> {
-    let magic = read_u32(bytes, 0).ok_or_else(|| {
-        container_error(0, format!("file is {} bytes, shorter than the 12-byte GLB header", bytes.len()))
-    })?;
+    let layout = layout(bytes.len(), |at| read_u32(bytes, at))?;
+    Ok(GlbChunks { json: &bytes[layout.json], bin: layout.bin.map(|r| &bytes[r]) })
+}
+
+/// The chunk layout of a GLB file of `len` bytes, reading its little-endian `u32`s
+/// through `u32_at` (so the file need not lie in one buffer); the same checks and
+/// messages as [`parse`].
+pub fn layout(len: usize, u32_at: impl Fn(usize) -> Option<u32>) -> Result<GlbLayout> {
+    let file_u32 = |at: usize| if at.checked_add(4).is_some_and(|end| end <= len) { u32_at(at) } else { None };
+    let magic = file_u32(0)
+        .ok_or_else(|| container_error(0, format!("file is {len} bytes, shorter than the 12-byte GLB header")))?;
     if magic != MAGIC {
         return Err(container_error(0, "not a GLB file: the first 4 bytes are not \"glTF\"")
             .hint("for a JSON glTF file use the .gltf extension"));
     }
-    let version = read_u32(bytes, 4).ok_or_else(|| container_error(4, "truncated GLB header"))?;
+    let version = file_u32(4).ok_or_else(|| container_error(4, "truncated GLB header"))?;
     if version != 2 {
         return Err(container_error(4, format!("GLB version {version}; only glTF 2.0 (version 2) is supported")));
     }
-    let declared = read_u32(bytes, 8).ok_or_else(|| container_error(8, "truncated GLB header"))? as usize;
-    if declared > bytes.len() {
+    let declared = file_u32(8).ok_or_else(|| container_error(8, "truncated GLB header"))? as usize;
+    if declared > len {
         return Err(container_error(
             8,
-            format!("header declares {declared} bytes but the file has {}: the file is truncated", bytes.len()),
+            format!("header declares {declared} bytes but the file has {len}: the file is truncated"),
         ));
     }
-    let body = &bytes[..declared];
+    // Chunks lie inside the declared length; bytes after it are ignored.
+    let body_len = declared;
+    let body_u32 = |at: usize| if at.checked_add(4).is_some_and(|end| end <= body_len) { u32_at(at) } else { None };
     let mut at = 12;
     let mut json = None;
     let mut bin = None;
     let mut index = 0usize;
-    while at < body.len() {
-        let length = read_u32(body, at).ok_or_else(|| container_error(at, "truncated chunk header"))? as usize;
-        let kind = read_u32(body, at + 4).ok_or_else(|| container_error(at + 4, "truncated chunk header"))?;
+    while at < body_len {
+        let length = body_u32(at).ok_or_else(|| container_error(at, "truncated chunk header"))? as usize;
+        let kind = body_u32(at + 4).ok_or_else(|| container_error(at + 4, "truncated chunk header"))?;
         let start = at + 8;
-        let end = start.checked_add(length).filter(|&end| end <= body.len()).ok_or_else(|| {
+        let end = start.checked_add(length).filter(|&end| end <= body_len).ok_or_else(|| {
             container_error(
                 at,
-                format!("chunk {index} declares {length} bytes but only {} remain", body.len().saturating_sub(start)),
+                format!("chunk {index} declares {length} bytes but only {} remain", body_len.saturating_sub(start)),
             )
         })?;
-        let data = &body[start..end];
+        let data = start..end;
         match (index, kind) {
             (0, CHUNK_JSON) => json = Some(data),
             (0, _) => return Err(container_error(at, "the first chunk is not a JSON chunk")),
@@ -83,7 +110,7 @@ pub fn parse(bytes: &[u8]) -> Result<GlbChunks<'_>> {
         index += 1;
     }
     let json = json.ok_or_else(|| container_error(12, "no JSON chunk"))?;
-    Ok(GlbChunks { json, bin })
+    Ok(GlbLayout { json, bin })
 }
 
 /// Writes a GLB file from JSON text and BIN bytes (BIN omitted when `None`).

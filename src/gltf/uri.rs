@@ -183,19 +183,7 @@ fn file_kind(meta: &std::fs::Metadata) -> &'static str {
 /// so what is read is what was checked. One exact-size read fills the buffer.
 pub fn read_regular(path: &Path, limit: ReadLimit, what: &str) -> Result<Vec<u8>> {
     let action = format!("read {what}");
-    let mut options = std::fs::OpenOptions::new();
-    options.read(true);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::OpenOptionsExt as _;
-        options.custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY);
-    }
-    let file = options.open(path).map_err(|e| Error::io(path, &action, e))?;
-    let meta = file.metadata().map_err(|e| Error::io(path, &action, e))?;
-    if !meta.is_file() {
-        return Err(not_regular(path, &meta, what).in_file(path));
-    }
-    let len = meta.len();
+    let (file, len) = open_regular(path, what)?;
     let want = match limit {
         ReadLimit::Exact(n) if len < n => {
             return Err(Error::new(
@@ -242,6 +230,51 @@ pub fn read_regular(path: &Path, limit: ReadLimit, what: &str) -> Result<Vec<u8>
         ));
     }
     Ok(data)
+}
+
+/// Opens a regular file for reading, without blocking, and returns it with its length
+/// as the open handle reports it; anything else (a FIFO, a device, a folder) is refused.
+pub fn open_regular(path: &Path, what: &str) -> Result<(std::fs::File, u64)> {
+    let action = format!("read {what}");
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        options.custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY);
+    }
+    let file = options.open(path).map_err(|e| Error::io(path, &action, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, &action, e))?;
+    if !meta.is_file() {
+        return Err(not_regular(path, &meta, what).in_file(path));
+    }
+    Ok((file, meta.len()))
+}
+
+/// Reads the next `n` bytes of `file` into a new buffer of exactly that size; a file
+/// that ends sooner (it shrank after it was opened) is an error.
+pub fn read_from(file: &std::fs::File, path: &Path, n: u64, what: &str) -> Result<Vec<u8>> {
+    let capacity = usize::try_from(n).map_err(|_| {
+        Error::new(ErrorKind::Unsupported, format!("{what} is too large for this machine")).in_file(path)
+    })?;
+    let mut data = Vec::new();
+    data.try_reserve_exact(capacity)
+        .map_err(|_| Error::new(ErrorKind::Io, format!("{what} ({n} bytes) does not fit in memory")).in_file(path))?;
+    file.take(n).read_to_end(&mut data).map_err(|e| Error::io(path, &format!("read {what}"), e))?;
+    if (data.len() as u64) < n {
+        return Err(Error::new(ErrorKind::Io, format!("{what} {} shrank while it was read", path.display())));
+    }
+    Ok(data)
+}
+
+/// Checks that `file` has nothing left to read (it did not grow after it was opened).
+pub fn expect_end(file: &std::fs::File, path: &Path, what: &str) -> Result<()> {
+    let mut byte = [0u8; 1];
+    match (&*file).read(&mut byte) {
+        Ok(0) => Ok(()),
+        Ok(_) => Err(Error::new(ErrorKind::Io, format!("{what} {} grew while it was read", path.display()))),
+        Err(e) => Err(Error::io(path, &format!("read {what}"), e)),
+    }
 }
 
 /// Decodes a data URI's base64 payload.

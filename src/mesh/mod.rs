@@ -86,6 +86,72 @@ pub enum NameSource {
     Index,
 }
 
+/// What [`MeshModel::build_with`] decodes into memory. Everything else is still read and
+/// checked (counts, bounds, finite values), so an asset is refused or accepted the same
+/// way whatever is decoded; only what is kept differs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DecodeNeeds {
+    /// Decode geometry at all; when false everything is only checked ([`check_meshes`]).
+    geometry: bool,
+    /// The targets whose NORMAL and TANGENT deltas are decoded (`None`: every target).
+    /// A build composes normals and tangents only from the targets its expressions name.
+    target_normals: Option<std::collections::BTreeSet<usize>>,
+}
+
+impl DecodeNeeds {
+    /// Everything (what `inspect` and `preview` need).
+    pub fn all() -> Self {
+        DecodeNeeds { geometry: true, target_normals: None }
+    }
+
+    /// Geometry and target positions, plus the NORMAL/TANGENT deltas of `targets` only.
+    pub fn normals_of(targets: impl IntoIterator<Item = usize>) -> Self {
+        DecodeNeeds { geometry: true, target_normals: Some(targets.into_iter().collect()) }
+    }
+
+    fn check_only() -> Self {
+        DecodeNeeds { geometry: false, target_normals: Some(Default::default()) }
+    }
+
+    fn wants_normals_of(&self, target: usize) -> bool {
+        self.geometry && self.target_normals.as_ref().is_none_or(|s| s.contains(&target))
+    }
+}
+
+/// The target names and count of one mesh as its document gives them, without decoding
+/// anything: enough to tell which meshes a recipe applies to and which targets it names.
+#[derive(Debug, Clone)]
+pub struct TargetIndex {
+    names: Vec<Option<String>>,
+}
+
+impl TargetIndex {
+    /// The names of mesh `mesh_index` (its first primitive's target count).
+    pub fn of(asset: &Asset, mesh_index: usize) -> TargetIndex {
+        let mesh = asset.array("meshes").get(mesh_index).unwrap_or(&Value::Null);
+        let n = mesh.pointer("/primitives/0/targets").and_then(Value::as_array).map_or(0, Vec::len);
+        TargetIndex { names: document_target_names(mesh, mesh_index, n).0 }
+    }
+
+    /// Number of morph targets.
+    pub fn n_targets(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Every target a reference names: all targets of that name, or the `#index`.
+    pub fn find(&self, name: &str) -> Vec<usize> {
+        let named: Vec<usize> = (0..self.names.len()).filter(|&i| self.names[i].as_deref() == Some(name)).collect();
+        if !named.is_empty() {
+            return named;
+        }
+        name.strip_prefix('#')
+            .and_then(|i| i.parse::<usize>().ok())
+            .filter(|&i| i < self.n_targets())
+            .into_iter()
+            .collect()
+    }
+}
+
 /// An expression resolved to target indices: the base positions plus a weighted sum
 /// of target deltas. No terms is the neutral mesh.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -125,9 +191,20 @@ impl MeshModel {
     /// Decodes mesh `mesh_index` of `asset`, welds it and builds its node graph.
     /// Warnings (skipped points/lines primitives, …) are appended to `warnings`.
     pub fn build(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) -> Result<MeshModel> {
+        MeshModel::build_with(asset, mesh_index, &DecodeNeeds::all(), warnings)
+    }
+
+    /// Like [`MeshModel::build`], decoding only what `needs` asks for (and checking the
+    /// rest): a target whose normals are not needed has `normal` and `tangent` `None`.
+    pub fn build_with(
+        asset: &Asset,
+        mesh_index: usize,
+        needs: &DecodeNeeds,
+        warnings: &mut Vec<Warning>,
+    ) -> Result<MeshModel> {
         let mesh = asset.element("meshes", mesh_index, "/meshes")?;
         let decode = timings::span(Phase::Decode);
-        let primitives = decode_mesh(asset, mesh_index, warnings)?;
+        let primitives = decode_mesh(asset, mesh_index, needs, warnings)?;
         drop(decode);
         let n_targets = primitives[0].targets.len();
         let (target_names, name_source, names_warning) = document_target_names(mesh, mesh_index, n_targets);
@@ -302,7 +379,12 @@ impl MeshModel {
 
 /// Decodes every primitive of mesh `mesh_index` (at least one, all with the same
 /// target count).
-fn decode_mesh(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) -> Result<Vec<Primitive>> {
+fn decode_mesh(
+    asset: &Asset,
+    mesh_index: usize,
+    needs: &DecodeNeeds,
+    warnings: &mut Vec<Warning>,
+) -> Result<Vec<Primitive>> {
     let mesh = asset.element("meshes", mesh_index, "/meshes")?;
     let mp = format!("/meshes/{mesh_index}");
     let prims_json = mesh
@@ -321,7 +403,7 @@ fn decode_mesh(asset: &Asset, mesh_index: usize, warnings: &mut Vec<Warning>) ->
         .enumerate()
         .map(|(p, prim)| {
             let mut local = Vec::new();
-            (decode_primitive(asset, &format!("{mp}/primitives/{p}"), p, prim, n_targets, &mut local), local)
+            (decode_primitive(asset, &format!("{mp}/primitives/{p}"), p, prim, n_targets, needs, &mut local), local)
         })
         .collect();
     let mut primitives = Vec::with_capacity(decoded.len());
@@ -394,7 +476,7 @@ pub fn check_meshes(asset: &Asset) -> Result<Vec<Warning>> {
     let mut warnings = Vec::new();
     let _decode = timings::span(Phase::Decode);
     for m in mesh_indices(asset) {
-        decode_mesh(asset, m, &mut warnings)?;
+        decode_mesh(asset, m, &DecodeNeeds::check_only(), &mut warnings)?;
     }
     Ok(warnings)
 }
@@ -446,6 +528,29 @@ fn attribute_index(attrs: &Value, name: &str, place: &str) -> Result<Option<usiz
     }
 }
 
+/// Checks a VEC3 attribute as [`read_checked_vec3`] does, without keeping its values;
+/// returns its count.
+fn check_vec3(asset: &Asset, index: usize, place: &str, count: Option<usize>, what: &str) -> Result<usize> {
+    let (info, non_finite) = accessor::find_f32(asset, index, place, |c| !c.iter().all(|x| x.is_finite()))?;
+    if info.element_type != accessor::ElementType::Vec3 {
+        return Err(Error::invalid(
+            format!("/accessors/{index}"),
+            format!("expected a VEC3 accessor, found {}", info.element_type.name()),
+        ));
+    }
+    if let Some(count) = count.filter(|&c| c != info.count) {
+        return Err(Error::invalid(place, format!("{what} has {} elements but POSITION has {count}", info.count)));
+    }
+    if let Some((v, c)) = non_finite {
+        return Err(Error::invalid(
+            format!("/accessors/{index}"),
+            format!("{what} of vertex {v} is not finite ({})", Vec3::new(c[0], c[1], c[2])),
+        )
+        .hint("re-export the asset: positions and deltas must be finite numbers"));
+    }
+    Ok(info.count)
+}
+
 /// Reads a VEC3 attribute, checking its count against POSITION's (when given) and that
 /// every value is finite.
 fn read_checked_vec3(asset: &Asset, index: usize, place: &str, count: Option<usize>, what: &str) -> Result<Vec<Vec3>> {
@@ -469,6 +574,7 @@ fn decode_primitive(
     index: usize,
     prim: &Value,
     n_targets: usize,
+    needs: &DecodeNeeds,
     warnings: &mut Vec<Warning>,
 ) -> Result<Primitive> {
     if prim.get("extensions").and_then(|e| e.get("KHR_draco_mesh_compression")).is_some() {
@@ -484,10 +590,23 @@ fn decode_primitive(
         Error::invalid(&ap, "primitive without POSITION")
             .hint("every primitive of a morphable mesh needs vertex positions")
     })?;
-    let positions = read_checked_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?;
-    let n = positions.len();
+    // Reads (or, when not needed, only checks) a VEC3 attribute.
+    let vec3 = |keep: bool, i: usize, place: &str, count: Option<usize>, what: &str| -> Result<Option<Vec<Vec3>>> {
+        if keep {
+            read_checked_vec3(asset, i, place, count, what).map(Some)
+        } else {
+            check_vec3(asset, i, place, count, what).map(|_| None)
+        }
+    };
+    let (positions, n) = if needs.geometry {
+        let positions = read_checked_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?;
+        let n = positions.len();
+        (positions, n)
+    } else {
+        (Vec::new(), check_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?)
+    };
     let normals = match attribute_index(attrs, "NORMAL", &ap)? {
-        Some(i) => Some(read_checked_vec3(asset, i, &format!("{ap}/NORMAL"), Some(n), "NORMAL")?),
+        Some(i) => vec3(needs.geometry, i, &format!("{ap}/NORMAL"), Some(n), "NORMAL")?,
         None => None,
     };
     let has_tangents = attrs.get("TANGENT").is_some();
@@ -516,7 +635,11 @@ fn decode_primitive(
         }
     };
     let triangles = if mode >= 4 {
-        unroll(mode, indices.as_deref(), n)
+        if needs.geometry {
+            unroll(mode, indices.as_deref(), n)
+        } else {
+            Vec::new()
+        }
     } else {
         let kind = ["points", "lines", "line loop", "line strip"][mode as usize];
         warnings.push(Warning::new(
@@ -533,14 +656,12 @@ fn decode_primitive(
     for (t, target) in targets_json.iter().enumerate() {
         let tp = format!("{pp}/targets/{t}");
         let read = |name: &str| -> Result<Option<Vec<Vec3>>> {
+            let keep = match name {
+                "POSITION" => needs.geometry,
+                _ => needs.wants_normals_of(t),
+            };
             match attribute_index(target, name, &tp)? {
-                Some(i) => Ok(Some(read_checked_vec3(
-                    asset,
-                    i,
-                    &format!("{tp}/{name}"),
-                    Some(n),
-                    &format!("target {t} {name}"),
-                )?)),
+                Some(i) => vec3(keep, i, &format!("{tp}/{name}"), Some(n), &format!("target {t} {name}")),
                 None => Ok(None),
             }
         };
