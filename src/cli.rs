@@ -284,11 +284,15 @@ struct OutputFlags {
     /// Allow OUT to be the input file itself.
     #[arg(long)]
     in_place: bool,
+    /// Flush outputs to disk before renaming them into place, so they survive a power
+    /// cut (slower: about as long again as writing them).
+    #[arg(long)]
+    fsync: bool,
 }
 
 impl OutputFlags {
     fn options(&self) -> SaveOptions {
-        SaveOptions { overwrite_input: self.in_place, create_dirs: false }
+        SaveOptions { overwrite_input: self.in_place, create_dirs: false, fsync: self.fsync }
     }
 
     /// For commands that build (`build`, `mask`): the output's folder is created, as

@@ -471,6 +471,32 @@ pub fn embed_mask_texture(
     image_name: &str,
     keys: &[String],
 ) -> Result<usize> {
+    embed(asset, mesh, png, image_name, keys, None)
+}
+
+/// Like [`embed_mask_texture`] for the texture of one material (`per: material`): each
+/// key's entry is a list, `mesh.extras.morphmixMasks["<target>/<region>"] = [{material,
+/// texture, channel}, …]`, one item per material, so an engine picks the texture of the
+/// material it draws. `material` is `None` for primitives without one.
+pub fn embed_material_mask_texture(
+    asset: &mut Asset,
+    mesh: usize,
+    png: &[u8],
+    image_name: &str,
+    keys: &[String],
+    material: Option<usize>,
+) -> Result<usize> {
+    embed(asset, mesh, png, image_name, keys, Some(material))
+}
+
+fn embed(
+    asset: &mut Asset,
+    mesh: usize,
+    png: &[u8],
+    image_name: &str,
+    keys: &[String],
+    material: Option<Option<usize>>,
+) -> Result<usize> {
     let view = asset.append_buffer_view(png, None, None);
     let image = asset.push("images", json!({"name": image_name, "bufferView": view, "mimeType": "image/png"}));
     let texture = asset.push("textures", json!({"source": image}));
@@ -489,7 +515,20 @@ pub fn embed_mask_texture(
         .and_then(Value::as_object_mut);
     if let Some(masks) = masks {
         for (channel, key) in keys.iter().enumerate() {
-            masks.insert(key.clone(), json!({"texture": texture, "channel": channel}));
+            match material {
+                None => {
+                    masks.insert(key.clone(), json!({"texture": texture, "channel": channel}));
+                }
+                Some(m) => {
+                    let entry = masks.entry(key.clone()).or_insert_with(|| json!([]));
+                    if !entry.is_array() {
+                        *entry = json!([]);
+                    }
+                    if let Some(list) = entry.as_array_mut() {
+                        list.push(json!({"material": m, "texture": texture, "channel": channel}));
+                    }
+                }
+            }
         }
     }
     Ok(texture)

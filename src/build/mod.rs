@@ -163,7 +163,10 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
         targets.push(t);
         reports.push(r);
     }
-    Ok(Plan { targets, report: BuildReport { targets: reports, warnings }, models })
+    let mut plan = Plan { targets, report: BuildReport { targets: reports, warnings }, models };
+    let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
+    plan.report.warnings.extend(overlaps);
+    Ok(plan)
 }
 
 /// A base expression as a map key (weights by their bits, so equal keys are equal

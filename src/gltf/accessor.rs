@@ -64,6 +64,7 @@ impl ComponentType {
         }
     }
 
+    #[inline]
     fn read(self, b: &[u8], normalized: bool) -> f32 {
         // Normalisation follows glTF 2.0 §3.11 (signed: max(c / MAX, -1)).
         match self {
@@ -387,9 +388,16 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
         }
     };
     if let Some(view) = info.buffer_view {
-        for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| {
-            decode(&mut out[i * n..(i + 1) * n], src)
-        })?;
+        if let Some(fast) = plain_f32(&info) {
+            // Plain floats (nearly every position, normal and delta): whole elements at
+            // a time, which the compiler turns into wide loads.
+            let (bytes, stride, _) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
+            decode_plain_f32(bytes, info.byte_offset, stride, fast, &mut out);
+        } else {
+            for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| {
+                decode(&mut out[i * n..(i + 1) * n], src)
+            })?;
+        }
     }
     if info.sparse {
         let (indices, values_view, values_offset) = sparse_parts(asset, &info)?;
@@ -410,6 +418,32 @@ pub(crate) fn check_sparse(asset: &Asset, info: &AccessorInfo) -> Result<()> {
     let (indices, values_view, values_offset) = sparse_parts(asset, info)?;
     let sp = format!("{}/sparse/values", place(info.index));
     dense_range(asset, info, values_view, values_offset, indices.len(), &sp).map(|_| ())
+}
+
+/// For a non-normalized FLOAT scalar or vector accessor, its component count: the layout
+/// [`decode_plain_f32`] reads.
+fn plain_f32(info: &AccessorInfo) -> Option<usize> {
+    let (columns, rows) = info.element_type.columns_rows();
+    (info.component_type == ComponentType::F32 && columns == 1).then_some(rows)
+}
+
+/// Decodes `out.len() / n` elements of `n` little-endian floats from `bytes` at `offset`,
+/// `stride` apart (bounds checked by the caller's [`dense_range`]).
+fn decode_plain_f32(bytes: &[u8], offset: usize, stride: usize, n: usize, out: &mut [f32]) {
+    let float = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    if stride == 4 * n {
+        let packed = &bytes[offset..offset + out.len() * 4];
+        for (dst, src) in out.iter_mut().zip(packed.chunks_exact(4)) {
+            *dst = float(src);
+        }
+        return;
+    }
+    for (i, dst) in out.chunks_exact_mut(n).enumerate() {
+        let src = &bytes[offset + i * stride..offset + i * stride + 4 * n];
+        for (d, b) in dst.iter_mut().zip(src.chunks_exact(4)) {
+            *d = float(b);
+        }
+    }
 }
 
 /// The first element (index and components) of a float-valued accessor for which
@@ -436,6 +470,21 @@ pub fn find_f32(
     };
     info.count.checked_mul(n).ok_or_else(|| Error::invalid(&p, "count overflows"))?;
     let (bytes, stride, _) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
+    if let Some(n) = plain_f32(&info) {
+        // Decoded a block at a time, so the scan runs at the speed of the fast decoder
+        // without holding the whole accessor.
+        const BLOCK: usize = 4096;
+        let mut block = vec![0.0f32; BLOCK * n];
+        for first in (0..info.count).step_by(BLOCK) {
+            let len = BLOCK.min(info.count - first);
+            let out = &mut block[..len * n];
+            decode_plain_f32(bytes, info.byte_offset + first * stride, stride, n, out);
+            if let Some(k) = out.chunks_exact(n).position(&matches) {
+                return Ok((info, Some((first + k, out[k * n..(k + 1) * n].to_vec()))));
+            }
+        }
+        return Ok((info, None));
+    }
     let (columns, rows) = info.element_type.columns_rows();
     let cs = info.component_type.size();
     let column_bytes = if columns == 1 { rows * cs } else { (rows * cs).next_multiple_of(4) };

@@ -31,6 +31,11 @@ pub struct SaveOptions {
     /// Create the output's folder (and its parents) when it does not exist, as build
     /// systems expect of a build step; otherwise a missing folder is an error.
     pub create_dirs: bool,
+    /// Flush every file to disk before it is renamed into place, so that the output
+    /// survives a power cut too. Off by default: the rename alone already keeps readers
+    /// and failures from ever seeing a partial file, and the flush costs about as long
+    /// as writing the bytes.
+    pub fsync: bool,
 }
 
 /// One file to write: its final path and its bytes, in parts so that a large buffer can
@@ -70,7 +75,7 @@ impl<'a> PendingFile<'a> {
 pub fn save(asset: &Asset, path: &Path, options: &SaveOptions) -> Result<()> {
     let files = render(asset, path)?;
     guard_input(asset, &files, options)?;
-    commit(&files, options.create_dirs)
+    commit(&files, options)
 }
 
 /// Like [`save`], and writes `extra` files (paths relative to the output's folder, e.g.
@@ -82,13 +87,13 @@ pub fn save_with_files(asset: &Asset, path: &Path, extra: &[(PathBuf, Vec<u8>)],
         files.push(PendingFile::borrowed(beside(&out_dir, rel, "mask texture")?, bytes));
     }
     guard_input(asset, &files, options)?;
-    commit(&files, options.create_dirs)
+    commit(&files, options)
 }
 
 /// Writes one file through a temporary sibling and a rename, so readers never see a
 /// partial file and a failure leaves nothing behind.
 pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    commit(&[PendingFile::borrowed(path.to_path_buf(), bytes)], false)
+    commit(&[PendingFile::borrowed(path.to_path_buf(), bytes)], &SaveOptions::default())
 }
 
 /// The asset as one GLB file in memory: what [`save`] writes to a `.glb` path when every
@@ -345,7 +350,8 @@ fn guard_input(asset: &Asset, files: &[PendingFile<'_>], options: &SaveOptions) 
 }
 
 /// Writes every file to a temporary sibling, then renames them all into place.
-fn commit(files: &[PendingFile<'_>], create_dirs: bool) -> Result<()> {
+fn commit(files: &[PendingFile<'_>], options: &SaveOptions) -> Result<()> {
+    let create_dirs = options.create_dirs;
     let _span = timings::span(Phase::WriteBytes);
     let mut temps: Vec<(tempfile_path::TempPath, &Path)> = Vec::new();
     for file in files {
@@ -382,7 +388,7 @@ fn commit(files: &[PendingFile<'_>], create_dirs: bool) -> Result<()> {
             .hint("write to a file path; morphmix replaces outputs by renaming a finished temporary file"));
         }
         let temp = tempfile_path::TempPath::create(dir, &file.path)?;
-        temp.write_all(&file.parts)?;
+        temp.write_all(&file.parts, options.fsync)?;
         temps.push((temp, &file.path));
     }
     for (temp, target) in temps {
@@ -415,7 +421,7 @@ mod tempfile_path {
             Err(Error::new(ErrorKind::Io, "cannot find a free temporary file name").in_file(target))
         }
 
-        pub fn write_all(&self, parts: &[Cow<'_, [u8]>]) -> Result<()> {
+        pub fn write_all(&self, parts: &[Cow<'_, [u8]>], fsync: bool) -> Result<()> {
             let write = || -> std::io::Result<()> {
                 let mut f = std::fs::OpenOptions::new().write(true).truncate(true).open(&self.path)?;
                 let mut w = std::io::BufWriter::with_capacity(1 << 20, &mut f);
@@ -424,7 +430,10 @@ mod tempfile_path {
                 }
                 w.flush()?;
                 drop(w);
-                f.sync_all()
+                if fsync {
+                    f.sync_all()?;
+                }
+                Ok(())
             };
             // Name the output, not the temporary file that is about to be removed.
             write().map_err(|e| Error::io(&self.target, "write the output", e))

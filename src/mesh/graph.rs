@@ -16,24 +16,43 @@ impl NodeGraph {
     /// come in any order; self-loops are ignored. Nodes out of range are a caller bug
     /// and are skipped rather than trusted.
     pub fn from_edges(n_nodes: usize, edges: impl IntoIterator<Item = (u32, u32)>) -> Self {
-        let mut pairs: Vec<(u32, u32)> = Vec::new();
-        for (a, b) in edges {
-            if a == b || a as usize >= n_nodes || b as usize >= n_nodes {
-                continue;
-            }
-            pairs.push((a, b));
-            pairs.push((b, a));
-        }
-        pairs.sort_unstable();
-        pairs.dedup();
-        let mut offsets = vec![0u32; n_nodes + 1];
-        for &(a, _) in &pairs {
-            offsets[a as usize + 1] += 1;
+        let pairs: Vec<(u32, u32)> =
+            edges.into_iter().filter(|&(a, b)| a != b && (a as usize) < n_nodes && (b as usize) < n_nodes).collect();
+        // Bucket both directions of every edge by node (a counting sort, linear in the
+        // edges), then sort and deduplicate each node's short list: the same CSR as
+        // sorting all pairs, without the global sort.
+        let mut start = vec![0u32; n_nodes + 1];
+        for &(a, b) in &pairs {
+            start[a as usize + 1] += 1;
+            start[b as usize + 1] += 1;
         }
         for i in 0..n_nodes {
-            offsets[i + 1] += offsets[i];
+            start[i + 1] += start[i];
         }
-        let neighbors = pairs.into_iter().map(|(_, b)| b).collect();
+        let mut fill = start.clone();
+        let mut buckets = vec![0u32; start[n_nodes] as usize];
+        for &(a, b) in &pairs {
+            for (from, to) in [(a, b), (b, a)] {
+                let slot = &mut fill[from as usize];
+                buckets[*slot as usize] = to;
+                *slot += 1;
+            }
+        }
+        let mut offsets = Vec::with_capacity(n_nodes + 1);
+        offsets.push(0u32);
+        let mut neighbors = Vec::with_capacity(buckets.len());
+        for node in 0..n_nodes {
+            let list = &mut buckets[start[node] as usize..start[node + 1] as usize];
+            list.sort_unstable();
+            let mut last = None;
+            for &b in list.iter() {
+                if last != Some(b) {
+                    neighbors.push(b);
+                    last = Some(b);
+                }
+            }
+            offsets.push(neighbors.len() as u32);
+        }
         NodeGraph { offsets, neighbors }
     }
 

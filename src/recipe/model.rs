@@ -310,6 +310,17 @@ pub enum MaskAttribute {
     Color,
 }
 
+/// How a mask texture is split when a mesh's primitives use different materials.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "lowercase")]
+pub enum MaskPer {
+    /// One texture for the whole mesh (overlapping UV islands combine by maximum).
+    Mesh,
+    /// One texture per material that carries the regions, named after the material, so
+    /// that materials whose UV layouts overlap do not share weights.
+    Material,
+}
+
 /// Bits per channel of a mask texture: 8 or 16.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum TextureBits {
@@ -397,6 +408,11 @@ pub struct Mask {
     /// Embed the texture in the asset instead of writing it beside it (default false).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub embed: bool,
+    /// One texture for the mesh (`mesh`) or one per material that carries the regions
+    /// (`material`). Default: `material` when the regions' weights reach primitives of
+    /// more than one material, else `mesh`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub per: Option<MaskPer>,
 }
 
 impl Mask {
