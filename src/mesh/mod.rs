@@ -652,25 +652,27 @@ fn decode_primitive(
     if targets_json.len() != n_targets {
         return Err(Error::invalid(format!("{pp}/targets"), format!("{} morph targets, but the mesh's first primitive has {n_targets}; glTF requires the same count on every primitive", targets_json.len())));
     }
-    let mut targets = Vec::with_capacity(n_targets);
-    for (t, target) in targets_json.iter().enumerate() {
-        let tp = format!("{pp}/targets/{t}");
-        let read = |name: &str| -> Result<Option<Vec<Vec3>>> {
-            let keep = match name {
-                "POSITION" => needs.geometry,
-                _ => needs.wants_normals_of(t),
+    // Targets decode in parallel too (one primitive often holds most of a mesh), gathered
+    // in target order; the first error in that order wins.
+    let decoded: Vec<Result<TargetAttributes>> = targets_json
+        .par_iter()
+        .enumerate()
+        .map(|(t, target)| {
+            let tp = format!("{pp}/targets/{t}");
+            let read = |name: &str| -> Result<Option<Vec<Vec3>>> {
+                let keep = match name {
+                    "POSITION" => needs.geometry,
+                    _ => needs.wants_normals_of(t),
+                };
+                match attribute_index(target, name, &tp)? {
+                    Some(i) => vec3(keep, i, &format!("{tp}/{name}"), Some(n), &format!("target {t} {name}")),
+                    None => Ok(None),
+                }
             };
-            match attribute_index(target, name, &tp)? {
-                Some(i) => vec3(keep, i, &format!("{tp}/{name}"), Some(n), &format!("target {t} {name}")),
-                None => Ok(None),
-            }
-        };
-        targets.push(TargetAttributes {
-            position: read("POSITION")?,
-            normal: read("NORMAL")?,
-            tangent: read("TANGENT")?,
-        });
-    }
+            Ok(TargetAttributes { position: read("POSITION")?, normal: read("NORMAL")?, tangent: read("TANGENT")? })
+        })
+        .collect();
+    let targets = decoded.into_iter().collect::<Result<Vec<_>>>()?;
     let attributes = attrs.as_object().map(|o| o.keys().cloned().collect()).unwrap_or_default();
     let material = prim.get("material").and_then(Value::as_u64).map(|m| m as usize);
     Ok(Primitive { index, mode, positions, normals, has_tangents, triangles, targets, material, attributes })
