@@ -170,11 +170,14 @@ fn missing_output_folder() {
     let mut rows = Vec::new();
     // `build` creates a missing output folder, as build systems expect (tests/load_checks.rs);
     // `copy` is not a build step and refuses.
-    for (command, args) in [("copy", inputs.copy_args(&out))] {
-        let message =
-            fails_cleanly(&inputs, &args, &out, None, &["no/such/folder", "the output folder does not exist"]);
-        rows.push((format!("{command}: output folder missing"), message));
-    }
+    let message = fails_cleanly(
+        &inputs,
+        &inputs.copy_args(&out),
+        &out,
+        None,
+        &["no/such/folder", "the output folder does not exist"],
+    );
+    rows.push(("copy: output folder missing".to_owned(), message));
     print_table("Missing output folder", &rows);
 }
 

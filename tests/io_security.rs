@@ -161,6 +161,11 @@ impl Setup {
 
 const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
 
+/// Lays out one case in a fresh setup, returning the asset to read.
+type MakeAsset = Box<dyn Fn(&Setup) -> PathBuf>;
+/// Lays out one case's files in a fresh setup.
+type Make = Box<dyn Fn(&Setup)>;
+
 fn print_table(title: &str, rows: &[(String, String)]) {
     let mut table = format!("\n{title}\n| input | message |\n| --- | --- |\n");
     for (input, message) in rows {
@@ -199,7 +204,7 @@ fn refuse_copy(setup: &Setup, input: &Path, extra: &[&str], expected: &[&str]) -
 #[test]
 fn buffer_uris_that_lead_out_or_are_not_files_are_refused() {
     let mut rows = Vec::new();
-    let cases: Vec<(&str, Box<dyn Fn(&Setup) -> PathBuf>, Vec<&str>)> = vec![
+    let cases: Vec<(&str, MakeAsset, Vec<&str>)> = vec![
         (
             "symlink to a host file",
             Box::new(|s| {
@@ -268,7 +273,7 @@ fn buffer_uris_that_lead_out_or_are_not_files_are_refused() {
 #[test]
 fn image_uris_that_lead_out_or_are_not_files_are_refused() {
     let mut rows = Vec::new();
-    let cases: Vec<(&str, Box<dyn Fn(&Setup)>, Vec<&str>)> = vec![
+    let cases: Vec<(&str, Make, Vec<&str>)> = vec![
         (
             "symlink to a host file",
             Box::new(|s| symlink(s.host.join("secret.png"), s.dir.join("tex.png")).unwrap()),
@@ -383,7 +388,7 @@ fn texture_recipe(dir: &Path, path: &str) -> PathBuf {
 fn painted_mask_textures_follow_the_same_rules() {
     let head = common::assets::root().join("samples/head_10k.glb");
     let mut rows = Vec::new();
-    let cases: Vec<(&str, &str, Box<dyn Fn(&Setup)>, Vec<&str>)> = vec![
+    let cases: Vec<(&str, &str, Make, Vec<&str>)> = vec![
         (
             "symlink to a host file",
             "mask.png",

@@ -446,17 +446,15 @@ fn decode_plain_f32(bytes: &[u8], offset: usize, stride: usize, n: usize, out: &
     }
 }
 
+/// An accessor's header and, when found, an element's index and components.
+pub type Found = (AccessorInfo, Option<(usize, Vec<f32>)>);
+
 /// The first element (index and components) of a float-valued accessor for which
 /// `matches` holds, with every check of [`read_f32`] made. A dense accessor is scanned
 /// in place, without decoding it into memory, which is how values that a caller does not
 /// keep (a `copy`'s geometry, target normals no recipe entry composes) are still checked;
 /// sparse and zero-filled accessors are decoded first.
-pub fn find_f32(
-    asset: &Asset,
-    index: usize,
-    referenced_from: &str,
-    matches: impl Fn(&[f32]) -> bool,
-) -> Result<(AccessorInfo, Option<(usize, Vec<f32>)>)> {
+pub fn find_f32(asset: &Asset, index: usize, referenced_from: &str, matches: impl Fn(&[f32]) -> bool) -> Result<Found> {
     let info = info(asset, index, referenced_from)?;
     let p = place(index);
     let n = info.element_type.components();

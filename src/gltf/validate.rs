@@ -113,7 +113,7 @@ pub fn check_document(asset: &Asset) -> Vec<Problem> {
         }
     }
     for (i, buffer) in asset.array("buffers").iter().enumerate() {
-        if !buffer.get("byteLength").and_then(Value::as_u64).is_some_and(|n| n >= 1) {
+        if buffer.get("byteLength").and_then(Value::as_u64).is_none_or(|n| n < 1) {
             problem(format!("/buffers/{i}/byteLength"), "byteLength must be an integer of at least 1".into());
         }
     }
