@@ -17,7 +17,7 @@ use crate::compose;
 use crate::error::{Error, ErrorKind, Result};
 use crate::falloff::{self, Curve, CurveError, CurveShape, FalloffParams, RingRule};
 use crate::gltf::Asset;
-use crate::mesh::{Expression, MeshModel};
+use crate::mesh::{Expression, MeshModel, TargetIndex};
 use crate::recipe::{self, Located, NameOrIndex, TargetRef};
 
 impl RecipeSource<'_> {
@@ -62,6 +62,20 @@ pub(super) fn expression(
     let mut terms = Vec::new();
     for (target, weight) in expr.value.terms() {
         let index = match target {
+            TargetRef::Name(name) if model.targets_named(name).len() > 1 => {
+                let indices: Vec<String> = model.targets_named(name).iter().map(|i| format!("\"#{i}\"")).collect();
+                return Err(src
+                    .error(
+                        expr,
+                        format!(
+                            "mesh {} has {} targets named {name:?} ({}), so the name does not say which",
+                            model.label(),
+                            indices.len(),
+                            indices.join(", ")
+                        ),
+                    )
+                    .hint(format!("name one by its index instead: {}", indices.join(" or "))));
+            }
             TargetRef::Name(name) => model.find_target(name).ok_or_else(|| {
                 let names: Vec<String> = (0..model.n_targets()).map(|t| model.target_name(t)).collect();
                 let hint = match crate::names::closest(name, names.iter().map(String::as_str)) {
@@ -81,6 +95,29 @@ pub(super) fn expression(
         terms.push((index, weight as f32));
     }
     Ok(Expression { terms })
+}
+
+/// The targets of `index` that the recipe's expressions compose from (every entry's base
+/// and region targets, by name or `#index`): the only ones whose NORMAL and TANGENT
+/// deltas a build needs. Names that resolve to nothing are left to [`expression`] to
+/// report.
+pub(super) fn composed_targets(src: &RecipeSource<'_>, index: &TargetIndex) -> Vec<usize> {
+    let mut out = Vec::new();
+    for entry in &src.recipe.targets.value {
+        let mut refs: Vec<&TargetRef> = entry.base.value.terms().into_iter().map(|(t, _)| t).collect();
+        for r in &entry.regions.value {
+            refs.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
+        }
+        for t in refs {
+            match t {
+                TargetRef::Name(n) => out.extend(index.find(n)),
+                TargetRef::Index(i) => out.push(*i),
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
 }
 
 /// Falloff parameters from a resolved recipe falloff. Fails only on a curve mix that
@@ -121,8 +158,13 @@ pub fn overlap(o: recipe::Overlap) -> compose::Overlap {
 }
 
 /// The meshes a recipe applies to: `mesh:` if given, else every mesh that has all the
-/// targets the recipe names.
-pub(super) fn meshes(src: &RecipeSource<'_>, asset: &Asset, models: &HashMap<usize, MeshModel>) -> Result<Vec<usize>> {
+/// targets the recipe names. Decided from the document's target names alone, so that
+/// only these meshes are decoded.
+pub(super) fn meshes(
+    src: &RecipeSource<'_>,
+    asset: &Asset,
+    models: &HashMap<usize, TargetIndex>,
+) -> Result<Vec<usize>> {
     let recipe = src.recipe;
     if let Some(m) = &recipe.mesh {
         let meshes = asset.array("meshes");
@@ -147,8 +189,8 @@ pub(super) fn meshes(src: &RecipeSource<'_>, asset: &Asset, models: &HashMap<usi
             wanted.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
         }
     }
-    let has = |model: &MeshModel, t: &TargetRef| match t {
-        TargetRef::Name(n) => model.find_target(n).is_some(),
+    let has = |model: &TargetIndex, t: &TargetRef| match t {
+        TargetRef::Name(n) => !model.find(n).is_empty(),
         TargetRef::Index(i) => *i < model.n_targets(),
     };
     let mut chosen: Vec<usize> =

@@ -64,6 +64,7 @@ impl ComponentType {
         }
     }
 
+    #[inline]
     fn read(self, b: &[u8], normalized: bool) -> f32 {
         // Normalisation follows glTF 2.0 §3.11 (signed: max(c / MAX, -1)).
         match self {
@@ -387,9 +388,16 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
         }
     };
     if let Some(view) = info.buffer_view {
-        for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| {
-            decode(&mut out[i * n..(i + 1) * n], src)
-        })?;
+        if let Some(fast) = plain_f32(&info) {
+            // Plain floats (nearly every position, normal and delta): whole elements at
+            // a time, which the compiler turns into wide loads.
+            let (bytes, stride, _) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
+            decode_plain_f32(bytes, info.byte_offset, stride, fast, &mut out);
+        } else {
+            for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| {
+                decode(&mut out[i * n..(i + 1) * n], src)
+            })?;
+        }
     }
     if info.sparse {
         let (indices, values_view, values_offset) = sparse_parts(asset, &info)?;
@@ -402,6 +410,96 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
         })?;
     }
     Ok((info, out))
+}
+
+/// Checks a sparse accessor's indices (in range, strictly increasing, inside their
+/// bufferView) and that its values fit their bufferView, without decoding the values.
+pub(crate) fn check_sparse(asset: &Asset, info: &AccessorInfo) -> Result<()> {
+    let (indices, values_view, values_offset) = sparse_parts(asset, info)?;
+    let sp = format!("{}/sparse/values", place(info.index));
+    dense_range(asset, info, values_view, values_offset, indices.len(), &sp).map(|_| ())
+}
+
+/// For a non-normalized FLOAT scalar or vector accessor, its component count: the layout
+/// [`decode_plain_f32`] reads.
+fn plain_f32(info: &AccessorInfo) -> Option<usize> {
+    let (columns, rows) = info.element_type.columns_rows();
+    (info.component_type == ComponentType::F32 && columns == 1).then_some(rows)
+}
+
+/// Decodes `out.len() / n` elements of `n` little-endian floats from `bytes` at `offset`,
+/// `stride` apart (bounds checked by the caller's [`dense_range`]).
+fn decode_plain_f32(bytes: &[u8], offset: usize, stride: usize, n: usize, out: &mut [f32]) {
+    let float = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    if stride == 4 * n {
+        let packed = &bytes[offset..offset + out.len() * 4];
+        for (dst, src) in out.iter_mut().zip(packed.chunks_exact(4)) {
+            *dst = float(src);
+        }
+        return;
+    }
+    for (i, dst) in out.chunks_exact_mut(n).enumerate() {
+        let src = &bytes[offset + i * stride..offset + i * stride + 4 * n];
+        for (d, b) in dst.iter_mut().zip(src.chunks_exact(4)) {
+            *d = float(b);
+        }
+    }
+}
+
+/// An accessor's header and, when found, an element's index and components.
+pub type Found = (AccessorInfo, Option<(usize, Vec<f32>)>);
+
+/// The first element (index and components) of a float-valued accessor for which
+/// `matches` holds, with every check of [`read_f32`] made. A dense accessor is scanned
+/// in place, without decoding it into memory, which is how values that a caller does not
+/// keep (a `copy`'s geometry, target normals no recipe entry composes) are still checked;
+/// sparse and zero-filled accessors are decoded first.
+pub fn find_f32(asset: &Asset, index: usize, referenced_from: &str, matches: impl Fn(&[f32]) -> bool) -> Result<Found> {
+    let info = info(asset, index, referenced_from)?;
+    let p = place(index);
+    let n = info.element_type.components();
+    let view = match info.buffer_view {
+        Some(view) if !info.sparse => view,
+        _ => {
+            let (info, flat) = read_f32(asset, index, referenced_from)?;
+            let found = flat.chunks_exact(n.max(1)).position(&matches);
+            return Ok((info, found.map(|i| (i, flat[i * n..(i + 1) * n].to_vec()))));
+        }
+    };
+    info.count.checked_mul(n).ok_or_else(|| Error::invalid(&p, "count overflows"))?;
+    let (bytes, stride, _) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
+    if let Some(n) = plain_f32(&info) {
+        // Decoded a block at a time, so the scan runs at the speed of the fast decoder
+        // without holding the whole accessor.
+        const BLOCK: usize = 4096;
+        let mut block = vec![0.0f32; BLOCK * n];
+        for first in (0..info.count).step_by(BLOCK) {
+            let len = BLOCK.min(info.count - first);
+            let out = &mut block[..len * n];
+            decode_plain_f32(bytes, info.byte_offset + first * stride, stride, n, out);
+            if let Some(k) = out.chunks_exact(n).position(&matches) {
+                return Ok((info, Some((first + k, out[k * n..(k + 1) * n].to_vec()))));
+            }
+        }
+        return Ok((info, None));
+    }
+    let (columns, rows) = info.element_type.columns_rows();
+    let cs = info.component_type.size();
+    let column_bytes = if columns == 1 { rows * cs } else { (rows * cs).next_multiple_of(4) };
+    let mut element = vec![0.0f32; n];
+    for i in 0..info.count {
+        let src = &bytes[info.byte_offset + i * stride..];
+        for c in 0..columns {
+            for r in 0..rows {
+                let at = c * column_bytes + r * cs;
+                element[c * rows + r] = info.component_type.read(&src[at..at + cs], info.normalized);
+            }
+        }
+        if matches(&element) {
+            return Ok((info, Some((i, element))));
+        }
+    }
+    Ok((info, None))
 }
 
 /// The sparse indices (checked in range and strictly increasing) and where the values are.
