@@ -153,7 +153,7 @@ fn missing_output_folder() {
     let inputs = Inputs::new();
     let out = inputs.path("no/such/folder/out.glb");
     let mut rows = Vec::new();
-    // `build` creates a missing output folder, as build systems expect (tests/load_checks.rs);
+    // `build` creates a missing output folder, as build systems expect (tests/it/load_checks.rs);
     // `copy` is not a build step and refuses.
     let message = fails_cleanly(
         &inputs,

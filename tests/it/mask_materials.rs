@@ -4,24 +4,16 @@
 //! (12 materials whose UV layouts overlap on one square) each material's texture,
 //! sampled at its own primitives' UVs, gives those primitives' vertex weights.
 
-mod common;
-
 use std::path::Path;
 
-use common::{assets, validator};
+use crate::common::assets::{self, args};
+use crate::common::validator;
 
 fn build(dir: &Path, asset: &Path, recipe: &str) -> std::path::PathBuf {
     let recipe_path = dir.join("recipe.yaml");
     std::fs::write(&recipe_path, recipe).unwrap();
     let out = dir.join("out/out.glb");
-    assets::morphmix_ok(&[
-        "build".as_ref(),
-        recipe_path.as_os_str(),
-        "-i".as_ref(),
-        asset.as_os_str(),
-        "-o".as_ref(),
-        out.as_os_str(),
-    ]);
+    assets::morphmix_ok(args!["build", recipe_path, "-i", asset, "-o", out]);
     out
 }
 
@@ -59,7 +51,7 @@ fn check_says_when_uv_islands_of_different_materials_overlap() {
     let dir = tempfile::tempdir().unwrap();
     let recipe = dir.path().join("recipe.yaml");
     std::fs::write(&recipe, "version: 1\nregions:\n  mouth: { sphere: { center: [0.0, -0.045, 0.09], radius: 0.03 } }\ntargets:\n  - { name: m, regions: [ { region: mouth, target: jawOpen } ] }\nmasks:\n  - { of: m, texture: masks/m.png }\n").unwrap();
-    let out = assets::morphmix(&["check".as_ref(), recipe.as_os_str(), "-i".as_ref(), head.as_os_str()]);
+    let out = assets::morphmix(args!["check", recipe, "-i", head]);
     // The report (warnings included) is check's output.
     let stderr = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");

@@ -8,13 +8,11 @@
 //! also checked to be one the validator reports as an error (so the refusal is not a
 //! rule of our own), and every output is validated.
 
-mod common;
-
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use common::{assets, fixtures, validator};
+use crate::common::{assets, fixtures, validator};
 use serde_json::{json, Value};
 
 const FAST: Duration = Duration::from_secs(1);

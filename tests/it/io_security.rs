@@ -9,8 +9,6 @@
 
 #![cfg(unix)]
 
-mod common;
-
 use std::ffi::OsString;
 use std::io::Read as _;
 use std::os::unix::fs::symlink;
@@ -18,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::fixtures;
+use crate::common::fixtures;
 use serde_json::json;
 
 /// A refusal must come this fast: nothing is read before the checks.
@@ -386,7 +384,7 @@ fn texture_recipe(dir: &Path, path: &str) -> PathBuf {
 
 #[test]
 fn painted_mask_textures_follow_the_same_rules() {
-    let head = common::assets::root().join("samples/head_10k.glb");
+    let head = crate::common::assets::root().join("samples/head_10k.glb");
     let mut rows = Vec::new();
     let cases: Vec<(&str, &str, Make, Vec<&str>)> = vec![
         (
