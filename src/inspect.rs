@@ -2,7 +2,8 @@
 //!
 //! Meshes with their primitives (mode, vertices, attributes), welded nodes, triangles,
 //! morph targets with names and how far they move vertices, D and σ(τ); the extensions
-//! used and required; animations that drive morph weights; VRM expressions.
+//! used and required; animations that drive morph weights; VRM expressions with their
+//! presets and binds (as [`crate::vrm`] reads them, which is what `vrm:NAME` uses).
 
 use std::fmt::Write as _;
 
@@ -13,6 +14,7 @@ use crate::error::{Result, Warning};
 use crate::falloff::sigma;
 use crate::gltf::Asset;
 use crate::mesh::{diameter, MeshModel, NameSource};
+use crate::vrm;
 
 /// The whole report.
 #[derive(Debug, Clone, Serialize)]
@@ -27,8 +29,8 @@ pub struct AssetReport {
     pub meshes: Vec<MeshReport>,
     /// Animations with at least one channel on morph weights.
     pub weight_animations: Vec<AnimationReport>,
-    /// VRM expressions (0.x blend shape groups or 1.0 expressions), if present.
-    pub vrm_expressions: Vec<VrmExpression>,
+    /// VRM expressions (1.0 expressions, then 0.x blend shape groups), if present.
+    pub vrm_expressions: Vec<vrm::Expression>,
     /// Warnings met while reading.
     pub warnings: Vec<Warning>,
 }
@@ -116,15 +118,6 @@ pub struct WeightChannel {
     pub keys: Option<u64>,
 }
 
-/// A VRM expression and the targets it binds.
-#[derive(Debug, Clone, Serialize)]
-pub struct VrmExpression {
-    /// Expression name (VRM 0.x `name`/`presetName`, VRM 1.0 key).
-    pub name: String,
-    /// (mesh or node, target index, weight) binds; `mesh` for 0.x, `node` for 1.0.
-    pub binds: Vec<(usize, usize, f64)>,
-}
-
 /// Builds the report.
 pub fn inspect(asset: &Asset) -> Result<AssetReport> {
     let json = asset.json();
@@ -136,13 +129,15 @@ pub fn inspect(asset: &Asset) -> Result<AssetReport> {
         let model = MeshModel::build(asset, m, &mut warnings)?;
         meshes.push(mesh_report(&model));
     }
+    let expressions = vrm::Expressions::read(asset);
+    warnings.extend(expressions.warnings);
     Ok(AssetReport {
         generator: json.pointer("/asset/generator").and_then(Value::as_str).map(str::to_owned),
         extensions_used: strings("extensionsUsed"),
         extensions_required: strings("extensionsRequired"),
         meshes,
         weight_animations: weight_animations(asset),
-        vrm_expressions: vrm_expressions(json),
+        vrm_expressions: expressions.list,
         warnings,
     })
 }
@@ -272,52 +267,6 @@ fn weight_animations(asset: &Asset) -> Vec<AnimationReport> {
     out
 }
 
-fn vrm_expressions(json: &Value) -> Vec<VrmExpression> {
-    let mut out = Vec::new();
-    let num = |v: &Value, k: &str| v.get(k).and_then(Value::as_u64).map(|n| n as usize);
-    if let Some(groups) = json.pointer("/extensions/VRM/blendShapeMaster/blendShapeGroups").and_then(Value::as_array) {
-        for g in groups {
-            let name = g
-                .get("name")
-                .and_then(Value::as_str)
-                .or_else(|| g.get("presetName").and_then(Value::as_str))
-                .unwrap_or("")
-                .to_owned();
-            let binds = g
-                .get("binds")
-                .and_then(Value::as_array)
-                .into_iter()
-                .flatten()
-                .filter_map(|b| {
-                    Some((num(b, "mesh")?, num(b, "index")?, b.get("weight").and_then(Value::as_f64).unwrap_or(0.0)))
-                })
-                .collect();
-            out.push(VrmExpression { name, binds });
-        }
-    }
-    if let Some(expressions) = json.pointer("/extensions/VRMC_vrm/expressions").and_then(Value::as_object) {
-        for group in ["preset", "custom"] {
-            for (name, e) in expressions.get(group).and_then(Value::as_object).into_iter().flatten() {
-                let binds = e
-                    .get("morphTargetBinds")
-                    .and_then(Value::as_array)
-                    .into_iter()
-                    .flatten()
-                    .filter_map(|b| {
-                        Some((
-                            num(b, "node")?,
-                            num(b, "index")?,
-                            b.get("weight").and_then(Value::as_f64).unwrap_or(0.0),
-                        ))
-                    })
-                    .collect();
-                out.push(VrmExpression { name: name.clone(), binds });
-            }
-        }
-    }
-    out
-}
-
 /// The report as text for a terminal.
 pub fn render_text(report: &AssetReport) -> String {
     let mut s = String::new();
@@ -388,14 +337,53 @@ pub fn render_text(report: &AssetReport) -> String {
         }
     }
     if !report.vrm_expressions.is_empty() {
-        let _ = writeln!(s, "\nVRM expressions: {}", report.vrm_expressions.len());
+        let _ = writeln!(s, "\nVRM expressions: {} (use them in recipes as vrm:NAME)", report.vrm_expressions.len());
         for e in &report.vrm_expressions {
-            let binds: Vec<String> = e.binds.iter().map(|(m, i, w)| format!("{m}:{i}×{w}")).collect();
-            let _ = writeln!(s, "  {:<20} {}", e.name, binds.join(" "));
+            let _ = writeln!(s, "  {}", vrm_line(report, e));
         }
     }
     for w in &report.warnings {
         let _ = writeln!(s, "warning: {w}");
     }
     s
+}
+
+/// One expression: name, version and preset, then every bind with the target's name.
+fn vrm_line(report: &AssetReport, e: &vrm::Expression) -> String {
+    let mut head = format!("{:<20} {}", e.name, e.version.label());
+    match e.preset.as_deref() {
+        Some(p) if e.app_name() != p => head += &format!(" preset {p} (VRM apps: {})", e.app_name()),
+        Some(p) => head += &format!(" preset {p}"),
+        None => head += " custom",
+    }
+    let target = |mesh: usize, index: usize| {
+        report
+            .meshes
+            .get(mesh)
+            .and_then(|m| m.targets.get(index))
+            .map_or_else(|| format!("#{index} (missing)"), |t| format!("#{index} {}", t.name))
+    };
+    let mut binds: Vec<String> = e
+        .morph_binds
+        .iter()
+        .map(|b| {
+            let at = match b.node {
+                Some(node) => format!("node {node} mesh {}", b.mesh),
+                None => format!("mesh {}", b.mesh),
+            };
+            format!("{at} {} ×{}", target(b.mesh, b.index), b.weight)
+        })
+        .collect();
+    if binds.is_empty() {
+        binds.push("no morph target binds".to_owned());
+    }
+    let mut line = format!("{head}: {}", binds.join(", "));
+    let (m, t) = (e.material_binds, e.texture_transform_binds);
+    if m + t > 0 {
+        line += &format!("; {m} material color, {t} texture transform binds (not used by morphmix)");
+    }
+    if e.is_binary {
+        line += "; binary";
+    }
+    line
 }

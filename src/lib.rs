@@ -68,6 +68,7 @@ pub mod procedural;
 pub mod recipe;
 pub mod render;
 pub mod select;
+pub mod vrm;
 pub mod write;
 
 pub use error::{Error, ErrorKind, Result, Warning};
