@@ -27,8 +27,14 @@
 //! Deliberately absent: textures (TEXCOORD_0 is there for UV-space masks), tangents,
 //! skins and joints, cameras and lights.
 //!
+//! [`head_vrm1_glb`] wraps the same head as a VRM 1.0 avatar (`VRMC_vrm`): meta, a
+//! humanoid of the required bones only (the head mesh hangs from the `head` bone and is
+//! not skinned), and expressions — most presets and a few custom ones — bound to the
+//! head's targets, so that VRM 1.0 is tested without third-party files.
+//!
 //! Only the in-memory GLB is produced; writing files is the caller's business
-//! (`examples/make_samples.rs` writes `samples/head_10k.glb` and `samples/head_100k.glb`).
+//! (`examples/make_samples.rs` writes `samples/head_10k.glb`, `samples/head_100k.glb` and
+//! `samples/head_vrm1.vrm`).
 
 use std::f64::consts::PI;
 
@@ -1023,6 +1029,137 @@ fn head_to_asset(head: &Head) -> Asset {
     asset
 }
 
+/// The humanoid bones of [`head_vrm1_glb`]: the bones VRM 1.0 requires, each with its
+/// parent (an index into this list, `None` for the root) and translation from it. The
+/// values are exact in binary, so the `head` bone lands on the origin, where the head mesh
+/// is modelled; arms are horizontal (VRM's T-pose) along ±X, the character's left being +X.
+pub const VRM1_BONES: [(&str, Option<usize>, [f64; 3]); 15] = [
+    ("hips", None, [0.0, -0.75, 0.0]),
+    ("spine", Some(0), [0.0, 0.25, 0.0]),
+    ("head", Some(1), [0.0, 0.5, 0.0]),
+    ("leftUpperArm", Some(1), [0.125, 0.25, 0.0]),
+    ("leftLowerArm", Some(3), [0.25, 0.0, 0.0]),
+    ("leftHand", Some(4), [0.25, 0.0, 0.0]),
+    ("rightUpperArm", Some(1), [-0.125, 0.25, 0.0]),
+    ("rightLowerArm", Some(6), [-0.25, 0.0, 0.0]),
+    ("rightHand", Some(7), [-0.25, 0.0, 0.0]),
+    ("leftUpperLeg", Some(0), [0.125, -0.0625, 0.0]),
+    ("leftLowerLeg", Some(9), [0.0, -0.375, 0.0]),
+    ("leftFoot", Some(10), [0.0, -0.375, 0.0]),
+    ("rightUpperLeg", Some(0), [-0.125, -0.0625, 0.0]),
+    ("rightLowerLeg", Some(12), [0.0, -0.375, 0.0]),
+    ("rightFoot", Some(13), [0.0, -0.375, 0.0]),
+];
+
+/// One expression of [`head_vrm1_glb`]: its key, whether it is a preset (else custom),
+/// and its binds as (target name, weight).
+pub type Vrm1Expression = (&'static str, bool, &'static [(&'static str, f64)]);
+
+/// The expressions of [`head_vrm1_glb`]. `relaxed`, `neutral` and the look presets are
+/// left free on purpose, so that tests can register a new target in a free preset slot.
+pub const VRM1_EXPRESSIONS: [Vrm1Expression; 15] = [
+    ("happy", true, &[("mouthSmileLeft", 1.0), ("mouthSmileRight", 1.0)]),
+    ("angry", true, &[("browDownLeft", 1.0), ("browDownRight", 1.0), ("mouthFrown", 0.5)]),
+    ("sad", true, &[("browInnerUp", 1.0), ("mouthFrown", 1.0)]),
+    ("surprised", true, &[("surprise", 1.0)]),
+    ("aa", true, &[("jawOpen", 1.0)]),
+    ("ih", true, &[("jawOpen", 0.25), ("mouthSmileLeft", 0.5), ("mouthSmileRight", 0.5)]),
+    ("ou", true, &[("mouthPucker", 1.0)]),
+    ("ee", true, &[("jawOpen", 0.375), ("mouthSmileLeft", 0.25), ("mouthSmileRight", 0.25)]),
+    ("oh", true, &[("jawOpen", 0.625), ("mouthPucker", 0.625)]),
+    ("blink", true, &[("eyeBlinkLeft", 1.0), ("eyeBlinkRight", 1.0)]),
+    ("blinkLeft", true, &[("eyeBlinkLeft", 1.0)]),
+    ("blinkRight", true, &[("eyeBlinkRight", 1.0)]),
+    ("disgust", false, &[("disgust", 1.0)]),
+    ("yawn", false, &[("yawn", 1.0)]),
+    ("cheekPuff", false, &[("cheekPuff", 1.0)]),
+];
+
+/// Builds the head as a VRM 1.0 avatar and returns it as a GLB (a `.vrm` file).
+///
+/// [`head_asset`] plus a `VRMC_vrm` extension (specVersion 1.0) with meta, the humanoid
+/// of [`VRM1_BONES`] and the expressions of [`VRM1_EXPRESSIONS`], bound through node 0,
+/// the node that shows the mesh. `angry` also has a material color bind (the skin
+/// reddens), which morphmix reports as not carried over when a recipe uses `vrm:angry`,
+/// and `happy` blends blinking out.
+pub fn head_vrm1_glb(params: &HeadParams) -> Vec<u8> {
+    crate::gltf::glb_bytes(&head_vrm1_asset(params)).expect("heads are bounded by MAX_TRIANGLES, far below GLB's 4 GiB")
+}
+
+/// Builds the VRM 1.0 avatar as an [`Asset`] (what [`head_vrm1_glb`] writes).
+pub fn head_vrm1_asset(params: &HeadParams) -> Asset {
+    let mut asset = head_asset(params);
+    // Node 0 keeps the mesh (the weights animation targets it); the bones follow it.
+    let first_bone = asset.array("nodes").len();
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); VRM1_BONES.len()];
+    for (b, (_, parent, _)) in VRM1_BONES.iter().enumerate() {
+        if let Some(p) = parent {
+            children[*p].push(first_bone + b);
+        }
+    }
+    let head_bone = VRM1_BONES.iter().position(|(name, _, _)| *name == "head").expect("head is a required bone");
+    children[head_bone].push(0);
+    let mut human_bones = serde_json::Map::new();
+    for (b, (name, _, translation)) in VRM1_BONES.iter().enumerate() {
+        let mut node = json!({"name": name, "translation": translation});
+        if !children[b].is_empty() {
+            node["children"] = json!(children[b]);
+        }
+        let index = asset.push("nodes", node);
+        human_bones.insert((*name).to_owned(), json!({"node": index}));
+    }
+    let mut preset = serde_json::Map::new();
+    let mut custom = serde_json::Map::new();
+    for (key, is_preset, binds) in VRM1_EXPRESSIONS {
+        let morph_target_binds: Vec<Value> = binds
+            .iter()
+            .map(|(target, weight)| {
+                let index = TARGET_NAMES.iter().position(|t| t == target).expect("bound targets are the head's");
+                json!({"node": 0, "index": index, "weight": weight})
+            })
+            .collect();
+        let mut expression = json!({"morphTargetBinds": morph_target_binds, "isBinary": false});
+        if key == "angry" {
+            expression["materialColorBinds"] =
+                json!([{"material": 0, "type": "color", "targetValue": [0.9, 0.45, 0.4, 1.0]}]);
+        }
+        if key == "happy" {
+            // A smile narrows the eyes; blinking on top of it would close them twice.
+            expression["overrideBlink"] = json!("blend");
+        }
+        let slot = if is_preset { &mut preset } else { &mut custom };
+        slot.insert(key.to_owned(), expression);
+    }
+    let json = asset.json_mut();
+    json["scenes"][0]["nodes"] = json!([first_bone]);
+    json["extensionsUsed"] = json!(["VRMC_vrm"]);
+    json["extensions"] = json!({
+        "VRMC_vrm": {
+            "specVersion": "1.0",
+            "meta": {
+                "name": "morphmix procedural head",
+                "version": "1",
+                "authors": ["morphmix"],
+                "copyrightInformation": "Generated by morphmix's procedural head code (src/procedural.rs)",
+                "licenseUrl": "https://vrm.dev/licenses/1.0/",
+                "avatarPermission": "everyone",
+                "allowExcessivelyViolentUsage": false,
+                "allowExcessivelySexualUsage": false,
+                "commercialUsage": "corporation",
+                "allowPoliticalOrReligiousUsage": false,
+                "allowAntisocialOrHateUsage": false,
+                "creditNotation": "unnecessary",
+                "allowRedistribution": true,
+                "modification": "allowModificationRedistribution",
+            },
+            "humanoid": {"humanBones": human_bones},
+            "expressions": {"preset": preset, "custom": custom},
+        }
+    });
+    json["asset"]["generator"] = json!("morphmix procedural head (VRM 1.0)");
+    asset
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1343,12 +1480,73 @@ mod tests {
     #[test]
     fn committed_samples_are_what_the_generator_builds() {
         // A change here without `cargo run --release --example make_samples` fails.
-        for (file, target_triangles) in [("head_10k.glb", 10_000), ("head_100k.glb", 100_000)] {
+        type Generator = fn(&HeadParams) -> Vec<u8>;
+        let samples: [(&str, usize, Generator); 3] = [
+            ("head_10k.glb", 10_000, head_glb),
+            ("head_100k.glb", 100_000, head_glb),
+            ("head_vrm1.vrm", 10_000, head_vrm1_glb),
+        ];
+        for (file, target_triangles, build) in samples {
             let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("samples").join(file);
             let committed = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            let built = head_glb(&HeadParams { target_triangles });
+            let built = build(&HeadParams { target_triangles });
             assert!(committed == built, "{file} is stale: run the make_samples example");
             assert!(built.len() < 4 << 20, "{file} must stay under 4 MiB");
+        }
+    }
+
+    #[test]
+    fn the_vrm1_head_is_the_head_with_a_humanoid_and_bound_expressions() {
+        let params = HeadParams { target_triangles: 2_000 };
+        let plain = parse(&head_glb(&params));
+        let vrm = parse(&head_vrm1_glb(&params));
+        // The same mesh, bytes and animation; node 0 still shows the mesh.
+        assert_eq!(vrm.bin, plain.bin);
+        for key in ["meshes", "accessors", "bufferViews", "animations", "materials"] {
+            assert_eq!(vrm.doc[key], plain.doc[key], "{key}");
+        }
+        assert_eq!(vrm.doc["nodes"][0], plain.doc["nodes"][0]);
+        let ext = &vrm.doc["extensions"]["VRMC_vrm"];
+        assert_eq!(ext["specVersion"], "1.0");
+        assert_eq!(vrm.doc["extensionsUsed"], json!(["VRMC_vrm"]));
+        for field in ["name", "authors", "licenseUrl"] {
+            assert!(!ext["meta"][field].is_null(), "meta.{field} is required");
+        }
+        // Every required bone, a tree from the scene's root, the mesh below the head.
+        let nodes = vrm.doc["nodes"].as_array().unwrap();
+        let bones = ext["humanoid"]["humanBones"].as_object().unwrap();
+        assert_eq!(bones.len(), VRM1_BONES.len());
+        let parent_of =
+            |n: usize| nodes.iter().position(|p| p["children"].as_array().is_some_and(|c| c.contains(&json!(n))));
+        let node_of = |bone: &str| bones[bone]["node"].as_u64().unwrap() as usize;
+        assert_eq!(vrm.doc["scenes"][0]["nodes"], json!([node_of("hips")]));
+        assert_eq!(parent_of(0), Some(node_of("head")));
+        for (bone, parent, _) in VRM1_BONES {
+            let expected = parent.map(|p| node_of(VRM1_BONES[p].0));
+            assert_eq!(parent_of(node_of(bone)), expected, "{bone}");
+        }
+        // The head bone is at the origin: the chain's translations add up to zero.
+        let mut at = node_of("head");
+        let mut y = 0.0;
+        while let Some(p) = Some(at).filter(|&n| n != 0) {
+            y += nodes[p]["translation"][1].as_f64().unwrap();
+            match parent_of(p) {
+                Some(up) => at = up,
+                None => break,
+            }
+        }
+        assert_eq!(y, 0.0);
+        // Expressions bind node 0's targets by index, as named.
+        let expressions = crate::vrm::Expressions::from_json(&vrm.doc);
+        assert!(expressions.warnings.is_empty(), "{:?}", expressions.warnings);
+        assert_eq!(expressions.list.len(), VRM1_EXPRESSIONS.len());
+        for (key, is_preset, binds) in VRM1_EXPRESSIONS {
+            let e = expressions.find(key).unwrap();
+            assert_eq!(e.preset.is_some(), is_preset, "{key}");
+            let (terms, warning) = e.terms_on(0);
+            assert!(warning.is_none());
+            let named: Vec<(&str, f64)> = terms.iter().map(|&(i, w)| (TARGET_NAMES[i], w)).collect();
+            assert_eq!(named, binds.to_vec(), "{key}");
         }
     }
 
