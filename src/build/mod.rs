@@ -28,6 +28,7 @@ use crate::gltf::Asset;
 use crate::mesh::{diameter, Expression, MeshModel};
 use crate::recipe::Recipe;
 use crate::select::{self, SelectContext, Textures};
+use crate::vrm;
 use crate::write::{self, NewTarget, SparseMode, WriteOptions};
 
 pub use report::{render_text, BuildReport, RegionReport, TargetReport};
@@ -57,6 +58,8 @@ pub struct Applied {
     pub warnings: Vec<Warning>,
     /// Mask textures to write beside the output.
     pub files: Vec<MaskFile>,
+    /// The VRM expressions written or updated, one line each.
+    pub vrm_expressions: Vec<String>,
 }
 
 /// The recipe with the name it is reported under (its path).
@@ -102,6 +105,8 @@ pub struct PlannedTarget {
     pub regions: Vec<PlannedRegion>,
     /// Deltas per primitive.
     pub deltas: Vec<PrimitiveDeltas>,
+    /// How the target is registered as a VRM expression on VRM assets (`None`: not).
+    pub vrm: Option<vrm::Registration>,
 }
 
 impl PlannedTarget {
@@ -140,11 +145,15 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
     for m in 0..asset.array("meshes").len() {
         models.insert(m, MeshModel::build(asset, m, &mut warnings)?);
     }
-    let meshes = resolve::meshes(&src, asset, &models)?;
+    let expressions = vrm::Expressions::read(asset);
+    let meshes = resolve::meshes(&src, asset, &models, &expressions)?;
+    warnings.extend(expressions.warnings.iter().cloned());
+    warnings.extend(resolve::vrm_warnings(&src, &expressions, &meshes));
+    resolve::check_registrations(&src, &expressions)?;
     let jobs: Vec<(usize, usize)> =
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
     let planned: Vec<Result<(PlannedTarget, TargetReport)>> =
-        jobs.par_iter().map(|&(e, m)| plan_target(asset, &src, &models[&m], e, textures)).collect();
+        jobs.par_iter().map(|&(e, m)| plan_target(asset, &src, &models[&m], &expressions, e, textures)).collect();
     let mut targets = Vec::new();
     let mut reports = Vec::new();
     for p in planned {
@@ -159,17 +168,18 @@ fn plan_target(
     asset: &Asset,
     src: &RecipeSource<'_>,
     model: &MeshModel,
+    vrm: &vrm::Expressions,
     e: usize,
     textures: &Textures,
 ) -> Result<(PlannedTarget, TargetReport)> {
     let recipe = src.recipe;
     let entry = &recipe.targets.value[e];
-    let base = resolve::expression(src, model, &entry.base)?;
+    let base = resolve::expression(src, model, vrm, &entry.base)?;
     let p_in = model.expression_positions(&base);
     let d = diameter(&p_in);
     let sigma = falloff::sigma(model.triangle_count());
     let resolver =
-        |x: &crate::recipe::Expression| resolve::expression(src, model, &crate::recipe::Located::new(x.clone()));
+        |x: &crate::recipe::Expression| resolve::expression(src, model, vrm, &crate::recipe::Located::new(x.clone()));
     let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver };
     let mut regions = Vec::new();
     let mut reports = Vec::new();
@@ -184,7 +194,7 @@ fn plan_target(
             return Err(src.error(&region_use.region, format!("region {label:?} of target {:?} selects no vertex of mesh {}", entry.name.value, model.label()))
                 .hint("check the selector's coordinates against `morphmix inspect` (positions are in mesh space unless `space: scene`)"));
         }
-        let target = resolve::expression(src, model, &region_use.target)?;
+        let target = resolve::expression(src, model, vrm, &region_use.target)?;
         let p_t = model.expression_positions(&target);
         let params = falloff_params(&recipe.falloff_for(region_use))
             .map_err(|err| src.error(&region_use.region, err.to_string()).caused_by(err))?;
@@ -227,6 +237,7 @@ fn plan_target(
         overlap,
         regions,
         deltas,
+        vrm: resolve::registration(entry),
     };
     Ok((planned, report))
 }
@@ -296,20 +307,49 @@ pub fn apply(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &Bu
         meshes.sort_unstable();
         meshes.dedup();
         let write_options = WriteOptions { sparse: options.sparse, replace: options.replace };
+        // (mesh, target index) per planned target, for the VRM registrations.
+        let mut written: Vec<(usize, usize)> = vec![(0, 0); plan.targets.len()];
         for &m in &meshes {
-            let new: Vec<NewTarget> = plan
-                .targets
+            let on_mesh: Vec<usize> = (0..plan.targets.len()).filter(|&t| plan.targets[t].mesh == m).collect();
+            let new: Vec<NewTarget> = on_mesh
                 .iter()
-                .filter(|t| t.mesh == m)
-                .map(|t| NewTarget { name: t.name.clone(), primitives: t.deltas.clone() })
+                .map(|&t| NewTarget { name: plan.targets[t].name.clone(), primitives: plan.targets[t].deltas.clone() })
                 .collect();
             let summary =
                 write::append_targets(asset, m, &new, write_options).map_err(|e| e.in_file(Path::new(src.name)))?;
             applied.warnings.extend(summary.warnings);
+            for (&t, &index) in on_mesh.iter().zip(&summary.target_indices) {
+                written[t] = (m, index);
+            }
         }
+        register_vrm(asset, plan, &written, options, &mut applied)?;
     }
     masks::write_masks(asset, plan, src, options, &mut applied)?;
     Ok(applied)
+}
+
+/// Registers the planned targets as VRM expressions (docs/method.md §6), one per recipe
+/// entry with binds on every mesh that got it, in recipe order.
+fn register_vrm(
+    asset: &mut Asset,
+    plan: &Plan,
+    written: &[(usize, usize)],
+    options: &BuildOptions,
+    applied: &mut Applied,
+) -> Result<()> {
+    let mut new: Vec<vrm::NewExpression<'_>> = Vec::new();
+    // Planned targets come in recipe order, then mesh order, and recipe names are unique.
+    for (t, target) in plan.targets.iter().enumerate() {
+        let Some(registration) = &target.vrm else { continue };
+        match new.last_mut() {
+            Some(last) if last.target == target.name => last.binds.push(written[t]),
+            _ => new.push(vrm::NewExpression { target: &target.name, registration, binds: vec![written[t]] }),
+        }
+    }
+    let registered = vrm::register(asset, &new, options.replace)?;
+    applied.warnings.extend(registered.warnings);
+    applied.vrm_expressions.extend(registered.written);
+    Ok(())
 }
 
 /// Plans and applies a recipe; returns the report and all warnings.

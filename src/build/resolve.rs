@@ -2,10 +2,12 @@
 //! types the pipeline computes with.
 //!
 //! Target references become [`Expression`]s of one mesh (with "did you mean" hints and
-//! the recipe position in errors), falloff settings become [`FalloffParams`], overlap
-//! rules become [`compose::Overlap`], and `mesh:` (or the targets a recipe names) picks the
-//! meshes. Everything after this module — falloff, compose, write, preview — sees only
-//! resolved values.
+//! the recipe position in errors; a `vrm:NAME` becomes the weighted mix of the binds the
+//! VRM expression has on that mesh), falloff settings become [`FalloffParams`], overlap
+//! rules become [`compose::Overlap`], a target's `vrm:` option becomes a
+//! [`vrm::Registration`], and `mesh:` (or the targets a recipe names) picks the meshes.
+//! Everything after this module — falloff, compose, write, preview — sees only resolved
+//! values.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -14,11 +16,12 @@ use serde_json::Value;
 
 use super::RecipeSource;
 use crate::compose;
-use crate::error::{Error, ErrorKind, Result};
+use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::falloff::{self, Curve, CurveError, CurveShape, FalloffParams, RingRule};
 use crate::gltf::Asset;
 use crate::mesh::{Expression, MeshModel};
-use crate::recipe::{self, Located, NameOrIndex, TargetRef};
+use crate::recipe::{self, Located, NameOrIndex, Selector, TargetEntry, TargetRef, VrmOverride, VrmTarget};
+use crate::vrm;
 
 impl RecipeSource<'_> {
     /// A recipe error at the position of `at` (when the parser kept one).
@@ -53,10 +56,12 @@ fn target_names_of(model: &MeshModel) -> String {
     }
 }
 
-/// Resolves a recipe expression on a mesh, or explains which names exist.
+/// Resolves a recipe expression on a mesh, or explains which names exist. `vrm` holds
+/// the asset's VRM expressions, for `vrm:NAME` terms.
 pub(super) fn expression(
     src: &RecipeSource<'_>,
     model: &MeshModel,
+    vrm: &vrm::Expressions,
     expr: &Located<recipe::Expression>,
 ) -> Result<Expression> {
     let mut terms = Vec::new();
@@ -77,10 +82,149 @@ pub(super) fn expression(
                     format!("target #{i} does not exist: mesh {} has {} targets", model.label(), model.n_targets()),
                 ))
             }
+            TargetRef::Vrm(name) => {
+                for (index, bind_weight) in vrm_terms(src, model, vrm, expr, name)? {
+                    terms.push((index, (weight * bind_weight) as f32));
+                }
+                continue;
+            }
         };
         terms.push((index, weight as f32));
     }
     Ok(Expression { terms })
+}
+
+/// The (target index, weight) binds of the VRM expression `name` on `model`'s mesh.
+fn vrm_terms(
+    src: &RecipeSource<'_>,
+    model: &MeshModel,
+    vrm: &vrm::Expressions,
+    expr: &Located<recipe::Expression>,
+    name: &str,
+) -> Result<Vec<(usize, f64)>> {
+    let Some(found) = vrm.find(name) else {
+        if vrm.list.is_empty() {
+            return Err(src.error(expr, format!("`vrm:{name}`: the asset has no VRM expressions")).hint(
+                "`vrm:NAME` reads the blend shape groups of a VRM 0.x file or the expressions of a VRM 1.0 \
+                       file; name a morph target instead",
+            ));
+        }
+        let names = vrm.names();
+        let list = format!("VRM expressions and presets: {}", names.join(", "));
+        let hint = match crate::names::closest(name, names.iter().copied()) {
+            Some(c) => format!("did you mean `vrm:{c}`? {list}"),
+            None => list,
+        };
+        return Err(src.error(expr, format!("the asset has no VRM expression named or preset `{name}`")).hint(hint));
+    };
+    let (terms, _) = found.terms_on(model.mesh_index());
+    if let Some(&(index, _)) = terms.iter().find(|(index, _)| *index >= model.n_targets()) {
+        return Err(Error::invalid(
+            &found.pointer,
+            format!(
+                "VRM expression `{}` binds target #{index} of mesh {}, which has {} targets",
+                found.name,
+                model.label(),
+                model.n_targets()
+            ),
+        )
+        .hint("repair the expression's binds, or name the targets in the recipe instead of `vrm:`"));
+    }
+    Ok(terms)
+}
+
+/// Every `vrm:NAME` the recipe writes (in bases, region targets and `moving` selectors),
+/// each once, in reading order.
+fn vrm_names(recipe: &recipe::Recipe) -> Vec<&str> {
+    let mut expressions: Vec<&recipe::Expression> = Vec::new();
+    let mut selectors: Vec<&Selector> = recipe.regions.iter().map(|def| &def.selector).collect();
+    for entry in recipe.targets.iter() {
+        expressions.push(&entry.base.value);
+        for region_use in entry.regions.iter() {
+            expressions.push(&region_use.target.value);
+            if let recipe::RegionSource::Inline(selector) = &region_use.region.value {
+                selectors.push(selector);
+            }
+        }
+    }
+    while let Some(selector) = selectors.pop() {
+        if let Selector::Moving(moving) = selector {
+            expressions.push(&moving.target.value);
+        }
+        selectors.extend(selector.children());
+    }
+    let mut names = Vec::new();
+    for expression in expressions {
+        for (target, _) in expression.terms() {
+            if let TargetRef::Vrm(name) = target {
+                if !names.contains(&name.as_str()) {
+                    names.push(name.as_str());
+                }
+            }
+        }
+    }
+    names
+}
+
+/// What is worth telling about the VRM expressions a recipe uses on `meshes`: binds
+/// morphmix does not carry into a new target (material colors, texture transforms) and
+/// meshes an expression binds differently through different nodes.
+pub(super) fn vrm_warnings(src: &RecipeSource<'_>, vrm: &vrm::Expressions, meshes: &[usize]) -> Vec<Warning> {
+    let mut warnings = Vec::new();
+    for name in vrm_names(src.recipe) {
+        let Some(found) = vrm.find(name) else { continue };
+        let (m, t) = (found.material_binds, found.texture_transform_binds);
+        if m + t > 0 {
+            warnings.push(Warning::new(
+                &found.pointer,
+                format!(
+                    "`vrm:{name}` has {m} material color and {t} texture transform binds, which are not carried \
+                     over: a morph target holds only the shape"
+                ),
+            ));
+        }
+        warnings.extend(meshes.iter().filter_map(|&mesh| found.terms_on(mesh).1));
+    }
+    warnings
+}
+
+/// Refuses, at its place in the recipe, a `vrm:` registration that cannot fit the asset's
+/// VRM version (a preset VRM 0.x lacks, a VRM 1.0 custom expression named like a
+/// preset). Whether a name or preset is already taken depends on `--replace`, so it is
+/// checked when the targets are registered.
+pub(super) fn check_registrations(src: &RecipeSource<'_>, vrm: &vrm::Expressions) -> Result<()> {
+    for entry in src.recipe.targets.iter() {
+        let Some(registration) = registration(entry) else { continue };
+        if let Some(problem) = vrm::version_problem(vrm, &registration) {
+            let at = entry.vrm.as_ref().map_or(entry.name.position, |v| v.position);
+            let message = format!("target `{}`: {}", entry.name.value, problem.message);
+            return Err(src.error(&Located::at((), at), message).hint(problem.hint));
+        }
+    }
+    Ok(())
+}
+
+/// How a recipe target is registered as a VRM expression; `None` for `vrm: false`.
+pub(super) fn registration(entry: &TargetEntry) -> Option<vrm::Registration> {
+    let name = &entry.name.value;
+    let Some(option) = &entry.vrm else { return Some(vrm::Registration::named(name.clone())) };
+    let options = option.value.options()?;
+    let over = |o: Option<VrmOverride>| {
+        o.map(|o| match o {
+            VrmOverride::None => vrm::Override::None,
+            VrmOverride::Block => vrm::Override::Block,
+            VrmOverride::Blend => vrm::Override::Blend,
+        })
+    };
+    Some(vrm::Registration {
+        name: options.name.as_ref().map_or_else(|| name.clone(), |n| n.value.clone()),
+        preset: options.preset.as_ref().map(|p| p.value.clone()),
+        is_binary: options.is_binary,
+        override_blink: over(options.override_blink),
+        override_look_at: over(options.override_look_at),
+        override_mouth: over(options.override_mouth),
+        explicit: matches!(option.value, VrmTarget::On(_)),
+    })
 }
 
 /// Falloff parameters from a resolved recipe falloff. Fails only on a curve mix that
@@ -121,8 +265,13 @@ pub fn overlap(o: recipe::Overlap) -> compose::Overlap {
 }
 
 /// The meshes a recipe applies to: `mesh:` if given, else every mesh that has all the
-/// targets the recipe names.
-pub(super) fn meshes(src: &RecipeSource<'_>, asset: &Asset, models: &HashMap<usize, MeshModel>) -> Result<Vec<usize>> {
+/// targets the recipe names (a `vrm:NAME` counts where the expression binds the mesh).
+pub(super) fn meshes(
+    src: &RecipeSource<'_>,
+    asset: &Asset,
+    models: &HashMap<usize, MeshModel>,
+    vrm: &vrm::Expressions,
+) -> Result<Vec<usize>> {
     let recipe = src.recipe;
     if let Some(m) = &recipe.mesh {
         let meshes = asset.array("meshes");
@@ -150,6 +299,9 @@ pub(super) fn meshes(src: &RecipeSource<'_>, asset: &Asset, models: &HashMap<usi
     let has = |model: &MeshModel, t: &TargetRef| match t {
         TargetRef::Name(n) => model.find_target(n).is_some(),
         TargetRef::Index(i) => *i < model.n_targets(),
+        TargetRef::Vrm(name) => {
+            vrm.find(name).is_some_and(|e| e.morph_binds.iter().any(|b| b.mesh == model.mesh_index()))
+        }
     };
     let mut chosen: Vec<usize> =
         models.iter().filter(|(_, m)| m.n_targets() > 0 && wanted.iter().all(|t| has(m, t))).map(|(&i, _)| i).collect();

@@ -2,8 +2,8 @@
 //! name-or-index references to glTF objects.
 //!
 //! An [`Expression`] is written as a target name (`jawOpen`), an index (`"#3"`, quoted:
-//! an unquoted `#` starts a YAML comment), `neutral`, or a weighted mix of targets
-//! (`{mouthSmile: 0.8, jawOpen: 0.2}`). The shape is checked here while reading; that a
+//! an unquoted `#` starts a YAML comment), a VRM expression (`vrm:Joy`, `vrm:happy`),
+//! `neutral`, or a weighted mix of these (`{mouthSmile: 0.8, jawOpen: 0.2}`). The shape is checked here while reading; that a
 //! mix has terms and finite weights is checked by [`Recipe::validate`](super::Recipe::validate),
 //! which knows where the expression was written; whether a name exists in the asset is
 //! for the mesh model to say.
@@ -21,6 +21,9 @@ use super::error::HINT_SEPARATOR;
 /// The word that names the neutral (base) mesh, reserved in expressions.
 pub const NEUTRAL: &str = "neutral";
 
+/// The prefix of a VRM expression in an expression (`vrm:Joy`), reserved in target names.
+pub const VRM_PREFIX: &str = "vrm:";
+
 /// One existing morph target of the mesh, by name or by index.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub enum TargetRef {
@@ -28,6 +31,10 @@ pub enum TargetRef {
     Name(String),
     /// The target at this index of the mesh's targets, written `"#3"`.
     Index(usize),
+    /// A VRM expression by its name or preset, written `vrm:Joy` or `vrm:happy`: on
+    /// each mesh, the weighted mix of the targets it binds there (neutral where it binds
+    /// none).
+    Vrm(String),
 }
 
 impl fmt::Display for TargetRef {
@@ -35,6 +42,7 @@ impl fmt::Display for TargetRef {
         match self {
             TargetRef::Name(name) => f.write_str(name),
             TargetRef::Index(index) => write!(f, "#{index}"),
+            TargetRef::Vrm(name) => write!(f, "{VRM_PREFIX}{name}"),
         }
     }
 }
@@ -109,6 +117,15 @@ fn parse_word(word: &str) -> Result<Word, String> {
                  digits, quoted: \"#3\""
             )),
         };
+    }
+    if let Some(name) = word.strip_prefix(VRM_PREFIX) {
+        if name.trim().is_empty() {
+            return Err(format!(
+                "`{word}` names no VRM expression{HINT_SEPARATOR}write the expression's name or preset \
+                 after `vrm:`, e.g. `vrm:Joy` or `vrm:happy`"
+            ));
+        }
+        return Ok(Word::Target(TargetRef::Vrm(name.to_owned())));
     }
     if word.trim().is_empty() {
         return Err(format!("an empty target name{HINT_SEPARATOR}write the target's name, \"#index\" or `neutral`"));
@@ -202,7 +219,7 @@ impl Serialize for TargetRef {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         match self {
             TargetRef::Name(name) => serializer.serialize_str(name),
-            TargetRef::Index(_) => serializer.collect_str(self),
+            TargetRef::Index(_) | TargetRef::Vrm(_) => serializer.collect_str(self),
         }
     }
 }
@@ -230,20 +247,21 @@ impl JsonSchema for Expression {
 
     fn json_schema(_: &mut SchemaGenerator) -> Schema {
         json_schema!({
-            "description": "A shape of the mesh. A target name, \"#index\" (quoted), `neutral` \
-                            (the mesh without targets), or a weighted mix of targets \
-                            {name: weight} meaning neutral + Σ weight·displacement.",
+            "description": "A shape of the mesh. A target name, \"#index\" (quoted), \
+                            `vrm:NAME` (a VRM expression by name or preset, as the mix of its \
+                            binds), `neutral` (the mesh without targets), or a weighted mix of \
+                            these {name: weight} meaning neutral + Σ weight·displacement.",
             "anyOf": [
                 {
                     "type": "string",
                     "minLength": 1,
-                    "description": "A target name, \"#index\", or `neutral`."
+                    "description": "A target name, \"#index\", `vrm:NAME`, or `neutral`."
                 },
                 {
                     "type": "object",
                     "minProperties": 1,
                     "additionalProperties": { "type": "number" },
-                    "description": "A weighted mix of targets, e.g. {mouthSmile: 0.8, jawOpen: 0.2}."
+                    "description": "A weighted mix, e.g. {mouthSmile: 0.8, jawOpen: 0.2} or {vrm:Joy: 0.5}."
                 }
             ]
         })
@@ -353,6 +371,9 @@ mod tests {
             ("Neutral", Expression::Target(name("Neutral"))),
             ("{mouthSmile: 0.8, jawOpen: 0.2}", mix(&[(name("mouthSmile"), 0.8), (name("jawOpen"), 0.2)])),
             ("{\"#0\": 1, b: -0.5}", mix(&[(TargetRef::Index(0), 1.0), (name("b"), -0.5)])),
+            ("vrm:Joy", Expression::Target(TargetRef::Vrm("Joy".into()))),
+            ("'vrm:blink_l'", Expression::Target(TargetRef::Vrm("blink_l".into()))),
+            ("{vrm:Angry: 0.5, jawOpen: 1}", mix(&[(TargetRef::Vrm("Angry".into()), 0.5), (name("jawOpen"), 1.0)])),
             ("{}", Expression::Mix(Vec::new())),
         ] {
             assert_eq!(yaml(text), Ok(expected.clone()), "{text}");
@@ -371,6 +392,8 @@ mod tests {
             ("\"#-1\"", "`#-1` is not a target index"),
             ("\"#+1\"", "`#+1` is not a target index"),
             ("''", "an empty target name"),
+            ("'vrm:'", "`vrm:` names no VRM expression"),
+            ("'vrm: '", "`vrm: ` names no VRM expression"),
             ("~", "an unquoted `#` starts a YAML comment"),
             ("{neutral: 1}", "`neutral` cannot be a term of a mix"),
             ("{a: x}", "invalid"),
@@ -388,6 +411,7 @@ mod tests {
         let e = yaml("{a: 0.5, \"#2\": 0.25}").unwrap();
         assert_eq!(e.terms(), vec![(&name("a"), 0.5), (&TargetRef::Index(2), 0.25)]);
         assert_eq!(e.to_string(), "{a: 0.5, #2: 0.25}");
+        assert_eq!(yaml("{vrm:happy: 1}").unwrap().to_string(), "{vrm:happy: 1}");
         assert_eq!(Expression::Neutral.terms(), vec![]);
         assert_eq!(yaml("x").unwrap().terms(), vec![(&name("x"), 1.0)]);
     }

@@ -11,8 +11,8 @@
 //! Every error is a [`RecipeError`] that reads `recipe.yaml:12:9: what — how to fix`.
 //!
 //! Files: `model.rs` (the document), `selector.rs`, `expr.rs`, `settings.rs`
-//! (falloff, overlap), `located.rs` (values with positions), `parse.rs` (reading),
-//! `validate.rs` (semantic checks), `error.rs`.
+//! (falloff, overlap), `vrm.rs` (the per-target `vrm:` option), `located.rs` (values
+//! with positions), `parse.rs` (reading), `validate.rs` (semantic checks), `error.rs`.
 
 mod error;
 mod expr;
@@ -22,9 +22,10 @@ mod parse;
 mod selector;
 mod settings;
 mod validate;
+mod vrm;
 
 pub use error::{RecipeError, RecipeErrorKind};
-pub use expr::{Expression, MixTerm, NameOrIndex, TargetRef, NEUTRAL};
+pub use expr::{Expression, MixTerm, NameOrIndex, TargetRef, NEUTRAL, VRM_PREFIX};
 pub use located::{Located, Position};
 pub use model::{
     Defaults, Mask, MaskAttribute, Recipe, RegionDef, RegionDefs, RegionSource, RegionUse, TargetEntry, TextureBits,
@@ -37,6 +38,7 @@ pub use selector::{
 };
 pub use settings::{Curve, CurveMix, Falloff, FalloffOverride, Overlap, Refine, Rings, CURVE_NAMES, DEFAULT_MAX_RINGS};
 pub use validate::MAX_TEXTURE_SIZE;
+pub use vrm::{VrmOptions, VrmOverride, VrmTarget};
 
 /// The JSON Schema (draft 2020-12) of recipes, as committed in
 /// `schema/recipe.schema.json`.

@@ -19,6 +19,7 @@ use super::expr::{Expression, NameOrIndex};
 use super::located::Located;
 use super::selector::{Selector, SelectorVisitor};
 use super::settings::{Falloff, FalloffOverride, Overlap};
+use super::vrm::VrmTarget;
 
 /// The recipe format version this build reads.
 pub const SUPPORTED_VERSION: u32 = 1;
@@ -193,6 +194,10 @@ pub struct TargetEntry {
     /// How overlapping regions combine (default: `defaults.overlap`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub overlap: Option<Overlap>,
+    /// How the target is registered as a VRM expression, on VRM assets (default: a
+    /// custom expression named after the target; `false` leaves it out).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vrm: Option<Located<VrmTarget>>,
 }
 
 impl TargetEntry {

@@ -262,7 +262,7 @@ targets:
                 Format::Yaml,
                 Shape,
                 "recipe.yaml:4:5: unknown field `regoins`, expected one of `name`, `base`, \
-                 `regions`, `overlap` — did you mean `regions`?",
+                 `regions`, `overlap`, `vrm` — did you mean `regions`?",
             ),
             (
                 "version: 1\nregions:\n  mouth: { spere: { center: [0, 0, 0], radius: 1 } }\ntargets: []\n",
@@ -327,7 +327,7 @@ targets:
                 Format::Json,
                 Shape,
                 "recipe.json:4:28: unknown field `regoins`, expected one of `name`, `base`, \
-                 `regions`, `overlap` — did you mean `regions`?",
+                 `regions`, `overlap`, `vrm` — did you mean `regions`?",
             ),
             (
                 "{\n  \"version\": 1,\n  \"targets\": [\n    { \"name\": \"a\" \"regions\": [] }\n  ]\n}",

@@ -14,7 +14,7 @@
 use std::collections::HashMap;
 
 use super::error::{did_you_mean, list_names, RecipeError, RecipeErrorKind};
-use super::expr::{Expression, NEUTRAL};
+use super::expr::{Expression, NEUTRAL, VRM_PREFIX};
 use super::located::{Located, Position};
 use super::model::{MaskAttribute, Recipe, RegionSource, TargetEntry, SUPPORTED_VERSION};
 use super::selector::{Plane, Selector, Vec3};
@@ -454,13 +454,14 @@ impl Checker<'_> {
         let mut seen: HashMap<&str, Option<Position>> = HashMap::new();
         for target in targets.iter() {
             let name = &target.name;
-            if name.trim().is_empty() || name.value == NEUTRAL || name.starts_with('#') {
+            if name.trim().is_empty() || name.value == NEUTRAL || name.starts_with('#') || name.starts_with(VRM_PREFIX)
+            {
                 return self.fail(
                     RecipeErrorKind::Value,
                     name.position,
                     format!("`{}` cannot name a new target", name.value),
-                    "`neutral`, names starting with `#` and empty names mean something else \
-                     in expressions: choose another name",
+                    "`neutral`, names starting with `#` or `vrm:` and empty names mean something \
+                     else in expressions: choose another name",
                 );
             }
             if let Some(first) = seen.insert(name.as_str(), name.position) {
@@ -472,6 +473,68 @@ impl Checker<'_> {
                 );
             }
             self.target(target)?;
+        }
+        self.vrm_registrations()
+    }
+
+    /// The `vrm:` options: names that are not empty, presets that VRM has, and no two
+    /// targets registered under one expression name or one preset.
+    fn vrm_registrations(&self) -> Checked {
+        let mut names: HashMap<String, Option<Position>> = HashMap::new();
+        let mut presets: HashMap<&str, Option<Position>> = HashMap::new();
+        let default = super::vrm::VrmOptions::default();
+        for target in self.recipe.targets.iter() {
+            let context = format!("target `{}`", target.name.value);
+            let Some(options) = target.vrm.as_ref().map_or(Some(&default), |v| v.value.options()) else {
+                continue;
+            };
+            let (name, position) = match &options.name {
+                Some(n) => (n.value.clone(), n.position),
+                None => (target.name.value.clone(), target.name.position),
+            };
+            if name.trim().is_empty() {
+                return self.fail(
+                    RecipeErrorKind::Value,
+                    position,
+                    format!("{context}: an empty VRM expression name"),
+                    "leave `name` out to use the target's name",
+                );
+            }
+            if let Some(preset) = &options.preset {
+                // One slot whichever version's name the recipe uses (`joy` is `happy`).
+                let Some(slot) = crate::vrm::v0_to_v1(preset)
+                    .or_else(|| crate::vrm::PRESETS_V1.iter().copied().find(|p| *p == preset.as_str()))
+                else {
+                    let presets = crate::vrm::preset_names();
+                    let list = format!("VRM presets: {}", list_names(presets.iter().copied()));
+                    let hint = match did_you_mean(preset, presets.iter().copied()) {
+                        Some(suggestion) => format!("{suggestion} ({list})"),
+                        None => list,
+                    };
+                    return self.fail(
+                        RecipeErrorKind::Value,
+                        preset.position,
+                        format!("{context}: `{}` is not a VRM preset", preset.value),
+                        hint,
+                    );
+                };
+                if let Some(first) = presets.insert(slot, preset.position) {
+                    return self.fail(
+                        RecipeErrorKind::Reference,
+                        preset.position,
+                        format!("{context}: the VRM preset `{slot}` is given twice{}", at(first)),
+                        "a preset belongs to one expression: leave `preset` out of one of them",
+                    );
+                }
+            }
+            if let Some(first) = names.insert(name.clone(), position) {
+                return self.fail(
+                    RecipeErrorKind::Reference,
+                    position,
+                    format!("{context}: VRM expression `{name}` is registered twice{}", at(first)),
+                    "give one of them `vrm: { name: … }`, or `vrm: false`",
+                );
+            }
         }
         Ok(())
     }
@@ -826,8 +889,50 @@ mod tests {
                 recipe(MOUTH, "  - { name: neutral, regions: [ { region: mouth, target: x } ] }\n"),
                 Value,
                 "recipe.yaml:5:13: `neutral` cannot name a new target — `neutral`, names \
-                 starting with `#` and empty names mean something else in expressions: choose \
-                 another name",
+                 starting with `#` or `vrm:` and empty names mean something else in expressions: \
+                 choose another name",
+            ),
+            (
+                recipe(MOUTH, "  - { name: 'vrm:Joy', regions: [ { region: mouth, target: x } ] }\n"),
+                Value,
+                "recipe.yaml:5:13: `vrm:Joy` cannot name a new target — `neutral`, names \
+                 starting with `#` or `vrm:` and empty names mean something else in expressions: \
+                 choose another name",
+            ),
+            (
+                recipe(MOUTH, "  - { name: a, regions: [ { region: mouth, target: x } ], vrm: { preset: hapy } }\n"),
+                Value,
+                "recipe.yaml:5:74: target `a`: `hapy` is not a VRM preset — did you mean `happy`? (VRM \
+                 presets: `happy`, `angry`, `sad`, `relaxed`, `surprised`, `aa`, `ih`, `ou`, `ee`, `oh`, \
+                 `blink`, `blinkLeft`, `blinkRight`, `lookUp`, `lookDown`, `lookLeft`, `lookRight`, \
+                 `neutral`, `a`, `i`, `u`, `e`, `o`, `joy`, `sorrow`, `fun`, `lookup`, `lookdown`, \
+                 `lookleft`, `lookright`, `blink_l`, `blink_r`)",
+            ),
+            (
+                recipe(
+                    MOUTH,
+                    "  - { name: a, regions: [ { region: mouth, target: x } ], vrm: { preset: joy } }\n\
+                     \x20 - { name: b, regions: [ { region: mouth, target: x } ], vrm: { preset: happy } }\n",
+                ),
+                Reference,
+                "recipe.yaml:6:74: target `b`: the VRM preset `happy` is given twice (first at 5:74) — \
+                 a preset belongs to one expression: leave `preset` out of one of them",
+            ),
+            (
+                recipe(
+                    MOUTH,
+                    "  - { name: a, regions: [ { region: mouth, target: x } ] }\n\
+                     \x20 - { name: b, regions: [ { region: mouth, target: x } ], vrm: { name: a } }\n",
+                ),
+                Reference,
+                "recipe.yaml:6:72: target `b`: VRM expression `a` is registered twice (first at 5:13) — \
+                 give one of them `vrm: { name: … }`, or `vrm: false`",
+            ),
+            (
+                recipe(MOUTH, "  - { name: a, regions: [ { region: mouth, target: x } ], vrm: { name: '' } }\n"),
+                Value,
+                "recipe.yaml:5:72: target `a`: an empty VRM expression name — leave `name` out to use \
+                 the target's name",
             ),
             (
                 recipe(

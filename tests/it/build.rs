@@ -284,11 +284,13 @@ mod shared {
                 .position(|m| m.pointer("/primitives/0/targets").is_some())
                 .unwrap_or(mesh);
             let after = build_and_check(&src, &recipe, &out, face_mesh, &[&format!("{target}_L")]);
-            assert_eq!(
-                before.json()["extensions"]["VRM"],
-                after.json()["extensions"]["VRM"],
-                "{input}: VRM extension intact"
-            );
+            // The extension is as it was, plus the new target's blend shape group at the
+            // end (docs/method.md §6).
+            let mut vrm = after.json()["extensions"]["VRM"].clone();
+            let groups = vrm.pointer_mut("/blendShapeMaster/blendShapeGroups").and_then(Value::as_array_mut).unwrap();
+            let added = groups.pop().unwrap();
+            assert_eq!(added["name"], format!("{target}_L"), "{input}: the new target is registered");
+            assert_eq!(before.json()["extensions"]["VRM"], vrm, "{input}: VRM extension otherwise intact");
             let prim_names = after.json()["meshes"][face_mesh]["primitives"][0]
                 .pointer("/extras/targetNames")
                 .and_then(Value::as_array)
