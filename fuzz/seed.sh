@@ -37,8 +37,9 @@ trap 'rm -rf "$tmp"' EXIT
 
 # --- load_asset: whole assets, GLB and JSON -----------------------------------------
 # Small ones only: libFuzzer mutates every seed, and a 4 MB seed makes each run slow
-# (head_100k.glb stays out; head_10k.glb, 420 KB, is the largest).
-for f in "$repo"/samples/*.glb; do
+# (head_100k.glb stays out; head_10k.glb and the VRM 1.0 head_vrm1.vrm, 420 KB each, are
+# the largest).
+for f in "$repo"/samples/*.glb "$repo"/samples/*.vrm; do
   [ "$(stat -c %s "$f")" -le 1000000 ] && add load_asset "$f"
 done
 if [ -d "$shared" ]; then

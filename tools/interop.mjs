@@ -4,7 +4,7 @@
 //
 //   node tools/interop.mjs --morphmix target/release/morphmix \
 //     --assets samples --assets ../shared/assets --out DIR \
-//     [--recipes tests/interop/recipes] [--clients validator,three,gltf-transform,formula,blender]
+//     [--recipes tests/interop/recipes] [--clients validator,three,three-vrm,gltf-transform,formula,blender]
 //     [--sparse auto|always|never] [--blender-python tools/.venv-blender/bin/python]
 //
 // For every .gltf/.glb/.vrm under each --assets folder (searched recursively) it
@@ -23,6 +23,10 @@
 //                       warning code that the input does not already have;
 //       three           three.js GLTFLoader: morphTargetDictionary, morph attribute
 //                       count and the new targets' values (tools/interop/three-check.mjs);
+//       three-vrm       VRM outputs only: @pixiv/three-vrm's expression manager has one
+//                       new expression per registered target, and setting it to 1 gives
+//                       influence 1 at the target's index, 0 elsewhere
+//                       (tools/interop/three-vrm-check.mjs);
 //       gltf-transform  NodeIO: target counts per primitive, names, bit-equal POSITION
 //                       arrays and the samples' base + delta (transform-check.mjs);
 //       formula         the new deltas against the recipe's formula and its float masks
@@ -45,12 +49,20 @@ import YAML from "yaml";
 import { checkFormula } from "./interop/formula.mjs";
 import { loadGltf, readAccessorFloat, targetNamesOf } from "./interop/gltf-raw.mjs";
 import { checkThree } from "./interop/three-check.mjs";
+import { checkThreeVrm } from "./interop/three-vrm-check.mjs";
 import { checkTransform } from "./interop/transform-check.mjs";
 
 const TOOLS = path.dirname(fileURLToPath(import.meta.url));
 const ROOT = path.dirname(TOOLS);
-const ALL_CLIENTS = ["validator", "three", "gltf-transform", "formula", "blender"];
-const CLIENT_LABEL = { validator: "validator", three: "three.js", "gltf-transform": "gltf-transform", formula: "formula", blender: "blender" };
+const ALL_CLIENTS = ["validator", "three", "three-vrm", "gltf-transform", "formula", "blender"];
+const CLIENT_LABEL = {
+  validator: "validator",
+  three: "three.js",
+  "three-vrm": "three-vrm",
+  "gltf-transform": "gltf-transform",
+  formula: "formula",
+  blender: "blender",
+};
 const USAGE =
   "usage: node tools/interop.mjs --morphmix BIN --assets DIR [--assets DIR]... --out DIR [--recipes DIR] [--clients LIST] [--sparse MODE] [--blender-python PY]";
 
@@ -320,6 +332,8 @@ async function main() {
       return `${path.relative(ROOT, recipePath)} → ${path.relative(process.cwd(), outPath)}: targets ${counts}, new: ${newTargets.map((t) => `${t.name}@${t.index}`).join(", ")}; masks ${masks.map((k) => k.attribute).join(", ")}; build ${build.seconds.toFixed(2)} s`;
     });
     for (const client of opts.clients) {
+      // three-vrm reads only VRM files: other assets have nothing for it to check.
+      if (client === "three-vrm" && ctx && !ctx.raw.json.extensions?.VRM && !ctx.raw.json.extensions?.VRMC_vrm) continue;
       if (!ctx) {
         report(client, label, false, "not run: the morphmix build failed");
         continue;
@@ -330,6 +344,8 @@ async function main() {
             return validatorCheck(asset, outPath);
           case "three":
             return checkThree(ctx);
+          case "three-vrm":
+            return checkThreeVrm(ctx);
           case "gltf-transform":
             return checkTransform(ctx);
           case "formula": {

@@ -1,6 +1,7 @@
 //! `Asset::from_bytes` on arbitrary bytes (GLB or JSON glTF), then every mesh through
-//! `MeshModel::build`, `check_meshes` and `inspect::inspect`. Nothing may panic, and
-//! anything that loads must decode or fail with an error.
+//! `MeshModel::build`, `check_meshes` and `inspect::inspect`, and a new target of every
+//! mesh through `vrm::register` (what a build does to VRM extensions). Nothing may panic,
+//! and anything that loads must decode or fail with an error.
 //!
 //! External buffers resolve against an empty temporary folder, so relative URIs fail
 //! to read (as a missing file) and nothing outside is touched.
@@ -13,6 +14,7 @@ use std::sync::OnceLock;
 use libfuzzer_sys::fuzz_target;
 use morphmix::gltf::{glb, Asset, LoadOptions};
 use morphmix::mesh::{self, MeshModel};
+use morphmix::vrm;
 
 fn empty_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
@@ -47,6 +49,13 @@ fuzz_target!(|data: &[u8]| {
         let _ = mesh::check_meshes(&asset);
         if let Ok(report) = morphmix::inspect::inspect(&asset) {
             let _ = morphmix::inspect::render_text(&report);
+        }
+        let mut registered = asset.clone();
+        let registration = vrm::Registration::named("fuzz");
+        let binds: Vec<(usize, usize)> = mesh::mesh_indices(&asset).map(|m| (m, 0)).collect();
+        let new = [vrm::NewExpression { target: "fuzz", registration: &registration, binds }];
+        for replace in [false, true] {
+            let _ = vrm::register(&mut registered, &new, replace);
         }
     }
 });

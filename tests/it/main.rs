@@ -31,3 +31,4 @@ mod recipe_schema;
 mod roundtrip;
 mod tidy;
 mod validator_selftest;
+mod vrm;

@@ -27,8 +27,11 @@ class NoImageLoader {
   }
 }
 
-/** Parses `raw` (from gltf-raw.mjs loadGltf) with GLTFLoader; resolves to { gltf, warnings }. */
-export async function loadWithThree(raw) {
+/**
+ * Parses `raw` (from gltf-raw.mjs loadGltf) with GLTFLoader; resolves to { gltf, warnings }.
+ * `plugins` are more GLTFLoader plugin factories (three-vrm's VRMLoaderPlugin, say).
+ */
+export async function loadWithThree(raw, { plugins = [] } = {}) {
   const basePath = path.dirname(path.resolve(raw.file)) + path.sep;
   THREE.Cache.enabled = true;
   const cacheKeys = [];
@@ -43,6 +46,7 @@ export async function loadWithThree(raw) {
     parser.textureLoader = new NoImageLoader();
     return { name: "interop_no_image_decoding" };
   });
+  for (const plugin of plugins) loader.register(plugin);
   const warnings = [];
   const saved = { warn: console.warn, error: console.error };
   console.warn = (...args) => warnings.push(args.map(String).join(" "));
