@@ -69,6 +69,7 @@ pub mod recipe;
 pub mod render;
 pub mod select;
 pub mod timings;
+pub mod vrm;
 pub mod write;
 
 pub use error::{Error, ErrorKind, Result, Warning};
