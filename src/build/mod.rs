@@ -238,7 +238,15 @@ fn plan_target(
         let result = falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, d, sigma, &params);
         let place = format!("{}/{}", entry.name.value, label);
         let region_warnings = region_warnings(&place, &result, &params, n_selected == model.n_nodes(), d);
-        reports.push(region_report(&label, region_use.target.value.to_string(), &selected, &result, region_warnings));
+        let quality = falloff::region_quality(model.graph(), &p_in, &p_t, &selected, result.weights());
+        reports.push(region_report(
+            &label,
+            region_use.target.value.to_string(),
+            &selected,
+            &result,
+            quality,
+            region_warnings,
+        ));
         regions.push(PlannedRegion {
             label,
             target,
@@ -314,10 +322,10 @@ fn region_report(
     target: String,
     selected: &[bool],
     result: &RegionFalloff,
+    quality: falloff::Quality,
     warnings: Vec<Warning>,
 ) -> RegionReport {
     let stats = result.ring_count_stats();
-    let affected = result.weights().iter().zip(selected).filter(|(w, s)| !**s && **w > 0.0).count();
     RegionReport {
         region: label.to_owned(),
         target,
@@ -326,10 +334,13 @@ fn region_report(
         rings_min: stats.map_or(0, |s| s.min),
         rings_median: stats.map_or(0, |s| s.median),
         rings_max: stats.map_or(0, |s| s.max),
-        affected,
+        affected: quality.touched,
         lowered: result.n_lowered(),
         energy: result.energy(),
         energy_unrefined: result.energy_unrefined(),
+        seam: quality.seam,
+        reach_half: quality.reach_half,
+        reach_any: quality.reach_any,
         warnings,
     }
 }

@@ -1,6 +1,6 @@
 //! What `check` and `build --json` report: per planned target and region, the numbers of
-//! the falloff (|S|, |B|, Nr, affected nodes, E_T) and the warnings, as data and as the
-//! text `check` prints.
+//! the falloff (|S|, |B|, Nr, affected nodes, E_T), its quality (seam, reach; see
+//! docs/method.md §10) and the warnings, as data and as the text `check` prints.
 //!
 //! The text form is rendered here, beside the data, the way [`crate::inspect`] renders
 //! its own; the command line only prints it.
@@ -34,6 +34,15 @@ pub struct RegionReport {
     pub energy: f32,
     /// E_T before refinement.
     pub energy_unrefined: f32,
+    /// The seam measure (docs/method.md §10): 99th percentile of the curvature the
+    /// weights add to the displacement, relative to the largest displacement; unitless.
+    pub seam: f32,
+    /// Surface distance from the selection to the farthest node with weight ≥ 0.5, in
+    /// model units.
+    pub reach_half: f32,
+    /// Surface distance from the selection to the farthest node with weight > 0, in
+    /// model units.
+    pub reach_any: f32,
     /// Warnings for this region.
     pub warnings: Vec<Warning>,
 }
@@ -92,6 +101,15 @@ pub fn render_text(report: &BuildReport) -> String {
                 "  region {:<14} → {:<16} selected {:>6}  border {:>5}  Nr {}/{}/{}  affected {:>6}  lowered {:>5}  E_T {:.6} (unrefined {:.6})\n",
                 r.region, r.target, r.selected, r.border, r.rings_min, r.rings_median, r.rings_max, r.affected, r.lowered, r.energy, r.energy_unrefined
             ));
+            s.push_str(&format!(
+                "    seam {:.4}  E_T {:.6}  reach {:.4} at w ≥ 0.5, {:.4} at w > 0 (model units; {:.0} % and {:.0} % of D)\n",
+                r.seam,
+                r.energy,
+                r.reach_half,
+                r.reach_any,
+                percent_of(r.reach_half, t.diameter),
+                percent_of(r.reach_any, t.diameter),
+            ));
             for w in &r.warnings {
                 s.push_str(&format!("    warning: {w}\n"));
             }
@@ -101,4 +119,57 @@ pub fn render_text(report: &BuildReport) -> String {
         s.push_str(&format!("warning: {w}\n"));
     }
     s
+}
+
+/// `x` as a percentage of the diameter; 0 when D is 0 or not finite.
+fn percent_of(x: f32, diameter: f32) -> f32 {
+    if diameter > 0.0 && diameter.is_finite() {
+        100.0 * x / diameter
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_region_gets_a_quality_line() {
+        let region = RegionReport {
+            region: "mouth".into(),
+            target: "jawOpen".into(),
+            selected: 10,
+            border: 4,
+            rings_min: 2,
+            rings_median: 2,
+            rings_max: 3,
+            affected: 7,
+            lowered: 1,
+            energy: 0.25,
+            energy_unrefined: 0.5,
+            seam: 0.01234,
+            reach_half: 0.02,
+            reach_any: 0.05,
+            warnings: vec![],
+        };
+        let target = TargetReport {
+            name: "t".into(),
+            mesh: 0,
+            mesh_name: None,
+            base: "neutral".into(),
+            diameter: 0.2,
+            sigma: 1,
+            regions: vec![region],
+        };
+        let text = render_text(&BuildReport { targets: vec![target], warnings: vec![] });
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 3, "{text}");
+        assert_eq!(
+            lines[2],
+            "    seam 0.0123  E_T 0.250000  reach 0.0200 at w ≥ 0.5, 0.0500 at w > 0 (model units; 10 % and 25 % of D)"
+        );
+        assert_eq!(percent_of(1.0, 0.0), 0.0);
+        assert_eq!(percent_of(1.0, f32::NAN), 0.0);
+    }
 }

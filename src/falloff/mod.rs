@@ -36,6 +36,8 @@
 
 mod curves;
 mod energy;
+mod geodesic;
+mod quality;
 mod refine;
 mod rings;
 #[cfg(test)]
@@ -47,6 +49,8 @@ use crate::mesh::NodeGraph;
 
 pub use curves::{cosine, linear, sine, smoothstep, Curve, CurveError, CurveShape};
 pub use energy::{energy, hausdorff, hausdorff_two_sided, total_energy};
+pub use geodesic::mean_edge_length;
+pub use quality::{reach, region_quality, seam, Quality};
 pub use refine::refined_weight;
 pub use rings::{border_displacement, ring_count_paper, ring_count_paper_literal, sigma, RingRule};
 

@@ -1,0 +1,94 @@
+//! The falloff's quality numbers (seam, E_T, reach; docs/method.md §10) as `check`
+//! reports them: in the text and in `--json`, on the bundled head, and (with
+//! `--features shared-assets`) the reference figures of paper + Hausdorff on the ICT
+//! head, which an independent computation gave before morphmix measured them.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::assets;
+use serde_json::Value;
+
+fn write_recipe(dir: &Path, text: &str) -> PathBuf {
+    let p = dir.join("recipe.yaml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn check_json(recipe: &Path, asset: &Path) -> Value {
+    let out = assets::morphmix_ok(&[
+        "check".as_ref(),
+        recipe.as_os_str(),
+        "-i".as_ref(),
+        asset.as_os_str(),
+        "--json".as_ref(),
+    ]);
+    serde_json::from_str(&out).unwrap()
+}
+
+/// (seam, E_T, reach at w ≥ 0.5, reach at w > 0) of every region, in report order.
+fn numbers(report: &Value) -> Vec<[f64; 4]> {
+    let regions = report["targets"].as_array().unwrap().iter().flat_map(|t| t["regions"].as_array().unwrap());
+    regions
+        .map(|r| ["seam", "energy", "reach_half", "reach_any"].map(|k| r[k].as_f64().unwrap_or_else(|| panic!("{k}"))))
+        .collect()
+}
+
+#[test]
+fn check_reports_seam_energy_and_reach() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = write_recipe(
+        dir.path(),
+        "version: 1\nregions:\n  mouth: { sphere: { center: [0.0, -0.04, 0.085], radius: 0.035 } }\ntargets:\n  - { name: hard, regions: [ { region: mouth, target: jawOpen, falloff: { rings: { fixed: 0 } } } ] }\n  - { name: soft, regions: [ { region: mouth, target: jawOpen } ] }\n",
+    );
+    let head = assets::root().join("samples/head_10k.glb");
+    let got = numbers(&check_json(&recipe, &head));
+    let [hard, soft] = [got[0], got[1]];
+    // No rings: nothing outside S moves, so no energy and no reach, and the seam is the
+    // hard mask's.
+    assert_eq!(hard[1..], [0.0, 0.0, 0.0], "{hard:?}");
+    assert!(hard[0] > 0.0, "{hard:?}");
+    // The falloff spends energy to soften the seam, and reaches beyond S.
+    assert!(soft[0] < hard[0], "seam {} vs hard {}", soft[0], hard[0]);
+    assert!(soft[1] > 0.0 && soft[3] >= soft[2] && soft[2] > 0.0, "{soft:?}");
+
+    let text = assets::morphmix_ok(&["check".as_ref(), recipe.as_os_str(), "-i".as_ref(), head.as_os_str()]);
+    let quality_lines: Vec<&str> = text.lines().filter(|l| l.trim_start().starts_with("seam ")).collect();
+    assert_eq!(quality_lines.len(), 2, "{text}");
+    assert!(quality_lines[1].contains("reach") && quality_lines[1].contains("% of D"), "{text}");
+}
+
+#[cfg(feature = "shared-assets")]
+mod shared {
+    use super::*;
+
+    /// The issue's four ICT cases, with the falloff left at its defaults.
+    pub(crate) const ICT_CASES: &str = "version: 1
+regions:
+  mouth: { sphere: { center: [0, -0.07, 0.11], radius: 0.03 } }
+  brow: { sphere: { center: [0.03, 0.05, 0.115], radius: 0.02 } }
+  left: { half_space: { point: [0, 0, 0], normal: [1, 0, 0] } }
+targets:
+  - { name: jaw, regions: [ { region: mouth, target: jawOpen, falloff: FALLOFF } ] }
+  - { name: smile, regions: [ { region: mouth, target: mouthSmile_L, falloff: FALLOFF } ] }
+  - { name: brow, regions: [ { region: brow, target: browInnerUp_L, falloff: FALLOFF } ] }
+  - { name: half, regions: [ { region: left, target: { eyeBlink_L: 1, mouthSmile_L: 1 }, falloff: FALLOFF } ] }
+";
+
+    #[test]
+    fn paper_and_hausdorff_on_ict_match_the_reference_figures() {
+        let dir = tempfile::tempdir().unwrap();
+        let falloff = "{ rings: paper, curve: sine, refine: hausdorff }";
+        let recipe = write_recipe(dir.path(), &ICT_CASES.replace("FALLOFF", falloff));
+        let got = numbers(&check_json(&recipe, &assets::shared("ict-facekit/ict_facekit.glb")));
+        // (seam, E_T) as the reference printed them; each must round to the printed digits.
+        let want =
+            [((0.0085, 4), (107.7, 1)), ((0.044, 3), (6.10, 2)), ((0.015, 3), (0.73, 2)), ((0.0077, 4), (0.64, 2))];
+        for (i, (g, ((seam, seam_places), (energy, energy_places)))) in got.iter().zip(want).enumerate() {
+            let half_unit = |places: i32| 0.5 * 10f64.powi(-places);
+            assert!((g[0] - seam).abs() <= half_unit(seam_places), "case {i}: seam {} vs {seam}", g[0]);
+            assert!((g[1] - energy).abs() <= half_unit(energy_places), "case {i}: E_T {} vs {energy}", g[1]);
+        }
+    }
+}
