@@ -91,4 +91,20 @@ targets:
             assert!((g[1] - energy).abs() <= half_unit(energy_places), "case {i}: E_T {} vs {energy}", g[1]);
         }
     }
+
+    #[test]
+    fn smooth_lowers_seam_and_energy_on_every_ict_case() {
+        let dir = tempfile::tempdir().unwrap();
+        let ict = assets::shared("ict-facekit/ict_facekit.glb");
+        let run = |falloff: &str| {
+            let recipe = write_recipe(dir.path(), &ICT_CASES.replace("FALLOFF", falloff));
+            numbers(&check_json(&recipe, &ict))
+        };
+        let paper = run("{ rings: paper, curve: sine, refine: hausdorff }");
+        let smooth = run("{ rings: paper, curve: { sine: 0.55, smoothstep: 0.45 }, refine: smooth, gamma: 3 }");
+        for (i, (p, s)) in paper.iter().zip(&smooth).enumerate() {
+            assert!(s[0] < p[0], "case {i}: seam {} vs paper {}", s[0], p[0]);
+            assert!(s[1] < p[1], "case {i}: E_T {} vs paper {}", s[1], p[1]);
+        }
+    }
 }

@@ -144,6 +144,7 @@ pub fn falloff_params(f: &recipe::Falloff) -> std::result::Result<FalloffParams,
             recipe::Refine::Hausdorff => falloff::Refine::Hausdorff,
             recipe::Refine::HausdorffTarget => falloff::Refine::HausdorffTarget,
             recipe::Refine::None => falloff::Refine::None,
+            recipe::Refine::Smooth => falloff::Refine::Smooth { gamma: f.gamma as f32 },
         },
     })
 }

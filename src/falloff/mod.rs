@@ -8,8 +8,10 @@
 //! weight per node in [0, 1]: 1 on the selection; on ring k (1 ≤ k ≤ Nr(b)) of each border
 //! node b the transition curve of eq. 5; the highest weight where the rings of several
 //! border nodes overlap; 0 everywhere else; then lowered by eq. 9 unless
-//! [`Refine::None`] is asked for. Positions, d(b) and D are in model units; Nr and ring
-//! indices count graph edges; weights have no unit.
+//! [`Refine::None`] is asked for, or smoothed by [`Refine::Smooth`], the energy
+//! minimisation that goes beyond the paper (`smooth.rs`, docs/method.md §10). Positions,
+//! d(b) and D are in model units; Nr and ring indices count graph edges; weights have no
+//! unit. [`region_quality`] (`quality.rs`) measures the result: seam, E_T and reach.
 //!
 //! | eq. | what | function | file |
 //! |---|---|---|---|
@@ -24,9 +26,10 @@
 //! | 9 | refinement condition | [`refined_weight`], `refine_weights` | `refine.rs` |
 //!
 //! The submodules depend only downward (`energy` ← `rings`, `curves` ← `refine` ← this
-//! file), and nothing here imports the recipe: [`FalloffParams`] is the falloff's own
-//! vocabulary, which the build resolves recipes into. A second falloff method can sit
-//! beside the paper's as a sibling file and a [`Refine`] variant without touching it.
+//! file; `geodesic` ← `quality`; `smooth` on the graph alone), and nothing here imports
+//! the recipe: [`FalloffParams`] is the falloff's own vocabulary, which the build resolves
+//! recipes into. The smooth refinement sits beside the paper's as a sibling file and a
+//! [`Refine`] variant, without touching it.
 //!
 //! Degenerate input never panics (only slices whose length differs from the graph's node
 //! count do): an empty selection gives all-zero weights and no border; a selection that
@@ -40,6 +43,7 @@ mod geodesic;
 mod quality;
 mod refine;
 mod rings;
+mod smooth;
 #[cfg(test)]
 mod testing;
 
@@ -53,11 +57,14 @@ pub use geodesic::mean_edge_length;
 pub use quality::{reach, region_quality, seam, Quality};
 pub use refine::refined_weight;
 pub use rings::{border_displacement, ring_count_paper, ring_count_paper_literal, sigma, RingRule};
+pub use smooth::{smooth_weights, Smoothed, DEFAULT_GAMMA};
 
 use rings::NONE;
 
-/// Which refinement of paper §4 (eq. 9) lowers the weights (docs/method.md §4, `refine`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Which refinement turns the rings' weights into the region's (`refine`): eq. 9 of
+/// paper §4 in one of its readings (docs/method.md §4), none, or the smooth energy
+/// minimisation of docs/method.md §10.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Refine {
     /// Compare ring n − 1 of the owner in the input with the same nodes in the result
     /// (the reading the paper's Fig. 4 explains).
@@ -68,6 +75,11 @@ pub enum Refine {
     HausdorffTarget,
     /// Keep the weights of §3 as they are.
     None,
+    /// Minimise Σ (w − ŵ)² + γ Σ (L w)² on the rings' support ([`smooth_weights`]).
+    Smooth {
+        /// γ, the weight of the curvature term (≥ 0; 0 keeps ŵ).
+        gamma: f32,
+    },
 }
 
 /// How a region grows: docs/method.md §3's `rings`, `scale`, `max_rings`, `curve` and §4's
@@ -189,7 +201,8 @@ impl RegionFalloff {
         self.max_rings_hit
     }
 
-    /// How many weights the refinement lowered.
+    /// How many weights the refinement lowered (the smooth refinement also raises some,
+    /// which this does not count).
     pub fn n_lowered(&self) -> usize {
         self.n_lowered
     }
@@ -243,11 +256,18 @@ pub fn region_falloff(
     let rings::Rings { border, ring_counts, owner, ring, mut weights, max_rings_hit } =
         rings::grow(graph, p_in, p_t, selected, diameter, sigma, params);
     let energy_unrefined = total_energy(&weights, p_in, p_t, selected);
-    let n_lowered = if params.refine == Refine::None {
-        0
-    } else {
-        let rings = rings::owner_rings(graph, selected, &border, &owner, &ring);
-        refine::refine_weights(&mut weights, &owner, &ring, &rings, p_in, p_t, params.refine)
+    let n_lowered = match params.refine {
+        Refine::None => 0,
+        Refine::Hausdorff | Refine::HausdorffTarget => {
+            let rings = rings::owner_rings(graph, selected, &border, &owner, &ring);
+            refine::refine_weights(&mut weights, &owner, &ring, &rings, p_in, p_t, params.refine)
+        }
+        Refine::Smooth { gamma } => {
+            let smoothed = smooth_weights(graph, selected, &weights, gamma).weights;
+            let lowered = smoothed.iter().zip(&weights).filter(|(new, old)| new < old).count();
+            weights = smoothed;
+            lowered
+        }
     };
     let energy = total_energy(&weights, p_in, p_t, selected);
 
@@ -533,7 +553,12 @@ mod tests {
             ])
             .unwrap_or_default()),
         ];
-        let refine = proptest::sample::select(vec![Refine::Hausdorff, Refine::HausdorffTarget, Refine::None]);
+        let refine = proptest::sample::select(vec![
+            Refine::Hausdorff,
+            Refine::HausdorffTarget,
+            Refine::None,
+            Refine::Smooth { gamma: DEFAULT_GAMMA },
+        ]);
         (2u32..10, 2u32..10)
             .prop_flat_map(move |(w, h)| {
                 let n = (w * h) as usize;
@@ -623,6 +648,16 @@ mod tests {
                 prop_assert_eq!(refined.energy_unrefined(), raw.energy());
                 prop_assert!(refined.energy() <= raw.energy());
             }
+        }
+
+        #[test]
+        fn smooth_refines_the_rings_weights(c in case()) {
+            let raw = c.run(&FalloffParams { refine: Refine::None, ..c.params });
+            let smooth = c.run(&FalloffParams { refine: Refine::Smooth { gamma: 2.0 }, ..c.params });
+            let want = smooth_weights(&grid(c.w, c.h), &c.sel, raw.weights(), 2.0).weights;
+            prop_assert_eq!(smooth.weights(), want.as_slice());
+            prop_assert_eq!(smooth.energy_unrefined(), raw.energy());
+            prop_assert_eq!(smooth.border(), raw.border());
         }
 
         #[test]

@@ -195,6 +195,11 @@ pub enum Refine {
     HausdorffTarget,
     /// Keep the falloff weights as the curve gives them.
     None,
+    /// Beyond the paper: the weights closest to the curve's that are also smooth —
+    /// minimise Σ(w − ŵ)² + gamma·Σ(Lw)² on the rings' support (L the umbrella
+    /// Laplacian), 1 on the selection, 0 past the rings. Lower seam and lower affected
+    /// energy than `hausdorff`.
+    Smooth,
 }
 
 // docs/method.md §5.
@@ -224,13 +229,19 @@ pub struct Falloff {
     pub curve: Curve,
     /// Refinement.
     pub refine: Refine,
+    /// Weight of the curvature term of `refine: smooth`.
+    pub gamma: f64,
 }
 
 /// The cap on Nr when a recipe sets none (docs/method.md §3).
 pub const DEFAULT_MAX_RINGS: u32 = 64;
 
+/// γ of `refine: smooth` when a recipe sets none (docs/method.md §10).
+pub const DEFAULT_GAMMA: f64 = 3.0;
+
 impl Default for Falloff {
-    /// `rings: paper`, `scale: 1`, `max_rings: 64`, `curve: sine`, `refine: hausdorff`.
+    /// `rings: paper`, `scale: 1`, `max_rings: 64`, `curve: sine`, `refine: hausdorff`,
+    /// `gamma: 3`.
     fn default() -> Self {
         Falloff {
             rings: Rings::Paper,
@@ -238,6 +249,7 @@ impl Default for Falloff {
             max_rings: DEFAULT_MAX_RINGS,
             curve: Curve::Sine,
             refine: Refine::Hausdorff,
+            gamma: DEFAULT_GAMMA,
         }
     }
 }
@@ -260,9 +272,14 @@ pub struct FalloffOverride {
     /// Transition curve (default `sine`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub curve: Option<Located<Curve>>,
-    /// Refinement: `hausdorff` (default), `hausdorff-target`, or `none`.
+    /// Refinement: `hausdorff` (default), `hausdorff-target`, `none`, or `smooth`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refine: Option<Refine>,
+    /// How strongly `refine: smooth` smooths (default 3; ≥ 0, 0 keeps the curve's
+    /// weights). Other refinements ignore it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(range(min = 0))]
+    pub gamma: Option<Located<f64>>,
 }
 
 impl FalloffOverride {
@@ -279,6 +296,7 @@ impl FalloffOverride {
             max_rings: self.max_rings.unwrap_or(base.max_rings),
             curve: self.curve.as_ref().map_or(base.curve, |c| c.value),
             refine: self.refine.unwrap_or(base.refine),
+            gamma: self.gamma.as_ref().map_or(base.gamma, |g| g.value),
         }
     }
 }
@@ -307,15 +325,17 @@ mod tests {
             ("refine: hausdorff", None, None, Some(Refine::Hausdorff)),
             ("refine: hausdorff-target", None, None, Some(Refine::HausdorffTarget)),
             ("refine: none", None, None, Some(Refine::None)),
+            ("refine: smooth", None, None, Some(Refine::Smooth)),
         ] {
             let parsed = falloff(text);
             assert_eq!(parsed.rings, rings, "{text}");
             assert_eq!(parsed.curve.map(|c| c.value), curve, "{text}");
             assert_eq!(parsed.refine, refine, "{text}");
         }
-        let parsed = falloff("scale: 1.5\nmax_rings: 12");
+        let parsed = falloff("scale: 1.5\nmax_rings: 12\ngamma: 2");
         assert_eq!(parsed.scale.map(|s| s.value), Some(1.5));
         assert_eq!(parsed.max_rings, Some(12));
+        assert_eq!(parsed.gamma.map(|g| g.value), Some(2.0));
     }
 
     #[test]
@@ -345,6 +365,7 @@ mod tests {
                 max_rings: 64,
                 curve: Curve::Sine,
                 refine: Refine::Hausdorff,
+                gamma: 3.0,
             }
         );
         for (text, expected) in [
@@ -353,6 +374,7 @@ mod tests {
             ("refine: none\nmax_rings: 3", Falloff { refine: Refine::None, max_rings: 3, ..defaults }),
             ("rings: paper", Falloff { rings: Rings::Paper, ..defaults }),
             ("scale: 0.5", Falloff { scale: 0.5, ..defaults }),
+            ("refine: smooth\ngamma: 1.5", Falloff { refine: Refine::Smooth, gamma: 1.5, ..defaults }),
         ] {
             assert_eq!(falloff(text).apply_to(&defaults), expected, "{text}");
         }

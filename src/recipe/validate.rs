@@ -107,6 +107,16 @@ impl Checker<'_> {
                 );
             }
         }
+        if let Some(gamma) = &falloff.gamma {
+            if !(gamma.is_finite() && gamma.value >= 0.0) {
+                return self.fail(
+                    RecipeErrorKind::Value,
+                    gamma.position,
+                    format!("{context}: falloff gamma {} is not allowed", gamma.value),
+                    "gamma weighs the smoothness of `refine: smooth`: a number ≥ 0 (default 3, 0 = no smoothing)",
+                );
+            }
+        }
         if let Some(Located { value: Curve::Mix(mix), position }) = &falloff.curve {
             let raw = mix.raw();
             let sum: f64 = raw.iter().sum();
@@ -844,6 +854,12 @@ mod tests {
                 Value,
                 "recipe.yaml:2:21: defaults: falloff scale 0 is not allowed — the scale \
                  multiplies the number of rings: a number > 0 (1 = as computed)",
+            ),
+            (
+                format!("defaults:\n  falloff: {{ refine: smooth, gamma: -1 }}\n{}", recipe(MOUTH, USE_MOUTH)),
+                Value,
+                "recipe.yaml:2:37: defaults: falloff gamma -1 is not allowed — gamma weighs the \
+                 smoothness of `refine: smooth`: a number ≥ 0 (default 3, 0 = no smoothing)",
             ),
             (
                 format!("defaults:\n  falloff: {{ curve: {{ linear: 0 }} }}\n{}", recipe(MOUTH, USE_MOUTH)),
