@@ -124,11 +124,10 @@ fn one_region_falloff<const N: usize>(bencher: Bencher, label: &str) {
     let p_t = model.expression_positions(&Expression::target(jaw));
     let d = diameter(&p_in);
     let selected: Vec<bool> = p_in.iter().zip(&p_t).map(|(a, b)| a.distance(*b) >= 0.03 * d).collect();
-    let sigma = falloff::sigma(model.triangle_count());
+    let mesh = falloff::MeshScale { diameter: d, triangles: model.triangle_count() };
     let params = FalloffParams::default();
     let pool = pool(N);
-    bencher
-        .bench(|| pool.install(|| falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, d, sigma, &params)));
+    bencher.bench(|| pool.install(|| falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, mesh, &params)));
 }
 
 fn bench_recipe(bencher: Bencher, label: &str, recipe: &Recipe, threads: usize) {

@@ -214,7 +214,7 @@ fn plan_target(
         Some(&d) => d,
         None => diameter(&p_in),
     };
-    let sigma = falloff::sigma(model.triangle_count());
+    let mesh = falloff::MeshScale { diameter: d, triangles: model.triangle_count() };
     let resolver =
         |x: &crate::recipe::Expression| resolve::expression(src, model, &crate::recipe::Located::new(x.clone()));
     let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver };
@@ -235,7 +235,7 @@ fn plan_target(
         let p_t = model.expression_positions(&target);
         let params = falloff_params(&recipe.falloff_for(region_use))
             .map_err(|err| src.error(&region_use.region, err.to_string()).caused_by(err))?;
-        let result = falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, d, sigma, &params);
+        let result = falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, mesh, &params);
         let place = format!("{}/{}", entry.name.value, label);
         let region_warnings = region_warnings(&place, &result, &params, n_selected == model.n_nodes(), d);
         let quality = falloff::region_quality(model.graph(), &p_in, &p_t, &selected, result.weights());
@@ -270,7 +270,7 @@ fn plan_target(
         mesh_name: model.name().map(str::to_owned),
         base: entry.base.value.to_string(),
         diameter: d,
-        sigma,
+        sigma: mesh.sigma(),
         regions: reports,
     };
     let planned = PlannedTarget {

@@ -136,6 +136,7 @@ pub fn falloff_params(f: &recipe::Falloff) -> std::result::Result<FalloffParams,
             recipe::Rings::Paper => RingRule::Paper,
             recipe::Rings::PaperLiteral => RingRule::PaperLiteral,
             recipe::Rings::Fixed(n) => RingRule::Fixed(n),
+            recipe::Rings::Geodesic => RingRule::Geodesic,
         },
         scale: f.scale as f32,
         max_rings: f.max_rings,
@@ -146,6 +147,10 @@ pub fn falloff_params(f: &recipe::Falloff) -> std::result::Result<FalloffParams,
             recipe::Refine::None => falloff::Refine::None,
             recipe::Refine::Smooth => falloff::Refine::Smooth { gamma: f.gamma as f32 },
         },
+        max_reach: f.max_reach.map(|r| match r {
+            recipe::MaxReach::Model(x) => falloff::MaxReach::Model(x as f32),
+            recipe::MaxReach::Relative(f) => falloff::MaxReach::OfDiameter(f as f32),
+        }),
     })
 }
 

@@ -71,6 +71,20 @@ impl CurveShape {
         }
     }
 
+    /// This shape at a given T_l = `t` (clamped to [0, 1]; NaN gives 0) rather than at a
+    /// ring: the `geodesic` rule's T_l = 1 − dist/reach. The same formulas as the ring
+    /// functions, so `eval_at(linear(k, nr))` is `eval(k, nr)` to the bit.
+    pub fn eval_at(self, t: f32) -> f32 {
+        let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
+        let x = f64::from(t);
+        match self {
+            CurveShape::Linear => t,
+            CurveShape::Sine => (x * std::f64::consts::FRAC_PI_2).sin() as f32,
+            CurveShape::Cosine => (1.0 - (x * std::f64::consts::FRAC_PI_2).cos()) as f32,
+            CurveShape::Smoothstep => (x * x * (3.0 - 2.0 * x)) as f32,
+        }
+    }
+
     fn index(self) -> usize {
         self as usize
     }
@@ -149,12 +163,21 @@ impl Curve {
     /// The weight of ring k (1..=Nr) of a border node with Nr rings, in [0, 1]; k = 0
     /// gives 1 and k > Nr gives 0 (see [`linear`]).
     pub fn weight(&self, k: u32, nr: u32) -> f32 {
+        self.mix_of(|shape| shape.eval(k, nr))
+    }
+
+    /// The weight at T_l = `t` in [0, 1] (see [`CurveShape::eval_at`]), in [0, 1].
+    pub fn weight_at(&self, t: f32) -> f32 {
+        self.mix_of(|shape| shape.eval_at(t))
+    }
+
+    fn mix_of(&self, eval: impl Fn(CurveShape) -> f32) -> f32 {
         let mut w = 0.0f32;
         for shape in CurveShape::ALL {
             let c = self.coefficient(shape);
             // Skipping absent shapes keeps a pure curve bit-identical to its function.
             if c > 0.0 {
-                w += c * shape.eval(k, nr);
+                w += c * eval(shape);
             }
         }
         // Normalised coefficients can sum to 1 + ε.
@@ -200,6 +223,24 @@ mod tests {
             assert_eq!(shape.eval(6, 5), 0.0, "{shape} one past Nr");
             assert_eq!(shape.eval(60, 5), 0.0, "{shape} far past Nr");
         }
+    }
+
+    #[test]
+    fn curves_at_a_continuous_t_agree_with_the_rings() {
+        for shape in CurveShape::ALL {
+            for nr in [1, 2, 5, 17] {
+                for k in 0..=nr + 2 {
+                    assert_eq!(shape.eval_at(linear(k, nr)).to_bits(), shape.eval(k, nr).to_bits(), "{shape} {k}/{nr}");
+                }
+            }
+            // Out of range and NaN.
+            assert_eq!(shape.eval_at(1.5), 1.0, "{shape}");
+            assert_eq!(shape.eval_at(-0.5), 0.0, "{shape}");
+            assert_eq!(shape.eval_at(f32::NAN), 0.0, "{shape}");
+        }
+        // sin(0.5·π/2) = sin 45°; {sine: 0.5, smoothstep: 0.5} at t = 0.5: 0.5·0.7071068 + 0.5·0.5.
+        let mix = Curve::mix([(CurveShape::Sine, 1.0), (CurveShape::Smoothstep, 1.0)]).unwrap();
+        assert!(close(mix.weight_at(0.5), 0.5 * std::f32::consts::FRAC_1_SQRT_2 + 0.25));
     }
 
     #[test]

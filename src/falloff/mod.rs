@@ -57,7 +57,7 @@ pub use geodesic::mean_edge_length;
 pub use quality::{reach, region_quality, seam, Quality};
 pub use refine::refined_weight;
 pub use rings::{border_displacement, ring_count_paper, ring_count_paper_literal, sigma, RingRule};
-pub use smooth::{smooth_weights, Smoothed, DEFAULT_GAMMA};
+pub use smooth::{smooth_weights, Smoothed, DEFAULT_GAMMA, MAX_ITERATIONS, TOLERANCE};
 
 use rings::NONE;
 
@@ -82,8 +82,43 @@ pub enum Refine {
     },
 }
 
-/// How a region grows: docs/method.md §3's `rings`, `scale`, `max_rings`, `curve` and §4's
-/// `refine`.
+/// What the falloff needs to know of the mesh besides its graph and positions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshScale {
+    /// D of the region's input expression, in model units.
+    pub diameter: f32,
+    /// τ, the triangle count of the mesh (all primitives, degenerate ones included).
+    pub triangles: usize,
+}
+
+impl MeshScale {
+    /// σ(τ) of eq. 8.
+    pub fn sigma(&self) -> u32 {
+        sigma(self.triangles)
+    }
+}
+
+/// A cap on the length of the transition (`max_reach`, docs/method.md §10).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MaxReach {
+    /// In model units.
+    Model(f32),
+    /// As a fraction of D.
+    OfDiameter(f32),
+}
+
+impl MaxReach {
+    /// The cap in model units for a mesh of diameter `diameter`.
+    pub fn in_model_units(self, diameter: f32) -> f32 {
+        match self {
+            MaxReach::Model(x) => x,
+            MaxReach::OfDiameter(f) => f * diameter,
+        }
+    }
+}
+
+/// How a region grows: docs/method.md §3's `rings`, `scale`, `max_rings`, `curve`, §4's
+/// `refine` and §10's `max_reach`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FalloffParams {
     /// How Nr is found per border node.
@@ -95,8 +130,10 @@ pub struct FalloffParams {
     pub max_rings: u32,
     /// The transition curve of eq. 5.
     pub curve: Curve,
-    /// The refinement of eq. 9.
+    /// The refinement: eq. 9, none, or smooth.
     pub refine: Refine,
+    /// Caps the transition's length (docs/method.md §10); `None` for no cap.
+    pub max_reach: Option<MaxReach>,
 }
 
 impl Default for FalloffParams {
@@ -107,6 +144,7 @@ impl Default for FalloffParams {
             max_rings: 64,
             curve: Curve::default(),
             refine: Refine::Hausdorff,
+            max_reach: None,
         }
     }
 }
@@ -229,8 +267,8 @@ impl RegionFalloff {
 /// [`Refine::None`].
 ///
 /// `p_in` and `p_t` are the node positions of the input (base) and target expressions,
-/// `selected` the region's selection, `diameter` D of the input expression and `sigma`
-/// σ(τ) (see [`sigma`]). Degenerate input is described in the module documentation.
+/// `selected` the region's selection, and `mesh` D of the input expression and τ.
+/// Degenerate input is described in the module documentation.
 ///
 /// # Panics
 /// When `p_in`, `p_t` or `selected` does not have one entry per graph node.
@@ -239,8 +277,7 @@ pub fn region_falloff(
     p_in: &[Vec3],
     p_t: &[Vec3],
     selected: &[bool],
-    diameter: f32,
-    sigma: u32,
+    mesh: MeshScale,
     params: &FalloffParams,
 ) -> RegionFalloff {
     let n_nodes = graph.n_nodes();
@@ -254,7 +291,7 @@ pub fn region_falloff(
     );
 
     let rings::Rings { border, ring_counts, owner, ring, mut weights, max_rings_hit } =
-        rings::grow(graph, p_in, p_t, selected, diameter, sigma, params);
+        rings::grow(graph, p_in, p_t, selected, mesh, params);
     let energy_unrefined = total_energy(&weights, p_in, p_t, selected);
     let n_lowered = match params.refine {
         Refine::None => 0,
@@ -276,7 +313,7 @@ pub fn region_falloff(
 
 #[cfg(test)]
 mod tests {
-    use super::testing::{along_x, close, grid, params, path, select};
+    use super::testing::{along_x, at, close, grid, params, path, select};
     use super::*;
     use proptest::prelude::*;
     use std::collections::VecDeque;
@@ -304,7 +341,8 @@ mod tests {
         let g = path(7);
         let p = along_x(7);
         let sel = select(7, &[3]);
-        let f = region_falloff(&g, &p, &p, &sel, 6.0, 1, &params(RingRule::Fixed(2), CurveShape::Linear, Refine::None));
+        let f =
+            region_falloff(&g, &p, &p, &sel, at(6.0, 1), &params(RingRule::Fixed(2), CurveShape::Linear, Refine::None));
         assert_eq!(f.border(), &[3]);
         assert_eq!(f.ring_counts(), &[2]);
         let third = 1.0 / 3.0;
@@ -332,8 +370,14 @@ mod tests {
         p_t[0].y += 3.0;
         p_t[6].z += 1.0;
         let sel = select(7, &[0, 6]);
-        let f =
-            region_falloff(&g, &p_in, &p_t, &sel, 100.0, 1, &params(RingRule::Paper, CurveShape::Linear, Refine::None));
+        let f = region_falloff(
+            &g,
+            &p_in,
+            &p_t,
+            &sel,
+            at(100.0, 1),
+            &params(RingRule::Paper, CurveShape::Linear, Refine::None),
+        );
         assert_eq!(f.border(), &[0, 6]);
         assert_eq!(f.ring_counts(), &[4, 2]);
         let want = [1.0, 0.8, 0.6, 0.4, 1.0 / 3.0, 2.0 / 3.0, 1.0];
@@ -355,8 +399,14 @@ mod tests {
         let mut p_t = p_in.clone();
         p_t[0].y += 2.0;
         let sel = select(4, &[0, 3]);
-        let f =
-            region_falloff(&g, &p_in, &p_t, &sel, 100.0, 1, &params(RingRule::Paper, CurveShape::Linear, Refine::None));
+        let f = region_falloff(
+            &g,
+            &p_in,
+            &p_t,
+            &sel,
+            at(100.0, 1),
+            &params(RingRule::Paper, CurveShape::Linear, Refine::None),
+        );
         assert_eq!(f.ring_counts(), &[3, 1]);
         assert_eq!(f.weights()[2], 0.5);
         assert_eq!((f.owner(2), f.ring(2)), (Some(3), Some(1)));
@@ -370,8 +420,7 @@ mod tests {
             &p,
             &p,
             &select(5, &[0, 4]),
-            4.0,
-            1,
+            at(4.0, 1),
             &params(RingRule::Fixed(2), CurveShape::Sine, Refine::None),
         );
         assert_eq!((f.owner(2), f.ring(2)), (Some(0), Some(2)));
@@ -387,8 +436,14 @@ mod tests {
         let id = |x: u32, y: u32| y * w + x;
         let sel: Vec<bool> = (0..w * h).map(|v| (8..=11).contains(&(v % w)) && (8..=11).contains(&(v / w))).collect();
         let p: Vec<Vec3> = (0..w * h).map(|v| Vec3::new((v % w) as f32, (v / w) as f32, 0.0)).collect();
-        let f =
-            region_falloff(&g, &p, &p, &sel, 27.0, 1, &params(RingRule::Fixed(3), CurveShape::Sine, Refine::Hausdorff));
+        let f = region_falloff(
+            &g,
+            &p,
+            &p,
+            &sel,
+            at(27.0, 1),
+            &params(RingRule::Fixed(3), CurveShape::Sine, Refine::Hausdorff),
+        );
         assert_eq!(f.border().len(), 12);
         assert!(!f.border().contains(&id(9, 9)), "interior node");
         assert_eq!(f.ring_counts(), &[3; 12]);
@@ -425,8 +480,14 @@ mod tests {
         let p_in: Vec<Vec3> = (0..w * h).map(|v| Vec3::new((v % w) as f32, (v / w) as f32, 0.0)).collect();
         let mut p_t = p_in.clone();
         p_t[(10 * w) as usize].z += 2.0;
-        let f =
-            region_falloff(&g, &p_in, &p_t, &sel, 100.0, 2, &params(RingRule::Paper, CurveShape::Linear, Refine::None));
+        let f = region_falloff(
+            &g,
+            &p_in,
+            &p_t,
+            &sel,
+            at(100.0, 2),
+            &params(RingRule::Paper, CurveShape::Linear, Refine::None),
+        );
         assert_eq!(f.border().len(), 20);
         for (&b, &nr) in f.border().iter().zip(f.ring_counts()) {
             assert_eq!(nr, if b == 10 * w { 6 } else { 2 }, "border {b}");
@@ -438,6 +499,71 @@ mod tests {
     }
 
     #[test]
+    fn geodesic_reach_on_a_path() {
+        // Path 0..6 at unit spacing: mean edge 1. τ = 4·10⁴ makes h = 1·√4 = 2. D = 100
+        // and d(0) = 2 give the count ⌊1 + 2⌋ = 3, so reach = 6 and, linear,
+        // w = 1 − dist/6 on nodes 1..5: 5/6, 4/6, 3/6, 2/6, 1/6; node 6 at 6 gets 0.
+        let g = path(7);
+        let p_in = along_x(7);
+        let mut p_t = p_in.clone();
+        p_t[0].y += 2.0;
+        let sel = select(7, &[0]);
+        let mesh = MeshScale { diameter: 100.0, triangles: 40_000 };
+        let geodesic = params(RingRule::Geodesic, CurveShape::Linear, Refine::None);
+        let f = region_falloff(&g, &p_in, &p_t, &sel, mesh, &geodesic);
+        assert_eq!(f.ring_counts(), &[3], "the count, in units of h");
+        for (v, want) in [(1, 5.0 / 6.0), (2, 4.0 / 6.0), (3, 0.5), (4, 2.0 / 6.0), (5, 1.0 / 6.0), (6, 0.0)] {
+            assert!(close(f.weights()[v], want), "node {v}: {} vs {want}", f.weights()[v]);
+        }
+        assert_eq!((f.owner(4), f.ring(4)), (Some(0), Some(4)), "ring index = edges on the path");
+        assert_eq!(f.owner(6), None);
+
+        // max_reach 2.5 (model units) caps the reach: 1 − 1/2.5 = 0.6, 1 − 2/2.5 = 0.2.
+        let capped = FalloffParams { max_reach: Some(MaxReach::Model(2.5)), ..geodesic };
+        let f = region_falloff(&g, &p_in, &p_t, &sel, mesh, &capped);
+        assert!(close(f.weights()[1], 0.6) && close(f.weights()[2], 0.2), "{:?}", f.weights());
+        assert_eq!(f.weights()[3], 0.0);
+        // As a fraction of D: 0.025·100 = 2.5, the same.
+        let relative = FalloffParams { max_reach: Some(MaxReach::OfDiameter(0.025)), ..geodesic };
+        assert_eq!(region_falloff(&g, &p_in, &p_t, &sel, mesh, &relative).weights(), f.weights());
+
+        // Under a ring rule the cap counts a ring as one mean edge: Nr = min(5, ⌊2.5/1⌋) = 2.
+        let fixed = FalloffParams {
+            max_reach: Some(MaxReach::Model(2.5)),
+            ..params(RingRule::Fixed(5), CurveShape::Linear, Refine::None)
+        };
+        let f = region_falloff(&g, &p_in, &p_t, &sel, mesh, &fixed);
+        assert_eq!(f.ring_counts(), &[2]);
+        assert_eq!(f.max_rings_hit(), 0, "max_reach is not max_rings");
+        // A NaN cap is no cap; a zero cap grows nothing.
+        let nan = FalloffParams { max_reach: Some(MaxReach::Model(f32::NAN)), ..fixed };
+        assert_eq!(region_falloff(&g, &p_in, &p_t, &sel, mesh, &nan).ring_counts(), &[5]);
+        let zero = FalloffParams { max_reach: Some(MaxReach::Model(0.0)), ..geodesic };
+        assert!(region_falloff(&g, &p_in, &p_t, &sel, mesh, &zero).weights()[1..].iter().all(|&w| w == 0.0));
+    }
+
+    #[test]
+    fn geodesic_ties_go_to_the_nearer_then_the_smaller_border() {
+        // Path 0..4, S = {0, 4}, both still: count 1 each; τ = 9·10⁴ gives h = 3, reach 3.
+        // Node 2 is 2 from both: border 0 owns it. Node 1 is nearer 0, node 3 nearer 4.
+        let g = path(5);
+        let p = along_x(5);
+        let mesh = MeshScale { diameter: 100.0, triangles: 90_000 };
+        let f = region_falloff(
+            &g,
+            &p,
+            &p,
+            &select(5, &[0, 4]),
+            mesh,
+            &params(RingRule::Geodesic, CurveShape::Sine, Refine::None),
+        );
+        assert_eq!(f.owner(2), Some(0));
+        assert_eq!((f.owner(1), f.owner(3)), (Some(0), Some(4)));
+        assert_eq!(f.weights()[1], f.weights()[3]);
+        assert_eq!(f.weights()[2], sine(2, 2), "1 − 2/3 = T_l of ring 2 of 2");
+    }
+
+    #[test]
     fn degenerate_selections() {
         let g = grid(5, 5);
         let p: Vec<Vec3> = (0..25).map(|v| Vec3::new(v as f32, 0.0, 0.0)).collect();
@@ -445,13 +571,13 @@ mod tests {
         t.iter_mut().for_each(|q| q.y += 1.0);
         let defaults = FalloffParams::default();
 
-        let none = region_falloff(&g, &p, &t, &[false; 25], 10.0, 1, &defaults);
+        let none = region_falloff(&g, &p, &t, &[false; 25], at(10.0, 1), &defaults);
         assert!(none.weights().iter().all(|&w| w == 0.0));
         assert!(none.border().is_empty());
         assert_eq!(none.ring_count_stats(), None);
         assert_eq!(none.energy(), 0.0);
 
-        let all = region_falloff(&g, &p, &t, &[true; 25], 10.0, 1, &defaults);
+        let all = region_falloff(&g, &p, &t, &[true; 25], at(10.0, 1), &defaults);
         assert!(all.weights().iter().all(|&w| w == 1.0));
         assert!(all.border().is_empty());
         assert_eq!(all.energy(), 0.0, "E_T sums over nodes outside the selection only");
@@ -459,17 +585,17 @@ mod tests {
         // D = 0 (every input node in one point): no growth under the paper rule.
         let mut sel = [false; 25];
         sel[12] = true;
-        let flat = region_falloff(&g, &p, &t, &sel, 0.0, 1, &defaults);
+        let flat = region_falloff(&g, &p, &t, &sel, at(0.0, 1), &defaults);
         assert_eq!(flat.border(), &[12]);
         assert_eq!(flat.ring_counts(), &[0]);
         assert_eq!(flat.weights().iter().filter(|&&w| w > 0.0).count(), 1);
 
         // d(b) = 0 under the paper rule still grows σ·1 rings.
-        let still = region_falloff(&g, &p, &p, &sel, 10.0, 3, &defaults);
+        let still = region_falloff(&g, &p, &p, &sel, at(10.0, 3), &defaults);
         assert_eq!(still.ring_counts(), &[3]);
 
         // Empty graph.
-        let empty = region_falloff(&NodeGraph::default(), &[], &[], &[], 1.0, 1, &defaults);
+        let empty = region_falloff(&NodeGraph::default(), &[], &[], &[], at(1.0, 1), &defaults);
         assert!(empty.weights().is_empty() && empty.border().is_empty());
     }
 
@@ -478,7 +604,7 @@ mod tests {
         let g = path(30);
         let p = along_x(30);
         let p_params = FalloffParams { rings: RingRule::Fixed(10), max_rings: 3, ..FalloffParams::default() };
-        let f = region_falloff(&g, &p, &p, &select(30, &[10, 20]), 29.0, 1, &p_params);
+        let f = region_falloff(&g, &p, &p, &select(30, &[10, 20]), at(29.0, 1), &p_params);
         assert_eq!(f.ring_counts(), &[3, 3]);
         assert_eq!(f.max_rings_hit(), 2);
         assert_eq!(f.weights()[6], 0.0, "4 rings from node 10");
@@ -495,11 +621,11 @@ mod tests {
         t[20] = Vec3::NAN;
         let sel: Vec<bool> = (0..36).map(|v| v % 6 < 2).collect();
         for refine in [Refine::Hausdorff, Refine::HausdorffTarget, Refine::None] {
-            let f = region_falloff(&g, &p, &t, &sel, 8.0, 1, &FalloffParams { refine, ..FalloffParams::default() });
+            let f = region_falloff(&g, &p, &t, &sel, at(8.0, 1), &FalloffParams { refine, ..FalloffParams::default() });
             assert!(f.weights().iter().all(|w| (0.0..=1.0).contains(w)), "{refine:?}: {:?}", f.weights());
         }
         // A NaN diameter grows nothing.
-        let f = region_falloff(&g, &p, &t, &sel, f32::NAN, 1, &FalloffParams::default());
+        let f = region_falloff(&g, &p, &t, &sel, at(f32::NAN, 1), &FalloffParams::default());
         assert!(f.ring_counts().iter().all(|&nr| nr == 0));
     }
 
@@ -534,7 +660,14 @@ mod tests {
 
     impl Case {
         fn run(&self, params: &FalloffParams) -> RegionFalloff {
-            region_falloff(&grid(self.w, self.h), &self.p_in, &self.p_t, &self.sel, self.diameter, self.sigma, params)
+            region_falloff(
+                &grid(self.w, self.h),
+                &self.p_in,
+                &self.p_t,
+                &self.sel,
+                at(self.diameter, self.sigma),
+                params,
+            )
         }
     }
 
@@ -543,8 +676,12 @@ mod tests {
     }
 
     fn case() -> impl Strategy<Value = Case> {
-        let rule =
-            prop_oneof![Just(RingRule::Paper), Just(RingRule::PaperLiteral), (0u32..6).prop_map(RingRule::Fixed),];
+        let rule = prop_oneof![
+            Just(RingRule::Paper),
+            Just(RingRule::PaperLiteral),
+            (0u32..6).prop_map(RingRule::Fixed),
+            Just(RingRule::Geodesic),
+        ];
         let curve = prop_oneof![
             proptest::sample::select(CurveShape::ALL.to_vec()).prop_map(Curve::pure),
             (0.0f32..1.0, 0.01f32..1.0).prop_map(|(a, b)| Curve::mix([
@@ -586,7 +723,7 @@ mod tests {
                     p_t,
                     diameter,
                     sigma,
-                    params: FalloffParams { rings, scale, max_rings: 8, curve, refine },
+                    params: FalloffParams { rings, scale, max_rings: 8, curve, refine, max_reach: None },
                 }
             })
     }
@@ -599,19 +736,36 @@ mod tests {
             let g = grid(c.w, c.h);
             let n = g.n_nodes();
             // Best (weight, ring, border) per node by the tie rules, from plain searches.
-            let mut best: Vec<Option<(f32, u32, u32)>> = vec![None; n];
+            let mut best: Vec<Option<(f32, f32, u32, u32)>> = vec![None; n];
+            let geodesic = c.params.rings == RingRule::Geodesic;
+            let h = mean_edge_length(&g, &c.p_in) * (at(c.diameter, c.sigma).triangles as f64 / 1e4).sqrt();
             for (&b, &nr) in f.border().iter().zip(f.ring_counts()) {
                 let d = border_displacement(c.p_in[b as usize], c.p_t[b as usize]);
                 prop_assert_eq!(nr, c.params.ring_count(d, c.diameter, c.sigma));
-                for (v, dist) in distances_from(&g, &c.sel, b).into_iter().enumerate() {
-                    let Some(k) = dist.filter(|&k| k >= 1 && k <= nr) else { continue };
-                    let w = c.params.curve.weight(k, nr);
+                // (ring or hops, weight, how near) per node, from this border alone.
+                let claims: Vec<Option<(u32, f32, f64)>> = if geodesic {
+                    let reach = f64::from(nr) * h;
+                    let found = geodesic::surface_distances(&g, &c.p_in, &[(b, 0)], &c.sel, reach);
+                    found.dist.iter().zip(&found.hops).map(|(&dist, &hops)| {
+                        let w = c.params.curve.weight_at((1.0 - dist / reach) as f32);
+                        (dist > 0.0 && dist.is_finite() && w > 0.0).then_some((hops, w, dist))
+                    }).collect()
+                } else {
+                    distances_from(&g, &c.sel, b).into_iter().map(|dist| {
+                        let k = dist.filter(|&k| k >= 1 && k <= nr)?;
+                        Some((k, c.params.curve.weight(k, nr), f64::from(k)))
+                    }).collect()
+                };
+                for (v, claim) in claims.into_iter().enumerate() {
+                    let Some((k, w, near)) = claim else { continue };
+                    // The claim key compares f32 distances.
+                    let near = near as f32;
                     let better = match best[v] {
                         None => true,
-                        Some((bw, bk, _)) => w > bw || (w == bw && k < bk),
+                        Some((bw, bnear, _, _)) => w > bw || (w == bw && near < bnear),
                     };
                     if better {
-                        best[v] = Some((w, k, b));
+                        best[v] = Some((w, near, k, b));
                     }
                 }
             }
@@ -620,11 +774,14 @@ mod tests {
                 if c.sel[v] {
                     prop_assert_eq!(got, 1.0);
                     prop_assert_eq!(f.owner(v as u32), None);
-                } else if let Some((w, k, b)) = best[v] {
+                } else if let Some((w, _, k, b)) = best[v] {
                     prop_assert_eq!(got, w);
                     prop_assert!(got > 0.0);
                     prop_assert_eq!(f.owner(v as u32), Some(b));
-                    prop_assert_eq!(f.ring(v as u32), Some(k));
+                    if !geodesic {
+                        // Under geodesic, equal-length paths may differ in edges.
+                        prop_assert_eq!(f.ring(v as u32), Some(k));
+                    }
                 } else {
                     prop_assert_eq!(got, 0.0, "node {} lies past every border's Nr", v);
                     prop_assert_eq!(f.owner(v as u32), None);

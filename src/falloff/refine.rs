@@ -152,7 +152,7 @@ pub(crate) fn refine_weights(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::falloff::testing::{close, path, v};
+    use crate::falloff::testing::{at, close, path, v};
     use crate::falloff::{region_falloff, Curve, CurveShape, FalloffParams, RingRule};
 
     #[test]
@@ -202,7 +202,7 @@ mod tests {
             (Refine::HausdorffTarget, [1.0, 0.5, 0.5, 0.25], 3.5, 1),
             (Refine::None, [1.0, 0.75, 0.5, 0.25], 4.0, 0),
         ] {
-            let f = region_falloff(&g, &p_in, &p_t, &sel, 3.0, 1, &linear_params(RingRule::Fixed(3), mode));
+            let f = region_falloff(&g, &p_in, &p_t, &sel, at(3.0, 1), &linear_params(RingRule::Fixed(3), mode));
             assert_eq!(f.weights(), &want, "{mode:?}");
             assert!(close(f.energy(), e_t), "{mode:?}: E_T {}", f.energy());
             assert!(close(f.energy_unrefined(), 4.0));
@@ -238,7 +238,7 @@ mod tests {
         ];
         let p_t: Vec<Vec3> = p_in.iter().zip(delta).map(|(p, d)| *p + d).collect();
         let sel = [true, false, false, true, false, false];
-        let f = region_falloff(&g, &p_in, &p_t, &sel, 100.0, 1, &linear_params(RingRule::Paper, Refine::Hausdorff));
+        let f = region_falloff(&g, &p_in, &p_t, &sel, at(100.0, 1), &linear_params(RingRule::Paper, Refine::Hausdorff));
         assert_eq!(f.ring_counts(), &[6, 2]);
         let owners: Vec<_> = (0..6).map(|n| (f.owner(n), f.ring(n))).collect();
         assert_eq!(

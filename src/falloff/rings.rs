@@ -18,7 +18,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::energy::energy;
-use super::{Curve, FalloffParams};
+use super::geodesic::{mean_edge_length, surface_distances};
+use super::{Curve, FalloffParams, MeshScale};
 use crate::mesh::NodeGraph;
 
 /// Marks "no node" in the per-node owner and ring arrays.
@@ -87,16 +88,24 @@ pub enum RingRule {
     PaperLiteral,
     /// The same Nr for every border node: the paper's uniform radial expansion.
     Fixed(u32),
+    /// Eq. 7's reach measured on the surface instead of counted in rings
+    /// (docs/method.md §10): reach(b) = ⌊1 + d/(D·10⁻²)⌋ · h, with h = mean edge length ·
+    /// √(τ/10⁴), the mean edge length the same surface would have at 10⁴ triangles, and
+    /// T_l = 1 − dist/reach with dist the shortest edge path outside the selection. The
+    /// count ⌊1 + d/(D·10⁻²)⌋ (no σ) is what [`RingRule::ring_count`] returns.
+    Geodesic,
 }
 
 impl RingRule {
     /// Nr of a border node that travels `d`, before [`FalloffParams::scale`] and
-    /// [`FalloffParams::max_rings`]. `Fixed` ignores d, D and σ.
+    /// [`FalloffParams::max_rings`]. `Fixed` ignores d, D and σ; `Geodesic` gives its
+    /// reach in units of h and ignores σ, which h replaces.
     pub fn ring_count(self, d: f32, diameter: f32, sigma: u32) -> u32 {
         match self {
             RingRule::Paper => ring_count_paper(d, diameter, sigma),
             RingRule::PaperLiteral => ring_count_paper_literal(d, diameter, sigma),
             RingRule::Fixed(nr) => nr,
+            RingRule::Geodesic => ring_count_paper(d, diameter, 1),
         }
     }
 }
@@ -186,23 +195,25 @@ impl BfsScratch {
     }
 }
 
-/// The overlap rule of docs/method.md §3 — higher weight, then smaller ring — packed into one
+/// The overlap rule of docs/method.md §3 — higher weight, then nearer — packed into one
 /// integer that grows with preference: the weight's bits (which order like the weights,
-/// all being ≥ 0) above the complement of the ring index. 0 is "unclaimed". The last rule,
-/// smaller border, is applied beside the key.
-fn claim_key(weight: f32, ring: u32) -> u64 {
+/// all being ≥ 0) above the complement of how near: the ring index, or under the
+/// `geodesic` rule the bits of the distance (non-negative f32s order like their bits too).
+/// 0 is "unclaimed". The last rule, smaller border, is applied beside the key.
+fn claim_key(weight: f32, nearness: u32) -> u64 {
     // Also maps −0.0, whose bits would sort above every weight, to 0.
     let bits = if weight > 0.0 { weight.to_bits() } else { 0 };
-    (u64::from(bits) << 32) | u64::from(!ring)
+    (u64::from(bits) << 32) | u64::from(!nearness)
 }
 
-/// Inverse of [`claim_key`]: (weight, ring), (0, [`NONE`]) for the unclaimed key 0.
-fn unpack_claim(key: u64) -> (f32, u32) {
-    (f32::from_bits((key >> 32) as u32), !(key as u32))
+/// The weight of a [`claim_key`]; 0 for the unclaimed key 0.
+fn claim_weight(key: u64) -> f32 {
+    f32::from_bits((key >> 32) as u32)
 }
 
-/// A node's best claim among a group of borders: (node, [`claim_key`], border position).
-type Claim = (u32, u64, u32);
+/// A node's best claim among a group of borders: (node, [`claim_key`], border position,
+/// ring index).
+type Claim = (u32, u64, u32, u32);
 
 /// Scratch of [`claim_rings`]: visit marks, the smallest border position that reaches
 /// each node at its distance, and the current and next ring.
@@ -278,8 +289,41 @@ fn claim_rings(
             break;
         }
         let key = claim_key(curve.weight(k, nr), k);
-        claims.extend(next.iter().map(|&v| (v, key, label[v as usize])));
+        claims.extend(next.iter().map(|&v| (v, key, label[v as usize], k)));
         std::mem::swap(ring, next);
+    }
+}
+
+/// The `geodesic` rule's [`claim_rings`]: appends the best claim of the `sources` (border
+/// node, its position in the border), which share one reach (model units), on every node
+/// within that surface distance of them through nodes outside the selection.
+///
+/// One multi-source search gives the same claims as one per border for the reason
+/// [`claim_rings`] gives: weights fall with distance, so among borders with one reach the
+/// nearest wins, and equal distances go to the smaller border (the search's label rule).
+/// A node's ring index is the number of edges on its shortest path, which the
+/// Hausdorff refinement uses as n.
+fn claim_geodesic(
+    graph: &NodeGraph,
+    positions: &[Vec3],
+    selected: &[bool],
+    sources: &[(u32, u32)],
+    reach: f64,
+    curve: &Curve,
+    claims: &mut Vec<Claim>,
+) {
+    if !(reach.is_finite() && reach > 0.0) {
+        return;
+    }
+    let found = surface_distances(graph, positions, sources, selected, reach);
+    for (v, (&dist, (&pos, &hops))) in found.dist.iter().zip(found.label.iter().zip(&found.hops)).enumerate() {
+        if selected[v] || !dist.is_finite() {
+            continue;
+        }
+        let weight = curve.weight_at((1.0 - dist / reach) as f32);
+        if weight > 0.0 {
+            claims.push((v as u32, claim_key(weight, (dist as f32).to_bits()), pos, hops));
+        }
     }
 }
 
@@ -302,13 +346,16 @@ pub(super) struct Rings {
 /// The border of `selected`, Nr of each border node by `params`, and the transition
 /// weights of eq. 5 on their rings, overlaps resolved by the owner rule. Slices must have
 /// one entry per graph node (the caller checks).
+///
+/// `max_reach` caps the transition's length in model units: under `geodesic` it caps each
+/// reach; under the ring-counting rules it caps Nr at ⌊max_reach / mean edge length⌋,
+/// counting a ring as one mean edge out.
 pub(super) fn grow(
     graph: &NodeGraph,
     p_in: &[Vec3],
     p_t: &[Vec3],
     selected: &[bool],
-    diameter: f32,
-    sigma: u32,
+    mesh: MeshScale,
     params: &FalloffParams,
 ) -> Rings {
     let n_nodes = graph.n_nodes();
@@ -316,6 +363,16 @@ pub(super) fn grow(
         .filter(|&v| selected[v as usize] && graph.neighbors(v).iter().any(|&u| !selected[u as usize]))
         .collect();
 
+    let geodesic = params.rings == RingRule::Geodesic;
+    let max_reach = params.max_reach.map(|r| r.in_model_units(mesh.diameter)).filter(|r| !r.is_nan());
+    // Only the rules that need it pay for the mean edge length.
+    let mean_edge = if geodesic || max_reach.is_some() { mean_edge_length(graph, p_in) } else { 0.0 };
+    let ring_cap = match max_reach {
+        // `as` saturates: an infinite or huge ratio is no cap, a negative one is 0.
+        Some(reach) if !geodesic && mean_edge > 0.0 => (f64::from(reach) / mean_edge).floor() as u32,
+        _ => u32::MAX,
+    };
+    let (diameter, sigma) = (mesh.diameter, mesh.sigma());
     let mut max_rings_hit = 0;
     let ring_counts: Vec<u32> = border
         .iter()
@@ -325,9 +382,16 @@ pub(super) fn grow(
             if nr > params.max_rings {
                 max_rings_hit += 1;
             }
-            nr.min(params.max_rings)
+            nr.min(params.max_rings).min(ring_cap)
         })
         .collect();
+    // h = mean edge length · √(τ/10⁴): refining a mesh f-fold in triangles shortens its
+    // edges by √f, so h, the mean edge at 10⁴ triangles, stays put (docs/method.md §10).
+    let h = mean_edge * (mesh.triangles as f64 / 1e4).sqrt();
+    let reach_of = |count: u32| {
+        let reach = f64::from(count) * h;
+        max_reach.map_or(reach, |cap| reach.min(f64::from(cap)))
+    };
 
     // One search per distinct Nr rather than per border; groups in ascending Nr.
     let mut by_nr: Vec<u32> = (0..border.len() as u32).collect();
@@ -340,7 +404,12 @@ pub(super) fn grow(
             |scratch, members| {
                 let mut claims = Vec::new();
                 let nr = ring_counts[members[0] as usize];
-                claim_rings(graph, &border, members, nr, &params.curve, scratch, &mut claims);
+                if geodesic {
+                    let sources: Vec<(u32, u32)> = members.iter().map(|&pos| (border[pos as usize], pos)).collect();
+                    claim_geodesic(graph, p_in, selected, &sources, reach_of(nr), &params.curve, &mut claims);
+                } else {
+                    claim_rings(graph, &border, members, nr, &params.curve, scratch, &mut claims);
+                }
                 claims
             },
         )
@@ -350,22 +419,18 @@ pub(super) fn grow(
     // order the groups are merged in.
     let mut keys = vec![0u64; n_nodes];
     let mut owner = vec![NONE; n_nodes];
-    for &(v, key, pos) in group_claims.iter().flatten() {
+    let mut ring = vec![NONE; n_nodes];
+    for &(v, key, pos, k) in group_claims.iter().flatten() {
         let v = v as usize;
         if key > keys[v] || (key == keys[v] && pos < owner[v]) {
             keys[v] = key;
             owner[v] = pos;
+            ring[v] = k;
         }
     }
     drop(group_claims);
-    let (weights, ring): (Vec<f32>, Vec<u32>) = keys
-        .iter()
-        .zip(selected)
-        .map(|(&key, &s)| {
-            let (w, k) = unpack_claim(key);
-            (if s { 1.0 } else { w }, k)
-        })
-        .unzip();
+    let weights: Vec<f32> =
+        keys.iter().zip(selected).map(|(&key, &s)| if s { 1.0 } else { claim_weight(key) }).collect();
     drop(keys);
     Rings { border, ring_counts, owner, ring, weights, max_rings_hit }
 }

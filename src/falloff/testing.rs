@@ -2,7 +2,7 @@
 
 use glam::Vec3;
 
-use super::{Curve, CurveShape, FalloffParams, Refine, RingRule};
+use super::{Curve, CurveShape, FalloffParams, MeshScale, Refine, RingRule};
 use crate::mesh::NodeGraph;
 
 pub(crate) fn path(n: u32) -> NodeGraph {
@@ -47,4 +47,9 @@ pub(crate) fn close(a: f32, b: f32) -> bool {
 
 pub(crate) fn v(x: f32, y: f32, z: f32) -> Vec3 {
     Vec3::new(x, y, z)
+}
+
+/// D and a triangle count whose σ(τ) is `sigma`.
+pub(crate) fn at(diameter: f32, sigma: u32) -> MeshScale {
+    MeshScale { diameter, triangles: (sigma as usize).saturating_sub(1) * 10_000 }
 }

@@ -35,7 +35,10 @@ pub use selector::{
     Aabb, AttributeSelector, HalfSpace, JointSelector, Mirror, Moving, MovingBound, Plane, RingsOf, Selector, Space,
     TextureSelector, Vec3, VertexSet, Vertices, SELECTOR_NAMES,
 };
-pub use settings::{Curve, CurveMix, Falloff, FalloffOverride, Overlap, Refine, Rings, CURVE_NAMES, DEFAULT_MAX_RINGS};
+pub use settings::{
+    Curve, CurveMix, Falloff, FalloffOverride, MaxReach, Overlap, Refine, Rings, CURVE_NAMES, DEFAULT_GAMMA,
+    DEFAULT_MAX_RINGS,
+};
 pub use validate::MAX_TEXTURE_SIZE;
 
 /// The JSON Schema (draft 2020-12) of recipes, as committed in

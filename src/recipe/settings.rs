@@ -31,6 +31,101 @@ pub enum Rings {
     PaperLiteral,
     /// The same number of rings for every border node (the paper's uniform baseline).
     Fixed(u32),
+    /// Beyond the paper: eq. 7's reach measured along the surface instead of counted in
+    /// rings, ⌊1 + d/(D·10⁻²)⌋ times the mean edge length the mesh would have at 10⁴
+    /// triangles, so the falloff covers the same surface however finely the mesh is
+    /// tessellated.
+    Geodesic,
+}
+
+// docs/method.md §10.
+/// A cap on how far the falloff reaches from the selection: a length in model units, or
+/// `{relative: f}`, a fraction of the mesh's diameter D.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MaxReach {
+    /// In model units.
+    Model(f64),
+    /// As a fraction of D.
+    Relative(f64),
+}
+
+impl MaxReach {
+    /// The number as written.
+    pub fn value(&self) -> f64 {
+        match *self {
+            MaxReach::Model(x) | MaxReach::Relative(x) => x,
+        }
+    }
+}
+
+/// The `{relative: f}` form of [`MaxReach`].
+#[derive(Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct RelativeReach {
+    /// The cap as a fraction of the mesh's diameter D.
+    #[schemars(range(min = 0))]
+    relative: f64,
+}
+
+impl<'de> Deserialize<'de> for MaxReach {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct ReachVisitor;
+
+        impl<'de> Visitor<'de> for ReachVisitor {
+            type Value = MaxReach;
+
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a length in model units, or {relative: f} for a fraction of the diameter")
+            }
+
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<MaxReach, E> {
+                Ok(MaxReach::Model(x))
+            }
+
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<MaxReach, E> {
+                Ok(MaxReach::Model(x as f64))
+            }
+
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<MaxReach, E> {
+                Ok(MaxReach::Model(x as f64))
+            }
+
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<MaxReach, A::Error> {
+                RelativeReach::deserialize(de::value::MapAccessDeserializer::new(map))
+                    .map(|r| MaxReach::Relative(r.relative))
+            }
+        }
+
+        deserializer.deserialize_any(ReachVisitor)
+    }
+}
+
+impl Serialize for MaxReach {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match *self {
+            MaxReach::Model(x) => serializer.serialize_f64(x),
+            MaxReach::Relative(relative) => RelativeReach { relative }.serialize(serializer),
+        }
+    }
+}
+
+impl JsonSchema for MaxReach {
+    fn schema_name() -> Cow<'static, str> {
+        "MaxReach".into()
+    }
+
+    fn json_schema(generator: &mut SchemaGenerator) -> Schema {
+        let relative = generator.subschema_for::<RelativeReach>();
+        json_schema!({
+            "description": "A cap on how far the falloff reaches from the selection: a length \
+                            in model units, or `{relative: f}`, a fraction of the mesh's \
+                            diameter D.",
+            "anyOf": [
+                { "type": "number", "minimum": 0 },
+                relative
+            ]
+        })
+    }
 }
 
 /// The transition curve of the rings (the paper's eq. 5), or a mix of them.
@@ -231,6 +326,8 @@ pub struct Falloff {
     pub refine: Refine,
     /// Weight of the curvature term of `refine: smooth`.
     pub gamma: f64,
+    /// Cap on the transition's length.
+    pub max_reach: Option<MaxReach>,
 }
 
 /// The cap on Nr when a recipe sets none (docs/method.md §3).
@@ -241,7 +338,7 @@ pub const DEFAULT_GAMMA: f64 = 3.0;
 
 impl Default for Falloff {
     /// `rings: paper`, `scale: 1`, `max_rings: 64`, `curve: sine`, `refine: hausdorff`,
-    /// `gamma: 3`.
+    /// `gamma: 3`, no `max_reach`.
     fn default() -> Self {
         Falloff {
             rings: Rings::Paper,
@@ -250,6 +347,7 @@ impl Default for Falloff {
             curve: Curve::Sine,
             refine: Refine::Hausdorff,
             gamma: DEFAULT_GAMMA,
+            max_reach: None,
         }
     }
 }
@@ -258,8 +356,8 @@ impl Default for Falloff {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FalloffOverride {
-    /// How many rings each border node grows: `paper` (default), `paper-literal`, or
-    /// `{fixed: N}`.
+    /// How many rings each border node grows: `paper` (default), `paper-literal`,
+    /// `{fixed: N}`, or `geodesic` (the same reach measured along the surface).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rings: Option<Rings>,
     /// Factor on the number of rings (default 1).
@@ -280,6 +378,11 @@ pub struct FalloffOverride {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub gamma: Option<Located<f64>>,
+    /// Cap on how far the falloff reaches from the selection, with every `rings` rule:
+    /// a length in model units, or `{relative: f}` for a fraction of the diameter D
+    /// (default: no cap). The ring-counting rules count a ring as one mean edge length.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_reach: Option<Located<MaxReach>>,
 }
 
 impl FalloffOverride {
@@ -297,6 +400,7 @@ impl FalloffOverride {
             curve: self.curve.as_ref().map_or(base.curve, |c| c.value),
             refine: self.refine.unwrap_or(base.refine),
             gamma: self.gamma.as_ref().map_or(base.gamma, |g| g.value),
+            max_reach: self.max_reach.as_ref().map_or(base.max_reach, |r| Some(r.value)),
         }
     }
 }
@@ -316,6 +420,7 @@ mod tests {
             ("rings: paper", Some(Rings::Paper), None, None),
             ("rings: paper-literal", Some(Rings::PaperLiteral), None, None),
             ("rings: {fixed: 3}", Some(Rings::Fixed(3)), None, None),
+            ("rings: geodesic", Some(Rings::Geodesic), None, None),
             ("curve: linear", None, Some(Curve::Linear), None),
             ("curve: sine", None, Some(Curve::Sine), None),
             ("curve: cosine", None, Some(Curve::Cosine), None),
@@ -336,6 +441,16 @@ mod tests {
         assert_eq!(parsed.scale.map(|s| s.value), Some(1.5));
         assert_eq!(parsed.max_rings, Some(12));
         assert_eq!(parsed.gamma.map(|g| g.value), Some(2.0));
+        for (text, want) in [
+            ("max_reach: 0.05", MaxReach::Model(0.05)),
+            ("max_reach: 2", MaxReach::Model(2.0)),
+            ("max_reach: {relative: 0.1}", MaxReach::Relative(0.1)),
+        ] {
+            assert_eq!(falloff(text).max_reach.map(|r| r.value), Some(want), "{text}");
+            let json = serde_json::to_string(&falloff(text)).unwrap();
+            let back: FalloffOverride = serde_json::from_str(&json).unwrap();
+            assert_eq!(back.max_reach.map(|r| r.value), Some(want), "{json}");
+        }
     }
 
     #[test]
@@ -348,6 +463,8 @@ mod tests {
             ("curve: {linear: 1, sin: 1}", "unknown field `sin`"),
             ("refine: hausdorf", "unknown variant `hausdorf`"),
             ("ring: paper", "unknown field `ring`"),
+            ("max_reach: {relativ: 0.1}", "unknown field `relativ`"),
+            ("max_reach: near", "a length in model units"),
         ] {
             let err = serde_saphyr::from_str::<FalloffOverride>(text).expect_err(text);
             assert!(err.to_string().contains(needle), "{text}: {err}");
@@ -366,6 +483,7 @@ mod tests {
                 curve: Curve::Sine,
                 refine: Refine::Hausdorff,
                 gamma: 3.0,
+                max_reach: None,
             }
         );
         for (text, expected) in [

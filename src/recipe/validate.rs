@@ -117,6 +117,17 @@ impl Checker<'_> {
                 );
             }
         }
+        if let Some(reach) = &falloff.max_reach {
+            if !(reach.value().is_finite() && reach.value() >= 0.0) {
+                return self.fail(
+                    RecipeErrorKind::Value,
+                    reach.position,
+                    format!("{context}: falloff max_reach {} is not allowed", reach.value()),
+                    "max_reach caps how far the falloff reaches: a length ≥ 0 in model units, \
+                     or `{relative: f}` with f ≥ 0 for a fraction of the diameter",
+                );
+            }
+        }
         if let Some(Located { value: Curve::Mix(mix), position }) = &falloff.curve {
             let raw = mix.raw();
             let sum: f64 = raw.iter().sum();
