@@ -150,6 +150,21 @@ impl Default for FalloffParams {
 }
 
 impl FalloffParams {
+    /// The paper's method, as docs/method.md §3–§4 read it: `rings: paper`, sine curve,
+    /// Hausdorff refinement (the `falloff: paper` preset, and the default).
+    pub fn paper() -> FalloffParams {
+        FalloffParams::default()
+    }
+
+    /// The `falloff: smooth` preset (docs/method.md §10): the paper's rings, the curve
+    /// {sine: 0.55, smoothstep: 0.45}, and the smooth refinement with γ = 3.
+    pub fn smooth() -> FalloffParams {
+        let curve = Curve::mix([(CurveShape::Sine, 0.55), (CurveShape::Smoothstep, 0.45)])
+            // Both coefficients are positive and finite, which is all `mix` asks.
+            .unwrap_or_default();
+        FalloffParams { curve, refine: Refine::Smooth { gamma: DEFAULT_GAMMA }, ..FalloffParams::default() }
+    }
+
     /// Nr of a border node that travels `d`: the rule, times `scale`, capped at
     /// `max_rings`.
     pub fn ring_count(&self, d: f32, diameter: f32, sigma: u32) -> u32 {

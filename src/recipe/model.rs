@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::expr::{Expression, NameOrIndex};
 use super::located::Located;
 use super::selector::{Selector, SelectorVisitor};
-use super::settings::{Falloff, FalloffOverride, Overlap};
+use super::settings::{self, Falloff, FalloffOverride, Overlap};
 
 /// The recipe format version this build reads.
 pub const SUPPORTED_VERSION: u32 = 1;
@@ -61,8 +61,15 @@ fn one() -> Located<f64> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Defaults {
-    /// Falloff for every region use; a use's own `falloff` overrides it field by field.
-    #[serde(default, skip_serializing_if = "FalloffOverride::is_empty")]
+    /// Falloff for every region use: a preset (`paper`, `smooth`) or settings; a use's
+    /// own `falloff` overrides it field by field.
+    #[serde(
+        default,
+        skip_serializing_if = "FalloffOverride::is_empty",
+        deserialize_with = "settings::falloff_or_preset",
+        serialize_with = "settings::serialize_falloff"
+    )]
+    #[schemars(schema_with = "settings::falloff_schema")]
     pub falloff: FalloffOverride,
     /// How overlapping regions of a target combine: `normalize` (default), `add`, `max`.
     #[serde(default)]
@@ -214,8 +221,15 @@ pub struct RegionUse {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub strength: Option<Located<f64>>,
-    /// Falloff settings that override `defaults.falloff` for this region.
-    #[serde(default, skip_serializing_if = "FalloffOverride::is_empty")]
+    /// Falloff settings that override `defaults.falloff` for this region: a preset
+    /// (`paper`, `smooth`) or settings.
+    #[serde(
+        default,
+        skip_serializing_if = "FalloffOverride::is_empty",
+        deserialize_with = "settings::falloff_or_preset",
+        serialize_with = "settings::serialize_falloff"
+    )]
+    #[schemars(schema_with = "settings::falloff_schema")]
     pub falloff: FalloffOverride,
     /// The name masks use for this region of this target. Default: the region's name,
     /// or `region<i>` (its 0-based place in the list) for a selector written inline.

@@ -352,10 +352,49 @@ impl Default for Falloff {
     }
 }
 
+// docs/method.md §10.
+/// A named falloff method: the fields it sets, in one word.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Preset {
+    /// The paper's method: `{rings: paper, curve: sine, refine: hausdorff}` (the default).
+    Paper,
+    /// Beyond the paper: `{rings: paper, curve: {sine: 0.55, smoothstep: 0.45},
+    /// refine: smooth, gamma: 3}`, a smoother seam for less affected energy on most faces.
+    Smooth,
+}
+
+/// The preset names, as a recipe writes them.
+pub const PRESET_NAMES: [&str; 2] = ["paper", "smooth"];
+
+impl Preset {
+    /// `base` with the fields this preset sets replaced; `scale`, `max_rings` and
+    /// `max_reach` (how far, rather than how) are left as they are.
+    pub fn apply_to(self, base: &Falloff) -> Falloff {
+        match self {
+            Preset::Paper => Falloff { rings: Rings::Paper, curve: Curve::Sine, refine: Refine::Hausdorff, ..*base },
+            Preset::Smooth => Falloff {
+                rings: Rings::Paper,
+                curve: Curve::Mix(CurveMix { sine: 0.55, smoothstep: 0.45, ..CurveMix::default() }),
+                refine: Refine::Smooth,
+                gamma: DEFAULT_GAMMA,
+                ..*base
+            },
+        }
+    }
+}
+
 /// Falloff settings that override some fields of the ones they are merged over.
+///
+/// A recipe writes them as a map, or as a preset's name alone (`falloff: smooth`, read by
+/// [`falloff_or_preset`]), which is `{preset: smooth}`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FalloffOverride {
+    /// A named method whose fields apply first: `paper` (the paper's, the default) or
+    /// `smooth`; the other fields given here override it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<Preset>,
     /// How many rings each border node grows: `paper` (default), `paper-literal`,
     /// `{fixed: N}`, or `geodesic` (the same reach measured along the surface).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -391,8 +430,10 @@ impl FalloffOverride {
         *self == FalloffOverride::default()
     }
 
-    /// `base` with the fields this sets replaced.
+    /// `base` with the preset's fields replaced, then the fields this sets.
     pub fn apply_to(&self, base: &Falloff) -> Falloff {
+        let preset_applied = self.preset.map(|p| p.apply_to(base));
+        let base = preset_applied.as_ref().unwrap_or(base);
         Falloff {
             rings: self.rings.unwrap_or(base.rings),
             scale: self.scale.as_ref().map_or(base.scale, |s| s.value),
@@ -403,6 +444,58 @@ impl FalloffOverride {
             max_reach: self.max_reach.as_ref().map_or(base.max_reach, |r| Some(r.value)),
         }
     }
+}
+
+/// Reads a [`FalloffOverride`] written as a map, or as a preset's name alone.
+pub(crate) fn falloff_or_preset<'de, D: Deserializer<'de>>(deserializer: D) -> Result<FalloffOverride, D::Error> {
+    struct FalloffVisitor;
+
+    impl<'de> Visitor<'de> for FalloffVisitor {
+        type Value = FalloffOverride;
+
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("a preset (paper, smooth) or falloff settings such as {rings: paper, curve: sine}")
+        }
+
+        fn visit_str<E: de::Error>(self, name: &str) -> Result<FalloffOverride, E> {
+            let preset = match name {
+                "paper" => Preset::Paper,
+                "smooth" => Preset::Smooth,
+                _ => return Err(E::unknown_variant(name, &PRESET_NAMES)),
+            };
+            Ok(FalloffOverride { preset: Some(preset), ..FalloffOverride::default() })
+        }
+
+        fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<FalloffOverride, A::Error> {
+            FalloffOverride::deserialize(de::value::MapAccessDeserializer::new(map))
+        }
+    }
+
+    deserializer.deserialize_any(FalloffVisitor)
+}
+
+/// Writes a [`FalloffOverride`] that only names a preset as the name, else as a map.
+pub(crate) fn serialize_falloff<S: Serializer>(falloff: &FalloffOverride, serializer: S) -> Result<S::Ok, S::Error> {
+    match falloff.preset {
+        Some(preset) if *falloff == (FalloffOverride { preset: Some(preset), ..FalloffOverride::default() }) => {
+            preset.serialize(serializer)
+        }
+        _ => falloff.serialize(serializer),
+    }
+}
+
+/// The schema of a falloff field: a preset's name, or the settings map.
+pub(crate) fn falloff_schema(generator: &mut SchemaGenerator) -> Schema {
+    let settings = generator.subschema_for::<FalloffOverride>();
+    json_schema!({
+        "description": "How regions grow: a preset (`paper`, the paper's method and the \
+                        default; `smooth`, smoother and cheaper on most faces), or settings \
+                        that override the inherited ones field by field.",
+        "anyOf": [
+            { "type": "string", "enum": PRESET_NAMES },
+            settings
+        ]
+    })
 }
 
 #[cfg(test)]
@@ -498,6 +591,52 @@ mod tests {
         }
         assert!(falloff("{}").is_empty());
         assert!(!falloff("scale: 1").is_empty());
+    }
+
+    #[derive(Debug, Deserialize, Serialize)]
+    struct Holder {
+        #[serde(deserialize_with = "falloff_or_preset", serialize_with = "serialize_falloff")]
+        falloff: FalloffOverride,
+    }
+
+    #[test]
+    fn presets_are_one_word() {
+        let base = Falloff { scale: 0.5, max_reach: Some(MaxReach::Model(0.02)), ..Falloff::default() };
+        let smooth = Falloff {
+            rings: Rings::Paper,
+            curve: Curve::Mix(CurveMix { sine: 0.55, smoothstep: 0.45, ..CurveMix::default() }),
+            refine: Refine::Smooth,
+            gamma: 3.0,
+            ..base
+        };
+        let paper = Falloff { rings: Rings::Paper, curve: Curve::Sine, refine: Refine::Hausdorff, ..base };
+        let with_cosine = Falloff { curve: Curve::Cosine, ..base };
+        // (text, merged over `with_cosine`, serialized back)
+        for (text, want, back) in [
+            ("falloff: smooth", smooth, r#"{"falloff":"smooth"}"#),
+            ("falloff: paper", paper, r#"{"falloff":"paper"}"#),
+            ("falloff: {preset: smooth}", smooth, r#"{"falloff":"smooth"}"#),
+            (
+                "falloff: {preset: smooth, gamma: 1}",
+                Falloff { gamma: 1.0, ..smooth },
+                r#"{"falloff":{"preset":"smooth","gamma":1.0}}"#,
+            ),
+            (
+                "falloff: {curve: linear}",
+                Falloff { curve: Curve::Linear, ..with_cosine },
+                r#"{"falloff":{"curve":"linear"}}"#,
+            ),
+        ] {
+            let holder: Holder = serde_saphyr::from_str(text).unwrap_or_else(|e| panic!("{text}: {e}"));
+            assert_eq!(holder.falloff.apply_to(&with_cosine), want, "{text}");
+            assert_eq!(serde_json::to_string(&holder).unwrap(), back, "{text}");
+        }
+        // Presets say how, not how far: scale and max_reach survive them.
+        assert_eq!(Preset::Smooth.apply_to(&base).scale, 0.5);
+        let err = serde_saphyr::from_str::<Holder>("falloff: smoth").expect_err("misspelt preset");
+        assert!(err.to_string().contains("unknown variant `smoth`"), "{err}");
+        let err = serde_saphyr::from_str::<Holder>("falloff: {preset: smoth}").expect_err("misspelt preset");
+        assert!(err.to_string().contains("unknown variant `smoth`"), "{err}");
     }
 
     #[test]
