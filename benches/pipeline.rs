@@ -1,5 +1,6 @@
 //! Benchmarks of the pipeline's stages (`cargo bench --bench pipeline`): load, weld (mesh
-//! model), one region's falloff + refinement, a 10-target recipe, save — on the
+//! model), one region's falloff + refinement (the paper's, and the `smooth` preset with
+//! its solve alone), a 10-target recipe, save — on the
 //! procedural head at about 10k, 100k and 400k triangles and, when
 //! `MORPHMIX_SHARED_ASSETS` names the shared assets folder, on the ICT-FaceKit head.
 //! Each is run at 1 and 2 threads. `benches/compare.sh` turns whole-command timings
@@ -126,6 +127,50 @@ fn one_region_falloff<const N: usize>(bencher: Bencher, label: &str) {
     let selected: Vec<bool> = p_in.iter().zip(&p_t).map(|(a, b)| a.distance(*b) >= 0.03 * d).collect();
     let mesh = falloff::MeshScale { diameter: d, triangles: model.triangle_count() };
     let params = FalloffParams::default();
+    let pool = pool(N);
+    bencher.bench(|| pool.install(|| falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, mesh, &params)));
+}
+
+/// The mouth sphere of the quality table (docs/method.md §10): on ICT (0, −0.07, 0.11),
+/// r 0.03, whose falloff toward jawOpen has about 18.7k free nodes; on the procedural
+/// heads (0, −0.04, 0.085), r 0.035.
+fn mouth_sphere(label: &str, positions: &[glam::Vec3]) -> Vec<bool> {
+    let (center, radius) = if label == "ict" {
+        (glam::Vec3::new(0.0, -0.07, 0.11), 0.03)
+    } else {
+        (glam::Vec3::new(0.0, -0.04, 0.085), 0.035)
+    };
+    positions.iter().map(|p| p.distance(center) <= radius).collect()
+}
+
+/// The `smooth` refinement's solve alone (docs/method.md §10), on the rings' weights of
+/// the mouth sphere → jawOpen; the solve is sequential, so one thread count.
+#[divan::bench(args = asset_names(), sample_count = 10)]
+fn smooth_solve(bencher: Bencher, label: &str) {
+    let asset = Asset::load(path_of(label), &LoadOptions::default()).expect("load");
+    let model = MeshModel::build(&asset, 0, &mut Vec::new()).expect("model");
+    let jaw = model.find_target("jawOpen").expect("jawOpen");
+    let p_in = model.neutral_positions();
+    let p_t = model.expression_positions(&Expression::target(jaw));
+    let selected = mouth_sphere(label, &p_in);
+    let mesh = falloff::MeshScale { diameter: diameter(&p_in), triangles: model.triangle_count() };
+    let rings_only = FalloffParams { refine: falloff::Refine::None, ..FalloffParams::default() };
+    let w_hat = falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, mesh, &rings_only).into_weights();
+    bencher.bench(|| falloff::smooth_weights(model.graph(), &selected, &w_hat, falloff::DEFAULT_GAMMA));
+}
+
+/// One region's falloff under the `smooth` preset (rings, curves and solve), on the
+/// mouth sphere → jawOpen.
+#[divan::bench(args = asset_names(), consts = THREADS, sample_count = 10)]
+fn one_region_falloff_smooth<const N: usize>(bencher: Bencher, label: &str) {
+    let asset = Asset::load(path_of(label), &LoadOptions::default()).expect("load");
+    let model = MeshModel::build(&asset, 0, &mut Vec::new()).expect("model");
+    let jaw = model.find_target("jawOpen").expect("jawOpen");
+    let p_in = model.neutral_positions();
+    let p_t = model.expression_positions(&Expression::target(jaw));
+    let selected = mouth_sphere(label, &p_in);
+    let mesh = falloff::MeshScale { diameter: diameter(&p_in), triangles: model.triangle_count() };
+    let params = FalloffParams::smooth();
     let pool = pool(N);
     bencher.bench(|| pool.install(|| falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, mesh, &params)));
 }

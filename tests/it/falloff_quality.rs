@@ -3,12 +3,11 @@
 //! `--features shared-assets`) the reference figures of paper + Hausdorff on the ICT
 //! head, which an independent computation gave before morphmix measured them.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 
-use common::assets;
 use serde_json::Value;
+
+use crate::common::assets::{self, args};
 
 fn write_recipe(dir: &Path, text: &str) -> PathBuf {
     let p = dir.join("recipe.yaml");
@@ -17,13 +16,7 @@ fn write_recipe(dir: &Path, text: &str) -> PathBuf {
 }
 
 fn check_json(recipe: &Path, asset: &Path) -> Value {
-    let out = assets::morphmix_ok(&[
-        "check".as_ref(),
-        recipe.as_os_str(),
-        "-i".as_ref(),
-        asset.as_os_str(),
-        "--json".as_ref(),
-    ]);
+    let out = assets::morphmix_ok(args!["check", recipe, "-i", asset, "--json"]);
     serde_json::from_str(&out).unwrap()
 }
 
@@ -53,7 +46,7 @@ fn check_reports_seam_energy_and_reach() {
     assert!(soft[0] < hard[0], "seam {} vs hard {}", soft[0], hard[0]);
     assert!(soft[1] > 0.0 && soft[3] >= soft[2] && soft[2] > 0.0, "{soft:?}");
 
-    let text = assets::morphmix_ok(&["check".as_ref(), recipe.as_os_str(), "-i".as_ref(), head.as_os_str()]);
+    let text = assets::morphmix_ok(args!["check", recipe, "-i", head]);
     let quality_lines: Vec<&str> = text.lines().filter(|l| l.trim_start().starts_with("seam ")).collect();
     assert_eq!(quality_lines.len(), 2, "{text}");
     assert!(quality_lines[1].contains("reach") && quality_lines[1].contains("% of D"), "{text}");

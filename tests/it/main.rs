@@ -20,6 +20,8 @@ mod catalogue;
 mod cli;
 mod decoder;
 mod docs;
+mod falloff_density;
+mod falloff_quality;
 mod faults;
 mod interop_hashes;
 mod io_security;
