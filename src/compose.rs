@@ -7,10 +7,15 @@
 //!
 //! where `w̃ = w` while the weights at a node sum to at most 1 and are scaled to sum 1
 //! where they exceed it (`overlap: normalize`), `add` keeps the raw sums and `max` keeps
-//! only the strongest region. Everything is computed in delta space per glTF vertex
-//! (the base position cancels), so inside a selection the result is the target's delta
-//! to the last bit and where every weight is 0 it is E0's delta exactly. NORMAL and
-//! TANGENT deltas are blended with the same weights.
+//! only the strongest region. That is the `replace` blend, the paper's Fig. 7: a region
+//! morphs from the base toward its target. Under the `add` blend (docs/method.md §5) a
+//! region instead layers its target's own delta from neutral on top of the base,
+//! `P = P_E0 + Σ_r s_r · w̃_r · (P_Er − P_neutral)`, as ARKit-style targets (each a delta
+//! from neutral) are meant to be combined. Everything is computed in delta space per glTF
+//! vertex (the base position cancels), so inside a selection the result is the target's
+//! delta to the last bit under `replace` (E0's delta plus the target's under `add`), and
+//! where every weight is 0 it is E0's delta exactly. NORMAL and TANGENT deltas are blended
+//! with the same weights.
 
 use glam::Vec3;
 
@@ -28,6 +33,16 @@ pub enum Overlap {
     Max,
 }
 
+/// How a region's target enters the composite.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Blend {
+    /// Morph from the base toward the target: P_Er − P_E0 (the paper's Fig. 7).
+    #[default]
+    Replace,
+    /// Add the target's own delta from neutral on top of the base: P_Er − P_neutral.
+    Add,
+}
+
 /// One region's contribution to a composite.
 #[derive(Debug, Clone)]
 pub struct RegionMix<'a> {
@@ -37,6 +52,8 @@ pub struct RegionMix<'a> {
     pub strength: f32,
     /// Weight per node (the refined falloff).
     pub weights: &'a [f32],
+    /// Replace the base by the target, or add the target's delta to it.
+    pub blend: Blend,
 }
 
 /// Deltas of a composite target on one primitive.
@@ -127,15 +144,24 @@ pub fn compose(
                             .zip(&effective)
                             .map(|(r, w)| (r, r.strength * w[node]))
                             .filter(|&(_, k)| k != 0.0);
+                        let step = |r: &RegionMix<'_>| {
+                            let to = expression_delta(prim, r.target, channel, v);
+                            match r.blend {
+                                Blend::Replace => to - from,
+                                Blend::Add => to,
+                            }
+                        };
                         match (active.next(), active.next()) {
                             (None, _) => from,
                             // One region at full weight: exactly its target, without rounding.
-                            (Some((r, 1.0)), None) => expression_delta(prim, r.target, channel, v),
-                            (first, second) => {
-                                first.into_iter().chain(second).chain(active).fold(from, |acc, (r, k)| {
-                                    acc + k * (expression_delta(prim, r.target, channel, v) - from)
-                                })
+                            (Some((r, 1.0)), None) if r.blend == Blend::Replace => {
+                                expression_delta(prim, r.target, channel, v)
                             }
+                            (first, second) => first
+                                .into_iter()
+                                .chain(second)
+                                .chain(active)
+                                .fold(from, |acc, (r, k)| acc + k * step(r)),
                         }
                     })
                     .collect()

@@ -25,7 +25,7 @@ use glam::Vec3;
 use image::{Rgba, RgbaImage};
 
 use crate::build::Plan;
-use crate::compose;
+use crate::compose::{self, Blend};
 use crate::error::{Error, ErrorKind, Result};
 use crate::gltf::Asset;
 use crate::mesh::{Expression, MeshModel};
@@ -140,13 +140,20 @@ pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
             colors: grey(model),
         }];
         for region in &target.regions {
-            let mut title = format!("{} \u{2190} {}", region.label, region.target_label);
+            // Under `add` the region moves toward base + its target, so that is shown.
+            let (shown, label) = match region.blend {
+                Blend::Replace => (region.target.clone(), region.target_label.clone()),
+                Blend::Add => {
+                    (target.base.plus(&region.target), format!("{} + {}", target.base_label, region.target_label))
+                }
+            };
+            let mut title = format!("{} \u{2190} {label}", region.label);
             if region.strength != 1.0 {
                 title.push_str(&format!(" \u{d7}{}", region.strength));
             }
             panels.push(Panel {
                 title: Title::text(title),
-                positions: vertex_positions(model, &region.target),
+                positions: vertex_positions(model, &shown),
                 colors: grey(model),
             });
         }

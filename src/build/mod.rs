@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use crate::compose::{self, Overlap, PrimitiveDeltas, RegionMix};
+use crate::compose::{self, Blend, Overlap, PrimitiveDeltas, RegionMix};
 use crate::error::{Result, Warning};
 use crate::falloff::{self, RegionFalloff, RingRule};
 use crate::gltf::Asset;
@@ -80,6 +80,8 @@ pub struct PlannedRegion {
     pub target_label: String,
     /// Strength s_r.
     pub strength: f32,
+    /// Whether the target replaces the base or adds to it.
+    pub blend: Blend,
     /// The refined falloff weight per node (before the overlap rule and strength).
     pub weights: Vec<f32>,
 }
@@ -112,7 +114,7 @@ impl PlannedTarget {
         self.regions
             .iter()
             .zip(weights)
-            .map(|(r, w)| RegionMix { target: &r.target, strength: r.strength, weights: w })
+            .map(|(r, w)| RegionMix { target: &r.target, strength: r.strength, weights: w, blend: r.blend })
             .collect()
     }
 }
@@ -220,6 +222,8 @@ fn plan_target(
     let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver };
     let mut regions = Vec::new();
     let mut reports = Vec::new();
+    // How far each region's nodes travel at full weight, for the overlap warning.
+    let mut travel: Vec<Vec<f32>> = Vec::new();
     for (r, region_use) in entry.regions.value.iter().enumerate() {
         let label = region_use.label(r).into_owned();
         let selector = recipe
@@ -232,7 +236,13 @@ fn plan_target(
                 .hint("check the selector's coordinates against `morphmix inspect` (positions are in mesh space unless `space: scene`)"));
         }
         let target = resolve::expression(src, model, &region_use.target)?;
-        let p_t = model.expression_positions(&target);
+        let blend = resolve::blend(recipe.blend_for(region_use));
+        // Under `add` the region travels by its target's own delta on top of the base, so
+        // eq. 6's d and the refinement compare the base with base + that delta.
+        let p_t = match blend {
+            Blend::Replace => model.expression_positions(&target),
+            Blend::Add => model.expression_positions(&base.plus(&target)),
+        };
         let params = falloff_params(&recipe.falloff_for(region_use))
             .map_err(|err| src.error(&region_use.region, err.to_string()).caused_by(err))?;
         let result = falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, mesh, &params);
@@ -247,23 +257,29 @@ fn plan_target(
             quality,
             region_warnings,
         ));
+        if entry.regions.value.len() > 1 {
+            travel.push(p_in.iter().zip(&p_t).map(|(a, b)| a.distance(*b)).collect());
+        }
         regions.push(PlannedRegion {
             label,
             target,
             target_label: region_use.target.value.to_string(),
             strength: recipe.strength_for(region_use) as f32,
+            blend,
             weights: result.into_weights(),
         });
     }
     let overlap = overlap(recipe.overlap_for(entry));
-    let weights: Vec<&[f32]> = regions.iter().map(|r| r.weights.as_slice()).collect();
-    let mixes: Vec<RegionMix<'_>> = regions
-        .iter()
-        .zip(weights)
-        .map(|(r, w)| RegionMix { target: &r.target, strength: r.strength, weights: w })
-        .collect();
-    let deltas = compose::compose(model, &base, &mixes, overlap);
-    drop(mixes);
+    if overlap == Overlap::Normalize && regions.len() > 1 {
+        let weights: Vec<&[f32]> = regions.iter().map(|r| r.weights.as_slice()).collect();
+        let effective = compose::overlap_weights(&weights, model.n_nodes(), overlap);
+        for (r, report) in reports.iter_mut().enumerate() {
+            if let Some(w) = normalize_warning(&entry.name.value, &regions[r], &effective[r], &travel[r], d) {
+                report.warnings.push(w);
+            }
+        }
+    }
+    let deltas = compose::compose(model, &base, &planned_mixes(&regions), overlap);
     let report = TargetReport {
         name: entry.name.value.clone(),
         mesh: model.mesh_index(),
@@ -284,6 +300,52 @@ fn plan_target(
         deltas,
     };
     Ok((planned, report))
+}
+
+/// The regions as [`compose`] takes them, with their own weights.
+fn planned_mixes(regions: &[PlannedRegion]) -> Vec<RegionMix<'_>> {
+    regions
+        .iter()
+        .map(|r| RegionMix { target: &r.target, strength: r.strength, weights: &r.weights, blend: r.blend })
+        .collect()
+}
+
+/// `check` warns when normalisation takes at least this share of D off a region's
+/// movement at some node: a loss that shows.
+const NORMALIZE_LOSS_OF_D: f32 = 0.01;
+
+/// A warning when `overlap: normalize` scales down a region that moves a lot where other
+/// regions overlap it (a jaw region averaged with a smile region closes the jaw there),
+/// pointing at `blend: add`. `effective` is the region's weight after the overlap rule,
+/// `travel` how far each node moves at full weight, both per node.
+fn normalize_warning(
+    target: &str,
+    region: &PlannedRegion,
+    effective: &[f32],
+    travel: &[f32],
+    diameter: f32,
+) -> Option<Warning> {
+    let (mut total, mut lost, mut largest) = (0.0f64, 0.0f64, (0.0f32, 0.0f32));
+    for ((&w, &e), &t) in region.weights.iter().zip(effective).zip(travel) {
+        total += f64::from(w * t);
+        lost += f64::from((w - e) * t);
+        if (w - e) * t > largest.0 {
+            largest = ((w - e) * t, t);
+        }
+    }
+    let (loss, there) = largest;
+    (loss > 0.0 && loss >= NORMALIZE_LOSS_OF_D * diameter).then(|| {
+        Warning::new(
+            format!("{target}/{}", region.label),
+            format!(
+                "overlap: normalize scales this region down where other regions overlap it: one node moves {loss:.4} \
+                 less ({:.0} % of its {there:.4}), the region {:.0} % less in all; to layer shapes rather than \
+                 average them, make one the `base` and give the others `blend: add`, or set `overlap: add`",
+                100.0 * loss / there,
+                100.0 * lost / total
+            ),
+        )
+    })
 }
 
 /// What is worth telling about one region's falloff.

@@ -3,7 +3,7 @@
 //!
 //! Target references become [`Expression`]s of one mesh (with "did you mean" hints and
 //! the recipe position in errors), falloff settings become [`FalloffParams`], overlap
-//! rules become [`compose::Overlap`], and `mesh:` (or the targets a recipe names) picks the
+//! rules and blends become [`compose::Overlap`] and [`compose::Blend`], and `mesh:` (or the targets a recipe names) picks the
 //! meshes. Everything after this module — falloff, compose, write, preview — sees only
 //! resolved values.
 
@@ -152,6 +152,14 @@ pub fn falloff_params(f: &recipe::Falloff) -> std::result::Result<FalloffParams,
             recipe::MaxReach::Relative(f) => falloff::MaxReach::OfDiameter(f as f32),
         }),
     })
+}
+
+/// The blend of a region use, in compose's terms.
+pub fn blend(b: recipe::Blend) -> compose::Blend {
+    match b {
+        recipe::Blend::Replace => compose::Blend::Replace,
+        recipe::Blend::Add => compose::Blend::Add,
+    }
 }
 
 /// The overlap rule of a recipe, in compose's terms.

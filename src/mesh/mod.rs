@@ -170,6 +170,12 @@ impl Expression {
     pub fn target(index: usize) -> Self {
         Expression { terms: vec![(index, 1.0)] }
     }
+
+    /// This expression with `other`'s deltas added on top: the terms of both, this one's
+    /// first (a target in both counts twice). `neutral.plus(e)` is `e` term for term.
+    pub fn plus(&self, other: &Expression) -> Expression {
+        Expression { terms: self.terms.iter().chain(&other.terms).copied().collect() }
+    }
 }
 
 /// The mesh model of one glTF mesh.

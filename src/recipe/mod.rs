@@ -36,8 +36,8 @@ pub use selector::{
     TextureSelector, Vec3, VertexSet, Vertices, SELECTOR_NAMES,
 };
 pub use settings::{
-    Curve, CurveMix, Falloff, FalloffOverride, MaxReach, Overlap, Preset, Refine, Rings, CURVE_NAMES, DEFAULT_GAMMA,
-    DEFAULT_MAX_RINGS, PRESET_NAMES,
+    Blend, Curve, CurveMix, Falloff, FalloffOverride, MaxReach, Overlap, Preset, Refine, Rings, CURVE_NAMES,
+    DEFAULT_GAMMA, DEFAULT_MAX_RINGS, PRESET_NAMES,
 };
 pub use validate::MAX_TEXTURE_SIZE;
 

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::expr::{Expression, NameOrIndex};
 use super::located::Located;
 use super::selector::{Selector, SelectorVisitor};
-use super::settings::{self, Falloff, FalloffOverride, Overlap};
+use super::settings::{self, Blend, Falloff, FalloffOverride, Overlap};
 
 /// The recipe format version this build reads.
 pub const SUPPORTED_VERSION: u32 = 1;
@@ -74,6 +74,11 @@ pub struct Defaults {
     /// How overlapping regions of a target combine: `normalize` (default), `add`, `max`.
     #[serde(default)]
     pub overlap: Overlap,
+    /// How every region use that sets none enters the new shape: `replace` (default;
+    /// morph from the base toward the target) or `add` (layer the target's change from
+    /// neutral on top of the base).
+    #[serde(default)]
+    pub blend: Blend,
     /// Strength of every region use that sets none (default 1; ≥ 0, above 1 exaggerates).
     #[serde(default = "one")]
     #[schemars(range(min = 0))]
@@ -82,7 +87,12 @@ pub struct Defaults {
 
 impl Default for Defaults {
     fn default() -> Self {
-        Defaults { falloff: FalloffOverride::default(), overlap: Overlap::default(), strength: one() }
+        Defaults {
+            falloff: FalloffOverride::default(),
+            overlap: Overlap::default(),
+            blend: Blend::default(),
+            strength: one(),
+        }
     }
 }
 
@@ -221,6 +231,10 @@ pub struct RegionUse {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub strength: Option<Located<f64>>,
+    /// `replace` (morph from the base toward the target) or `add` (layer the target's
+    /// change from neutral on top of the base); default: `defaults.blend`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub blend: Option<Blend>,
     /// Falloff settings that override `defaults.falloff` for this region: a preset
     /// (`paper`, `smooth`) or settings.
     #[serde(
@@ -471,6 +485,11 @@ impl Recipe {
     /// The strength of a region use: its own, else `defaults.strength`.
     pub fn strength_for(&self, region_use: &RegionUse) -> f64 {
         region_use.strength.as_ref().map_or(self.defaults.strength.value, |s| s.value)
+    }
+
+    /// The blend of a region use: its own, else `defaults.blend`.
+    pub fn blend_for(&self, region_use: &RegionUse) -> Blend {
+        region_use.blend.unwrap_or(self.defaults.blend)
     }
 
     /// The overlap rule of a target: its own, else `defaults.overlap`.

@@ -311,6 +311,21 @@ pub enum Overlap {
     Max,
 }
 
+// docs/method.md §5.
+/// How a region's target enters the new shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Blend {
+    /// The region morphs from the base toward its target, replacing the base there (the
+    /// paper's Fig. 7; the default).
+    #[default]
+    Replace,
+    /// The region adds its target's own change from neutral on top of the base, as
+    /// ARKit-style targets are meant to be layered: `base: jawOpen` with a smile region
+    /// gives an open-mouthed smile. The falloff grows with that change.
+    Add,
+}
+
 /// Resolved falloff settings: every field has its value.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Falloff {

@@ -15,6 +15,7 @@ mod bad_inputs;
 mod bad_recipes;
 mod bake;
 mod batch;
+mod blend;
 mod build;
 mod catalogue;
 mod cli;

@@ -161,7 +161,8 @@ fn a_target_sheet_shows_the_difference_on_a_scale() {
 
 /// The example sheets in docs/images: which recipe, on the 10k head, at 256 px a panel
 /// with the hard-mask column.
-const DOCS_IMAGES: [(&str, &str); 2] = [("scream.png", "scream.yaml"), ("brows_and_mouth.png", "brows_and_mouth.yaml")];
+const DOCS_IMAGES: [(&str, &str); 3] =
+    [("scream.png", "scream.yaml"), ("brows_and_mouth.png", "brows_and_mouth.yaml"), ("blend.png", "blend.yaml")];
 
 fn docs_sheet(asset: &Asset, recipe: &str) -> image::RgbaImage {
     let plan = plan_sample(asset, recipe);
