@@ -157,6 +157,10 @@ enum Command {
         /// Add a column with the raw selection applied without falloff.
         #[arg(long)]
         hard_mask: bool,
+        /// More columns, comma-separated: displacement (how far each vertex of the result
+        /// moves from the base, beside the weights).
+        #[arg(long, value_delimiter = ',')]
+        show: Vec<ShowColumn>,
         #[command(flatten)]
         load: LoadFlags,
     },
@@ -188,6 +192,13 @@ enum Command {
         /// The shell.
         shell: clap_complete::Shell,
     },
+}
+
+/// Extra columns of a recipe preview (`--show`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ShowColumn {
+    /// How far each vertex of the result moves from the base (w·|δ| for one region).
+    Displacement,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -395,8 +406,10 @@ fn run_command(args: Args) -> Result<()> {
         Command::Mask { recipe, input, output, emit_weights, load, out: output_flags } => {
             mask(&recipe, &input, &output, emit_weights, &load, &output_flags, out)
         }
-        Command::Preview { file, input, output, size, views, target, hard_mask, load } => {
-            let options = SheetOptions { size, views, only_target: None, hard_mask, ..SheetOptions::default() };
+        Command::Preview { file, input, output, size, views, target, hard_mask, show, load } => {
+            let displacement = show.contains(&ShowColumn::Displacement);
+            let options =
+                SheetOptions { size, views, only_target: None, hard_mask, displacement, ..SheetOptions::default() };
             preview_command(&file, input.as_deref(), &output, target, options, &load, out)
         }
         Command::Check { recipe, input, json, load, .. } => check(&recipe, &input, json, &load, out),

@@ -5,7 +5,9 @@
 //! row one column per panel: the base expression, each region's target expression,
 //! the result (neutral positions + the planned deltas), the weights on the base (the
 //! selection in [`SELECTION_BLUE`] at w = 1 fading to [`BASE_GREY`] at w = 0, the
-//! highest weight of the target's regions per vertex), and optionally a "hard mask":
+//! highest weight of the target's regions per vertex), optionally how far each vertex of
+//! the result moves from the base on the difference scale (what actually moves, w·|δ|
+//! for a lone region), and optionally a "hard mask":
 //! the composite with every weight below 1 set to 0, which shows the seam that the
 //! falloff removes. [`target_sheet`] shows one existing target: the neutral mesh, the
 //! target, and |target − neutral| per vertex on a colour scale labelled in model
@@ -54,6 +56,10 @@ pub struct SheetOptions {
     pub only_target: Option<String>,
     /// Add the "hard mask" column (default false).
     pub hard_mask: bool,
+    /// Add a "moves" column beside the weights: how far each vertex of the result is from
+    /// the base, |P − P_E0| (w·|δ| for a lone region at strength 1), on the difference
+    /// scale (default false).
+    pub displacement: bool,
     /// The projection of every panel (default a 30° perspective).
     pub projection: Projection,
     /// Background, supersampling and light of every panel.
@@ -67,6 +73,7 @@ impl Default for SheetOptions {
             views: vec![View::Front, View::ThreeQuarter],
             only_target: None,
             hard_mask: false,
+            displacement: false,
             projection: Projection::default(),
             render: RenderOptions::default(),
         }
@@ -171,7 +178,7 @@ pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
                     .collect()
             })
             .collect();
-        panels.push(Panel { title: Title::text("result"), positions: result, colors: grey(model) });
+        panels.push(Panel { title: Title::text("result"), positions: result.clone(), colors: grey(model) });
 
         let mut strongest = vec![0.0f32; model.n_nodes()];
         for region in &target.regions {
@@ -188,6 +195,26 @@ pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
             positions: base_positions.clone(),
             colors: weight_colors,
         });
+
+        if options.displacement {
+            // What actually moves: the result against the base, after the overlap rule,
+            // strengths and blends, on the base's shape like the weights.
+            let moved: Vec<Vec<f32>> = result
+                .iter()
+                .zip(&base_positions)
+                .map(|(r, b)| r.iter().zip(b).map(|(p, q)| p.distance(*q)).collect())
+                .collect();
+            let max = moved.iter().flatten().copied().filter(|d| d.is_finite()).fold(0.0f32, f32::max);
+            let colors = moved
+                .iter()
+                .map(|d| d.iter().map(|&x| difference_color(if max > 0.0 { x / max } else { 0.0 })).collect())
+                .collect();
+            panels.push(Panel {
+                title: Title::scale("moves |P - base|", "0", &significant(max), difference_color),
+                positions: base_positions.clone(),
+                colors,
+            });
+        }
 
         if options.hard_mask {
             // The raw selection: weight 1 where the falloff kept 1 (exactly the selected

@@ -32,6 +32,7 @@ mod mask_materials;
 mod masks;
 mod oracle;
 mod preview;
+mod preview_show;
 mod readme;
 mod recipe_schema;
 mod roundtrip;
