@@ -4,10 +4,10 @@
 //! Target references become [`Expression`]s of one mesh (with "did you mean" hints and
 //! the recipe position in errors; a `vrm:NAME` becomes the weighted mix of the binds the
 //! VRM expression has on that mesh), falloff settings become [`FalloffParams`], overlap
-//! rules become [`compose::Overlap`], a target's `vrm:` option becomes a
-//! [`vrm::Registration`], and `mesh:` (or the targets a recipe names) picks the meshes.
-//! Everything after this module — falloff, compose, write, preview — sees only resolved
-//! values.
+//! rules and blends become [`compose::Overlap`] and [`compose::Blend`], a target's `vrm:`
+//! option becomes a [`vrm::Registration`], and `mesh:` (or the targets a recipe names)
+//! picks the meshes. Everything after this module — falloff, compose, write, preview —
+//! sees only resolved values.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -290,6 +290,7 @@ pub fn falloff_params(f: &recipe::Falloff) -> std::result::Result<FalloffParams,
             recipe::Rings::Paper => RingRule::Paper,
             recipe::Rings::PaperLiteral => RingRule::PaperLiteral,
             recipe::Rings::Fixed(n) => RingRule::Fixed(n),
+            recipe::Rings::Geodesic => RingRule::Geodesic,
         },
         scale: f.scale as f32,
         max_rings: f.max_rings,
@@ -298,8 +299,21 @@ pub fn falloff_params(f: &recipe::Falloff) -> std::result::Result<FalloffParams,
             recipe::Refine::Hausdorff => falloff::Refine::Hausdorff,
             recipe::Refine::HausdorffTarget => falloff::Refine::HausdorffTarget,
             recipe::Refine::None => falloff::Refine::None,
+            recipe::Refine::Smooth => falloff::Refine::Smooth { gamma: f.gamma as f32 },
         },
+        max_reach: f.max_reach.map(|r| match r {
+            recipe::MaxReach::Model(x) => falloff::MaxReach::Model(x as f32),
+            recipe::MaxReach::Relative(f) => falloff::MaxReach::OfDiameter(f as f32),
+        }),
     })
+}
+
+/// The blend of a region use, in compose's terms.
+pub fn blend(b: recipe::Blend) -> compose::Blend {
+    match b {
+        recipe::Blend::Replace => compose::Blend::Replace,
+        recipe::Blend::Add => compose::Blend::Add,
+    }
 }
 
 /// The overlap rule of a recipe, in compose's terms.

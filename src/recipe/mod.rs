@@ -36,7 +36,10 @@ pub use selector::{
     Aabb, AttributeSelector, HalfSpace, JointSelector, Mirror, Moving, MovingBound, Plane, RingsOf, Selector, Space,
     TextureSelector, Vec3, VertexSet, Vertices, SELECTOR_NAMES,
 };
-pub use settings::{Curve, CurveMix, Falloff, FalloffOverride, Overlap, Refine, Rings, CURVE_NAMES, DEFAULT_MAX_RINGS};
+pub use settings::{
+    Blend, Curve, CurveMix, Falloff, FalloffOverride, MaxReach, Overlap, Preset, Refine, Rings, CURVE_NAMES,
+    DEFAULT_GAMMA, DEFAULT_MAX_RINGS, PRESET_NAMES,
+};
 pub use validate::MAX_TEXTURE_SIZE;
 pub use vrm::{VrmOptions, VrmOverride, VrmTarget};
 

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::expr::{Expression, NameOrIndex};
 use super::located::Located;
 use super::selector::{Selector, SelectorVisitor};
-use super::settings::{Falloff, FalloffOverride, Overlap};
+use super::settings::{self, Blend, Falloff, FalloffOverride, Overlap};
 use super::vrm::VrmTarget;
 
 /// The recipe format version this build reads.
@@ -62,12 +62,24 @@ fn one() -> Located<f64> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Defaults {
-    /// Falloff for every region use; a use's own `falloff` overrides it field by field.
-    #[serde(default, skip_serializing_if = "FalloffOverride::is_empty")]
+    /// Falloff for every region use: a preset (`paper`, `smooth`) or settings; a use's
+    /// own `falloff` overrides it field by field.
+    #[serde(
+        default,
+        skip_serializing_if = "FalloffOverride::is_empty",
+        deserialize_with = "settings::falloff_or_preset",
+        serialize_with = "settings::serialize_falloff"
+    )]
+    #[schemars(schema_with = "settings::falloff_schema")]
     pub falloff: FalloffOverride,
     /// How overlapping regions of a target combine: `normalize` (default), `add`, `max`.
     #[serde(default)]
     pub overlap: Overlap,
+    /// How every region use that sets none enters the new shape: `replace` (default;
+    /// morph from the base toward the target) or `add` (layer the target's change from
+    /// neutral on top of the base).
+    #[serde(default)]
+    pub blend: Blend,
     /// Strength of every region use that sets none (default 1; ≥ 0, above 1 exaggerates).
     #[serde(default = "one")]
     #[schemars(range(min = 0))]
@@ -76,7 +88,12 @@ pub struct Defaults {
 
 impl Default for Defaults {
     fn default() -> Self {
-        Defaults { falloff: FalloffOverride::default(), overlap: Overlap::default(), strength: one() }
+        Defaults {
+            falloff: FalloffOverride::default(),
+            overlap: Overlap::default(),
+            blend: Blend::default(),
+            strength: one(),
+        }
     }
 }
 
@@ -219,8 +236,19 @@ pub struct RegionUse {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0))]
     pub strength: Option<Located<f64>>,
-    /// Falloff settings that override `defaults.falloff` for this region.
-    #[serde(default, skip_serializing_if = "FalloffOverride::is_empty")]
+    /// `replace` (morph from the base toward the target) or `add` (layer the target's
+    /// change from neutral on top of the base); default: `defaults.blend`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub blend: Option<Blend>,
+    /// Falloff settings that override `defaults.falloff` for this region: a preset
+    /// (`paper`, `smooth`) or settings.
+    #[serde(
+        default,
+        skip_serializing_if = "FalloffOverride::is_empty",
+        deserialize_with = "settings::falloff_or_preset",
+        serialize_with = "settings::serialize_falloff"
+    )]
+    #[schemars(schema_with = "settings::falloff_schema")]
     pub falloff: FalloffOverride,
     /// The name masks use for this region of this target. Default: the region's name,
     /// or `region<i>` (its 0-based place in the list) for a selector written inline.
@@ -462,6 +490,11 @@ impl Recipe {
     /// The strength of a region use: its own, else `defaults.strength`.
     pub fn strength_for(&self, region_use: &RegionUse) -> f64 {
         region_use.strength.as_ref().map_or(self.defaults.strength.value, |s| s.value)
+    }
+
+    /// The blend of a region use: its own, else `defaults.blend`.
+    pub fn blend_for(&self, region_use: &RegionUse) -> Blend {
+        region_use.blend.unwrap_or(self.defaults.blend)
     }
 
     /// The overlap rule of a target: its own, else `defaults.overlap`.

@@ -31,6 +31,101 @@ pub enum Rings {
     PaperLiteral,
     /// The same number of rings for every border node (the paper's uniform baseline).
     Fixed(u32),
+    /// Beyond the paper: eq. 7's reach measured along the surface instead of counted in
+    /// rings, ⌊1 + d/(D·10⁻²)⌋ times the mean edge length the mesh would have at 10⁴
+    /// triangles, so the falloff covers the same surface however finely the mesh is
+    /// tessellated.
+    Geodesic,
+}
+
+// docs/method.md §10.
+/// A cap on how far the falloff reaches from the selection: a length in model units, or
+/// `{relative: f}`, a fraction of the mesh's diameter D.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MaxReach {
+    /// In model units.
+    Model(f64),
+    /// As a fraction of D.
+    Relative(f64),
+}
+
+impl MaxReach {
+    /// The number as written.
+    pub fn value(&self) -> f64 {
+        match *self {
+            MaxReach::Model(x) | MaxReach::Relative(x) => x,
+        }
+    }
+}
+
+/// The `{relative: f}` form of [`MaxReach`].
+#[derive(Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct RelativeReach {
+    /// The cap as a fraction of the mesh's diameter D.
+    #[schemars(range(min = 0))]
+    relative: f64,
+}
+
+impl<'de> Deserialize<'de> for MaxReach {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct ReachVisitor;
+
+        impl<'de> Visitor<'de> for ReachVisitor {
+            type Value = MaxReach;
+
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a length in model units, or {relative: f} for a fraction of the diameter")
+            }
+
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<MaxReach, E> {
+                Ok(MaxReach::Model(x))
+            }
+
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<MaxReach, E> {
+                Ok(MaxReach::Model(x as f64))
+            }
+
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<MaxReach, E> {
+                Ok(MaxReach::Model(x as f64))
+            }
+
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<MaxReach, A::Error> {
+                RelativeReach::deserialize(de::value::MapAccessDeserializer::new(map))
+                    .map(|r| MaxReach::Relative(r.relative))
+            }
+        }
+
+        deserializer.deserialize_any(ReachVisitor)
+    }
+}
+
+impl Serialize for MaxReach {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match *self {
+            MaxReach::Model(x) => serializer.serialize_f64(x),
+            MaxReach::Relative(relative) => RelativeReach { relative }.serialize(serializer),
+        }
+    }
+}
+
+impl JsonSchema for MaxReach {
+    fn schema_name() -> Cow<'static, str> {
+        "MaxReach".into()
+    }
+
+    fn json_schema(generator: &mut SchemaGenerator) -> Schema {
+        let relative = generator.subschema_for::<RelativeReach>();
+        json_schema!({
+            "description": "A cap on how far the falloff reaches from the selection: a length \
+                            in model units, or `{relative: f}`, a fraction of the mesh's \
+                            diameter D.",
+            "anyOf": [
+                { "type": "number", "minimum": 0 },
+                relative
+            ]
+        })
+    }
 }
 
 /// The transition curve of the rings (the paper's eq. 5), or a mix of them.
@@ -195,6 +290,11 @@ pub enum Refine {
     HausdorffTarget,
     /// Keep the falloff weights as the curve gives them.
     None,
+    /// Beyond the paper: the weights closest to the curve's that are also smooth —
+    /// minimise Σ(w − ŵ)² + gamma·Σ(Lw)² on the rings' support (L the umbrella
+    /// Laplacian), 1 on the selection, 0 past the rings. Lower seam and lower affected
+    /// energy than `hausdorff`.
+    Smooth,
 }
 
 // docs/method.md §5.
@@ -211,6 +311,21 @@ pub enum Overlap {
     Max,
 }
 
+// docs/method.md §5.
+/// How a region's target enters the new shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Blend {
+    /// The region morphs from the base toward its target, replacing the base there (the
+    /// paper's Fig. 7; the default).
+    #[default]
+    Replace,
+    /// The region adds its target's own change from neutral on top of the base, as
+    /// ARKit-style targets are meant to be layered: `base: jawOpen` with a smile region
+    /// gives an open-mouthed smile. The falloff grows with that change.
+    Add,
+}
+
 /// Resolved falloff settings: every field has its value.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Falloff {
@@ -224,13 +339,21 @@ pub struct Falloff {
     pub curve: Curve,
     /// Refinement.
     pub refine: Refine,
+    /// Weight of the curvature term of `refine: smooth`.
+    pub gamma: f64,
+    /// Cap on the transition's length.
+    pub max_reach: Option<MaxReach>,
 }
 
 /// The cap on Nr when a recipe sets none (docs/method.md §3).
 pub const DEFAULT_MAX_RINGS: u32 = 64;
 
+/// γ of `refine: smooth` when a recipe sets none (docs/method.md §10).
+pub const DEFAULT_GAMMA: f64 = 3.0;
+
 impl Default for Falloff {
-    /// `rings: paper`, `scale: 1`, `max_rings: 64`, `curve: sine`, `refine: hausdorff`.
+    /// `rings: paper`, `scale: 1`, `max_rings: 64`, `curve: sine`, `refine: hausdorff`,
+    /// `gamma: 3`, no `max_reach`.
     fn default() -> Self {
         Falloff {
             rings: Rings::Paper,
@@ -238,16 +361,57 @@ impl Default for Falloff {
             max_rings: DEFAULT_MAX_RINGS,
             curve: Curve::Sine,
             refine: Refine::Hausdorff,
+            gamma: DEFAULT_GAMMA,
+            max_reach: None,
+        }
+    }
+}
+
+// docs/method.md §10.
+/// A named falloff method: the fields it sets, in one word.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Preset {
+    /// The paper's method: `{rings: paper, curve: sine, refine: hausdorff}` (the default).
+    Paper,
+    /// Beyond the paper: `{rings: paper, curve: {sine: 0.55, smoothstep: 0.45},
+    /// refine: smooth, gamma: 3}`, a smoother seam for less affected energy on most faces.
+    Smooth,
+}
+
+/// The preset names, as a recipe writes them.
+pub const PRESET_NAMES: [&str; 2] = ["paper", "smooth"];
+
+impl Preset {
+    /// `base` with the fields this preset sets replaced; `scale`, `max_rings` and
+    /// `max_reach` (how far, rather than how) are left as they are.
+    pub fn apply_to(self, base: &Falloff) -> Falloff {
+        match self {
+            Preset::Paper => Falloff { rings: Rings::Paper, curve: Curve::Sine, refine: Refine::Hausdorff, ..*base },
+            Preset::Smooth => Falloff {
+                rings: Rings::Paper,
+                curve: Curve::Mix(CurveMix { sine: 0.55, smoothstep: 0.45, ..CurveMix::default() }),
+                refine: Refine::Smooth,
+                gamma: DEFAULT_GAMMA,
+                ..*base
+            },
         }
     }
 }
 
 /// Falloff settings that override some fields of the ones they are merged over.
+///
+/// A recipe writes them as a map, or as a preset's name alone (`falloff: smooth`, read by
+/// [`falloff_or_preset`]), which is `{preset: smooth}`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FalloffOverride {
-    /// How many rings each border node grows: `paper` (default), `paper-literal`, or
-    /// `{fixed: N}`.
+    /// A named method whose fields apply first: `paper` (the paper's, the default) or
+    /// `smooth`; the other fields given here override it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<Preset>,
+    /// How many rings each border node grows: `paper` (default), `paper-literal`,
+    /// `{fixed: N}`, or `geodesic` (the same reach measured along the surface).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rings: Option<Rings>,
     /// Factor on the number of rings (default 1).
@@ -260,9 +424,19 @@ pub struct FalloffOverride {
     /// Transition curve (default `sine`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub curve: Option<Located<Curve>>,
-    /// Refinement: `hausdorff` (default), `hausdorff-target`, or `none`.
+    /// Refinement: `hausdorff` (default), `hausdorff-target`, `none`, or `smooth`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refine: Option<Refine>,
+    /// How strongly `refine: smooth` smooths (default 3; ≥ 0, 0 keeps the curve's
+    /// weights). Other refinements ignore it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(range(min = 0))]
+    pub gamma: Option<Located<f64>>,
+    /// Cap on how far the falloff reaches from the selection, with every `rings` rule:
+    /// a length in model units, or `{relative: f}` for a fraction of the diameter D
+    /// (default: no cap). The ring-counting rules count a ring as one mean edge length.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_reach: Option<Located<MaxReach>>,
 }
 
 impl FalloffOverride {
@@ -271,16 +445,72 @@ impl FalloffOverride {
         *self == FalloffOverride::default()
     }
 
-    /// `base` with the fields this sets replaced.
+    /// `base` with the preset's fields replaced, then the fields this sets.
     pub fn apply_to(&self, base: &Falloff) -> Falloff {
+        let preset_applied = self.preset.map(|p| p.apply_to(base));
+        let base = preset_applied.as_ref().unwrap_or(base);
         Falloff {
             rings: self.rings.unwrap_or(base.rings),
             scale: self.scale.as_ref().map_or(base.scale, |s| s.value),
             max_rings: self.max_rings.unwrap_or(base.max_rings),
             curve: self.curve.as_ref().map_or(base.curve, |c| c.value),
             refine: self.refine.unwrap_or(base.refine),
+            gamma: self.gamma.as_ref().map_or(base.gamma, |g| g.value),
+            max_reach: self.max_reach.as_ref().map_or(base.max_reach, |r| Some(r.value)),
         }
     }
+}
+
+/// Reads a [`FalloffOverride`] written as a map, or as a preset's name alone.
+pub(crate) fn falloff_or_preset<'de, D: Deserializer<'de>>(deserializer: D) -> Result<FalloffOverride, D::Error> {
+    struct FalloffVisitor;
+
+    impl<'de> Visitor<'de> for FalloffVisitor {
+        type Value = FalloffOverride;
+
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("a preset (paper, smooth) or falloff settings such as {rings: paper, curve: sine}")
+        }
+
+        fn visit_str<E: de::Error>(self, name: &str) -> Result<FalloffOverride, E> {
+            let preset = match name {
+                "paper" => Preset::Paper,
+                "smooth" => Preset::Smooth,
+                _ => return Err(E::unknown_variant(name, &PRESET_NAMES)),
+            };
+            Ok(FalloffOverride { preset: Some(preset), ..FalloffOverride::default() })
+        }
+
+        fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<FalloffOverride, A::Error> {
+            FalloffOverride::deserialize(de::value::MapAccessDeserializer::new(map))
+        }
+    }
+
+    deserializer.deserialize_any(FalloffVisitor)
+}
+
+/// Writes a [`FalloffOverride`] that only names a preset as the name, else as a map.
+pub(crate) fn serialize_falloff<S: Serializer>(falloff: &FalloffOverride, serializer: S) -> Result<S::Ok, S::Error> {
+    match falloff.preset {
+        Some(preset) if *falloff == (FalloffOverride { preset: Some(preset), ..FalloffOverride::default() }) => {
+            preset.serialize(serializer)
+        }
+        _ => falloff.serialize(serializer),
+    }
+}
+
+/// The schema of a falloff field: a preset's name, or the settings map.
+pub(crate) fn falloff_schema(generator: &mut SchemaGenerator) -> Schema {
+    let settings = generator.subschema_for::<FalloffOverride>();
+    json_schema!({
+        "description": "How regions grow: a preset (`paper`, the paper's method and the \
+                        default; `smooth`, smoother and cheaper on most faces), or settings \
+                        that override the inherited ones field by field.",
+        "anyOf": [
+            { "type": "string", "enum": PRESET_NAMES },
+            settings
+        ]
+    })
 }
 
 #[cfg(test)]
@@ -298,6 +528,7 @@ mod tests {
             ("rings: paper", Some(Rings::Paper), None, None),
             ("rings: paper-literal", Some(Rings::PaperLiteral), None, None),
             ("rings: {fixed: 3}", Some(Rings::Fixed(3)), None, None),
+            ("rings: geodesic", Some(Rings::Geodesic), None, None),
             ("curve: linear", None, Some(Curve::Linear), None),
             ("curve: sine", None, Some(Curve::Sine), None),
             ("curve: cosine", None, Some(Curve::Cosine), None),
@@ -307,15 +538,27 @@ mod tests {
             ("refine: hausdorff", None, None, Some(Refine::Hausdorff)),
             ("refine: hausdorff-target", None, None, Some(Refine::HausdorffTarget)),
             ("refine: none", None, None, Some(Refine::None)),
+            ("refine: smooth", None, None, Some(Refine::Smooth)),
         ] {
             let parsed = falloff(text);
             assert_eq!(parsed.rings, rings, "{text}");
             assert_eq!(parsed.curve.map(|c| c.value), curve, "{text}");
             assert_eq!(parsed.refine, refine, "{text}");
         }
-        let parsed = falloff("scale: 1.5\nmax_rings: 12");
+        let parsed = falloff("scale: 1.5\nmax_rings: 12\ngamma: 2");
         assert_eq!(parsed.scale.map(|s| s.value), Some(1.5));
         assert_eq!(parsed.max_rings, Some(12));
+        assert_eq!(parsed.gamma.map(|g| g.value), Some(2.0));
+        for (text, want) in [
+            ("max_reach: 0.05", MaxReach::Model(0.05)),
+            ("max_reach: 2", MaxReach::Model(2.0)),
+            ("max_reach: {relative: 0.1}", MaxReach::Relative(0.1)),
+        ] {
+            assert_eq!(falloff(text).max_reach.map(|r| r.value), Some(want), "{text}");
+            let json = serde_json::to_string(&falloff(text)).unwrap();
+            let back: FalloffOverride = serde_json::from_str(&json).unwrap();
+            assert_eq!(back.max_reach.map(|r| r.value), Some(want), "{json}");
+        }
     }
 
     #[test]
@@ -328,6 +571,8 @@ mod tests {
             ("curve: {linear: 1, sin: 1}", "unknown field `sin`"),
             ("refine: hausdorf", "unknown variant `hausdorf`"),
             ("ring: paper", "unknown field `ring`"),
+            ("max_reach: {relativ: 0.1}", "unknown field `relativ`"),
+            ("max_reach: near", "a length in model units"),
         ] {
             let err = serde_saphyr::from_str::<FalloffOverride>(text).expect_err(text);
             assert!(err.to_string().contains(needle), "{text}: {err}");
@@ -345,6 +590,8 @@ mod tests {
                 max_rings: 64,
                 curve: Curve::Sine,
                 refine: Refine::Hausdorff,
+                gamma: 3.0,
+                max_reach: None,
             }
         );
         for (text, expected) in [
@@ -353,11 +600,58 @@ mod tests {
             ("refine: none\nmax_rings: 3", Falloff { refine: Refine::None, max_rings: 3, ..defaults }),
             ("rings: paper", Falloff { rings: Rings::Paper, ..defaults }),
             ("scale: 0.5", Falloff { scale: 0.5, ..defaults }),
+            ("refine: smooth\ngamma: 1.5", Falloff { refine: Refine::Smooth, gamma: 1.5, ..defaults }),
         ] {
             assert_eq!(falloff(text).apply_to(&defaults), expected, "{text}");
         }
         assert!(falloff("{}").is_empty());
         assert!(!falloff("scale: 1").is_empty());
+    }
+
+    #[derive(Debug, Deserialize, Serialize)]
+    struct Holder {
+        #[serde(deserialize_with = "falloff_or_preset", serialize_with = "serialize_falloff")]
+        falloff: FalloffOverride,
+    }
+
+    #[test]
+    fn presets_are_one_word() {
+        let base = Falloff { scale: 0.5, max_reach: Some(MaxReach::Model(0.02)), ..Falloff::default() };
+        let smooth = Falloff {
+            rings: Rings::Paper,
+            curve: Curve::Mix(CurveMix { sine: 0.55, smoothstep: 0.45, ..CurveMix::default() }),
+            refine: Refine::Smooth,
+            gamma: 3.0,
+            ..base
+        };
+        let paper = Falloff { rings: Rings::Paper, curve: Curve::Sine, refine: Refine::Hausdorff, ..base };
+        let with_cosine = Falloff { curve: Curve::Cosine, ..base };
+        // (text, merged over `with_cosine`, serialized back)
+        for (text, want, back) in [
+            ("falloff: smooth", smooth, r#"{"falloff":"smooth"}"#),
+            ("falloff: paper", paper, r#"{"falloff":"paper"}"#),
+            ("falloff: {preset: smooth}", smooth, r#"{"falloff":"smooth"}"#),
+            (
+                "falloff: {preset: smooth, gamma: 1}",
+                Falloff { gamma: 1.0, ..smooth },
+                r#"{"falloff":{"preset":"smooth","gamma":1.0}}"#,
+            ),
+            (
+                "falloff: {curve: linear}",
+                Falloff { curve: Curve::Linear, ..with_cosine },
+                r#"{"falloff":{"curve":"linear"}}"#,
+            ),
+        ] {
+            let holder: Holder = serde_saphyr::from_str(text).unwrap_or_else(|e| panic!("{text}: {e}"));
+            assert_eq!(holder.falloff.apply_to(&with_cosine), want, "{text}");
+            assert_eq!(serde_json::to_string(&holder).unwrap(), back, "{text}");
+        }
+        // Presets say how, not how far: scale and max_reach survive them.
+        assert_eq!(Preset::Smooth.apply_to(&base).scale, 0.5);
+        let err = serde_saphyr::from_str::<Holder>("falloff: smoth").expect_err("misspelt preset");
+        assert!(err.to_string().contains("unknown variant `smoth`"), "{err}");
+        let err = serde_saphyr::from_str::<Holder>("falloff: {preset: smoth}").expect_err("misspelt preset");
+        assert!(err.to_string().contains("unknown variant `smoth`"), "{err}");
     }
 
     #[test]
