@@ -24,7 +24,8 @@ fn selector_round_trip(
     material: usize,
     size: u32,
 ) -> (usize, usize) {
-    mask_run(dir, &format!("{recipe}masks:\n  - {{ of: {target}, regions: [\"region0\"], texture: masks/rt.png, size: {size}, bits: 16 }}\n"), asset_path);
+    // One texture for the whole mesh (`per: mesh`), read back through one material.
+    mask_run(dir, &format!("{recipe}masks:\n  - {{ of: {target}, regions: [\"region0\"], per: mesh, texture: masks/rt.png, size: {size}, bits: 16 }}\n"), asset_path);
     let asset = Asset::load(asset_path, &LoadOptions::default()).unwrap();
     let parsed = parse_recipe(recipe, Format::Yaml, "r.yaml").unwrap();
     let plan = build::plan(&asset, RecipeSource { recipe: &parsed, name: "r.yaml" }, &Textures::new()).unwrap();

@@ -253,7 +253,10 @@ fuzz_target!(|input: Input| {
     } else {
         text.into_bytes()
     };
-    let Ok(asset) = Asset::from_bytes(&bytes, None, std::path::Path::new("."), &LoadOptions::default()) else {
+    // The load's document checks would refuse most lying accessors before the decoder
+    // sees them; let them through, so the decoder's own checks are what is fuzzed.
+    let options = LoadOptions { allow_invalid: true, ..LoadOptions::default() };
+    let Ok(asset) = Asset::from_bytes(&bytes, None, std::path::Path::new("."), &options) else {
         return;
     };
     for i in 0..asset.array("accessors").len() {

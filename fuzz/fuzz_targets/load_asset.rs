@@ -30,7 +30,10 @@ fuzz_target!(|data: &[u8]| {
     let glb_name = Path::new("fuzz.glb");
     let sources: &[Option<&Path>] = if glb::is_glb(data) { &[None] } else { &[None, Some(glb_name)] };
     for &source in sources {
-        let Ok(asset) = Asset::from_bytes(data, source, empty_dir(), &LoadOptions::default()) else {
+        // The load's document checks would refuse most lying accessors before the decoder
+        // sees them; let them through, so the decoder's own checks are what is fuzzed.
+        let options = LoadOptions { allow_invalid: true, ..LoadOptions::default() };
+        let Ok(asset) = Asset::from_bytes(data, source, empty_dir(), &options) else {
             continue;
         };
         let mut warnings = Vec::new();

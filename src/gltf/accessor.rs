@@ -430,6 +430,10 @@ fn plain_f32(info: &AccessorInfo) -> Option<usize> {
 /// Decodes `out.len() / n` elements of `n` little-endian floats from `bytes` at `offset`,
 /// `stride` apart (bounds checked by the caller's [`dense_range`]).
 fn decode_plain_f32(bytes: &[u8], offset: usize, stride: usize, n: usize, out: &mut [f32]) {
+    // No element, no bytes to look at (the offset of an empty accessor is not checked).
+    if out.is_empty() {
+        return;
+    }
     let float = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
     if stride == 4 * n {
         let packed = &bytes[offset..offset + out.len() * 4];
@@ -613,4 +617,48 @@ pub fn read_vec3(asset: &Asset, index: usize, referenced_from: &str) -> Result<V
         ));
     }
     Ok(flat.chunks_exact(3).map(|c| glam::Vec3::new(c[0], c[1], c[2])).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gltf::{uri, LoadOptions};
+
+    fn asset(bytes: &[u8], views: serde_json::Value, accessors: serde_json::Value) -> Asset {
+        let doc = serde_json::json!({
+            "asset": {"version": "2.0"},
+            "buffers": [{"byteLength": bytes.len(), "uri": uri::encode_data("application/octet-stream", bytes)}],
+            "bufferViews": views,
+            "accessors": accessors,
+        });
+        let options = LoadOptions { allow_invalid: true, ..LoadOptions::default() };
+        Asset::from_bytes(doc.to_string().as_bytes(), None, std::path::Path::new("."), &options).unwrap()
+    }
+
+    #[test]
+    fn the_fast_float_paths_agree_with_the_general_decoder() {
+        let floats: Vec<f32> = (0..24).map(|i| i as f32 * 0.5 - 3.0).collect();
+        let bytes: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let a = asset(
+            &bytes,
+            serde_json::json!([{"buffer": 0, "byteLength": 96}, {"buffer": 0, "byteLength": 96, "byteStride": 16}]),
+            serde_json::json!([
+                {"bufferView": 0, "componentType": 5126, "count": 8, "type": "VEC3"},
+                {"bufferView": 1, "componentType": 5126, "count": 6, "type": "VEC3", "byteOffset": 4},
+                {"bufferView": 0, "componentType": 5126, "count": 0, "type": "VEC3", "byteOffset": 4000},
+            ]),
+        );
+        let (_, packed) = read_f32(&a, 0, "t").unwrap();
+        assert_eq!(packed, floats);
+        let (_, strided) = read_f32(&a, 1, "t").unwrap();
+        let expected: Vec<f32> = (0..6).flat_map(|i| floats[1 + 4 * i..4 + 4 * i].to_vec()).collect();
+        assert_eq!(strided, expected);
+        // find_f32 scans what read_f32 decodes.
+        let (_, found) = find_f32(&a, 1, "t", |c| c[0] > 4.0).unwrap();
+        let first = strided.chunks_exact(3).position(|c| c[0] > 4.0);
+        assert_eq!(found.map(|(i, _)| i), first);
+        // An empty accessor reads nothing, whatever its offset says.
+        assert_eq!(read_f32(&a, 2, "t").unwrap().1, Vec::<f32>::new());
+        assert_eq!(find_f32(&a, 2, "t", |_| true).unwrap().1, None);
+    }
 }
