@@ -617,7 +617,12 @@ mod tests {
             command.find_subcommand(sub).is_some_and(|c| c.get_arguments().any(|a| a.get_long() == Some(flag)))
         };
         for sub in ["inspect", "copy", "build", "batch", "mask", "preview", "check"] {
-            assert!(has(sub, "allow-outside-uris"), "{sub} reads an asset but has no --allow-outside-uris");
+            for flag in ["allow-outside-uris", "allow-invalid", "allow-unknown-extensions", "max-image-bytes"] {
+                assert!(has(sub, flag), "{sub} reads an asset but has no --{flag}");
+            }
+        }
+        for sub in ["copy", "build", "check"] {
+            assert!(has(sub, "timings"), "{sub} has no --timings");
         }
         for sub in ["build", "batch"] {
             for flag in ["replace", "sparse", "emit-weights"] {
@@ -626,6 +631,7 @@ mod tests {
         }
         for sub in ["copy", "build", "mask"] {
             assert!(has(sub, "in-place"), "{sub} writes an asset but has no --in-place");
+            assert!(has(sub, "fsync"), "{sub} writes an asset but has no --fsync");
         }
         for sub in ["inspect", "schema", "completions"] {
             assert!(has(sub, "quiet") && has(sub, "verbose"), "{sub} lacks the global -q/-v");
