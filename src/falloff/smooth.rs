@@ -108,8 +108,6 @@ struct System {
     neighbors: Vec<u32>,
     /// 1 / (global degree), 0 for a node without neighbours (its row of L is 0).
     inv_degree: Vec<f64>,
-    /// Whether the node has neighbours (L_ii = 1, else 0).
-    has_row: Vec<bool>,
     gamma: f64,
     /// Inverse of the diagonal of (I + γ LᵀL)_FF: the Jacobi preconditioner.
     inv_diagonal: Vec<f64>,
@@ -153,17 +151,20 @@ impl System {
         let degree = |v: u32| graph.neighbors(v).len();
         let inv_degree: Vec<f64> =
             nodes.iter().map(|&v| if degree(v) > 0 { 1.0 / degree(v) as f64 } else { 0.0 }).collect();
-        let has_row: Vec<bool> = nodes.iter().map(|&v| degree(v) > 0).collect();
-        let mut system =
-            System { nodes, n_free, offsets, neighbors, inv_degree, has_row, gamma, inv_diagonal: Vec::new() };
+        let mut system = System { nodes, n_free, offsets, neighbors, inv_degree, gamma, inv_diagonal: Vec::new() };
         // diag_j = 1 + γ (L_jj² + Σ_{i ∈ N(j)} L_ij²) = 1 + γ ([deg_j > 0] + Σ 1/deg_i²).
         system.inv_diagonal = (0..n_free)
             .map(|j| {
                 let sum: f64 = system.neighbors_of(j).iter().map(|&i| system.inv_degree[i as usize].powi(2)).sum();
-                1.0 / (1.0 + gamma * (f64::from(u8::from(system.has_row[j])) + sum))
+                1.0 / (1.0 + gamma * (f64::from(u8::from(system.has_row(j))) + sum))
             })
             .collect();
         system
+    }
+
+    /// Whether local node `i` has neighbours, so that L_ii = 1 (else its row of L is 0).
+    fn has_row(&self, i: usize) -> bool {
+        self.inv_degree[i] > 0.0
     }
 
     fn neighbors_of(&self, i: usize) -> &[u32] {
@@ -176,7 +177,7 @@ impl System {
             let x_i = if i < self.n_free { x[i] } else { 0.0 };
             let sum: f64 =
                 self.neighbors_of(i).iter().filter(|&&j| (j as usize) < self.n_free).map(|&j| x[j as usize]).sum();
-            *y_i = if self.has_row[i] { x_i - self.inv_degree[i] * sum } else { 0.0 };
+            *y_i = if self.has_row(i) { x_i - self.inv_degree[i] * sum } else { 0.0 };
         }
         self.transpose(y, z);
     }
@@ -185,7 +186,7 @@ impl System {
     fn transpose(&self, y: &[f64], z: &mut [f64]) {
         for (j, z_j) in z.iter_mut().enumerate() {
             let sum: f64 = self.neighbors_of(j).iter().map(|&i| y[i as usize] * self.inv_degree[i as usize]).sum();
-            *z_j = if self.has_row[j] { y[j] } else { 0.0 } - sum;
+            *z_j = if self.has_row(j) { y[j] } else { 0.0 } - sum;
         }
     }
 
@@ -205,7 +206,7 @@ impl System {
             .iter()
             .enumerate()
             .map(|(i, &v)| {
-                if !self.has_row[i] {
+                if !self.has_row(i) {
                     return 0.0;
                 }
                 let n_sel = graph.neighbors(v).iter().filter(|&&u| selected[u as usize]).count();
