@@ -21,9 +21,9 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::build::{build_file, BuildOptions};
+use crate::build::{build_loaded, BuildOptions, ModelCache};
 use crate::error::{Error, ErrorKind, Result};
-use crate::gltf::{LoadOptions, SaveOptions};
+use crate::gltf::{Asset, LoadOptions, SaveOptions};
 
 /// One build: asset + recipe → output.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -134,6 +134,10 @@ pub struct JobOutcome {
 /// called as each finishes (from worker threads), e.g. to advance a progress bar.
 /// Output folders are created as needed (an output template usually names folders that
 /// do not exist yet), whatever `save.create_dirs` says.
+///
+/// Jobs on the same asset file share one load of it, and its welded mesh models and
+/// diameters ([`ModelCache`]); each job builds into its own copy, so the outputs are
+/// the bytes separate builds would write.
 pub fn run(
     jobs: &[Job],
     options: &BuildOptions,
@@ -142,28 +146,64 @@ pub fn run(
     on_done: &(dyn Fn(&JobOutcome) + Sync),
 ) -> Vec<JobOutcome> {
     let save = SaveOptions { create_dirs: true, ..save.clone() };
-    jobs.par_iter()
-        .map(|job| {
-            let start = Instant::now();
-            let result = build_file(&job.recipe, &job.asset, &job.output, options, load, &save);
-            let outcome = match result {
-                Ok(report) => JobOutcome {
-                    job: job.clone(),
-                    ok: true,
-                    error: None,
-                    targets: report.targets.iter().map(|t| t.name.clone()).collect(),
-                    seconds: start.elapsed().as_secs_f64(),
-                },
-                Err(e) => JobOutcome {
-                    job: job.clone(),
-                    ok: false,
-                    error: Some(e.to_string()),
-                    targets: Vec::new(),
-                    seconds: start.elapsed().as_secs_f64(),
-                },
-            };
-            on_done(&outcome);
-            outcome
+    let mut groups: Vec<(&Path, Vec<usize>)> = Vec::new();
+    for (i, job) in jobs.iter().enumerate() {
+        match groups.iter_mut().find(|(asset, _)| *asset == job.asset.as_path()) {
+            Some((_, members)) => members.push(i),
+            None => groups.push((&job.asset, vec![i])),
+        }
+    }
+    let mut outcomes: Vec<(usize, JobOutcome)> = groups
+        .par_iter()
+        .flat_map(|(asset_path, members)| {
+            let started = Instant::now();
+            // A failed load is reported by each of its jobs, after the job's own recipe
+            // errors, as a build of that job alone would.
+            let loaded = Asset::load(asset_path, load).map_err(|e| e.to_string());
+            let load_seconds = started.elapsed().as_secs_f64();
+            let cache = ModelCache::default();
+            members
+                .par_iter()
+                .map(|&i| {
+                    let job = &jobs[i];
+                    let start = Instant::now();
+                    let result = match &loaded {
+                        Ok(asset) => {
+                            build_loaded(&job.recipe, &job.asset, asset, &job.output, options, load, &save, &cache)
+                                .map_err(|e| e.to_string())
+                        }
+                        Err(load_error) => Err(recipe_error(job, load).unwrap_or_else(|| load_error.clone())),
+                    };
+                    let seconds = load_seconds + start.elapsed().as_secs_f64();
+                    let outcome = match result {
+                        Ok(report) => JobOutcome {
+                            job: job.clone(),
+                            ok: true,
+                            error: None,
+                            targets: report.targets.iter().map(|t| t.name.clone()).collect(),
+                            seconds,
+                        },
+                        Err(error) => {
+                            JobOutcome { job: job.clone(), ok: false, error: Some(error), targets: Vec::new(), seconds }
+                        }
+                    };
+                    on_done(&outcome);
+                    (i, outcome)
+                })
+                .collect::<Vec<_>>()
         })
-        .collect()
+        .collect();
+    outcomes.sort_by_key(|(i, _)| *i);
+    outcomes.into_iter().map(|(_, o)| o).collect()
+}
+
+/// The error a job's recipe (or its mask textures) would fail with before its asset is
+/// read, if any.
+fn recipe_error(job: &Job, load: &LoadOptions) -> Option<String> {
+    let recipe = match crate::io::read_recipe(&job.recipe) {
+        Ok(r) => r,
+        Err(e) => return Some(e.to_string()),
+    };
+    let dir = job.recipe.parent().unwrap_or(Path::new("."));
+    crate::io::load_textures_with(&recipe, dir, load).err().map(|e| e.in_file(&job.recipe).to_string())
 }

@@ -338,3 +338,31 @@ fn build_and_batch_create_output_folders() {
     assert_eq!(code, Some(0), "{stderr}");
     assert!(dir.path().join("built/tri/tri.glb").is_file());
 }
+
+#[test]
+fn batch_jobs_on_one_asset_write_what_separate_builds_write() {
+    // Three jobs on one asset share its load, its welded model and its D; two recipes
+    // have the same decode needs, one other needs.
+    let dir = tempfile::tempdir().unwrap();
+    let head = dir.path().join("head.glb");
+    std::fs::copy(assets::root().join("samples/head_10k.glb"), &head).unwrap();
+    let recipes = ["scream", "blink_split", "brows_and_mouth"];
+    for r in recipes {
+        std::fs::copy(assets::root().join(format!("samples/{r}.yaml")), dir.path().join(format!("{r}.yaml"))).unwrap();
+    }
+    let mut manifest = String::from("jobs:\n");
+    for r in recipes {
+        manifest += &format!("  - {{ asset: head.glb, recipe: {r}.yaml, output: batch/{r}/out.glb }}\n");
+    }
+    std::fs::write(dir.path().join("jobs.yaml"), manifest).unwrap();
+    let (code, stderr, _) = run(&os(&[&"batch", &dir.path().join("jobs.yaml")]));
+    assert_eq!(code, Some(0), "{stderr}");
+    for r in recipes {
+        let alone = dir.path().join(format!("alone/{r}/out.glb"));
+        let (code, stderr, _) =
+            run(&os(&[&"build", &dir.path().join(format!("{r}.yaml")), &"-i", &head, &"-o", &alone]));
+        assert_eq!(code, Some(0), "{stderr}");
+        let batched = std::fs::read(dir.path().join(format!("batch/{r}/out.glb"))).unwrap();
+        assert!(batched == std::fs::read(&alone).unwrap(), "{r}: the batch wrote other bytes than a build alone");
+    }
+}

@@ -18,6 +18,7 @@ mod resolve;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
@@ -124,13 +125,52 @@ pub struct Plan {
     pub targets: Vec<PlannedTarget>,
     /// The report.
     pub report: BuildReport,
-    models: HashMap<usize, MeshModel>,
+    models: HashMap<usize, Arc<MeshModel>>,
 }
 
 impl Plan {
     /// The mesh model a target was planned on.
     pub fn model(&self, mesh: usize) -> Option<&MeshModel> {
-        self.models.get(&mesh)
+        self.models.get(&mesh).map(|m| m.as_ref())
+    }
+}
+
+/// Mesh models and diameters that builds of one loaded asset share (a batch's jobs on
+/// the same file): a model per mesh and decoded set (with the warnings its decoding met),
+/// and D per mesh and base expression. All of it is a pure function of the asset, so a
+/// build writes the same bytes with a shared cache as with a fresh one; only a cache
+/// used with one asset is meaningful.
+#[derive(Debug, Default)]
+pub struct ModelCache {
+    models: Mutex<ModelMap>,
+    diameters: Mutex<HashMap<BaseKey, f32>>,
+}
+
+type ModelMap = HashMap<(usize, DecodeNeeds), (Arc<MeshModel>, Vec<Warning>)>;
+
+impl ModelCache {
+    /// The model of mesh `m` decoded as `needs` asks, built on first use.
+    fn model(
+        &self,
+        asset: &Asset,
+        m: usize,
+        needs: DecodeNeeds,
+        warnings: &mut Vec<Warning>,
+    ) -> Result<Arc<MeshModel>> {
+        let key = (m, needs);
+        if let Some((model, met)) = self.models.lock().ok().and_then(|map| map.get(&key).cloned()) {
+            warnings.extend(met);
+            return Ok(model);
+        }
+        // Built outside the lock: two jobs may build the same model at once, and either
+        // result is the same.
+        let mut met = Vec::new();
+        let model = Arc::new(MeshModel::build_with(asset, m, &key.1, &mut met)?);
+        warnings.extend(met.iter().cloned());
+        if let Ok(mut map) = self.models.lock() {
+            map.entry(key).or_insert_with(|| (model.clone(), met));
+        }
+        Ok(model)
     }
 }
 
@@ -140,6 +180,12 @@ impl Plan {
 /// NORMAL and TANGENT deltas of only the targets its expressions name; D is computed
 /// once per mesh and base expression, however many entries share them.
 pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result<Plan> {
+    plan_with(asset, src, textures, &ModelCache::default())
+}
+
+/// Like [`plan`], taking mesh models and diameters from `cache` (and adding those it
+/// builds), for many recipes on one asset.
+pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cache: &ModelCache) -> Result<Plan> {
     let mut warnings = Vec::new();
     let indices: HashMap<usize, TargetIndex> =
         (0..asset.array("meshes").len()).map(|m| (m, TargetIndex::of(asset, m))).collect();
@@ -147,11 +193,11 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
     let mut models = HashMap::new();
     for &m in &meshes {
         let needs = DecodeNeeds::normals_of(resolve::composed_targets(&src, &indices[&m]));
-        models.insert(m, MeshModel::build_with(asset, m, &needs, &mut warnings)?);
+        models.insert(m, cache.model(asset, m, needs, &mut warnings)?);
     }
     let jobs: Vec<(usize, usize)> =
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
-    let diameters = diameters(&src, &models, &jobs);
+    let diameters = diameters(&src, &models, &jobs, cache);
     let plan_span = timings::span(Phase::Plan);
     let planned: Vec<Result<(PlannedTarget, TargetReport)>> =
         jobs.par_iter().map(|&(e, m)| plan_target(asset, &src, &models[&m], e, textures, &diameters)).collect();
@@ -178,24 +224,35 @@ fn base_key(mesh: usize, base: &Expression) -> BaseKey {
 }
 
 /// D of every distinct (mesh, base expression) among the jobs, computed once each (in
-/// parallel) before the jobs run. A base that does not resolve is left out; its job
-/// reports the error in job order.
+/// parallel, unless `cache` has it) before the jobs run. A base that does not resolve is
+/// left out; its job reports the error in job order.
 fn diameters(
     src: &RecipeSource<'_>,
-    models: &HashMap<usize, MeshModel>,
+    models: &HashMap<usize, Arc<MeshModel>>,
     jobs: &[(usize, usize)],
+    cache: &ModelCache,
 ) -> HashMap<BaseKey, f32> {
     let _span = timings::span(Phase::Diameter);
+    let known = cache.diameters.lock().map(|d| d.clone()).unwrap_or_default();
+    let mut found = HashMap::new();
     let mut bases: Vec<(BaseKey, usize, Expression)> = Vec::new();
     for &(e, m) in jobs {
         if let Ok(base) = resolve::expression(src, &models[&m], &src.recipe.targets.value[e].base) {
             let key = base_key(m, &base);
-            if !bases.iter().any(|(k, _, _)| *k == key) {
+            if let Some(&d) = known.get(&key) {
+                found.insert(key, d);
+            } else if !bases.iter().any(|(k, _, _)| *k == key) {
                 bases.push((key, m, base));
             }
         }
     }
-    bases.into_par_iter().map(|(key, m, base)| (key, diameter(&models[&m].expression_positions(&base)))).collect()
+    let computed: Vec<(BaseKey, f32)> =
+        bases.into_par_iter().map(|(key, m, base)| (key, diameter(&models[&m].expression_positions(&base)))).collect();
+    if let Ok(mut d) = cache.diameters.lock() {
+        d.extend(computed.iter().cloned());
+    }
+    found.extend(computed);
+    found
 }
 
 fn plan_target(
@@ -398,12 +455,49 @@ pub fn build_file(
     let recipe = crate::io::read_recipe(recipe_path)?;
     let textures = crate::io::load_textures_with(&recipe, recipe_path.parent().unwrap_or(Path::new(".")), load)
         .map_err(|e| e.in_file(recipe_path))?;
-    let mut asset = Asset::load(input, load)?;
+    let asset = Asset::load(input, load)?;
+    build_parsed(&recipe, recipe_path, &textures, asset, input, output, options, save, &ModelCache::default())
+}
+
+/// Like [`build_file`] on an asset already loaded from `input` (a copy of it is built
+/// into), sharing mesh models and diameters through `cache` with other builds of the
+/// same loaded asset: a batch loads and welds each asset once, however many jobs use it.
+#[allow(clippy::too_many_arguments)]
+pub fn build_loaded(
+    recipe_path: &Path,
+    input: &Path,
+    asset: &Asset,
+    output: &Path,
+    options: &BuildOptions,
+    load: &crate::gltf::LoadOptions,
+    save: &crate::gltf::SaveOptions,
+    cache: &ModelCache,
+) -> Result<BuildReport> {
+    let recipe = crate::io::read_recipe(recipe_path)?;
+    let textures = crate::io::load_textures_with(&recipe, recipe_path.parent().unwrap_or(Path::new(".")), load)
+        .map_err(|e| e.in_file(recipe_path))?;
+    build_parsed(&recipe, recipe_path, &textures, asset.clone(), input, output, options, save, cache)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build_parsed(
+    recipe: &Recipe,
+    recipe_path: &Path,
+    textures: &Textures,
+    mut asset: Asset,
+    input: &Path,
+    output: &Path,
+    options: &BuildOptions,
+    save: &crate::gltf::SaveOptions,
+    cache: &ModelCache,
+) -> Result<BuildReport> {
     let name = recipe_path.to_string_lossy();
-    let (mut report, files) =
-        build_with_files(&mut asset, RecipeSource { recipe: &recipe, name: &name }, &textures, options)
-            .map_err(|e| e.in_file(input))?;
+    let src = RecipeSource { recipe, name: &name };
+    let plan = plan_with(&asset, src, textures, cache).map_err(|e| e.in_file(input))?;
+    let applied = apply(&mut asset, &plan, src, options).map_err(|e| e.in_file(input))?;
+    let mut report = plan.report;
+    report.warnings.extend(applied.warnings);
     report.warnings.splice(0..0, asset.load_warnings().iter().cloned());
-    crate::gltf::save_with_files(&asset, output, &files, save)?;
+    crate::gltf::save_with_files(&asset, output, &applied.files, save)?;
     Ok(report)
 }

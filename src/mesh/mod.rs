@@ -89,7 +89,7 @@ pub enum NameSource {
 /// What [`MeshModel::build_with`] decodes into memory. Everything else is still read and
 /// checked (counts, bounds, finite values), so an asset is refused or accepted the same
 /// way whatever is decoded; only what is kept differs.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct DecodeNeeds {
     /// Decode geometry at all; when false everything is only checked ([`check_meshes`]).
     geometry: bool,
