@@ -11,12 +11,18 @@
 # machine has; each figure is the median of $RUNS rounds (default 9). With LINEARITY=1 it
 # also prints the one-region build on the 400k-triangle head ÷ the 100k head.
 # Usage: benches/compare.sh [ASSET]   (default: the ICT head in $MORPHMIX_SHARED_ASSETS,
-#        else ../shared/assets, else the 100k procedural head)
+#        else ../shared/assets, else the 100k procedural head; MORPHMIX_BIN=PATH times
+#        that binary instead of building this tree's)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 RUNS=${RUNS:-9}
-cargo build --release --quiet
-bin=$PWD/target/release/morphmix
+# MORPHMIX_BIN measures another build of morphmix (an older one, say) instead.
+if [ -n "${MORPHMIX_BIN:-}" ]; then
+  bin=$(realpath "$MORPHMIX_BIN")
+else
+  cargo build --release --quiet
+  bin=$PWD/target/release/morphmix
+fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
