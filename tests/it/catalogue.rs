@@ -163,17 +163,6 @@ fn triangle_glb(edit: impl FnOnce(&mut Value, &mut Vec<u8>)) -> Vec<u8> {
     morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).unwrap()
 }
 
-/// Appends `bytes` to the BIN (4-aligned) as a new bufferView; returns its index.
-fn append_view(json: &mut Value, bin: &mut Vec<u8>, bytes: &[u8]) -> usize {
-    bin.resize(bin.len().next_multiple_of(4), 0);
-    let offset = bin.len();
-    bin.extend_from_slice(bytes);
-    let views = json["bufferViews"].as_array_mut().unwrap();
-    views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()}));
-    json["buffers"][0]["byteLength"] = json!(bin.len());
-    json["bufferViews"].as_array().unwrap().len() - 1
-}
-
 fn push_accessor(json: &mut Value, accessor: Value) -> usize {
     let accessors = json["accessors"].as_array_mut().unwrap();
     accessors.push(accessor);
@@ -375,7 +364,7 @@ fn document_catalogue() {
         "u32 index 4294967295 past the vertex count",
         "index_u32.glb",
         triangle_glb(|json, bin| {
-            let view = append_view(json, bin, &u32_bytes(&[0, 1, u32::MAX]));
+            let view = fixtures::append_view(json, bin, &u32_bytes(&[0, 1, u32::MAX]));
             let acc =
                 push_accessor(json, json!({"bufferView": view, "componentType": 5125, "count": 3, "type": "SCALAR"}));
             json["meshes"][0]["primitives"][0]["indices"] = json!(acc);
@@ -386,8 +375,8 @@ fn document_catalogue() {
         "sparse indices accessor substituting index 7",
         "index_sparse.glb",
         triangle_glb(|json, bin| {
-            let at = append_view(json, bin, &[2]);
-            let value = append_view(json, bin, &u16_bytes(&[7]));
+            let at = fixtures::append_view(json, bin, &[2]);
+            let value = fixtures::append_view(json, bin, &u16_bytes(&[7]));
             json["accessors"][2]["sparse"] = json!({
                 "count": 1,
                 "indices": {"bufferView": at, "componentType": 5121},
@@ -400,8 +389,8 @@ fn document_catalogue() {
         "sparse.indices entry 5 past the accessor count 3",
         "sparse_range.glb",
         triangle_glb(|json, bin| {
-            let at = append_view(json, bin, &[5]);
-            let value = append_view(json, bin, &fixtures::f32_bytes(&[0.0, 0.0, 1.0]));
+            let at = fixtures::append_view(json, bin, &[5]);
+            let value = fixtures::append_view(json, bin, &fixtures::f32_bytes(&[0.0, 0.0, 1.0]));
             json["accessors"][1]["sparse"] =
                 json!({"count": 1, "indices": {"bufferView": at, "componentType": 5121}, "values": {"bufferView": value}});
         }),
@@ -411,8 +400,8 @@ fn document_catalogue() {
         "sparse.indices not increasing (2, 1)",
         "sparse_order.glb",
         triangle_glb(|json, bin| {
-            let at = append_view(json, bin, &[2, 1]);
-            let value = append_view(json, bin, &fixtures::f32_bytes(&[0.0; 6]));
+            let at = fixtures::append_view(json, bin, &[2, 1]);
+            let value = fixtures::append_view(json, bin, &fixtures::f32_bytes(&[0.0; 6]));
             json["accessors"][1]["sparse"] =
                 json!({"count": 2, "indices": {"bufferView": at, "componentType": 5121}, "values": {"bufferView": value}});
         }),
@@ -422,7 +411,7 @@ fn document_catalogue() {
         "sparse count 4 > accessor count 3",
         "sparse_count.glb",
         triangle_glb(|json, bin| {
-            let at = append_view(json, bin, &[0, 1, 2, 3]);
+            let at = fixtures::append_view(json, bin, &[0, 1, 2, 3]);
             json["accessors"][1]["sparse"] =
                 json!({"count": 4, "indices": {"bufferView": at, "componentType": 5121}, "values": {"bufferView": 1}});
         }),
@@ -439,8 +428,8 @@ fn document_catalogue() {
         "NaN in a target through sparse values",
         "target_nan_sparse.glb",
         triangle_glb(|json, bin| {
-            let at = append_view(json, bin, &[2]);
-            let value = append_view(json, bin, &fixtures::f32_bytes(&[0.0, f32::NAN, 0.0]));
+            let at = fixtures::append_view(json, bin, &[2]);
+            let value = fixtures::append_view(json, bin, &fixtures::f32_bytes(&[0.0, f32::NAN, 0.0]));
             json["accessors"][1]["sparse"] =
                 json!({"count": 1, "indices": {"bufferView": at, "componentType": 5121}, "values": {"bufferView": value}});
         }),
@@ -452,7 +441,7 @@ fn document_catalogue() {
         triangle_glb(|json, bin| {
             let mut normals = fixtures::f32_bytes(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0]);
             normals[20..24].copy_from_slice(&f32::NEG_INFINITY.to_le_bytes());
-            let view = append_view(json, bin, &normals);
+            let view = fixtures::append_view(json, bin, &normals);
             let acc =
                 push_accessor(json, json!({"bufferView": view, "componentType": 5126, "count": 3, "type": "VEC3"}));
             json["meshes"][0]["primitives"][0]["attributes"]["NORMAL"] = json!(acc);
@@ -563,7 +552,7 @@ fn sparse_accessor_over_zeros_of_count_1_5e9_is_refused_in_bounded_memory() {
     // The zero-filled cap is skipped when the accessor is sparse: one sparse entry over
     // 1.5e9 zero VEC3s asks for 18 GB.
     let bytes = triangle_glb(|json, bin| {
-        let at = append_view(json, bin, &[0]);
+        let at = fixtures::append_view(json, bin, &[0]);
         json["accessors"][1] = json!({
             "componentType": 5126, "count": 1_500_000_000u64, "type": "VEC3",
             "sparse": {"count": 1, "indices": {"bufferView": at, "componentType": 5121}, "values": {"bufferView": 1}}
@@ -941,7 +930,7 @@ fn mesh_glb(prims: &[Prim]) -> Vec<u8> {
     for p in prims {
         let deltas: Vec<[f32; 3]> = p.positions.iter().map(|v| [0.0, 0.0, 0.1 * (1.0 + v[0])]).collect();
         let attribute = |json: &mut Value, bin: &mut Vec<u8>, points: &[[f32; 3]]| {
-            let view = append_view(json, bin, &fixtures::f32_bytes(&points.concat()));
+            let view = fixtures::append_view(json, bin, &fixtures::f32_bytes(&points.concat()));
             let (min, max) = bounds(points);
             push_accessor(
                 json,
@@ -952,7 +941,7 @@ fn mesh_glb(prims: &[Prim]) -> Vec<u8> {
         let target = attribute(&mut json, &mut bin, &deltas);
         let mut primitive = json!({"attributes": {"POSITION": position}, "targets": [{"POSITION": target}]});
         if let Some(indices) = &p.indices {
-            let view = append_view(&mut json, &mut bin, &u16_bytes(indices));
+            let view = fixtures::append_view(&mut json, &mut bin, &u16_bytes(indices));
             let acc = push_accessor(
                 &mut json,
                 json!({"bufferView": view, "componentType": 5123, "count": indices.len(), "type": "SCALAR"}),

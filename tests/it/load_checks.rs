@@ -35,18 +35,6 @@ fn triangle_glb(edit: impl FnOnce(&mut Value, &mut Vec<u8>)) -> Vec<u8> {
     morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).unwrap()
 }
 
-/// Appends `bytes` (4-aligned) as a new bufferView; returns its index.
-fn append_view(json: &mut Value, bin: &mut Vec<u8>, bytes: &[u8]) -> usize {
-    bin.resize(bin.len().next_multiple_of(4), 0);
-    let offset = bin.len();
-    bin.extend_from_slice(bytes);
-    let views = json["bufferViews"].as_array_mut().unwrap();
-    views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()}));
-    let index = views.len() - 1;
-    json["buffers"][0]["byteLength"] = json!(bin.len());
-    index
-}
-
 /// A tiny PNG-looking payload (the validator only sniffs the header of embedded images).
 fn png_bytes() -> Vec<u8> {
     let image = image::GrayImage::from_pixel(2, 2, image::Luma([128]));
@@ -57,7 +45,7 @@ fn png_bytes() -> Vec<u8> {
 
 /// The triangle with an embedded image (bufferView 5) used by a texture.
 fn with_image(json: &mut Value, bin: &mut Vec<u8>) -> usize {
-    let view = append_view(json, bin, &png_bytes());
+    let view = fixtures::append_view(json, bin, &png_bytes());
     json["images"] = json!([{"bufferView": view, "mimeType": "image/png"}]);
     json["textures"] = json!([{"source": 0}]);
     json["materials"] = json!([{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]);
@@ -134,7 +122,7 @@ fn views_and_references_that_the_output_would_inherit_are_refused() {
         Refusal {
             label: "bufferView used by nothing, past its buffer",
             glb: triangle_glb(|json, bin| {
-                let view = append_view(json, bin, &[0; 8]);
+                let view = fixtures::append_view(json, bin, &[0; 8]);
                 json["bufferViews"][view]["byteLength"] = json!(4000);
             }),
             expected: vec!["/bufferViews/5", "run past the end of buffer 0"],

@@ -75,3 +75,16 @@ pub fn triangle_gltf(json: &Value, bin: &[u8]) -> String {
     ));
     json.to_string()
 }
+
+/// Appends `bytes` to a fixture's BIN (4-aligned) as a new bufferView, growing buffer 0;
+/// returns the view's index.
+pub fn append_view(json: &mut Value, bin: &mut Vec<u8>, bytes: &[u8]) -> usize {
+    bin.resize(bin.len().next_multiple_of(4), 0);
+    let offset = bin.len();
+    bin.extend_from_slice(bytes);
+    let views = json["bufferViews"].as_array_mut().unwrap();
+    views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()}));
+    let index = views.len() - 1;
+    json["buffers"][0]["byteLength"] = json!(bin.len());
+    index
+}
