@@ -1,5 +1,10 @@
 //! Names as people type them: the closest known name to a misspelt one, for the "did
-//! you mean" hints that recipe errors, target look-ups and the command line give.
+//! you mean" hints that recipe errors, target look-ups and the command line give, and
+//! morph target names matched across spelling conventions ([`canonical_key`]).
+
+mod targets;
+
+pub use targets::{canonical_key, closest_target, find_target, TargetMatch};
 
 /// The candidate closest to `word`: equal when case, `_` and `-` are ignored (`HalfSpace`
 /// → `half_space`), else within Levenshtein distance 2 (1 for words of up to 3

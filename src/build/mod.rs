@@ -33,7 +33,7 @@ use crate::timings::{self, Phase};
 use crate::vrm;
 use crate::write::{self, NewTarget, SparseMode, WriteOptions};
 
-pub use report::{render_text, BuildReport, RegionReport, TargetReport};
+pub use report::{render_text, BuildReport, RegionReport, Renamed, TargetReport};
 pub use resolve::{falloff_params, overlap};
 
 /// Options of a build.
@@ -294,7 +294,13 @@ fn plan_target(
     let mut reports = Vec::new();
     // How far each region's nodes travel at full weight, for the overlap warning.
     let mut travel: Vec<Vec<f32>> = Vec::new();
-    for (r, region_use) in entry.regions.value.iter().enumerate() {
+    // Every name first, so that a misspelt target is reported before a selection that
+    // selects nothing.
+    let mut targets = Vec::new();
+    for region_use in &entry.regions.value {
+        targets.push(resolve::expression(src, model, vrm, &region_use.target)?);
+    }
+    for ((r, region_use), target) in entry.regions.value.iter().enumerate().zip(targets) {
         let label = region_use.label(r).into_owned();
         let selector = recipe
             .selector_of(region_use)
@@ -305,7 +311,6 @@ fn plan_target(
             return Err(src.error(&region_use.region, format!("region {label:?} of target {:?} selects no vertex of mesh {}", entry.name.value, model.label()))
                 .hint("check the selector's coordinates against `morphmix inspect` (positions are in mesh space unless `space: scene`)"));
         }
-        let target = resolve::expression(src, model, vrm, &region_use.target)?;
         let blend = resolve::blend(recipe.blend_for(region_use));
         // Under `add` the region travels by its target's own delta on top of the base, so
         // eq. 6's d and the refinement compare the base with base + that delta.
@@ -357,6 +362,10 @@ fn plan_target(
         base: entry.base.value.to_string(),
         diameter: d,
         sigma: mesh.sigma(),
+        renamed: resolve::renamed(src, model, entry)
+            .into_iter()
+            .map(|(written, asset)| Renamed { written, asset })
+            .collect(),
         regions: reports,
     };
     let planned = PlannedTarget {

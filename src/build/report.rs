@@ -62,8 +62,20 @@ pub struct TargetReport {
     pub diameter: f32,
     /// σ(τ).
     pub sigma: u32,
+    /// Target names the recipe wrote that matched an asset target spelt differently.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub renamed: Vec<Renamed>,
     /// Per region.
     pub regions: Vec<RegionReport>,
+}
+
+/// A target name as the recipe wrote it and the asset target it matched once normalised.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Renamed {
+    /// As the recipe wrote it.
+    pub written: String,
+    /// As the asset spells it.
+    pub asset: String,
 }
 
 /// Everything `check` reports.
@@ -96,6 +108,10 @@ pub fn render_text(report: &BuildReport) -> String {
             t.diameter,
             t.sigma
         ));
+        if !t.renamed.is_empty() {
+            let pairs: Vec<String> = t.renamed.iter().map(|r| format!("{} → {}", r.written, r.asset)).collect();
+            s.push_str(&format!("  names matched: {}\n", pairs.join(", ")));
+        }
         for r in &t.regions {
             s.push_str(&format!(
                 "  region {:<14} → {:<16} selected {:>6}  border {:>5}  Nr {}/{}/{}  affected {:>6}  lowered {:>5}  E_T {:.6} (unrefined {:.6})\n",
@@ -160,6 +176,7 @@ mod tests {
             base: "neutral".into(),
             diameter: 0.2,
             sigma: 1,
+            renamed: vec![],
             regions: vec![region],
         };
         let text = render_text(&BuildReport { targets: vec![target], warnings: vec![] });

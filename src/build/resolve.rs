@@ -20,6 +20,7 @@ use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::falloff::{self, Curve, CurveError, CurveShape, FalloffParams, RingRule};
 use crate::gltf::Asset;
 use crate::mesh::{Expression, MeshModel, TargetIndex};
+use crate::names::TargetMatch;
 use crate::recipe::{self, Located, NameOrIndex, Selector, TargetEntry, TargetRef, VrmOverride, VrmTarget};
 use crate::vrm;
 
@@ -67,28 +68,7 @@ pub(super) fn expression(
     let mut terms = Vec::new();
     for (target, weight) in expr.value.terms() {
         let index = match target {
-            TargetRef::Name(name) if model.targets_named(name).len() > 1 => {
-                let indices: Vec<String> = model.targets_named(name).iter().map(|i| format!("\"#{i}\"")).collect();
-                return Err(src
-                    .error(
-                        expr,
-                        format!(
-                            "mesh {} has {} targets named {name:?} ({}), so the name does not say which",
-                            model.label(),
-                            indices.len(),
-                            indices.join(", ")
-                        ),
-                    )
-                    .hint(format!("name one by its index instead: {}", indices.join(" or "))));
-            }
-            TargetRef::Name(name) => model.find_target(name).ok_or_else(|| {
-                let names: Vec<String> = (0..model.n_targets()).map(|t| model.target_name(t)).collect();
-                let hint = match crate::names::closest(name, names.iter().map(String::as_str)) {
-                    Some(c) => format!("did you mean `{c}`? {}", target_names_of(model)),
-                    None => target_names_of(model),
-                };
-                src.error(expr, format!("mesh {} has no target named {name:?}", model.label())).hint(hint)
-            })?,
+            TargetRef::Name(name) => target_by_name(src, model, expr, name)?,
             TargetRef::Index(i) if *i < model.n_targets() => *i,
             TargetRef::Index(i) => {
                 return Err(src.error(
@@ -106,6 +86,81 @@ pub(super) fn expression(
         terms.push((index, weight as f32));
     }
     Ok(Expression { terms })
+}
+
+/// The target `name` means on `model`: the exact name, else (unless the recipe says
+/// `names: exact`) the one target with the same normalised name; an error that lists
+/// the candidates when that is not one target, or the names there are.
+fn target_by_name(
+    src: &RecipeSource<'_>,
+    model: &MeshModel,
+    expr: &Located<recipe::Expression>,
+    name: &str,
+) -> Result<usize> {
+    let quoted = |indices: &[usize]| -> Vec<String> {
+        indices.iter().map(|&i| format!("{:?} (\"#{i}\")", model.target_name(i))).collect()
+    };
+    match model.target_match(name, src.recipe.names.exact_only()) {
+        TargetMatch::Exact(found) if found.len() == 1 => Ok(found[0]),
+        TargetMatch::Exact(found) => {
+            let indices: Vec<String> = found.iter().map(|i| format!("\"#{i}\"")).collect();
+            Err(src
+                .error(
+                    expr,
+                    format!(
+                        "mesh {} has {} targets named {name:?} ({}), so the name does not say which",
+                        model.label(),
+                        indices.len(),
+                        indices.join(", ")
+                    ),
+                )
+                .hint(format!("name one by its index instead: {}", indices.join(" or "))))
+        }
+        TargetMatch::Normalised(i) => Ok(i),
+        TargetMatch::Ambiguous(found) => Err(src
+            .error(
+                expr,
+                format!(
+                    "target name {name:?} matches {} targets of mesh {} once normalised: {}",
+                    found.len(),
+                    model.label(),
+                    quoted(&found).join(", ")
+                ),
+            )
+            .hint(
+                "write the asset's exact name or its index (`\"#3\"`), or set `names: exact` at the recipe's top level",
+            )),
+        TargetMatch::Missing => model.find_target(name).ok_or_else(|| {
+            let names: Vec<String> = (0..model.n_targets()).map(|t| model.target_name(t)).collect();
+            let hint = match crate::names::closest_target(name, names.iter().map(String::as_str)) {
+                Some(c) => format!("did you mean `{c}`? {}", target_names_of(model)),
+                None => target_names_of(model),
+            };
+            src.error(expr, format!("mesh {} has no target named {name:?}", model.label())).hint(hint)
+        }),
+    }
+}
+
+/// The names the recipe wrote that resolved, on `model`, to a target spelt differently:
+/// (as written, as the asset spells it), each once, in reading order. What `check`
+/// prints, so that a normalised match is never silent.
+pub(super) fn renamed(src: &RecipeSource<'_>, model: &MeshModel, entry: &TargetEntry) -> Vec<(String, String)> {
+    let mut out: Vec<(String, String)> = Vec::new();
+    let mut refs: Vec<&TargetRef> = entry.base.value.terms().into_iter().map(|(t, _)| t).collect();
+    for r in &entry.regions.value {
+        refs.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
+    }
+    for t in refs {
+        if let TargetRef::Name(name) = t {
+            if let TargetMatch::Normalised(i) = model.target_match(name, src.recipe.names.exact_only()) {
+                let pair = (name.clone(), model.target_name(i));
+                if !out.contains(&pair) {
+                    out.push(pair);
+                }
+            }
+        }
+    }
+    out
 }
 
 /// The targets of `index` that the recipe's expressions compose from (every entry's base
@@ -126,7 +181,7 @@ pub(super) fn composed_targets(
         }
         for t in refs {
             match t {
-                TargetRef::Name(n) => out.extend(index.find(n)),
+                TargetRef::Name(n) => out.extend(index.find(n, src.recipe.names.exact_only())),
                 TargetRef::Index(i) => out.push(*i),
                 TargetRef::Vrm(name) => {
                     if let Some(found) = vrm.find(name) {
@@ -360,7 +415,7 @@ pub(super) fn meshes(
         }
     }
     let has = |mesh: usize, model: &TargetIndex, t: &TargetRef| match t {
-        TargetRef::Name(n) => !model.find(n).is_empty(),
+        TargetRef::Name(n) => !model.find(n, recipe.names.exact_only()).is_empty(),
         TargetRef::Index(i) => *i < model.n_targets(),
         TargetRef::Vrm(name) => vrm.find(name).is_some_and(|e| e.morph_binds.iter().any(|b| b.mesh == mesh)),
     };

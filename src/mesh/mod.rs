@@ -138,11 +138,13 @@ impl TargetIndex {
         self.names.len()
     }
 
-    /// Every target a reference names: all targets of that name, or the `#index`.
-    pub fn find(&self, name: &str) -> Vec<usize> {
-        let named: Vec<usize> = (0..self.names.len()).filter(|&i| self.names[i].as_deref() == Some(name)).collect();
-        if !named.is_empty() {
-            return named;
+    /// Every target a reference names: all targets of that name, else the one whose
+    /// normalised name matches (unless `exact_only`), or the `#index`.
+    pub fn find(&self, name: &str, exact_only: bool) -> Vec<usize> {
+        match crate::names::find_target(&self.names, name, exact_only) {
+            crate::names::TargetMatch::Exact(named) => return named,
+            crate::names::TargetMatch::Normalised(i) => return vec![i],
+            _ => {}
         }
         name.strip_prefix('#')
             .and_then(|i| i.parse::<usize>().ok())
@@ -284,6 +286,11 @@ impl MeshModel {
     /// a name; a recipe must then name one by `#index`).
     pub fn targets_named(&self, name: &str) -> Vec<usize> {
         (0..self.target_names.len()).filter(|&i| self.target_names[i].as_deref() == Some(name)).collect()
+    }
+
+    /// How `name` matches this mesh's target names ([`crate::names::find_target`]).
+    pub fn target_match(&self, name: &str, exact_only: bool) -> crate::names::TargetMatch {
+        crate::names::find_target(&self.target_names, name, exact_only)
     }
 
     /// Finds a target by name (the first of that name) or by `#index`.

@@ -28,8 +28,8 @@ pub use error::{RecipeError, RecipeErrorKind};
 pub use expr::{Expression, MixTerm, NameOrIndex, TargetRef, NEUTRAL, VRM_PREFIX};
 pub use located::{Located, Position};
 pub use model::{
-    Defaults, Mask, MaskAttribute, MaskPer, Recipe, RegionDef, RegionDefs, RegionSource, RegionUse, TargetEntry,
-    TextureBits, DEFAULT_GUTTER, DEFAULT_TEXTURE_SIZE, SUPPORTED_VERSION,
+    Defaults, Mask, MaskAttribute, MaskPer, NameMatching, Recipe, RegionDef, RegionDefs, RegionSource, RegionUse,
+    TargetEntry, TextureBits, DEFAULT_GUTTER, DEFAULT_TEXTURE_SIZE, SUPPORTED_VERSION,
 };
 pub use parse::{parse_recipe, Format, MAX_RECIPE_BYTES};
 pub use selector::{

@@ -40,6 +40,11 @@ pub struct Recipe {
     /// the targets the recipe names.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mesh: Option<Located<NameOrIndex>>,
+    /// How the target names in expressions match the asset's: `normalized` (the
+    /// default: the exact name, else the one name that is equal once case, separators,
+    /// side markers and exporter prefixes are normalised) or `exact`.
+    #[serde(default, skip_serializing_if = "NameMatching::is_default")]
+    pub names: NameMatching,
     /// Settings for every target and region, each overridable where it is used.
     #[serde(default, skip_serializing_if = "Defaults::is_default")]
     pub defaults: Defaults,
@@ -52,6 +57,30 @@ pub struct Recipe {
     /// Region weights to export for engines (for masked blending), per recipe target.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub masks: Vec<Mask>,
+}
+
+/// How recipe target names match the asset's target names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum NameMatching {
+    /// The exact name wins; else the one target whose normalised name is equal
+    /// (`eyeBlinkLeft` finds `eyeBlink_L`, `EyeBlink.L`, `blendShape1.eyeBlinkLeft`).
+    #[default]
+    Normalized,
+    /// Only the exact name.
+    Exact,
+}
+
+impl NameMatching {
+    /// Whether this is the default, `normalized`.
+    pub fn is_default(&self) -> bool {
+        *self == NameMatching::Normalized
+    }
+
+    /// Whether only exact names match.
+    pub fn exact_only(self) -> bool {
+        self == NameMatching::Exact
+    }
 }
 
 fn one() -> Located<f64> {
