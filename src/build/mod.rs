@@ -212,7 +212,7 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
     let plan_span = timings::span(Phase::Plan);
     let planned: Vec<Result<(PlannedTarget, TargetReport)>> = jobs
         .par_iter()
-        .map(|&(e, m)| plan_target(asset, &src, &models[&m], &expressions, e, textures, &diameters))
+        .map(|&(e, m)| plan_target(asset, &src, &models[&m], &expressions, e, textures, &diameters, meshes.len() > 1))
         .collect();
     drop(plan_span);
     let mut targets = Vec::new();
@@ -221,6 +221,9 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         let (t, r) = p?;
         targets.push(t);
         reports.push(r);
+    }
+    if meshes.len() > 1 {
+        selects_somewhere(&src, &reports)?;
     }
     let mut plan = Plan { targets, report: BuildReport { targets: reports, warnings }, models };
     let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
@@ -269,6 +272,39 @@ fn diameters(
     found
 }
 
+/// Fails on the first region (in recipe order) that selects no node on any of the
+/// meshes planned; on some of them only, [`plan_target`] has left a note.
+fn selects_somewhere(src: &RecipeSource<'_>, reports: &[TargetReport]) -> Result<()> {
+    for (e, entry) in src.recipe.targets.iter().enumerate() {
+        for (r, region_use) in entry.regions.iter().enumerate() {
+            let on: Vec<&TargetReport> = reports.iter().filter(|t| t.entry == e).collect();
+            if on.iter().all(|t| t.regions.get(r).is_some_and(|region| region.selected == 0)) {
+                let meshes: Vec<String> = on.iter().map(|t| t.mesh_label()).collect();
+                return Err(src
+                    .error(
+                        &region_use.region,
+                        format!(
+                            "region {:?} of target {:?} selects no vertex of any of its {} meshes ({})",
+                            region_use.label(r),
+                            entry.name.value,
+                            meshes.len(),
+                            meshes.join(", ")
+                        ),
+                    )
+                    .hint(
+                        "check the selector's coordinates against `morphmix inspect` (positions are in mesh \
+                         space unless `space: scene`)",
+                    ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Plans recipe entry `e` on `model`. With `shared` (the recipe applies to several
+/// meshes) a region that selects nothing here is a note, not an error: a character's
+/// eyes need not have a mouth.
+#[allow(clippy::too_many_arguments)]
 fn plan_target(
     asset: &Asset,
     src: &RecipeSource<'_>,
@@ -277,6 +313,7 @@ fn plan_target(
     e: usize,
     textures: &Textures,
     diameters: &HashMap<BaseKey, f32>,
+    shared: bool,
 ) -> Result<(PlannedTarget, TargetReport)> {
     let recipe = src.recipe;
     let entry = &recipe.targets.value[e];
@@ -307,7 +344,13 @@ fn plan_target(
             .ok_or_else(|| src.error(&region_use.region, format!("region {label:?} is not defined")))?;
         let selected = select::select(&ctx, selector).map_err(|err| resolve::locate(src, &region_use.region, err))?;
         let n_selected = selected.iter().filter(|&&s| s).count();
-        if n_selected == 0 {
+        let mut region_warnings = Vec::new();
+        if n_selected == 0 && shared {
+            region_warnings.push(Warning::new(
+                format!("{}/{}", entry.name.value, label),
+                format!("note: selects no vertex of mesh {}, so the target leaves that mesh as it is", model.label()),
+            ));
+        } else if n_selected == 0 {
             return Err(src.error(&region_use.region, format!("region {label:?} of target {:?} selects no vertex of mesh {}", entry.name.value, model.label()))
                 .hint("check the selector's coordinates against `morphmix inspect` (positions are in mesh space unless `space: scene`)"));
         }
@@ -322,7 +365,7 @@ fn plan_target(
             .map_err(|err| src.error(&region_use.region, err.to_string()).caused_by(err))?;
         let result = falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, mesh, &params);
         let place = format!("{}/{}", entry.name.value, label);
-        let region_warnings = region_warnings(&place, &result, &params, n_selected == model.n_nodes(), d);
+        region_warnings.extend(region_warnings_of(&place, &result, &params, n_selected == model.n_nodes(), d));
         let quality = falloff::region_quality(model.graph(), &p_in, &p_t, &selected, result.weights());
         reports.push(region_report(
             &label,
@@ -355,7 +398,20 @@ fn plan_target(
         }
     }
     let deltas = compose::compose(model, &base, &planned_mixes(&regions), overlap);
+    let mut target_warnings = Vec::new();
+    let selects = reports.iter().any(|r| r.selected > 0);
+    if selects && deltas.iter().all(|p| p.position.iter().all(|d| *d == glam::Vec3::ZERO)) {
+        target_warnings.push(Warning::new(
+            entry.name.value.clone(),
+            format!(
+                "moves no vertex of mesh {}: the expressions it composes are equal where its regions reach \
+                 (an empty target in the asset?), so it is written as an all-zero target",
+                model.label()
+            ),
+        ));
+    }
     let report = TargetReport {
+        entry: e,
         name: entry.name.value.clone(),
         mesh: model.mesh_index(),
         mesh_name: model.name().map(str::to_owned),
@@ -367,6 +423,7 @@ fn plan_target(
             .map(|(written, asset)| Renamed { written, asset })
             .collect(),
         regions: reports,
+        warnings: target_warnings,
     };
     let planned = PlannedTarget {
         entry: e,
@@ -429,7 +486,7 @@ fn normalize_warning(
 }
 
 /// What is worth telling about one region's falloff.
-fn region_warnings(
+fn region_warnings_of(
     place: &str,
     result: &RegionFalloff,
     params: &falloff::FalloffParams,

@@ -50,6 +50,9 @@ pub struct RegionReport {
 /// One planned target on one mesh.
 #[derive(Debug, Clone, Serialize)]
 pub struct TargetReport {
+    /// The recipe entry it was planned from.
+    #[serde(skip)]
+    pub entry: usize,
     /// The new target's name.
     pub name: String,
     /// The mesh index.
@@ -67,6 +70,19 @@ pub struct TargetReport {
     pub renamed: Vec<Renamed>,
     /// Per region.
     pub regions: Vec<RegionReport>,
+    /// Warnings about the target as a whole (one that moves no vertex).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<Warning>,
+}
+
+impl TargetReport {
+    /// The mesh as messages name it: `2 ("Teeth")`, or `2` when unnamed.
+    pub fn mesh_label(&self) -> String {
+        match &self.mesh_name {
+            Some(n) => format!("{} ({n:?})", self.mesh),
+            None => self.mesh.to_string(),
+        }
+    }
 }
 
 /// A target name as the recipe wrote it and the asset target it matched once normalised.
@@ -90,7 +106,9 @@ pub struct BuildReport {
 impl BuildReport {
     /// Every warning: the report's own, then each region's, in plan order.
     pub fn all_warnings(&self) -> impl Iterator<Item = &Warning> {
-        self.warnings.iter().chain(self.targets.iter().flat_map(|t| t.regions.iter().flat_map(|r| &r.warnings)))
+        self.warnings.iter().chain(
+            self.targets.iter().flat_map(|t| t.warnings.iter().chain(t.regions.iter().flat_map(|r| &r.warnings))),
+        )
     }
 }
 
@@ -129,6 +147,9 @@ pub fn render_text(report: &BuildReport) -> String {
             for w in &r.warnings {
                 s.push_str(&format!("    warning: {w}\n"));
             }
+        }
+        for w in &t.warnings {
+            s.push_str(&format!("  warning: {w}\n"));
         }
     }
     for w in &report.warnings {
@@ -170,6 +191,7 @@ mod tests {
             warnings: vec![],
         };
         let target = TargetReport {
+            entry: 0,
             name: "t".into(),
             mesh: 0,
             mesh_name: None,
@@ -178,6 +200,7 @@ mod tests {
             sigma: 1,
             renamed: vec![],
             regions: vec![region],
+            warnings: vec![],
         };
         let text = render_text(&BuildReport { targets: vec![target], warnings: vec![] });
         let lines: Vec<&str> = text.lines().collect();

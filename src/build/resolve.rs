@@ -380,7 +380,7 @@ pub fn overlap(o: recipe::Overlap) -> compose::Overlap {
     }
 }
 
-/// The meshes a recipe applies to: `mesh:` if given, else every mesh that has all the
+/// The meshes a recipe applies to, in index order: `mesh:` if given, else every mesh that has all the
 /// targets the recipe names (a `vrm:NAME` counts where the expression binds the mesh).
 /// Decided from the document's target names alone, so that only these meshes are
 /// decoded.
@@ -393,19 +393,31 @@ pub(super) fn meshes(
     let recipe = src.recipe;
     if let Some(m) = &recipe.mesh {
         let meshes = asset.array("meshes");
-        let index = match &m.value {
-            NameOrIndex::Index(i) if *i < meshes.len() => Some(*i),
-            NameOrIndex::Index(_) => None,
-            NameOrIndex::Name(n) => meshes.iter().position(|x| x.get("name").and_then(Value::as_str) == Some(n)),
-        };
-        return index.map(|i| vec![i]).ok_or_else(|| {
-            let names: Vec<String> = meshes
-                .iter()
-                .enumerate()
-                .map(|(i, x)| format!("{i}: {}", x.get("name").and_then(Value::as_str).unwrap_or("(unnamed)")))
-                .collect();
-            src.error(m, format!("mesh {} does not exist", m.value)).hint(format!("meshes: {}", names.join(", ")))
-        });
+        let mut chosen = Vec::new();
+        for wanted in &m.value.meshes {
+            let index = match wanted {
+                NameOrIndex::Index(i) if *i < meshes.len() => Some(*i),
+                NameOrIndex::Index(_) => None,
+                NameOrIndex::Name(n) => {
+                    meshes.iter().position(|x| x.get("name").and_then(Value::as_str) == Some(n.as_str()))
+                }
+            };
+            let Some(index) = index else {
+                let names: Vec<String> = meshes
+                    .iter()
+                    .enumerate()
+                    .map(|(i, x)| format!("{i}: {}", x.get("name").and_then(Value::as_str).unwrap_or("(unnamed)")))
+                    .collect();
+                return Err(src
+                    .error(m, format!("mesh {wanted} does not exist"))
+                    .hint(format!("meshes: {}", names.join(", "))));
+            };
+            if !chosen.contains(&index) {
+                chosen.push(index);
+            }
+        }
+        chosen.sort_unstable();
+        return Ok(chosen);
     }
     let mut wanted: Vec<&TargetRef> = Vec::new();
     for entry in &recipe.targets.value {

@@ -11,22 +11,25 @@
 //! Every error is a [`RecipeError`] that reads `recipe.yaml:12:9: what — how to fix`.
 //!
 //! Files: `model.rs` (the document), `selector.rs`, `expr.rs`, `settings.rs`
-//! (falloff, overlap), `vrm.rs` (the per-target `vrm:` option), `located.rs` (values
+//! (falloff, overlap), `templates.rs` (`for_each` entries), `meshes.rs` (`mesh:`), `vrm.rs` (the per-target `vrm:` option), `located.rs` (values
 //! with positions), `parse.rs` (reading), `validate.rs` (semantic checks), `error.rs`.
 
 mod error;
 mod expr;
 mod located;
+mod meshes;
 mod model;
 mod parse;
 mod selector;
 mod settings;
+mod templates;
 mod validate;
 mod vrm;
 
 pub use error::{RecipeError, RecipeErrorKind};
 pub use expr::{Expression, MixTerm, NameOrIndex, TargetRef, NEUTRAL, VRM_PREFIX};
 pub use located::{Located, Position};
+pub use meshes::MeshChoice;
 pub use model::{
     Defaults, Mask, MaskAttribute, MaskPer, NameMatching, Recipe, RegionDef, RegionDefs, RegionSource, RegionUse,
     TargetEntry, TextureBits, DEFAULT_GUTTER, DEFAULT_TEXTURE_SIZE, SUPPORTED_VERSION,
@@ -40,6 +43,7 @@ pub use settings::{
     Blend, Curve, CurveMix, Falloff, FalloffOverride, MaxReach, Overlap, Preset, Refine, Rings, CURVE_NAMES,
     DEFAULT_GAMMA, DEFAULT_MAX_RINGS, PRESET_NAMES,
 };
+pub use templates::PLACEHOLDER;
 pub use validate::MAX_TEXTURE_SIZE;
 pub use vrm::{VrmOptions, VrmOverride, VrmTarget};
 

@@ -15,8 +15,9 @@ use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::ser::{SerializeMap, Serializer};
 use serde::{Deserialize, Serialize};
 
-use super::expr::{Expression, NameOrIndex};
+use super::expr::Expression;
 use super::located::Located;
+use super::meshes::MeshChoice;
 use super::selector::{Selector, SelectorVisitor};
 use super::settings::{self, Blend, Falloff, FalloffOverride, Overlap};
 use super::vrm::VrmTarget;
@@ -36,10 +37,11 @@ pub struct Recipe {
     /// The recipe format version: 1.
     #[schemars(extend("const" = 1))]
     pub version: Located<u32>,
-    /// The mesh to add the targets to, by name or index. Default: every mesh that has
-    /// the targets the recipe names.
+    /// The mesh to add the targets to, by name or index, or a list of meshes (a
+    /// region that selects nothing on one of them is a note there, an error only when it
+    /// selects nothing on all). Default: every mesh that has the targets the recipe names.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mesh: Option<Located<NameOrIndex>>,
+    pub mesh: Option<Located<MeshChoice>>,
     /// How the target names in expressions match the asset's: `normalized` (the
     /// default: the exact name, else the one name that is equal once case, separators,
     /// side markers and exporter prefixes are normalised) or `exact`.
@@ -230,8 +232,13 @@ impl JsonSchema for RegionDefs {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TargetEntry {
-    /// The new target's name (in `targetNames`); unique in the recipe.
+    /// The new target's name (in `targetNames`); unique in the recipe. With `for_each`,
+    /// it contains `{target}`.
     pub name: Located<String>,
+    /// Makes the entry a template: one target per name listed, with `{target}` in
+    /// `name`, `base` and the regions' `target` and `name` replaced by it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub for_each: Option<Located<Vec<Located<String>>>>,
     /// The expression it starts from (default `neutral`).
     #[serde(default)]
     pub base: Located<Expression>,

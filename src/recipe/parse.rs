@@ -64,10 +64,11 @@ pub fn parse_recipe(text: &str, format: Format, source_name: &str) -> Result<Rec
         )
         .with_hint("list the vertices of large regions in a painted attribute or texture instead"));
     }
-    let recipe = match resolve(format, text) {
+    let mut recipe = match resolve(format, text) {
         Format::Json => read_json(text, source_name)?,
         Format::Yaml | Format::Guess => read_yaml(text, source_name)?,
     };
+    recipe.expand_templates(source_name)?;
     recipe.validate(source_name)?;
     Ok(recipe)
 }
@@ -261,7 +262,7 @@ targets:
                 "version: 1\ntargets:\n  - name: scream\n    regoins: []\n",
                 Format::Yaml,
                 Shape,
-                "recipe.yaml:4:5: unknown field `regoins`, expected one of `name`, `base`, \
+                "recipe.yaml:4:5: unknown field `regoins`, expected one of `name`, `for_each`, `base`, \
                  `regions`, `overlap`, `vrm` — did you mean `regions`?",
             ),
             (
@@ -326,7 +327,7 @@ targets:
                 "{\n  \"version\": 1,\n  \"targets\": [\n    { \"name\": \"a\", \"regoins\": [] }\n  ]\n}",
                 Format::Json,
                 Shape,
-                "recipe.json:4:28: unknown field `regoins`, expected one of `name`, `base`, \
+                "recipe.json:4:28: unknown field `regoins`, expected one of `name`, `for_each`, `base`, \
                  `regions`, `overlap`, `vrm` — did you mean `regions`?",
             ),
             (

@@ -31,6 +31,7 @@ impl Recipe {
     pub fn validate(&self, source_name: &str) -> Result<(), RecipeError> {
         let checker = Checker { recipe: self, source: source_name };
         checker.version()?;
+        checker.meshes()?;
         checker.defaults()?;
         checker.region_defs()?;
         checker.cycles()?;
@@ -76,6 +77,19 @@ impl Checker<'_> {
             format!("unsupported recipe version {}", version.value),
             format!("this morphmix reads `version: {SUPPORTED_VERSION}`"),
         )
+    }
+
+    fn meshes(&self) -> Checked {
+        match &self.recipe.mesh {
+            Some(m) if m.value.meshes.is_empty() => self.fail(
+                RecipeErrorKind::Value,
+                m.position,
+                "`mesh: []` names no mesh",
+                "name a mesh or several (`mesh: [Head, Teeth]`), or leave `mesh` out for every mesh \
+                 that has the targets",
+            ),
+            _ => Ok(()),
+        }
     }
 
     fn defaults(&self) -> Checked {

@@ -1,0 +1,139 @@
+//! Target templates: a `targets:` entry with `for_each: [a, b, …]` stands for one entry
+//! per listed name, with `{target}` replaced by that name in the entry's `name`, its
+//! `base`, and each region use's `target` and `name`.
+//!
+//! Expanded right after reading and before [`Recipe::validate`](super::Recipe::validate),
+//! so that every later step (validation, resolution, `check`) sees plain entries, each
+//! keeping the positions of the template it came from. A recipe that has been expanded
+//! serializes as its expanded entries.
+
+use super::error::{RecipeError, RecipeErrorKind};
+use super::expr::{Expression, TargetRef};
+use super::located::Located;
+use super::model::{Recipe, TargetEntry};
+
+/// The placeholder a template's names and expressions use.
+pub const PLACEHOLDER: &str = "{target}";
+
+impl Recipe {
+    /// Replaces every `for_each` entry by its expansions, in place and in order. Fails on
+    /// an empty list, a name that repeats in it, or a template name without `{target}`
+    /// (every expansion would have the same name), and on `{target}` in an entry that is
+    /// no template.
+    pub fn expand_templates(&mut self, source_name: &str) -> Result<(), RecipeError> {
+        let fail = |position, message: String, hint: &str| {
+            Err(RecipeError::new(RecipeErrorKind::Value, source_name, position, message).with_hint(hint))
+        };
+        let mut expanded = Vec::with_capacity(self.targets.value.len());
+        for entry in std::mem::take(&mut self.targets.value) {
+            let Some(names) = entry.for_each.clone() else {
+                if entry.name.contains(PLACEHOLDER) {
+                    return fail(
+                        entry.name.position,
+                        format!("target `{}` uses `{PLACEHOLDER}` but has no `for_each`", entry.name.value),
+                        "add `for_each: [name, …]` to the entry, or write the name out",
+                    );
+                }
+                expanded.push(entry);
+                continue;
+            };
+            if names.is_empty() {
+                return fail(
+                    names.position,
+                    format!("target `{}`: `for_each` lists no names", entry.name.value),
+                    "list the names `{target}` stands for, e.g. `for_each: [eyeBlinkLeft, eyeBlinkRight]`",
+                );
+            }
+            if !entry.name.contains(PLACEHOLDER) {
+                return fail(
+                    entry.name.position,
+                    format!("target `{}` has `for_each` but its name has no `{PLACEHOLDER}`", entry.name.value),
+                    "every expansion needs its own name: write e.g. `name: \"{target}Soft\"`",
+                );
+            }
+            for (i, name) in names.iter().enumerate() {
+                if names.value[..i].iter().any(|n| n.value == name.value) {
+                    return fail(
+                        name.position,
+                        format!("`for_each` of target `{}` lists `{}` twice", entry.name.value, name.value),
+                        "list each name once",
+                    );
+                }
+                expanded.push(instantiate(&entry, &name.value));
+            }
+        }
+        self.targets.value = expanded;
+        Ok(())
+    }
+}
+
+/// One expansion of a template, for `name`.
+fn instantiate(template: &TargetEntry, name: &str) -> TargetEntry {
+    let mut entry = template.clone();
+    entry.for_each = None;
+    entry.name.value = entry.name.value.replace(PLACEHOLDER, name);
+    substitute(&mut entry.base, name);
+    for region_use in entry.regions.value.iter_mut() {
+        substitute(&mut region_use.target, name);
+        if let Some(label) = &mut region_use.name {
+            label.value = label.value.replace(PLACEHOLDER, name);
+        }
+    }
+    entry
+}
+
+/// `{target}` replaced by `name` in every target name of an expression.
+fn substitute(expression: &mut Located<Expression>, name: &str) {
+    let fill = |target: &mut TargetRef| match target {
+        TargetRef::Name(n) | TargetRef::Vrm(n) => *n = n.replace(PLACEHOLDER, name),
+        TargetRef::Index(_) => {}
+    };
+    match &mut expression.value {
+        Expression::Neutral => {}
+        Expression::Target(target) => fill(target),
+        Expression::Mix(terms) => terms.iter_mut().for_each(|t| fill(&mut t.target)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::recipe::{parse_recipe, Format};
+
+    #[test]
+    fn a_template_expands_in_place() {
+        let text = "\
+version: 1
+targets:
+  - name: first
+    regions: [ { region: { material: 0 }, target: jawOpen } ]
+  - name: \"{target}Soft\"
+    for_each: [eyeBlinkLeft, eyeBlinkRight]
+    base: { \"{target}\": 0.2 }
+    regions: [ { region: { material: 0 }, target: { \"{target}\": 0.5, jawOpen: 0.1 }, name: \"{target}Lid\" } ]
+";
+        let recipe = parse_recipe(text, Format::Yaml, "t.yaml").unwrap();
+        let names: Vec<&str> = recipe.targets.iter().map(|t| t.name.as_str()).collect();
+        assert_eq!(names, ["first", "eyeBlinkLeftSoft", "eyeBlinkRightSoft"]);
+        let second = &recipe.targets.value[2];
+        assert_eq!(second.base.value.to_string(), "{eyeBlinkRight: 0.2}");
+        assert_eq!(second.regions[0].target.value.to_string(), "{eyeBlinkRight: 0.5, jawOpen: 0.1}");
+        assert_eq!(second.regions[0].label(0), "eyeBlinkRightLid");
+        assert!(second.for_each.is_none());
+        // The expansion keeps the template's position, for errors.
+        assert_eq!(second.name.position.map(|p| p.line), Some(5));
+    }
+
+    #[test]
+    fn template_mistakes_are_refused() {
+        for (entry, message) in [
+            ("- { name: \"{target}X\", for_each: [], regions: [ { region: r, target: a } ] }", "lists no names"),
+            ("- { name: x, for_each: [a], regions: [ { region: r, target: a } ] }", "its name has no `{target}`"),
+            ("- { name: \"{target}X\", for_each: [a, a], regions: [ { region: r, target: a } ] }", "twice"),
+            ("- { name: \"{target}X\", regions: [ { region: r, target: a } ] }", "has no `for_each`"),
+        ] {
+            let text = format!("version: 1\nregions: {{ r: {{ material: 0 }} }}\ntargets:\n  {entry}\n");
+            let err = parse_recipe(&text, Format::Yaml, "t.yaml").unwrap_err().to_string();
+            assert!(err.contains(message), "{entry}: {err}");
+        }
+    }
+}
