@@ -26,7 +26,7 @@ use crate::compose::{self, Blend, Overlap, PrimitiveDeltas, RegionMix};
 use crate::error::{Result, Warning};
 use crate::falloff::{self, RegionFalloff, RingRule};
 use crate::gltf::Asset;
-use crate::mesh::{diameter, DecodeNeeds, Expression, MeshModel, TargetIndex};
+use crate::mesh::{diameter, DecodeNeeds, Expression, MeshModel, TargetAttributes, TargetIndex};
 use crate::recipe::Recipe;
 use crate::select::{self, SelectContext, Textures};
 use crate::timings::{self, Phase};
@@ -210,10 +210,41 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
     let diameters = diameters(&src, &models, &expressions, &jobs, cache);
     let plan_span = timings::span(Phase::Plan);
-    let planned: Vec<Result<(PlannedTarget, TargetReport)>> = jobs
-        .par_iter()
-        .map(|&(e, m)| plan_target(asset, &src, &models[&m], &expressions, e, textures, &diameters, meshes.len() > 1))
-        .collect();
+    // Entries that compose from targets built earlier in the recipe wait for them: each
+    // level runs in parallel on models that carry the levels before it.
+    let levels = resolve::entry_levels(src.recipe);
+    let used = resolve::used_entries(src.recipe);
+    let mut planned: Vec<Option<Result<(PlannedTarget, TargetReport)>>> = (0..jobs.len()).map(|_| None).collect();
+    let n_levels = levels.iter().max().map_or(0, |l| l + 1);
+    for level in 0..n_levels {
+        let here: Vec<usize> = (0..jobs.len()).filter(|&j| levels[jobs[j].0] == level).collect();
+        let results: Vec<(usize, Result<(PlannedTarget, TargetReport)>)> = here
+            .par_iter()
+            .map(|&j| {
+                let (e, m) = jobs[j];
+                (j, plan_target(asset, &src, &models[&m], &expressions, e, textures, &diameters, meshes.len() > 1))
+            })
+            .collect();
+        for (j, result) in results {
+            planned[j] = Some(result);
+        }
+        for &m in &meshes {
+            let mut model: Option<MeshModel> = None;
+            for (j, &(e, job_mesh)) in jobs.iter().enumerate() {
+                if job_mesh != m || levels[e] != level || !used[e] {
+                    continue;
+                }
+                if let Some(Ok((t, _))) = &planned[j] {
+                    let base = model.as_ref().unwrap_or(&models[&m]);
+                    model = Some(base.with_target(&t.name, built_target(&t.deltas)));
+                }
+            }
+            if let Some(model) = model {
+                models.insert(m, Arc::new(model));
+            }
+        }
+    }
+    let planned: Vec<Result<(PlannedTarget, TargetReport)>> = planned.into_iter().flatten().collect();
     drop(plan_span);
     let mut targets = Vec::new();
     let mut reports = Vec::new();
@@ -229,6 +260,14 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
     let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
     plan.report.warnings.extend(overlaps);
     Ok(plan)
+}
+
+/// A planned target's deltas as a morph target of the mesh model.
+fn built_target(deltas: &[PrimitiveDeltas]) -> Vec<TargetAttributes> {
+    deltas
+        .iter()
+        .map(|d| TargetAttributes { position: Some(d.position.clone()), normal: d.normal.clone(), tangent: d.tangent.clone() })
+        .collect()
 }
 
 /// A base expression as a map key (weights by their bits, so equal keys are equal

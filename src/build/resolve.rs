@@ -163,6 +163,48 @@ pub(super) fn renamed(src: &RecipeSource<'_>, model: &MeshModel, entry: &TargetE
     out
 }
 
+/// The target names an entry's base and region targets write.
+fn entry_names(entry: &TargetEntry) -> Vec<&str> {
+    let mut refs: Vec<&TargetRef> = entry.base.value.terms().into_iter().map(|(t, _)| t).collect();
+    for r in &entry.regions.value {
+        refs.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
+    }
+    refs.into_iter()
+        .filter_map(|t| match t {
+            TargetRef::Name(n) => Some(n.as_str()),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The earlier recipe entries whose targets entry `e` composes from (by exact name).
+fn built_from(recipe: &recipe::Recipe, e: usize) -> Vec<usize> {
+    let names = entry_names(&recipe.targets.value[e]);
+    (0..e).filter(|&j| names.contains(&recipe.targets.value[j].name.as_str())).collect()
+}
+
+/// Per recipe entry, when it can be planned: 0 for entries that compose only from the
+/// asset's targets, else one more than the latest level of the entries it builds on.
+pub(super) fn entry_levels(recipe: &recipe::Recipe) -> Vec<usize> {
+    let mut levels: Vec<usize> = Vec::with_capacity(recipe.targets.value.len());
+    for e in 0..recipe.targets.value.len() {
+        let level = built_from(recipe, e).into_iter().map(|j| levels[j] + 1).max().unwrap_or(0);
+        levels.push(level);
+    }
+    levels
+}
+
+/// Per recipe entry, whether a later entry composes from it.
+pub(super) fn used_entries(recipe: &recipe::Recipe) -> Vec<bool> {
+    let mut used = vec![false; recipe.targets.value.len()];
+    for e in 0..used.len() {
+        for j in built_from(recipe, e) {
+            used[j] = true;
+        }
+    }
+    used
+}
+
 /// The targets of `index` that the recipe's expressions compose from (every entry's base
 /// and region targets, by name or `#index`): the only ones whose NORMAL and TANGENT
 /// deltas a build needs. Names that resolve to nothing are left to [`expression`] to
@@ -420,11 +462,14 @@ pub(super) fn meshes(
         return Ok(chosen);
     }
     let mut wanted: Vec<&TargetRef> = Vec::new();
-    for entry in &recipe.targets.value {
-        wanted.extend(entry.base.value.terms().into_iter().map(|(t, _)| t));
+    for (e, entry) in recipe.targets.value.iter().enumerate() {
+        let mut refs: Vec<&TargetRef> = entry.base.value.terms().into_iter().map(|(t, _)| t).collect();
         for r in &entry.regions.value {
-            wanted.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
+            refs.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
         }
+        // A target built earlier in the recipe is no name the asset needs to have.
+        let built = |name: &str| recipe.targets.value[..e].iter().any(|t| t.name.value == name);
+        wanted.extend(refs.into_iter().filter(|t| !matches!(t, TargetRef::Name(n) if built(n))));
     }
     let has = |mesh: usize, model: &TargetIndex, t: &TargetRef| match t {
         TargetRef::Name(n) => !model.find(n, recipe.names.exact_only()).is_empty(),

@@ -244,6 +244,27 @@ impl MeshModel {
         })
     }
 
+    /// This model with one more morph target, `name`, whose deltas on each primitive are
+    /// `target` (one entry per primitive; a missing entry is zero): how a recipe entry
+    /// composes from a target an earlier entry built. Nodes and graph stay as welded:
+    /// a target composed from node weights moves the vertices of a node alike. The new
+    /// target takes the name from an existing one of that name (which `--replace` would
+    /// overwrite), so the name means what the recipe built; that one keeps its `#index`.
+    pub fn with_target(&self, name: &str, target: Vec<TargetAttributes>) -> MeshModel {
+        let mut model = self.clone();
+        for existing in &mut model.target_names {
+            if existing.as_deref() == Some(name) {
+                *existing = None;
+            }
+        }
+        let mut target = target.into_iter();
+        for prim in &mut model.primitives {
+            prim.targets.push(target.next().unwrap_or_default());
+        }
+        model.target_names.push(Some(name.to_owned()));
+        model
+    }
+
     /// Index of the mesh in `meshes`.
     pub fn mesh_index(&self) -> usize {
         self.mesh_index
