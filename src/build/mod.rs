@@ -33,7 +33,7 @@ use crate::timings::{self, Phase};
 use crate::vrm;
 use crate::write::{self, NewTarget, SparseMode, WriteOptions};
 
-pub use report::{render_text, BuildReport, RegionReport, Renamed, TargetReport};
+pub use report::{render_text, BuildReport, MaterialCount, RegionReport, Renamed, TargetReport};
 pub use resolve::{falloff_params, overlap};
 
 /// Options of a build.
@@ -266,7 +266,11 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
 fn built_target(deltas: &[PrimitiveDeltas]) -> Vec<TargetAttributes> {
     deltas
         .iter()
-        .map(|d| TargetAttributes { position: Some(d.position.clone()), normal: d.normal.clone(), tangent: d.tangent.clone() })
+        .map(|d| TargetAttributes {
+            position: Some(d.position.clone()),
+            normal: d.normal.clone(),
+            tangent: d.tangent.clone(),
+        })
         .collect()
 }
 
@@ -406,7 +410,9 @@ fn plan_target(
         let place = format!("{}/{}", entry.name.value, label);
         region_warnings.extend(region_warnings_of(&place, &result, &params, n_selected == model.n_nodes(), d));
         let quality = falloff::region_quality(model.graph(), &p_in, &p_t, &selected, result.weights());
+        let by_material = selected_by_material(asset, model, &selected);
         reports.push(region_report(
+            by_material,
             &label,
             region_use.target.value.to_string(),
             &selected,
@@ -556,6 +562,7 @@ fn region_warnings_of(
 }
 
 fn region_report(
+    selected_by_material: Vec<MaterialCount>,
     label: &str,
     target: String,
     selected: &[bool],
@@ -568,6 +575,7 @@ fn region_report(
         region: label.to_owned(),
         target,
         selected: selected.iter().filter(|&&s| s).count(),
+        selected_by_material,
         border: result.border().len(),
         rings_min: stats.map_or(0, |s| s.min),
         rings_median: stats.map_or(0, |s| s.median),
@@ -581,6 +589,30 @@ fn region_report(
         reach_any: quality.reach_any,
         warnings,
     }
+}
+
+/// How many selected nodes lie on each material (by the primitive of the node's first
+/// vertex), most first: `check` says when a "mouth" selection is mostly teeth.
+fn selected_by_material(asset: &Asset, model: &MeshModel, selected: &[bool]) -> Vec<MaterialCount> {
+    let mut counts: std::collections::BTreeMap<Option<usize>, usize> = Default::default();
+    for (&(p, _), _) in model.node_first_vertex().iter().zip(selected).filter(|(_, &s)| s) {
+        *counts.entry(model.primitives()[p as usize].material).or_default() += 1;
+    }
+    let materials = asset.array("materials");
+    let mut out: Vec<MaterialCount> = counts
+        .into_iter()
+        .map(|(material, nodes)| MaterialCount {
+            material,
+            name: material
+                .and_then(|m| materials.get(m))
+                .and_then(|m| m.get("name"))
+                .and_then(serde_json::Value::as_str)
+                .map(str::to_owned),
+            nodes,
+        })
+        .collect();
+    out.sort_by_key(|m| (std::cmp::Reverse(m.nodes), m.material.is_none(), m.material));
+    out
 }
 
 /// Appends the planned targets (unless `masks_only`) and the masks the recipe or options

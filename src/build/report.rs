@@ -18,6 +18,9 @@ pub struct RegionReport {
     pub target: String,
     /// Selected nodes (|S|).
     pub selected: usize,
+    /// The selected nodes per material of the primitive their first vertex is in, most
+    /// first (ties by material index; no material last).
+    pub selected_by_material: Vec<MaterialCount>,
     /// Border nodes (|B|).
     pub border: usize,
     /// Smallest Nr over the border.
@@ -45,6 +48,27 @@ pub struct RegionReport {
     pub reach_any: f32,
     /// Warnings for this region.
     pub warnings: Vec<Warning>,
+}
+
+/// Selected nodes of one material.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct MaterialCount {
+    /// The material index (`None`: primitives without a material).
+    pub material: Option<usize>,
+    /// The material's name, if it has one.
+    pub name: Option<String>,
+    /// Selected nodes.
+    pub nodes: usize,
+}
+
+impl MaterialCount {
+    fn label(&self) -> String {
+        match (self.material, &self.name) {
+            (Some(m), Some(n)) => format!("{n:?} (material {m})"),
+            (Some(m), None) => format!("material {m}"),
+            (None, _) => "no material".to_owned(),
+        }
+    }
 }
 
 /// One planned target on one mesh.
@@ -144,6 +168,11 @@ pub fn render_text(report: &BuildReport) -> String {
                 percent_of(r.reach_half, t.diameter),
                 percent_of(r.reach_any, t.diameter),
             ));
+            if r.selected_by_material.len() > 1 {
+                let parts: Vec<String> =
+                    r.selected_by_material.iter().map(|m| format!("{} {}", m.nodes, m.label())).collect();
+                s.push_str(&format!("    selected by material: {}\n", parts.join(", ")));
+            }
             for w in &r.warnings {
                 s.push_str(&format!("    warning: {w}\n"));
             }
@@ -177,6 +206,7 @@ mod tests {
             region: "mouth".into(),
             target: "jawOpen".into(),
             selected: 10,
+            selected_by_material: vec![],
             border: 4,
             rings_min: 2,
             rings_median: 2,
