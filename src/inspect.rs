@@ -5,6 +5,8 @@
 //! used and required; animations that drive morph weights; VRM expressions with their
 //! presets and binds (as [`crate::vrm`] reads them, which is what `vrm:NAME` uses).
 
+mod places;
+
 use std::fmt::Write as _;
 
 use serde::Serialize;
@@ -15,6 +17,8 @@ use crate::falloff::sigma;
 use crate::gltf::Asset;
 use crate::mesh::{diameter, MeshModel, NameSource};
 use crate::vrm;
+
+pub use places::{Bounds, TargetPlace, MOVING_SHARE};
 
 /// The whole report.
 #[derive(Debug, Clone, Serialize)]
@@ -56,6 +60,10 @@ pub struct MeshReport {
     pub sigma: u32,
     /// Where target names come from: `mesh.extras`, `primitive.extras` or `index`.
     pub names_from: &'static str,
+    /// Bounds of the neutral mesh in mesh space.
+    pub bounds: Option<Bounds>,
+    /// Bounds in scene space (as `space: scene` reads positions), when it differs.
+    pub scene_bounds: Option<Bounds>,
     /// Morph targets.
     pub targets: Vec<TargetReport>,
 }
@@ -90,6 +98,8 @@ pub struct TargetReport {
     pub max_displacement: f32,
     /// Attributes the target carries (union over primitives).
     pub attributes: Vec<String>,
+    /// Where it moves most; `None` when it moves nothing.
+    pub moves_most: Option<TargetPlace>,
 }
 
 /// An animation on morph weights.
@@ -127,7 +137,17 @@ pub fn inspect(asset: &Asset) -> Result<AssetReport> {
     let mut meshes = Vec::new();
     for m in 0..asset.array("meshes").len() {
         let model = MeshModel::build(asset, m, &mut warnings)?;
-        meshes.push(mesh_report(&model));
+        let neutral = model.neutral_positions();
+        let d = diameter(&neutral);
+        let scene = match crate::select::scene_positions(asset, &model, &neutral) {
+            // Scene space worth printing only where it differs beyond float rounding.
+            Ok(scene) => Some(scene).filter(|s| s.iter().zip(&neutral).any(|(a, b)| a.distance(*b) > 1e-6 * d)),
+            Err(e) => {
+                warnings.push(Warning::new(format!("/meshes/{m}"), format!("no scene-space positions: {e}")));
+                None
+            }
+        };
+        meshes.push(mesh_report(&model, &neutral, d, scene.as_deref()));
     }
     let expressions = vrm::Expressions::read(asset);
     warnings.extend(expressions.warnings);
@@ -142,7 +162,7 @@ pub fn inspect(asset: &Asset) -> Result<AssetReport> {
     })
 }
 
-fn mesh_report(model: &MeshModel) -> MeshReport {
+fn mesh_report(model: &MeshModel, neutral: &[glam::Vec3], d: f32, scene: Option<&[glam::Vec3]>) -> MeshReport {
     let primitives = model
         .primitives()
         .iter()
@@ -185,6 +205,7 @@ fn mesh_report(model: &MeshModel) -> MeshReport {
                 moved_vertices: moved,
                 max_displacement: max,
                 attributes,
+                moves_most: places::target_place(model, t, neutral, scene),
             }
         })
         .collect();
@@ -195,7 +216,9 @@ fn mesh_report(model: &MeshModel) -> MeshReport {
         vertices: model.primitives().iter().map(|p| p.n_vertices()).sum(),
         nodes: model.n_nodes(),
         triangles: model.triangle_count(),
-        diameter: diameter(&model.neutral_positions()),
+        diameter: d,
+        bounds: Bounds::of(neutral),
+        scene_bounds: scene.and_then(Bounds::of),
         sigma: sigma(model.triangle_count()),
         names_from: match model.name_source() {
             NameSource::MeshExtras => "mesh.extras",
@@ -293,6 +316,12 @@ pub fn render_text(report: &AssetReport) -> String {
             m.names_from
         );
         let _ = writeln!(s, "  D = {}  σ(τ) = {}", m.diameter, m.sigma);
+        if let Some(b) = m.bounds {
+            let scene = m.scene_bounds.map_or(String::new(), |sb| {
+                format!("; scene space {} to {}", places::point(sb.min), places::point(sb.max))
+            });
+            let _ = writeln!(s, "  bounds: {} to {} (mesh space){scene}", places::point(b.min), places::point(b.max));
+        }
         for p in &m.primitives {
             let _ = writeln!(
                 s,
@@ -315,6 +344,19 @@ pub fn render_text(report: &AssetReport) -> String {
                 t.max_displacement,
                 t.attributes.join("+")
             );
+            if let Some(place) = &t.moves_most {
+                let scene = match (place.scene_centroid, place.scene_largest_at) {
+                    (Some(c), Some(l)) => format!("; scene space {} and {}", places::point(c), places::point(l)),
+                    _ => String::new(),
+                };
+                let _ = writeln!(
+                    s,
+                    "      moves most around {}, most at node {} {} (mesh space){scene}",
+                    places::point(place.centroid),
+                    place.largest_node,
+                    places::point(place.largest_at)
+                );
+            }
         }
     }
     if !report.weight_animations.is_empty() {

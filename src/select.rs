@@ -1,13 +1,18 @@
 //! Selectors: from a recipe region to the set S of selected nodes (docs/recipe.md).
 //!
 //! Spatial selectors read neutral positions in mesh space (or, with `space: scene`,
-//! transformed by the world matrix of the first node that shows the mesh in the
-//! default scene) and are inclusive: sphere ‖p − c‖ ≤ r, box min ≤ p ≤ max, half-space
+//! placed as the default scene shows them: by the world matrix of the first node that
+//! shows the mesh, or for a skinned mesh by its joints in the rest pose — `scene.rs`)
+//! and are inclusive: sphere ‖p − c‖ ≤ r, box min ≤ p ≤ max, half-space
 //! (p − point)·n ≥ 0, so vertices on a symmetry plane belong to both halves. Per-vertex
 //! selectors (`vertices`, `attribute`, `texture`, `joint`, `material`) select a node when
 //! any of its vertices qualifies. Pure: textures arrive decoded in [`Textures`].
 
+mod scene;
+
 use std::collections::HashMap;
+
+pub use scene::scene_positions;
 
 use glam::{Mat4, Vec3};
 use serde_json::Value;
@@ -85,20 +90,20 @@ struct Cache {
     scene: Option<Vec<Vec3>>,
 }
 
-fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) -> &'c [Vec3] {
+fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) -> Result<&'c [Vec3]> {
     if cache.neutral.is_none() {
         cache.neutral = Some(ctx.model.neutral_positions());
     }
-    match space {
+    Ok(match space {
         Space::Mesh => cache.neutral.as_deref().unwrap_or_default(),
         Space::Scene => {
             if cache.scene.is_none() {
-                let m = scene_transform(ctx.asset, ctx.model.mesh_index());
-                cache.scene = cache.neutral.as_ref().map(|n| n.iter().map(|p| m.transform_point3(*p)).collect());
+                let neutral = cache.neutral.as_deref().unwrap_or_default();
+                cache.scene = Some(scene_positions(ctx.asset, ctx.model, neutral)?);
             }
             cache.scene.as_deref().unwrap_or_default()
         }
-    }
+    })
 }
 
 fn v3(a: [f64; 3]) -> Vec3 {
@@ -116,15 +121,15 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
     Ok(match selector {
         Selector::Sphere(s) => {
             let (c, r) = (v3(s.center.value), s.radius.value as f32);
-            positions(ctx, cache, s.space).iter().map(|p| p.distance(c) <= r).collect()
+            positions(ctx, cache, s.space)?.iter().map(|p| p.distance(c) <= r).collect()
         }
         Selector::Box(b) => {
             let (lo, hi) = (v3(b.min.value), v3(b.max.value));
-            positions(ctx, cache, b.space).iter().map(|p| p.cmpge(lo).all() && p.cmple(hi).all()).collect()
+            positions(ctx, cache, b.space)?.iter().map(|p| p.cmpge(lo).all() && p.cmple(hi).all()).collect()
         }
         Selector::HalfSpace(h) => {
             let (q, nrm) = (v3(h.point.value), v3(h.normal.value));
-            positions(ctx, cache, h.space).iter().map(|p| (*p - q).dot(nrm) >= 0.0).collect()
+            positions(ctx, cache, h.space)?.iter().map(|p| (*p - q).dot(nrm) >= 0.0).collect()
         }
         Selector::Vertices(v) => {
             let mut out = vec![false; n];
@@ -199,7 +204,7 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
         Selector::Moving(m) => {
             let expression = (ctx.resolve)(&m.target.value)?;
             let moved = model.expression_positions(&expression);
-            let neutral = positions(ctx, cache, Space::Mesh);
+            let neutral = positions(ctx, cache, Space::Mesh)?;
             let bound = match m.bound() {
                 Some(MovingBound::Absolute(b)) => b as f32,
                 Some(MovingBound::RelativeToDiameter(f)) => f as f32 * diameter(neutral),
@@ -246,7 +251,7 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
         Selector::Mirror(m) => {
             let base = eval(ctx, &m.of, cache, depth + 1)?;
             let (q, nrm) = (v3(m.plane.point.value), v3(m.plane.normal.value).normalize_or_zero());
-            let pts = positions(ctx, cache, m.space).to_vec();
+            let pts = positions(ctx, cache, m.space)?.to_vec();
             let d = diameter(&pts);
             mirror(&pts, &base, q, nrm, 0.01 * d)
         }
@@ -421,34 +426,10 @@ fn mirror(points: &[Vec3], selected: &[bool], plane_point: Vec3, normal: Vec3, t
 }
 
 /// The world matrix of the first node (depth-first through the default scene) that
-/// shows `mesh`; identity when none does.
+/// shows `mesh`; identity when none does. A skinned mesh is placed by its joints
+/// instead ([`scene_positions`]).
 pub fn scene_transform(asset: &Asset, mesh: usize) -> Mat4 {
-    let nodes = asset.array("nodes");
-    let scene = asset.json().get("scene").and_then(Value::as_u64).unwrap_or(0) as usize;
-    let roots: Vec<usize> = asset
-        .array("scenes")
-        .get(scene)
-        .and_then(|s| s.get("nodes"))
-        .and_then(Value::as_array)
-        .map(|r| r.iter().filter_map(|n| n.as_u64().map(|n| n as usize)).collect())
-        .unwrap_or_default();
-    let mut stack: Vec<(usize, Mat4, usize)> = roots.into_iter().rev().map(|r| (r, Mat4::IDENTITY, 0)).collect();
-    while let Some((n, parent, depth)) = stack.pop() {
-        let Some(node) = nodes.get(n) else { continue };
-        if depth > nodes.len() {
-            break; // a cycle in the node hierarchy: invalid, and not ours to loop on
-        }
-        let world = parent * local_matrix(node);
-        if node.get("mesh").and_then(Value::as_u64) == Some(mesh as u64) {
-            return world;
-        }
-        for c in node.get("children").and_then(Value::as_array).into_iter().flatten().rev() {
-            if let Some(c) = c.as_u64() {
-                stack.push((c as usize, world, depth + 1));
-            }
-        }
-    }
-    Mat4::IDENTITY
+    scene::showing_node(asset, mesh).map_or(Mat4::IDENTITY, |(_, m)| m)
 }
 
 fn local_matrix(node: &Value) -> Mat4 {

@@ -1,0 +1,151 @@
+//! Where a mesh's nodes are in the scene: `space: scene` positions and what `inspect`
+//! reports beside mesh space.
+//!
+//! A mesh shown by a plain node is placed by that node's world matrix. A skinned mesh
+//! is not: glTF ignores the transform of the node that shows it and places each vertex
+//! by its joints, Σₖ wₖ · world(jointₖ) · inverseBind(jointₖ) · p. With no animation
+//! applied that is the skinned rest pose viewers show (a VRoid avatar's mouth at y ≈ 1.5
+//! m while its mesh space says 0.77), so that is what scene space means for it. A node
+//! takes the pose of its first vertex; a vertex whose weights sum to 0, a missing or
+//! malformed skin fall back to the node's world matrix.
+
+use glam::{Mat4, Vec3};
+use serde_json::Value;
+
+use super::{attribute_values, local_matrix};
+use crate::error::Result;
+use crate::gltf::{accessor, Asset};
+use crate::mesh::MeshModel;
+
+/// The node that shows `mesh` first (depth-first through the default scene) with its
+/// world matrix; `None` when no node of the default scene shows it.
+pub(super) fn showing_node(asset: &Asset, mesh: usize) -> Option<(usize, Mat4)> {
+    let nodes = asset.array("nodes");
+    let scene = asset.json().get("scene").and_then(Value::as_u64).unwrap_or(0) as usize;
+    let roots: Vec<usize> = asset
+        .array("scenes")
+        .get(scene)
+        .and_then(|s| s.get("nodes"))
+        .and_then(Value::as_array)
+        .map(|r| r.iter().filter_map(|n| n.as_u64().map(|n| n as usize)).collect())
+        .unwrap_or_default();
+    let mut stack: Vec<(usize, Mat4, usize)> = roots.into_iter().rev().map(|r| (r, Mat4::IDENTITY, 0)).collect();
+    while let Some((n, parent, depth)) = stack.pop() {
+        let Some(node) = nodes.get(n) else { continue };
+        if depth > nodes.len() {
+            break; // a cycle in the node hierarchy: invalid, and not ours to loop on
+        }
+        let world = parent * local_matrix(node);
+        if node.get("mesh").and_then(Value::as_u64) == Some(mesh as u64) {
+            return Some((n, world));
+        }
+        for c in node.get("children").and_then(Value::as_array).into_iter().flatten().rev() {
+            if let Some(c) = c.as_u64() {
+                stack.push((c as usize, world, depth + 1));
+            }
+        }
+    }
+    None
+}
+
+/// The world matrix of every node, from the parent links of `children` (a node that
+/// is nobody's child is a root; a cycle stops at identity).
+fn world_matrices(asset: &Asset) -> Vec<Mat4> {
+    let nodes = asset.array("nodes");
+    let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
+    for (i, node) in nodes.iter().enumerate() {
+        for c in node.get("children").and_then(Value::as_array).into_iter().flatten() {
+            if let Some(c) = c.as_u64().map(|c| c as usize).filter(|&c| c < nodes.len()) {
+                parent[c] = Some(i);
+            }
+        }
+    }
+    (0..nodes.len())
+        .map(|mut n| {
+            let mut world = Mat4::IDENTITY;
+            for _ in 0..=nodes.len() {
+                world = local_matrix(&nodes[n]) * world;
+                match parent[n] {
+                    Some(p) => n = p,
+                    None => return world,
+                }
+            }
+            Mat4::IDENTITY
+        })
+        .collect()
+}
+
+/// world(joint) · inverseBind(joint) for each joint of skin `skin`; `None` when the skin
+/// is missing or malformed (then the mesh is placed like an unskinned one).
+fn joint_matrices(asset: &Asset, skin: usize) -> Option<Vec<Mat4>> {
+    let skin_json = asset.array("skins").get(skin)?;
+    let joints: Vec<usize> = skin_json
+        .get("joints")?
+        .as_array()?
+        .iter()
+        .map(|j| j.as_u64().map(|j| j as usize))
+        .collect::<Option<Vec<usize>>>()?;
+    let worlds = world_matrices(asset);
+    let inverse_binds: Vec<Mat4> = match skin_json.get("inverseBindMatrices").and_then(Value::as_u64) {
+        Some(i) => {
+            let (info, data) =
+                accessor::read_f32(asset, i as usize, &format!("/skins/{skin}/inverseBindMatrices")).ok()?;
+            if info.count < joints.len() || data.len() < 16 * joints.len() {
+                return None;
+            }
+            data.chunks_exact(16).take(joints.len()).map(Mat4::from_cols_slice).collect()
+        }
+        None => vec![Mat4::IDENTITY; joints.len()],
+    };
+    joints.iter().zip(inverse_binds).map(|(&j, ib)| worlds.get(j).map(|w| *w * ib)).collect()
+}
+
+/// The scene-space position of every node of `model`, whose mesh-space positions are
+/// `positions` (one per node): skinned rest pose for a skinned mesh, else the showing
+/// node's world matrix (identity when no node shows the mesh).
+pub fn scene_positions(asset: &Asset, model: &MeshModel, positions: &[Vec3]) -> Result<Vec<Vec3>> {
+    let shown = showing_node(asset, model.mesh_index());
+    let world = shown.map_or(Mat4::IDENTITY, |(_, m)| m);
+    let skin = shown.and_then(|(n, _)| asset.array("nodes")[n].get("skin")).and_then(Value::as_u64);
+    let placed = |p: &Vec3| world.transform_point3(*p);
+    let Some(joints) = skin.and_then(|s| joint_matrices(asset, s as usize)) else {
+        return Ok(positions.iter().map(placed).collect());
+    };
+    let has = |name: &str| model.primitives().iter().any(|p| p.attributes.iter().any(|a| a == name));
+    let mut sets = Vec::new();
+    for set in 0.. {
+        let (j, w) = (format!("JOINTS_{set}"), format!("WEIGHTS_{set}"));
+        if !has(&j) || !has(&w) {
+            break;
+        }
+        sets.push((attribute_values(asset, model, &j)?, attribute_values(asset, model, &w)?));
+    }
+    Ok(model
+        .node_first_vertex()
+        .iter()
+        .zip(positions)
+        .map(|(&(p, v), position)| {
+            let (p, v) = (p as usize, v as usize);
+            let mut sum = Mat4::ZERO;
+            let mut total = 0.0f32;
+            for (joint_sets, weight_sets) in &sets {
+                if let (Some((jw, jd)), Some((ww, wd))) = (&joint_sets[p], &weight_sets[p]) {
+                    for k in 0..(*jw).min(*ww) {
+                        let (joint, weight) = (jd[v * jw + k], wd[v * ww + k]);
+                        if weight > 0.0 && joint >= 0.0 {
+                            if let Some(m) = joints.get(joint as usize) {
+                                sum += *m * weight;
+                                total += weight;
+                            }
+                        }
+                    }
+                }
+            }
+            if total > 0.0 {
+                (sum * (1.0 / total)).transform_point3(*position)
+            } else {
+                placed(position)
+            }
+        })
+        .collect())
+}
