@@ -164,9 +164,13 @@ enum Command {
         #[command(flatten)]
         load: LoadFlags,
     },
-    /// Check a recipe against an asset: per region the selected and border vertices,
-    /// Nr min/median/max, affected vertices and E_T (eq. 2). Writes nothing.
-    #[command(after_help = "Example:\n  morphmix check samples/scream.yaml -i samples/head_10k.glb")]
+    /// Check a recipe against an asset: per region the selected and border nodes,
+    /// Nr min/median/max, affected nodes and E_T (eq. 2); the target names that matched
+    /// the asset's once normalised. Writes nothing.
+    #[command(after_help = format!(
+        "Columns: {}.\n\nExample:\n  morphmix check samples/scream.yaml -i samples/head_10k.glb",
+        morphmix::build::LEGEND
+    ))]
     Check {
         /// The recipe (YAML or JSON).
         recipe: PathBuf,
@@ -455,10 +459,7 @@ fn build_command(
         return print_json(&report);
     }
     for t in &report.targets {
-        let regions = match t.regions.len() {
-            1 => "1 region".to_owned(),
-            n => format!("{n} regions"),
-        };
+        let regions = morphmix::names::count(t.regions.len(), "region", "regions");
         out.info(&format!("added target {:?} to mesh {} ({regions})", t.name, t.mesh));
     }
     out.warn_all(report.all_warnings());

@@ -16,6 +16,7 @@ use crate::error::{Result, Warning};
 use crate::falloff::sigma;
 use crate::gltf::Asset;
 use crate::mesh::{diameter, MeshModel, NameSource};
+use crate::names::count;
 use crate::vrm;
 
 pub use places::{Bounds, TargetPlace, MOVING_SHARE};
@@ -305,14 +306,14 @@ pub fn render_text(report: &AssetReport) -> String {
     for m in &report.meshes {
         let _ = writeln!(
             s,
-            "\nmesh {} {:?}: {} primitives, {} vertices, {} welded nodes, {} triangles, {} targets (names from {})",
+            "\nmesh {} {:?}: {}, {}, {}, {}, {} (names from {})",
             m.index,
             m.name.as_deref().unwrap_or(""),
-            m.primitives.len(),
-            m.vertices,
-            m.nodes,
-            m.triangles,
-            m.targets.len(),
+            count(m.primitives.len(), "primitive", "primitives"),
+            count(m.vertices, "vertex", "vertices"),
+            count(m.nodes, "welded node", "welded nodes"),
+            count(m.triangles, "triangle", "triangles"),
+            count(m.targets.len(), "target", "targets"),
             m.names_from
         );
         let _ = writeln!(s, "  D = {}  σ(τ) = {}", m.diameter, m.sigma);
@@ -325,11 +326,11 @@ pub fn render_text(report: &AssetReport) -> String {
         for p in &m.primitives {
             let _ = writeln!(
                 s,
-                "  primitive {}: mode {}, {} vertices, {} triangles, material {}, attributes {}",
+                "  primitive {}: mode {}, {}, {}, material {}, attributes {}",
                 p.index,
                 p.mode,
-                p.vertices,
-                p.triangles,
+                count(p.vertices, "vertex", "vertices"),
+                count(p.triangles, "triangle", "triangles"),
                 p.material.map_or("-".to_owned(), |m| m.to_string()),
                 p.attributes.join(" ")
             );
@@ -337,10 +338,10 @@ pub fn render_text(report: &AssetReport) -> String {
         for t in &m.targets {
             let _ = writeln!(
                 s,
-                "  target {:>3} {:<28} moves {:>7} vertices, at most {:.6} ({})",
+                "  target {:>3} {:<28} moves {:>16}, at most {:.6} ({})",
                 t.index,
                 t.name,
-                t.moved_vertices,
+                count(t.moved_vertices, "vertex", "vertices"),
                 t.max_displacement,
                 t.attributes.join("+")
             );
@@ -365,7 +366,7 @@ pub fn render_text(report: &AssetReport) -> String {
             for c in &a.channels {
                 let _ = writeln!(
                     s,
-                    "  animation {} {:?}: mesh {} via {}, {}, {} keys",
+                    "  animation {} {:?}: mesh {} via {}, {}, {}",
                     a.index,
                     a.name.as_deref().unwrap_or(""),
                     c.mesh.map_or("?".to_owned(), |m| m.to_string()),
@@ -373,7 +374,7 @@ pub fn render_text(report: &AssetReport) -> String {
                         .clone()
                         .unwrap_or_else(|| format!("node {}", c.node.map_or("?".to_owned(), |n| n.to_string()))),
                     c.interpolation,
-                    c.keys.map_or("?".to_owned(), |k| k.to_string())
+                    c.keys.map_or("? keys".to_owned(), |k| count(k as usize, "key", "keys"))
                 );
             }
         }

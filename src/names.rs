@@ -6,6 +6,12 @@ mod targets;
 
 pub use targets::{canonical_key, closest_target, find_target, TargetMatch};
 
+/// `n` and the noun for it, singular for exactly one: `count(1, "region", "regions")`
+/// is `1 region`, `count(0, …)` is `0 regions`.
+pub fn count(n: usize, singular: &str, plural: &str) -> String {
+    format!("{n} {}", if n == 1 { singular } else { plural })
+}
+
 /// The candidate closest to `word`: equal when case, `_` and `-` are ignored (`HalfSpace`
 /// → `half_space`), else within Levenshtein distance 2 (1 for words of up to 3
 /// letters, so that `box` does not suggest `max`); the first of equally close ones.
@@ -66,6 +72,13 @@ mod tests {
             assert_eq!(levenshtein(a, b), d, "{a} → {b}");
             assert_eq!(levenshtein(b, a), d, "{b} → {a}");
         }
+    }
+
+    #[test]
+    fn counts_agree_with_their_nouns() {
+        assert_eq!(count(0, "region", "regions"), "0 regions");
+        assert_eq!(count(1, "region", "regions"), "1 region");
+        assert_eq!(count(2, "vertex", "vertices"), "2 vertices");
     }
 
     #[test]

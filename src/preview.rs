@@ -267,7 +267,11 @@ pub fn model_target_sheet(model: &MeshModel, target: usize, options: &SheetOptio
     if target >= model.n_targets() {
         return Err(Error::new(
             ErrorKind::Usage,
-            format!("target #{target} does not exist: mesh {} has {} targets", model.label(), model.n_targets()),
+            format!(
+                "target #{target} does not exist: mesh {} has {}",
+                model.label(),
+                crate::names::count(model.n_targets(), "target", "targets")
+            ),
         ));
     }
     let name = model.target_name(target);

@@ -33,7 +33,7 @@ use crate::timings::{self, Phase};
 use crate::vrm;
 use crate::write::{self, NewTarget, SparseMode, WriteOptions};
 
-pub use report::{render_text, BuildReport, MaterialCount, RegionReport, Renamed, TargetReport};
+pub use report::{render_text, BuildReport, MaterialCount, RegionReport, Renamed, TargetReport, LEGEND};
 pub use resolve::{falloff_params, overlap};
 
 /// Options of a build.

@@ -136,8 +136,18 @@ impl BuildReport {
     }
 }
 
-/// The report as `morphmix check` prints it: a line per target, a line per region, the
-/// region's warnings under it, then the report's own warnings.
+/// What the columns of [`render_text`] mean: its last line (after `legend: `) and
+/// part of `morphmix check --help`.
+pub const LEGEND: &str = "selected = nodes in the region (|S|; by material when it spans several), border = \
+selected nodes with an unselected neighbour (|B|), Nr = rings grown from the border (min/median/max), \
+affected = nodes outside the region with a weight above 0, lowered = nodes whose weight the refinement \
+lowered, E_T = the transition energy (eq. 2) after refinement (unrefined: before), seam = how much \
+curvature the weights add (99th percentile, relative), reach = surface distance from the region to the \
+farthest node with weight ≥ 0.5 and > 0";
+
+/// The report as `morphmix check` prints it: a line per target (and the names that
+/// matched once normalised), two per region (and its count by material), the region's
+/// warnings under it, the target's, the report's own warnings, then the [`LEGEND`].
 pub fn render_text(report: &BuildReport) -> String {
     let mut s = String::new();
     for t in &report.targets {
@@ -183,6 +193,9 @@ pub fn render_text(report: &BuildReport) -> String {
     }
     for w in &report.warnings {
         s.push_str(&format!("warning: {w}\n"));
+    }
+    if !report.targets.is_empty() {
+        s.push_str(&format!("legend: {LEGEND}\n"));
     }
     s
 }
@@ -234,7 +247,8 @@ mod tests {
         };
         let text = render_text(&BuildReport { targets: vec![target], warnings: vec![] });
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines.len(), 3, "{text}");
+        assert_eq!(lines.len(), 4, "{text}");
+        assert_eq!(lines[3], format!("legend: {LEGEND}"));
         assert_eq!(
             lines[2],
             "    seam 0.0123  E_T 0.250000  reach 0.0200 at w ≥ 0.5, 0.0500 at w > 0 (model units; 10 % and 25 % of D)"

@@ -73,7 +73,11 @@ pub(super) fn expression(
             TargetRef::Index(i) => {
                 return Err(src.error(
                     expr,
-                    format!("target #{i} does not exist: mesh {} has {} targets", model.label(), model.n_targets()),
+                    format!(
+                        "target #{i} does not exist: mesh {} has {}",
+                        model.label(),
+                        crate::names::count(model.n_targets(), "target", "targets")
+                    ),
                 ))
             }
             TargetRef::Vrm(name) => {
@@ -266,10 +270,10 @@ fn vrm_terms(
         return Err(Error::invalid(
             &found.pointer,
             format!(
-                "VRM expression `{}` binds target #{index} of mesh {}, which has {} targets",
+                "VRM expression `{}` binds target #{index} of mesh {}, which has {}",
                 found.name,
                 model.label(),
-                model.n_targets()
+                crate::names::count(model.n_targets(), "target", "targets")
             ),
         )
         .hint("repair the expression's binds, or name the targets in the recipe instead of `vrm:`"));
