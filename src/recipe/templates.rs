@@ -10,7 +10,8 @@
 use super::error::{RecipeError, RecipeErrorKind};
 use super::expr::{Expression, TargetRef};
 use super::located::Located;
-use super::model::{Recipe, TargetEntry};
+use super::model::{Recipe, RegionSource, TargetEntry};
+use super::selector::Selector;
 
 /// The placeholder a template's names and expressions use.
 pub const PLACEHOLDER: &str = "{target}";
@@ -75,11 +76,29 @@ fn instantiate(template: &TargetEntry, name: &str) -> TargetEntry {
     substitute(&mut entry.base, name);
     for region_use in entry.regions.value.iter_mut() {
         substitute(&mut region_use.target, name);
+        if let RegionSource::Inline(selector) = &mut region_use.region.value {
+            substitute_selector(selector, name);
+        }
         if let Some(label) = &mut region_use.name {
             label.value = label.value.replace(PLACEHOLDER, name);
         }
     }
     entry
+}
+
+/// `{target}` replaced by `name` in the expressions of the `moving` selectors of an
+/// inline selector (named regions are shared by every entry, so they stay as written).
+fn substitute_selector(selector: &mut Selector, name: &str) {
+    match selector {
+        Selector::Moving(moving) => substitute(&mut moving.target, name),
+        Selector::AllOf(list) | Selector::AnyOf(list) => {
+            list.value.iter_mut().for_each(|s| substitute_selector(s, name));
+        }
+        Selector::Not(inner) => substitute_selector(inner, name),
+        Selector::Grow(r) | Selector::Shrink(r) => substitute_selector(&mut r.of, name),
+        Selector::Mirror(m) => substitute_selector(&mut m.of, name),
+        _ => {}
+    }
 }
 
 /// `{target}` replaced by `name` in every target name of an expression.
@@ -109,7 +128,7 @@ targets:
   - name: \"{target}Soft\"
     for_each: [eyeBlinkLeft, eyeBlinkRight]
     base: { \"{target}\": 0.2 }
-    regions: [ { region: { material: 0 }, target: { \"{target}\": 0.5, jawOpen: 0.1 }, name: \"{target}Lid\" } ]
+    regions: [ { region: { all_of: [ { moving: { target: \"{target}\", min: 0.001 } } ] }, target: { \"{target}\": 0.5, jawOpen: 0.1 }, name: \"{target}Lid\" } ]
 ";
         let recipe = parse_recipe(text, Format::Yaml, "t.yaml").unwrap();
         let names: Vec<&str> = recipe.targets.iter().map(|t| t.name.as_str()).collect();
@@ -118,6 +137,8 @@ targets:
         assert_eq!(second.base.value.to_string(), "{eyeBlinkRight: 0.2}");
         assert_eq!(second.regions[0].target.value.to_string(), "{eyeBlinkRight: 0.5, jawOpen: 0.1}");
         assert_eq!(second.regions[0].label(0), "eyeBlinkRightLid");
+        let selector = serde_json::to_string(&second.regions[0].region).unwrap();
+        assert!(selector.contains("\"target\":\"eyeBlinkRight\""), "{selector}");
         assert!(second.for_each.is_none());
         // The expansion keeps the template's position, for errors.
         assert_eq!(second.name.position.map(|p| p.line), Some(5));

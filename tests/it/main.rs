@@ -31,6 +31,7 @@ mod lossless;
 mod mask_materials;
 mod masks;
 mod oracle;
+mod portable;
 mod preview;
 mod preview_show;
 mod readme;

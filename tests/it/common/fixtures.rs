@@ -88,3 +88,154 @@ pub fn append_view(json: &mut Value, bin: &mut Vec<u8>, bytes: &[u8]) -> usize {
     json["buffers"][0]["byteLength"] = json!(bin.len());
     index
 }
+
+/// One grid mesh of a fixture character: `n × n` vertices spanning `min`–`max` in x and
+/// y at depth `z`, and per target a delta for each vertex position.
+pub struct GridMesh<'a> {
+    /// The mesh's name.
+    pub name: &'a str,
+    /// Corner with the smallest x and y.
+    pub min: [f32; 2],
+    /// Corner with the largest x and y.
+    pub max: [f32; 2],
+    /// The z of every vertex.
+    pub z: f32,
+    /// Vertices per side.
+    pub n: usize,
+}
+
+/// Appends a grid mesh with the targets `targets` (name, delta of a position) to a
+/// fixture document; returns the mesh index. Each mesh gets its own node in scene 0.
+pub fn add_grid_mesh(
+    json: &mut Value,
+    bin: &mut Vec<u8>,
+    grid: &GridMesh<'_>,
+    targets: &[(&str, &dyn Fn([f32; 3]) -> [f32; 3])],
+) -> usize {
+    let n = grid.n;
+    let mut positions = Vec::with_capacity(n * n);
+    for j in 0..n {
+        for i in 0..n {
+            let t = |k: usize, a: usize| grid.min[k] + (grid.max[k] - grid.min[k]) * a as f32 / (n - 1) as f32;
+            positions.push([t(0, i), t(1, j), grid.z]);
+        }
+    }
+    let mut indices: Vec<u16> = Vec::new();
+    for j in 0..n - 1 {
+        for i in 0..n - 1 {
+            let a = (j * n + i) as u16;
+            let (b, c, d) = (a + 1, a + n as u16, a + n as u16 + 1);
+            indices.extend([a, b, d, a, d, c]);
+        }
+    }
+    let bounds = |points: &[[f32; 3]]| {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for p in points {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        (lo, hi)
+    };
+    let accessor = |json: &mut Value, bin: &mut Vec<u8>, points: &[[f32; 3]]| -> usize {
+        let view = append_view(json, bin, &f32_bytes(&points.concat()));
+        let (lo, hi) = bounds(points);
+        let accessors = json["accessors"].as_array_mut().unwrap();
+        accessors.push(json!({"bufferView": view, "componentType": 5126, "count": points.len(), "type": "VEC3", "min": lo, "max": hi}));
+        accessors.len() - 1
+    };
+    let position = accessor(json, bin, &positions);
+    let target_accessors: Vec<Value> = targets
+        .iter()
+        .map(|(_, delta)| {
+            let deltas: Vec<[f32; 3]> = positions.iter().map(|p| delta(*p)).collect();
+            json!({"POSITION": accessor(json, bin, &deltas)})
+        })
+        .collect();
+    let index_bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+    let view = append_view(json, bin, &index_bytes);
+    let accessors = json["accessors"].as_array_mut().unwrap();
+    accessors.push(json!({"bufferView": view, "componentType": 5123, "count": indices.len(), "type": "SCALAR"}));
+    let index_accessor = accessors.len() - 1;
+    let meshes = json["meshes"].as_array_mut().unwrap();
+    meshes.push(json!({
+        "name": grid.name,
+        "extras": {"targetNames": targets.iter().map(|(name, _)| *name).collect::<Vec<_>>()},
+        "weights": vec![0.0; targets.len()],
+        "primitives": [{"attributes": {"POSITION": position}, "indices": index_accessor, "targets": target_accessors}]
+    }));
+    let mesh = meshes.len() - 1;
+    let nodes = json["nodes"].as_array_mut().unwrap();
+    nodes.push(json!({"name": grid.name, "mesh": mesh}));
+    let node = nodes.len() - 1;
+    json["scenes"][0]["nodes"].as_array_mut().unwrap().push(json!(node));
+    mesh
+}
+
+/// An empty fixture document (one scene, no nodes or meshes) and its BIN.
+pub fn empty_document() -> (Value, Vec<u8>) {
+    let json = json!({
+        "asset": {"version": "2.0", "generator": "morphmix tests"},
+        "scene": 0,
+        "scenes": [{"nodes": []}],
+        "nodes": [],
+        "meshes": [],
+        "accessors": [],
+        "bufferViews": [],
+        "buffers": [{"byteLength": 0}]
+    });
+    (json, Vec::new())
+}
+
+/// A character split over three meshes that carry the same target names, the way Ready
+/// Player Me exports one: `EyeLeft` (mesh 0, above the mouth; its targets move nothing),
+/// `Head` (mesh 1) and `Teeth` (mesh 2, just behind the mouth). `jawOpen` lowers the
+/// head's and the teeth's lower part; `mouthSmileLeft` pulls the head's left mouth corner.
+pub fn character_glb() -> Vec<u8> {
+    let (mut json, mut bin) = empty_document();
+    let zero = |_: [f32; 3]| [0.0, 0.0, 0.0];
+    let eye = GridMesh { name: "EyeLeft", min: [0.02, 0.03], max: [0.05, 0.06], z: 0.095, n: 4 };
+    add_grid_mesh(&mut json, &mut bin, &eye, &[("jawOpen", &zero), ("mouthSmileLeft", &zero)]);
+    let head = GridMesh { name: "Head", min: [-0.1, -0.1], max: [0.1, 0.1], z: 0.1, n: 11 };
+    let jaw = |p: [f32; 3]| if p[1] < -0.03 { [0.0, -0.02, 0.0] } else { [0.0, 0.0, 0.0] };
+    let smile = |p: [f32; 3]| if p[0] > 0.01 && p[1] < 0.0 && p[1] > -0.07 { [0.005, 0.005, 0.0] } else { [0.0; 3] };
+    add_grid_mesh(&mut json, &mut bin, &head, &[("jawOpen", &jaw), ("mouthSmileLeft", &smile)]);
+    let teeth = GridMesh { name: "Teeth", min: [-0.03, -0.07], max: [0.03, -0.04], z: 0.09, n: 4 };
+    let lower = |p: [f32; 3]| if p[1] < -0.05 { [0.0, -0.02, 0.0] } else { [0.0, 0.0, 0.0] };
+    add_grid_mesh(&mut json, &mut bin, &teeth, &[("jawOpen", &lower), ("mouthSmileLeft", &zero)]);
+    json["buffers"][0]["byteLength"] = json!(bin.len());
+    morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).expect("small GLB")
+}
+
+/// A skinned grid: the node that shows it has a scale of 0.5, which glTF ignores for a
+/// skinned mesh; its one joint stands at y = 1 with an identity inverse bind matrix, so
+/// in the rest pose every vertex sits 1 above its mesh-space position. One target,
+/// `jawOpen`, lowers the vertices below y = 0.
+pub fn skinned_glb() -> Vec<u8> {
+    let (mut json, mut bin) = empty_document();
+    let grid = GridMesh { name: "Body", min: [-0.1, -0.1], max: [0.1, 0.1], z: 0.0, n: 5 };
+    let jaw = |p: [f32; 3]| if p[1] < 0.0 { [0.0, -0.01, 0.0] } else { [0.0, 0.0, 0.0] };
+    let mesh = add_grid_mesh(&mut json, &mut bin, &grid, &[("jawOpen", &jaw)]);
+    let n_vertices = grid.n * grid.n;
+    let joints = append_view(&mut json, &mut bin, &vec![0u8; 4 * n_vertices]);
+    let weights = append_view(&mut json, &mut bin, &f32_bytes(&[1.0, 0.0, 0.0, 0.0].repeat(n_vertices)));
+    let identity = f32_bytes(&[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let inverse_bind = append_view(&mut json, &mut bin, &identity);
+    let accessors = json["accessors"].as_array_mut().unwrap();
+    let first = accessors.len();
+    accessors.push(json!({"bufferView": joints, "componentType": 5121, "count": n_vertices, "type": "VEC4"}));
+    accessors.push(json!({"bufferView": weights, "componentType": 5126, "count": n_vertices, "type": "VEC4"}));
+    accessors.push(json!({"bufferView": inverse_bind, "componentType": 5126, "count": 1, "type": "MAT4"}));
+    let attributes = &mut json["meshes"][mesh]["primitives"][0]["attributes"];
+    attributes["JOINTS_0"] = json!(first);
+    attributes["WEIGHTS_0"] = json!(first + 1);
+    json["nodes"][0]["skin"] = json!(0);
+    json["nodes"][0]["scale"] = json!([0.5, 0.5, 0.5]);
+    json["nodes"].as_array_mut().unwrap().push(json!({"name": "Hips", "translation": [0.0, 1.0, 0.0]}));
+    json["scenes"][0]["nodes"].as_array_mut().unwrap().push(json!(1));
+    json["skins"] = json!([{"joints": [1], "inverseBindMatrices": first + 2}]);
+    json["buffers"][0]["byteLength"] = json!(bin.len());
+    morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).expect("small GLB")
+}
