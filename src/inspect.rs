@@ -1,7 +1,8 @@
 //! `inspect`: what an asset holds, as a report for people (text) and programs (JSON).
 //!
 //! Meshes with their primitives (mode, vertices, attributes), welded nodes, triangles,
-//! morph targets with names and how far they move vertices, D and σ(τ); the extensions
+//! bounds, morph targets with names, how far and where they move vertices (`places.rs`,
+//! in mesh and scene space), D and σ(τ); the extensions
 //! used and required; animations that drive morph weights; VRM expressions with their
 //! presets and binds (as [`crate::vrm`] reads them, which is what `vrm:NAME` uses).
 

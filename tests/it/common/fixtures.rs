@@ -104,14 +104,12 @@ pub struct GridMesh<'a> {
     pub n: usize,
 }
 
+/// A target's POSITION delta as a function of the neutral position.
+pub type Delta = dyn Fn([f32; 3]) -> [f32; 3];
+
 /// Appends a grid mesh with the targets `targets` (name, delta of a position) to a
 /// fixture document; returns the mesh index. Each mesh gets its own node in scene 0.
-pub fn add_grid_mesh(
-    json: &mut Value,
-    bin: &mut Vec<u8>,
-    grid: &GridMesh<'_>,
-    targets: &[(&str, &dyn Fn([f32; 3]) -> [f32; 3])],
-) -> usize {
+pub fn add_grid_mesh(json: &mut Value, bin: &mut Vec<u8>, grid: &GridMesh<'_>, targets: &[(&str, &Delta)]) -> usize {
     let n = grid.n;
     let mut positions = Vec::with_capacity(n * n);
     for j in 0..n {
