@@ -136,7 +136,12 @@ fn target_by_name(
             )),
         TargetMatch::Missing => model.find_target(name).ok_or_else(|| {
             let names: Vec<String> = (0..model.n_targets()).map(|t| model.target_name(t)).collect();
+            let later = src.recipe.target(name).is_some();
             let hint = match crate::names::closest_target(name, names.iter().map(String::as_str)) {
+                _ if later => format!(
+                    "`{name}` is built by a later entry of the recipe: an entry can use only the targets built \
+                     before it, so move this entry below that one"
+                ),
                 Some(c) => format!("did you mean `{c}`? {}", target_names_of(model)),
                 None => target_names_of(model),
             };

@@ -183,6 +183,19 @@ targets:
     assert!(p.targets[3].deltas.iter().any(|d| d.position.iter().any(|x| *x != Vec3::ZERO)));
 }
 
+#[test]
+fn an_entry_cannot_use_a_target_built_after_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = dir.path().join("r.yaml");
+    std::fs::write(
+        &recipe,
+        "version: 1\ntargets:\n  - { name: a, regions: [ { region: { material: 0 }, target: b } ] }\n  - { name: b, regions: [ { region: { material: 0 }, target: jawOpen } ] }\n",
+    )
+    .unwrap();
+    let err = assets::morphmix_fails(args!["check", recipe, "-i", assets::root().join("samples/head_10k.glb")]);
+    assert!(err.contains("r.yaml:3:") && err.contains("`b` is built by a later entry"), "{err}");
+}
+
 fn write_character(dir: &std::path::Path) -> std::path::PathBuf {
     let path = dir.join("character.glb");
     std::fs::write(&path, fixtures::character_glb()).unwrap();
