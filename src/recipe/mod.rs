@@ -43,7 +43,7 @@ pub use settings::{
     Blend, Curve, CurveMix, Falloff, FalloffOverride, MaxReach, Overlap, Preset, Refine, Rings, CURVE_NAMES,
     DEFAULT_GAMMA, DEFAULT_MAX_RINGS, PRESET_NAMES,
 };
-pub use templates::PLACEHOLDER;
+pub use templates::{MAX_EXPANDED_REGION_USES, PLACEHOLDER};
 pub use validate::MAX_TEXTURE_SIZE;
 pub use vrm::{VrmOptions, VrmOverride, VrmTarget};
 

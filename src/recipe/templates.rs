@@ -16,6 +16,10 @@ use super::selector::Selector;
 /// The placeholder a template's names and expressions use.
 pub const PLACEHOLDER: &str = "{target}";
 
+/// The most region uses a recipe may have once its templates are expanded: a template
+/// multiplies its entry, so a small text could otherwise ask for an unbounded recipe.
+pub const MAX_EXPANDED_REGION_USES: usize = 100_000;
+
 impl Recipe {
     /// Replaces every `for_each` entry by its expansions, in place and in order. Fails on
     /// an empty list, a name that repeats in it, or a template name without `{target}`
@@ -26,6 +30,8 @@ impl Recipe {
             Err(RecipeError::new(RecipeErrorKind::Value, source_name, position, message).with_hint(hint))
         };
         let mut expanded = Vec::with_capacity(self.targets.value.len());
+        // Region uses so far, counting an entry without any as one.
+        let mut uses = 0usize;
         for entry in std::mem::take(&mut self.targets.value) {
             let Some(names) = entry.for_each.clone() else {
                 if entry.name.contains(PLACEHOLDER) {
@@ -35,6 +41,7 @@ impl Recipe {
                         "add `for_each: [name, …]` to the entry, or write the name out",
                     );
                 }
+                uses += entry.regions.len().max(1);
                 expanded.push(entry);
                 continue;
             };
@@ -51,6 +58,19 @@ impl Recipe {
                     format!("target `{}` has `for_each` but its name has no `{PLACEHOLDER}`", entry.name.value),
                     "every expansion needs its own name: write e.g. `name: \"{target}Soft\"`",
                 );
+            }
+            uses += names.len().saturating_mul(entry.regions.len().max(1));
+            if uses > MAX_EXPANDED_REGION_USES {
+                return Err(RecipeError::new(
+                    RecipeErrorKind::Limit,
+                    source_name,
+                    names.position,
+                    format!(
+                        "target `{}`: `for_each` expands the recipe past {MAX_EXPANDED_REGION_USES} region uses",
+                        entry.name.value
+                    ),
+                )
+                .with_hint("split the recipe, or list fewer names"));
             }
             for (i, name) in names.iter().enumerate() {
                 if names.value[..i].iter().any(|n| n.value == name.value) {
@@ -142,6 +162,18 @@ targets:
         assert!(second.for_each.is_none());
         // The expansion keeps the template's position, for errors.
         assert_eq!(second.name.position.map(|p| p.line), Some(5));
+    }
+
+    #[test]
+    fn expansion_is_bounded() {
+        let names: Vec<String> = (0..400).map(|i| format!("t{i}")).collect();
+        let uses = "{ region: r, target: a }, ".repeat(300);
+        let text = format!(
+            "version: 1\nregions: {{ r: {{ material: 0 }} }}\ntargets:\n  - {{ name: \"{{target}}X\", for_each: [{}], regions: [ {uses} ] }}\n",
+            names.join(", ")
+        );
+        let err = parse_recipe(&text, Format::Yaml, "t.yaml").unwrap_err().to_string();
+        assert!(err.contains("past 100000 region uses"), "{err}");
     }
 
     #[test]
