@@ -26,14 +26,14 @@ use crate::compose::{self, Blend, Overlap, PrimitiveDeltas, RegionMix};
 use crate::error::{Result, Warning};
 use crate::falloff::{self, RegionFalloff, RingRule};
 use crate::gltf::Asset;
-use crate::mesh::{diameter, DecodeNeeds, Expression, MeshModel, TargetIndex};
+use crate::mesh::{diameter, DecodeNeeds, Expression, MeshModel, TargetAttributes, TargetIndex};
 use crate::recipe::Recipe;
 use crate::select::{self, SelectContext, Textures};
 use crate::timings::{self, Phase};
 use crate::vrm;
 use crate::write::{self, NewTarget, SparseMode, WriteOptions};
 
-pub use report::{render_text, BuildReport, RegionReport, TargetReport};
+pub use report::{render_text, BuildReport, MaterialCount, RegionReport, Renamed, TargetReport, LEGEND};
 pub use resolve::{falloff_params, overlap};
 
 /// Options of a build.
@@ -210,10 +210,41 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
     let diameters = diameters(&src, &models, &expressions, &jobs, cache);
     let plan_span = timings::span(Phase::Plan);
-    let planned: Vec<Result<(PlannedTarget, TargetReport)>> = jobs
-        .par_iter()
-        .map(|&(e, m)| plan_target(asset, &src, &models[&m], &expressions, e, textures, &diameters))
-        .collect();
+    // Entries that compose from targets built earlier in the recipe wait for them: each
+    // level runs in parallel on models that carry the levels before it.
+    let levels = resolve::entry_levels(src.recipe);
+    let used = resolve::used_entries(src.recipe);
+    let mut planned: Vec<Option<Result<(PlannedTarget, TargetReport)>>> = (0..jobs.len()).map(|_| None).collect();
+    let n_levels = levels.iter().max().map_or(0, |l| l + 1);
+    for level in 0..n_levels {
+        let here: Vec<usize> = (0..jobs.len()).filter(|&j| levels[jobs[j].0] == level).collect();
+        let results: Vec<(usize, Result<(PlannedTarget, TargetReport)>)> = here
+            .par_iter()
+            .map(|&j| {
+                let (e, m) = jobs[j];
+                (j, plan_target(asset, &src, &models[&m], &expressions, e, textures, &diameters, meshes.len() > 1))
+            })
+            .collect();
+        for (j, result) in results {
+            planned[j] = Some(result);
+        }
+        for &m in &meshes {
+            let mut model: Option<MeshModel> = None;
+            for (j, &(e, job_mesh)) in jobs.iter().enumerate() {
+                if job_mesh != m || levels[e] != level || !used[e] {
+                    continue;
+                }
+                if let Some(Ok((t, _))) = &planned[j] {
+                    let base = model.as_ref().unwrap_or(&models[&m]);
+                    model = Some(base.with_target(&t.name, built_target(&t.deltas)));
+                }
+            }
+            if let Some(model) = model {
+                models.insert(m, Arc::new(model));
+            }
+        }
+    }
+    let planned: Vec<Result<(PlannedTarget, TargetReport)>> = planned.into_iter().flatten().collect();
     drop(plan_span);
     let mut targets = Vec::new();
     let mut reports = Vec::new();
@@ -222,10 +253,25 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         targets.push(t);
         reports.push(r);
     }
+    if meshes.len() > 1 {
+        selects_somewhere(&src, &reports)?;
+    }
     let mut plan = Plan { targets, report: BuildReport { targets: reports, warnings }, models };
     let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
     plan.report.warnings.extend(overlaps);
     Ok(plan)
+}
+
+/// A planned target's deltas as a morph target of the mesh model.
+fn built_target(deltas: &[PrimitiveDeltas]) -> Vec<TargetAttributes> {
+    deltas
+        .iter()
+        .map(|d| TargetAttributes {
+            position: Some(d.position.clone()),
+            normal: d.normal.clone(),
+            tangent: d.tangent.clone(),
+        })
+        .collect()
 }
 
 /// A base expression as a map key (weights by their bits, so equal keys are equal
@@ -269,6 +315,39 @@ fn diameters(
     found
 }
 
+/// Fails on the first region (in recipe order) that selects no node on any of the
+/// meshes planned; on some of them only, [`plan_target`] has left a note.
+fn selects_somewhere(src: &RecipeSource<'_>, reports: &[TargetReport]) -> Result<()> {
+    for (e, entry) in src.recipe.targets.iter().enumerate() {
+        for (r, region_use) in entry.regions.iter().enumerate() {
+            let on: Vec<&TargetReport> = reports.iter().filter(|t| t.entry == e).collect();
+            if on.iter().all(|t| t.regions.get(r).is_some_and(|region| region.selected == 0)) {
+                let meshes: Vec<String> = on.iter().map(|t| t.mesh_label()).collect();
+                return Err(src
+                    .error(
+                        &region_use.region,
+                        format!(
+                            "region {:?} of target {:?} selects no vertex of any of its {} meshes ({})",
+                            region_use.label(r),
+                            entry.name.value,
+                            meshes.len(),
+                            meshes.join(", ")
+                        ),
+                    )
+                    .hint(
+                        "check the selector's coordinates against `morphmix inspect` (positions are in mesh \
+                         space unless `space: scene`)",
+                    ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Plans recipe entry `e` on `model`. With `shared` (the recipe applies to several
+/// meshes) a region that selects nothing here is a note, not an error: a character's
+/// eyes need not have a mouth.
+#[allow(clippy::too_many_arguments)]
 fn plan_target(
     asset: &Asset,
     src: &RecipeSource<'_>,
@@ -277,6 +356,7 @@ fn plan_target(
     e: usize,
     textures: &Textures,
     diameters: &HashMap<BaseKey, f32>,
+    shared: bool,
 ) -> Result<(PlannedTarget, TargetReport)> {
     let recipe = src.recipe;
     let entry = &recipe.targets.value[e];
@@ -294,18 +374,29 @@ fn plan_target(
     let mut reports = Vec::new();
     // How far each region's nodes travel at full weight, for the overlap warning.
     let mut travel: Vec<Vec<f32>> = Vec::new();
-    for (r, region_use) in entry.regions.value.iter().enumerate() {
+    // Every name first, so that a misspelt target is reported before a selection that
+    // selects nothing.
+    let mut targets = Vec::new();
+    for region_use in &entry.regions.value {
+        targets.push(resolve::expression(src, model, vrm, &region_use.target)?);
+    }
+    for ((r, region_use), target) in entry.regions.value.iter().enumerate().zip(targets) {
         let label = region_use.label(r).into_owned();
         let selector = recipe
             .selector_of(region_use)
             .ok_or_else(|| src.error(&region_use.region, format!("region {label:?} is not defined")))?;
         let selected = select::select(&ctx, selector).map_err(|err| resolve::locate(src, &region_use.region, err))?;
         let n_selected = selected.iter().filter(|&&s| s).count();
-        if n_selected == 0 {
+        let mut region_warnings = Vec::new();
+        if n_selected == 0 && shared {
+            region_warnings.push(Warning::new(
+                format!("{}/{}", entry.name.value, label),
+                format!("note: selects no vertex of mesh {}, so the target leaves that mesh as it is", model.label()),
+            ));
+        } else if n_selected == 0 {
             return Err(src.error(&region_use.region, format!("region {label:?} of target {:?} selects no vertex of mesh {}", entry.name.value, model.label()))
                 .hint("check the selector's coordinates against `morphmix inspect` (positions are in mesh space unless `space: scene`)"));
         }
-        let target = resolve::expression(src, model, vrm, &region_use.target)?;
         let blend = resolve::blend(recipe.blend_for(region_use));
         // Under `add` the region travels by its target's own delta on top of the base, so
         // eq. 6's d and the refinement compare the base with base + that delta.
@@ -317,9 +408,11 @@ fn plan_target(
             .map_err(|err| src.error(&region_use.region, err.to_string()).caused_by(err))?;
         let result = falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, mesh, &params);
         let place = format!("{}/{}", entry.name.value, label);
-        let region_warnings = region_warnings(&place, &result, &params, n_selected == model.n_nodes(), d);
+        region_warnings.extend(region_warnings_of(&place, &result, &params, n_selected == model.n_nodes(), d));
         let quality = falloff::region_quality(model.graph(), &p_in, &p_t, &selected, result.weights());
+        let by_material = selected_by_material(asset, model, &selected);
         reports.push(region_report(
+            by_material,
             &label,
             region_use.target.value.to_string(),
             &selected,
@@ -350,14 +443,32 @@ fn plan_target(
         }
     }
     let deltas = compose::compose(model, &base, &planned_mixes(&regions), overlap);
+    let mut target_warnings = Vec::new();
+    let selects = reports.iter().any(|r| r.selected > 0);
+    if selects && deltas.iter().all(|p| p.position.iter().all(|d| *d == glam::Vec3::ZERO)) {
+        target_warnings.push(Warning::new(
+            entry.name.value.clone(),
+            format!(
+                "moves no vertex of mesh {}: the expressions it composes are equal where its regions reach \
+                 (an empty target in the asset?), so it is written as an all-zero target",
+                model.label()
+            ),
+        ));
+    }
     let report = TargetReport {
+        entry: e,
         name: entry.name.value.clone(),
         mesh: model.mesh_index(),
         mesh_name: model.name().map(str::to_owned),
         base: entry.base.value.to_string(),
         diameter: d,
         sigma: mesh.sigma(),
+        renamed: resolve::renamed(src, model, entry)
+            .into_iter()
+            .map(|(written, asset)| Renamed { written, asset })
+            .collect(),
         regions: reports,
+        warnings: target_warnings,
     };
     let planned = PlannedTarget {
         entry: e,
@@ -420,7 +531,7 @@ fn normalize_warning(
 }
 
 /// What is worth telling about one region's falloff.
-fn region_warnings(
+fn region_warnings_of(
     place: &str,
     result: &RegionFalloff,
     params: &falloff::FalloffParams,
@@ -451,6 +562,7 @@ fn region_warnings(
 }
 
 fn region_report(
+    selected_by_material: Vec<MaterialCount>,
     label: &str,
     target: String,
     selected: &[bool],
@@ -463,6 +575,7 @@ fn region_report(
         region: label.to_owned(),
         target,
         selected: selected.iter().filter(|&&s| s).count(),
+        selected_by_material,
         border: result.border().len(),
         rings_min: stats.map_or(0, |s| s.min),
         rings_median: stats.map_or(0, |s| s.median),
@@ -476,6 +589,30 @@ fn region_report(
         reach_any: quality.reach_any,
         warnings,
     }
+}
+
+/// How many selected nodes lie on each material (by the primitive of the node's first
+/// vertex), most first: `check` says when a "mouth" selection is mostly teeth.
+fn selected_by_material(asset: &Asset, model: &MeshModel, selected: &[bool]) -> Vec<MaterialCount> {
+    let mut counts: std::collections::BTreeMap<Option<usize>, usize> = Default::default();
+    for (&(p, _), _) in model.node_first_vertex().iter().zip(selected).filter(|(_, &s)| s) {
+        *counts.entry(model.primitives()[p as usize].material).or_default() += 1;
+    }
+    let materials = asset.array("materials");
+    let mut out: Vec<MaterialCount> = counts
+        .into_iter()
+        .map(|(material, nodes)| MaterialCount {
+            material,
+            name: material
+                .and_then(|m| materials.get(m))
+                .and_then(|m| m.get("name"))
+                .and_then(serde_json::Value::as_str)
+                .map(str::to_owned),
+            nodes,
+        })
+        .collect();
+    out.sort_by_key(|m| (std::cmp::Reverse(m.nodes), m.material.is_none(), m.material));
+    out
 }
 
 /// Appends the planned targets (unless `masks_only`) and the masks the recipe or options

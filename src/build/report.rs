@@ -18,6 +18,9 @@ pub struct RegionReport {
     pub target: String,
     /// Selected nodes (|S|).
     pub selected: usize,
+    /// The selected nodes per material of the primitive their first vertex is in, most
+    /// first (ties by material index; no material last).
+    pub selected_by_material: Vec<MaterialCount>,
     /// Border nodes (|B|).
     pub border: usize,
     /// Smallest Nr over the border.
@@ -47,9 +50,33 @@ pub struct RegionReport {
     pub warnings: Vec<Warning>,
 }
 
+/// Selected nodes of one material.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct MaterialCount {
+    /// The material index (`None`: primitives without a material).
+    pub material: Option<usize>,
+    /// The material's name, if it has one.
+    pub name: Option<String>,
+    /// Selected nodes.
+    pub nodes: usize,
+}
+
+impl MaterialCount {
+    fn label(&self) -> String {
+        match (self.material, &self.name) {
+            (Some(m), Some(n)) => format!("{n:?} (material {m})"),
+            (Some(m), None) => format!("material {m}"),
+            (None, _) => "no material".to_owned(),
+        }
+    }
+}
+
 /// One planned target on one mesh.
 #[derive(Debug, Clone, Serialize)]
 pub struct TargetReport {
+    /// The recipe entry it was planned from.
+    #[serde(skip)]
+    pub entry: usize,
     /// The new target's name.
     pub name: String,
     /// The mesh index.
@@ -62,8 +89,33 @@ pub struct TargetReport {
     pub diameter: f32,
     /// σ(τ).
     pub sigma: u32,
+    /// Target names the recipe wrote that matched an asset target spelt differently.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub renamed: Vec<Renamed>,
     /// Per region.
     pub regions: Vec<RegionReport>,
+    /// Warnings about the target as a whole (one that moves no vertex).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<Warning>,
+}
+
+impl TargetReport {
+    /// The mesh as messages name it: `2 ("Teeth")`, or `2` when unnamed.
+    pub fn mesh_label(&self) -> String {
+        match &self.mesh_name {
+            Some(n) => format!("{} ({n:?})", self.mesh),
+            None => self.mesh.to_string(),
+        }
+    }
+}
+
+/// A target name as the recipe wrote it and the asset target it matched once normalised.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Renamed {
+    /// As the recipe wrote it.
+    pub written: String,
+    /// As the asset spells it.
+    pub asset: String,
 }
 
 /// Everything `check` reports.
@@ -78,12 +130,24 @@ pub struct BuildReport {
 impl BuildReport {
     /// Every warning: the report's own, then each region's, in plan order.
     pub fn all_warnings(&self) -> impl Iterator<Item = &Warning> {
-        self.warnings.iter().chain(self.targets.iter().flat_map(|t| t.regions.iter().flat_map(|r| &r.warnings)))
+        self.warnings.iter().chain(
+            self.targets.iter().flat_map(|t| t.warnings.iter().chain(t.regions.iter().flat_map(|r| &r.warnings))),
+        )
     }
 }
 
-/// The report as `morphmix check` prints it: a line per target, a line per region, the
-/// region's warnings under it, then the report's own warnings.
+/// What the columns of [`render_text`] mean: its last line (after `legend: `) and
+/// part of `morphmix check --help`.
+pub const LEGEND: &str = "selected = nodes in the region (|S|; by material when it spans several), border = \
+selected nodes with an unselected neighbour (|B|), Nr = rings grown from the border (min/median/max), \
+affected = nodes outside the region with a weight above 0, lowered = nodes whose weight the refinement \
+lowered, E_T = the transition energy (eq. 2) after refinement (unrefined: before), seam = how much \
+curvature the weights add (99th percentile, relative), reach = surface distance from the region to the \
+farthest node with weight ≥ 0.5 and > 0";
+
+/// The report as `morphmix check` prints it: a line per target (and the names that
+/// matched once normalised), two per region (and its count by material), the region's
+/// warnings under it, the target's, the report's own warnings, then the [`LEGEND`].
 pub fn render_text(report: &BuildReport) -> String {
     let mut s = String::new();
     for t in &report.targets {
@@ -96,6 +160,10 @@ pub fn render_text(report: &BuildReport) -> String {
             t.diameter,
             t.sigma
         ));
+        if !t.renamed.is_empty() {
+            let pairs: Vec<String> = t.renamed.iter().map(|r| format!("{} → {}", r.written, r.asset)).collect();
+            s.push_str(&format!("  names matched: {}\n", pairs.join(", ")));
+        }
         for r in &t.regions {
             s.push_str(&format!(
                 "  region {:<14} → {:<16} selected {:>6}  border {:>5}  Nr {}/{}/{}  affected {:>6}  lowered {:>5}  E_T {:.6} (unrefined {:.6})\n",
@@ -110,13 +178,24 @@ pub fn render_text(report: &BuildReport) -> String {
                 percent_of(r.reach_half, t.diameter),
                 percent_of(r.reach_any, t.diameter),
             ));
+            if r.selected_by_material.len() > 1 {
+                let parts: Vec<String> =
+                    r.selected_by_material.iter().map(|m| format!("{} {}", m.nodes, m.label())).collect();
+                s.push_str(&format!("    selected by material: {}\n", parts.join(", ")));
+            }
             for w in &r.warnings {
                 s.push_str(&format!("    warning: {w}\n"));
             }
         }
+        for w in &t.warnings {
+            s.push_str(&format!("  warning: {w}\n"));
+        }
     }
     for w in &report.warnings {
         s.push_str(&format!("warning: {w}\n"));
+    }
+    if !report.targets.is_empty() {
+        s.push_str(&format!("legend: {LEGEND}\n"));
     }
     s
 }
@@ -140,6 +219,7 @@ mod tests {
             region: "mouth".into(),
             target: "jawOpen".into(),
             selected: 10,
+            selected_by_material: vec![],
             border: 4,
             rings_min: 2,
             rings_median: 2,
@@ -154,17 +234,21 @@ mod tests {
             warnings: vec![],
         };
         let target = TargetReport {
+            entry: 0,
             name: "t".into(),
             mesh: 0,
             mesh_name: None,
             base: "neutral".into(),
             diameter: 0.2,
             sigma: 1,
+            renamed: vec![],
             regions: vec![region],
+            warnings: vec![],
         };
         let text = render_text(&BuildReport { targets: vec![target], warnings: vec![] });
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines.len(), 3, "{text}");
+        assert_eq!(lines.len(), 4, "{text}");
+        assert_eq!(lines[3], format!("legend: {LEGEND}"));
         assert_eq!(
             lines[2],
             "    seam 0.0123  E_T 0.250000  reach 0.0200 at w ≥ 0.5, 0.0500 at w > 0 (model units; 10 % and 25 % of D)"

@@ -20,6 +20,7 @@ use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::falloff::{self, Curve, CurveError, CurveShape, FalloffParams, RingRule};
 use crate::gltf::Asset;
 use crate::mesh::{Expression, MeshModel, TargetIndex};
+use crate::names::TargetMatch;
 use crate::recipe::{self, Located, NameOrIndex, Selector, TargetEntry, TargetRef, VrmOverride, VrmTarget};
 use crate::vrm;
 
@@ -67,33 +68,16 @@ pub(super) fn expression(
     let mut terms = Vec::new();
     for (target, weight) in expr.value.terms() {
         let index = match target {
-            TargetRef::Name(name) if model.targets_named(name).len() > 1 => {
-                let indices: Vec<String> = model.targets_named(name).iter().map(|i| format!("\"#{i}\"")).collect();
-                return Err(src
-                    .error(
-                        expr,
-                        format!(
-                            "mesh {} has {} targets named {name:?} ({}), so the name does not say which",
-                            model.label(),
-                            indices.len(),
-                            indices.join(", ")
-                        ),
-                    )
-                    .hint(format!("name one by its index instead: {}", indices.join(" or "))));
-            }
-            TargetRef::Name(name) => model.find_target(name).ok_or_else(|| {
-                let names: Vec<String> = (0..model.n_targets()).map(|t| model.target_name(t)).collect();
-                let hint = match crate::names::closest(name, names.iter().map(String::as_str)) {
-                    Some(c) => format!("did you mean `{c}`? {}", target_names_of(model)),
-                    None => target_names_of(model),
-                };
-                src.error(expr, format!("mesh {} has no target named {name:?}", model.label())).hint(hint)
-            })?,
+            TargetRef::Name(name) => target_by_name(src, model, expr, name)?,
             TargetRef::Index(i) if *i < model.n_targets() => *i,
             TargetRef::Index(i) => {
                 return Err(src.error(
                     expr,
-                    format!("target #{i} does not exist: mesh {} has {} targets", model.label(), model.n_targets()),
+                    format!(
+                        "target #{i} does not exist: mesh {} has {}",
+                        model.label(),
+                        crate::names::count(model.n_targets(), "target", "targets")
+                    ),
                 ))
             }
             TargetRef::Vrm(name) => {
@@ -106,6 +90,128 @@ pub(super) fn expression(
         terms.push((index, weight as f32));
     }
     Ok(Expression { terms })
+}
+
+/// The target `name` means on `model`: the exact name, else (unless the recipe says
+/// `names: exact`) the one target with the same normalised name; an error that lists
+/// the candidates when that is not one target, or the names there are.
+fn target_by_name(
+    src: &RecipeSource<'_>,
+    model: &MeshModel,
+    expr: &Located<recipe::Expression>,
+    name: &str,
+) -> Result<usize> {
+    let quoted = |indices: &[usize]| -> Vec<String> {
+        indices.iter().map(|&i| format!("{:?} (\"#{i}\")", model.target_name(i))).collect()
+    };
+    match model.target_match(name, src.recipe.names.exact_only()) {
+        TargetMatch::Exact(found) if found.len() == 1 => Ok(found[0]),
+        TargetMatch::Exact(found) => {
+            let indices: Vec<String> = found.iter().map(|i| format!("\"#{i}\"")).collect();
+            Err(src
+                .error(
+                    expr,
+                    format!(
+                        "mesh {} has {} targets named {name:?} ({}), so the name does not say which",
+                        model.label(),
+                        indices.len(),
+                        indices.join(", ")
+                    ),
+                )
+                .hint(format!("name one by its index instead: {}", indices.join(" or "))))
+        }
+        TargetMatch::Normalised(i) => Ok(i),
+        TargetMatch::Ambiguous(found) => Err(src
+            .error(
+                expr,
+                format!(
+                    "target name {name:?} matches {} targets of mesh {} once normalised: {}",
+                    found.len(),
+                    model.label(),
+                    quoted(&found).join(", ")
+                ),
+            )
+            .hint(
+                "write the asset's exact name or its index (`\"#3\"`), or set `names: exact` at the recipe's top level",
+            )),
+        TargetMatch::Missing => model.find_target(name).ok_or_else(|| {
+            let names: Vec<String> = (0..model.n_targets()).map(|t| model.target_name(t)).collect();
+            let later = src.recipe.target(name).is_some();
+            let hint = match crate::names::closest_target(name, names.iter().map(String::as_str)) {
+                _ if later => format!(
+                    "`{name}` is built by a later entry of the recipe: an entry can use only the targets built \
+                     before it, so move this entry below that one"
+                ),
+                Some(c) => format!("did you mean `{c}`? {}", target_names_of(model)),
+                None => target_names_of(model),
+            };
+            src.error(expr, format!("mesh {} has no target named {name:?}", model.label())).hint(hint)
+        }),
+    }
+}
+
+/// The names the recipe wrote that resolved, on `model`, to a target spelt differently:
+/// (as written, as the asset spells it), each once, in reading order. What `check`
+/// prints, so that a normalised match is never silent.
+pub(super) fn renamed(src: &RecipeSource<'_>, model: &MeshModel, entry: &TargetEntry) -> Vec<(String, String)> {
+    let mut out: Vec<(String, String)> = Vec::new();
+    let mut refs: Vec<&TargetRef> = entry.base.value.terms().into_iter().map(|(t, _)| t).collect();
+    for r in &entry.regions.value {
+        refs.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
+    }
+    for t in refs {
+        if let TargetRef::Name(name) = t {
+            if let TargetMatch::Normalised(i) = model.target_match(name, src.recipe.names.exact_only()) {
+                let pair = (name.clone(), model.target_name(i));
+                if !out.contains(&pair) {
+                    out.push(pair);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The target names an entry's base and region targets write.
+fn entry_names(entry: &TargetEntry) -> Vec<&str> {
+    let mut refs: Vec<&TargetRef> = entry.base.value.terms().into_iter().map(|(t, _)| t).collect();
+    for r in &entry.regions.value {
+        refs.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
+    }
+    refs.into_iter()
+        .filter_map(|t| match t {
+            TargetRef::Name(n) => Some(n.as_str()),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The earlier recipe entries whose targets entry `e` composes from (by exact name).
+fn built_from(recipe: &recipe::Recipe, e: usize) -> Vec<usize> {
+    let names = entry_names(&recipe.targets.value[e]);
+    (0..e).filter(|&j| names.contains(&recipe.targets.value[j].name.as_str())).collect()
+}
+
+/// Per recipe entry, when it can be planned: 0 for entries that compose only from the
+/// asset's targets, else one more than the latest level of the entries it builds on.
+pub(super) fn entry_levels(recipe: &recipe::Recipe) -> Vec<usize> {
+    let mut levels: Vec<usize> = Vec::with_capacity(recipe.targets.value.len());
+    for e in 0..recipe.targets.value.len() {
+        let level = built_from(recipe, e).into_iter().map(|j| levels[j] + 1).max().unwrap_or(0);
+        levels.push(level);
+    }
+    levels
+}
+
+/// Per recipe entry, whether a later entry composes from it.
+pub(super) fn used_entries(recipe: &recipe::Recipe) -> Vec<bool> {
+    let mut used = vec![false; recipe.targets.value.len()];
+    for e in 0..used.len() {
+        for j in built_from(recipe, e) {
+            used[j] = true;
+        }
+    }
+    used
 }
 
 /// The targets of `index` that the recipe's expressions compose from (every entry's base
@@ -126,7 +232,7 @@ pub(super) fn composed_targets(
         }
         for t in refs {
             match t {
-                TargetRef::Name(n) => out.extend(index.find(n)),
+                TargetRef::Name(n) => out.extend(index.find(n, src.recipe.names.exact_only())),
                 TargetRef::Index(i) => out.push(*i),
                 TargetRef::Vrm(name) => {
                     if let Some(found) = vrm.find(name) {
@@ -169,10 +275,10 @@ fn vrm_terms(
         return Err(Error::invalid(
             &found.pointer,
             format!(
-                "VRM expression `{}` binds target #{index} of mesh {}, which has {} targets",
+                "VRM expression `{}` binds target #{index} of mesh {}, which has {}",
                 found.name,
                 model.label(),
-                model.n_targets()
+                crate::names::count(model.n_targets(), "target", "targets")
             ),
         )
         .hint("repair the expression's binds, or name the targets in the recipe instead of `vrm:`"));
@@ -325,7 +431,7 @@ pub fn overlap(o: recipe::Overlap) -> compose::Overlap {
     }
 }
 
-/// The meshes a recipe applies to: `mesh:` if given, else every mesh that has all the
+/// The meshes a recipe applies to, in index order: `mesh:` if given, else every mesh that has all the
 /// targets the recipe names (a `vrm:NAME` counts where the expression binds the mesh).
 /// Decided from the document's target names alone, so that only these meshes are
 /// decoded.
@@ -338,29 +444,44 @@ pub(super) fn meshes(
     let recipe = src.recipe;
     if let Some(m) = &recipe.mesh {
         let meshes = asset.array("meshes");
-        let index = match &m.value {
-            NameOrIndex::Index(i) if *i < meshes.len() => Some(*i),
-            NameOrIndex::Index(_) => None,
-            NameOrIndex::Name(n) => meshes.iter().position(|x| x.get("name").and_then(Value::as_str) == Some(n)),
-        };
-        return index.map(|i| vec![i]).ok_or_else(|| {
-            let names: Vec<String> = meshes
-                .iter()
-                .enumerate()
-                .map(|(i, x)| format!("{i}: {}", x.get("name").and_then(Value::as_str).unwrap_or("(unnamed)")))
-                .collect();
-            src.error(m, format!("mesh {} does not exist", m.value)).hint(format!("meshes: {}", names.join(", ")))
-        });
+        let mut chosen = Vec::new();
+        for wanted in &m.value.meshes {
+            let index = match wanted {
+                NameOrIndex::Index(i) if *i < meshes.len() => Some(*i),
+                NameOrIndex::Index(_) => None,
+                NameOrIndex::Name(n) => {
+                    meshes.iter().position(|x| x.get("name").and_then(Value::as_str) == Some(n.as_str()))
+                }
+            };
+            let Some(index) = index else {
+                let names: Vec<String> = meshes
+                    .iter()
+                    .enumerate()
+                    .map(|(i, x)| format!("{i}: {}", x.get("name").and_then(Value::as_str).unwrap_or("(unnamed)")))
+                    .collect();
+                return Err(src
+                    .error(m, format!("mesh {wanted} does not exist"))
+                    .hint(format!("meshes: {}", names.join(", "))));
+            };
+            if !chosen.contains(&index) {
+                chosen.push(index);
+            }
+        }
+        chosen.sort_unstable();
+        return Ok(chosen);
     }
     let mut wanted: Vec<&TargetRef> = Vec::new();
-    for entry in &recipe.targets.value {
-        wanted.extend(entry.base.value.terms().into_iter().map(|(t, _)| t));
+    for (e, entry) in recipe.targets.value.iter().enumerate() {
+        let mut refs: Vec<&TargetRef> = entry.base.value.terms().into_iter().map(|(t, _)| t).collect();
         for r in &entry.regions.value {
-            wanted.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
+            refs.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
         }
+        // A target built earlier in the recipe is no name the asset needs to have.
+        let built = |name: &str| recipe.targets.value[..e].iter().any(|t| t.name.value == name);
+        wanted.extend(refs.into_iter().filter(|t| !matches!(t, TargetRef::Name(n) if built(n))));
     }
     let has = |mesh: usize, model: &TargetIndex, t: &TargetRef| match t {
-        TargetRef::Name(n) => !model.find(n).is_empty(),
+        TargetRef::Name(n) => !model.find(n, recipe.names.exact_only()).is_empty(),
         TargetRef::Index(i) => *i < model.n_targets(),
         TargetRef::Vrm(name) => vrm.find(name).is_some_and(|e| e.morph_binds.iter().any(|b| b.mesh == mesh)),
     };
