@@ -58,6 +58,52 @@ pub struct MeshReport {
     pub names_from: &'static str,
     /// Morph targets.
     pub targets: Vec<TargetReport>,
+    /// The face frame (docs/method.md §11.1) and how well the mesh matches its mirror
+    /// image.
+    pub face: FaceReport,
+}
+
+/// A mesh's face frame, in mesh space.
+#[derive(Debug, Clone, Serialize)]
+pub struct FaceReport {
+    /// Face centre, on the mid-plane.
+    pub origin: [f32; 3],
+    /// Mid-plane normal, toward the character's left.
+    pub left: [f32; 3],
+    /// Up.
+    pub up: [f32; 3],
+    /// Forward.
+    pub forward: [f32; 3],
+    /// The face unit (eye-to-mouth height; D when the mesh has no eye and mouth targets).
+    pub unit: f32,
+    /// Median distance from a node's reflection to the nearest node, share of D.
+    pub mirror_median: f32,
+    /// 95th percentile of it (capped at 0.02).
+    pub mirror_p95: f32,
+    /// Share of nodes whose reflection is within 0.5 % of D of a node.
+    pub mirror_matched: f32,
+    /// Where the mid-plane, left side, up, forward and centre/unit came from.
+    pub sources: [String; 5],
+    /// True when the frame is left-handed (the Left targets sit on the side the
+    /// normals and up call right).
+    pub left_handed: bool,
+}
+
+impl FaceReport {
+    fn of(frame: &crate::face::FaceFrame) -> FaceReport {
+        FaceReport {
+            origin: frame.origin.to_array(),
+            left: frame.left.to_array(),
+            up: frame.up.to_array(),
+            forward: frame.forward.to_array(),
+            unit: frame.unit,
+            mirror_median: frame.mirror.median,
+            mirror_p95: frame.mirror.p95,
+            mirror_matched: frame.mirror.matched,
+            sources: frame.sources.map(|s| s.to_string()),
+            left_handed: frame.left_handed,
+        }
+    }
 }
 
 /// One primitive.
@@ -127,7 +173,8 @@ pub fn inspect(asset: &Asset) -> Result<AssetReport> {
     let mut meshes = Vec::new();
     for m in 0..asset.array("meshes").len() {
         let model = MeshModel::build(asset, m, &mut warnings)?;
-        meshes.push(mesh_report(&model));
+        let face = crate::face::Face::build(&model, crate::select::scene_transform(asset, m));
+        meshes.push(mesh_report(&model, FaceReport::of(&face.frame)));
     }
     let expressions = vrm::Expressions::read(asset);
     warnings.extend(expressions.warnings);
@@ -142,7 +189,7 @@ pub fn inspect(asset: &Asset) -> Result<AssetReport> {
     })
 }
 
-fn mesh_report(model: &MeshModel) -> MeshReport {
+fn mesh_report(model: &MeshModel, face: FaceReport) -> MeshReport {
     let primitives = model
         .primitives()
         .iter()
@@ -203,6 +250,7 @@ fn mesh_report(model: &MeshModel) -> MeshReport {
             NameSource::Index => "index",
         },
         targets,
+        face,
     }
 }
 
@@ -293,6 +341,30 @@ pub fn render_text(report: &AssetReport) -> String {
             m.names_from
         );
         let _ = writeln!(s, "  D = {}  σ(τ) = {}", m.diameter, m.sigma);
+        let f = &m.face;
+        let v = |a: [f32; 3]| format!("[{:.4}, {:.4}, {:.4}]", a[0], a[1], a[2]);
+        let _ = writeln!(
+            s,
+            "  face frame: centre {}, left {}, up {}, forward {}, unit {:.5}{}",
+            v(f.origin),
+            v(f.left),
+            v(f.up),
+            v(f.forward),
+            f.unit,
+            if f.left_handed { " (left-handed: the Left targets are on the right)" } else { "" }
+        );
+        let _ = writeln!(
+            s,
+            "    from: mid-plane {}, left side {}, up {}, forward {}, centre and unit {}",
+            f.sources[0], f.sources[1], f.sources[2], f.sources[3], f.sources[4]
+        );
+        let _ = writeln!(
+            s,
+            "    mirror match: median {:.2e} D, 95th percentile {:.2e} D, {:.1} % of nodes within 0.5 % of D",
+            f.mirror_median,
+            f.mirror_p95,
+            100.0 * f.mirror_matched
+        );
         for p in &m.primitives {
             let _ = writeln!(
                 s,

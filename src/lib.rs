@@ -57,6 +57,7 @@ pub mod batch;
 pub mod build;
 pub mod compose;
 pub mod error;
+pub mod face;
 pub mod falloff;
 pub mod gltf;
 pub mod inspect;

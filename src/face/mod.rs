@@ -1,0 +1,210 @@
+//! The face of a mesh (docs/method.md §11): its frame, its named regions and the
+//! left/right split of its targets, all derived from the asset itself.
+//!
+//! A character's coordinates say little about its face: one exporter writes −Z up under
+//! a node rotation, another centimetres, another puts the head at 1.6 m. What does not
+//! change from asset to asset is what the standard expression targets (ARKit's names)
+//! move. [`Face::build`] measures that once per mesh: each standard target's
+//! displacement per node, and from those and the neutral mesh the [`FaceFrame`]
+//! (`frame.rs`). Presets (`presets.rs`) and splits (`split.rs`) read only the `Face`,
+//! so they mean the same part of the face on every head.
+//!
+//! Pure: slices in, values out; no recipe types (the build resolves those) and no
+//! document access beyond the mesh model.
+
+mod frame;
+pub mod presets;
+pub mod split;
+
+use glam::{Mat4, Vec3};
+
+pub use frame::{FaceFrame, FrameSource, MirrorMatch};
+pub use presets::{preset_nodes, PRESET_NAMES};
+pub use split::{plan_split, SplitHalf, SplitParams, SplitPlan, SplitSkip};
+
+use crate::mesh::{Expression, MeshModel};
+
+/// How far each standard target moves each node of one mesh, and the frame derived
+/// from them.
+#[derive(Debug, Clone)]
+pub struct Face {
+    /// The face frame in mesh space.
+    pub frame: FaceFrame,
+    neutral: Vec<Vec3>,
+    /// (canonical key, target index, displacement per node), in target order.
+    moves: Vec<(String, usize, Vec<f32>)>,
+}
+
+impl Face {
+    /// Measures the face of `model`. `scene` is the world matrix of the node that shows
+    /// the mesh; only the fallback frame (glTF's +Y up, +Z forward) reads it.
+    pub fn build(model: &MeshModel, scene: Mat4) -> Face {
+        let neutral = model.neutral_positions();
+        let moves: Vec<(String, usize, Vec<f32>)> = (0..model.n_targets())
+            .filter_map(|t| {
+                let name = model.target_names().get(t).cloned().flatten()?;
+                let moved = model.expression_positions(&Expression::target(t));
+                let disp = moved.iter().zip(&neutral).map(|(a, b)| a.distance(*b)).collect();
+                Some((canonical_key(&name), t, disp))
+            })
+            .collect();
+        let triangles = node_triangles(model);
+        let mut face = Face { frame: FaceFrame::fallback(&neutral, scene), neutral, moves };
+        face.frame = frame::estimate(&face, &triangles, scene);
+        face
+    }
+
+    /// Neutral positions per node (mesh space).
+    pub fn neutral(&self) -> &[Vec3] {
+        &self.neutral
+    }
+
+    /// The targets a standard name stands for on this mesh: the target of that name
+    /// (by [`canonical_key`]), or else, for a name without a side, its `Left` and `Right`
+    /// halves (ICT's `cheekPuff_L`/`_R` for ARKit's `cheekPuff`).
+    pub fn targets_for(&self, name: &str) -> Vec<usize> {
+        let key = canonical_key(name);
+        let exact: Vec<usize> = self.moves.iter().position(|(k, _, _)| *k == key).into_iter().collect();
+        if !exact.is_empty() || key.ends_with("left") || key.ends_with("right") {
+            return exact;
+        }
+        [format!("{key}left"), format!("{key}right")]
+            .iter()
+            .filter_map(|k| self.moves.iter().position(|(m, _, _)| m == k))
+            .collect()
+    }
+
+    /// Displacement per node of the `i`-th measured target (an index from
+    /// [`Face::targets_for`]).
+    pub fn displacement(&self, i: usize) -> &[f32] {
+        &self.moves[i].2
+    }
+
+    /// The glTF target index of the `i`-th measured target.
+    pub fn target_index(&self, i: usize) -> usize {
+        self.moves[i].1
+    }
+
+    /// The measured target of glTF index `target`, if it has a name.
+    pub fn measured(&self, target: usize) -> Option<usize> {
+        self.moves.iter().position(|(_, t, _)| *t == target)
+    }
+
+    /// The nodes that any of `names` moves by at least `fraction` of that target's own
+    /// largest displacement (none when no name is found or nothing moves).
+    pub fn moved_by(&self, names: &[&str], fraction: f32) -> Option<Vec<bool>> {
+        let found: Vec<usize> = names.iter().flat_map(|n| self.targets_for(n)).collect();
+        let mut out = vec![false; self.neutral.len()];
+        let mut any = false;
+        for i in found {
+            let disp = self.displacement(i);
+            let largest = disp.iter().copied().fold(0.0f32, f32::max);
+            if largest <= 0.0 {
+                continue;
+            }
+            for (o, &d) in out.iter_mut().zip(disp) {
+                if d > 0.0 && d >= fraction * largest {
+                    *o = true;
+                    any = true;
+                }
+            }
+        }
+        any.then_some(out)
+    }
+
+    /// Displacement-weighted centroid of what `names` move (at least `fraction` of each
+    /// target's largest displacement).
+    pub fn centroid_of(&self, names: &[&str], fraction: f32) -> Option<Vec3> {
+        let mut sum = glam::DVec3::ZERO;
+        let mut total = 0.0f64;
+        for i in names.iter().flat_map(|n| self.targets_for(n)) {
+            let disp = self.displacement(i);
+            let largest = disp.iter().copied().fold(0.0f32, f32::max);
+            for (p, &d) in self.neutral.iter().zip(disp) {
+                if largest > 0.0 && d >= fraction * largest {
+                    sum += p.as_dvec3() * f64::from(d);
+                    total += f64::from(d);
+                }
+            }
+        }
+        (total > 0.0).then(|| (sum / total).as_vec3())
+    }
+
+    /// Positions in face coordinates (see [`FaceFrame::to_face`]).
+    pub fn face_positions(&self) -> Vec<Vec3> {
+        self.neutral.iter().map(|p| self.frame.to_face(*p)).collect()
+    }
+}
+
+/// The triangles of every primitive as node triples.
+fn node_triangles(model: &MeshModel) -> Vec<[u32; 3]> {
+    let mut out = Vec::with_capacity(model.triangle_count());
+    for (prim, nodes) in model.primitives().iter().zip(model.node_of_vertex()) {
+        out.extend(prim.triangles.iter().map(|t| t.map(|v| nodes[v as usize])));
+    }
+    out
+}
+
+/// The spelling-independent key of a target name: exporter prefixes (`blendShape1.`,
+/// `<mesh>.`) dropped, side marks (`_L`, `.L`, `-L`, `L_`, `Left`) written `left`,
+/// separators removed, lower case — so `eyeBlink_L`, `EyeBlinkLeft` and
+/// `blendShape1.eyeBlinkLeft` all read `eyeblinkleft`.
+fn canonical_key(name: &str) -> String {
+    let mut s = name.trim();
+    // An exporter prefix ends at the last dot, unless what follows is a side mark.
+    if let Some(dot) = s.rfind('.') {
+        let tail = &s[dot + 1..];
+        if !matches!(tail, "L" | "R" | "l" | "r") {
+            s = tail;
+        }
+    }
+    let side = |c: &str| match c {
+        "L" | "l" => Some("left"),
+        "R" | "r" => Some("right"),
+        _ => None,
+    };
+    let mut stem = s.to_owned();
+    let mut suffix = "";
+    for sep in ['_', '.', '-', ' '] {
+        if let Some((head, tail)) = s.rsplit_once(sep) {
+            if let Some(word) = side(tail) {
+                stem = head.to_owned();
+                suffix = word;
+                break;
+            }
+        }
+        if let Some((head, tail)) = s.split_once(sep) {
+            if let Some(word) = side(head) {
+                stem = tail.to_owned();
+                suffix = word;
+                break;
+            }
+        }
+    }
+    let mut key: String =
+        stem.chars().filter(|c| !matches!(c, '_' | '.' | '-' | ' ')).flat_map(char::to_lowercase).collect();
+    key.push_str(suffix);
+    key
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn canonical_keys() {
+        for (name, key) in [
+            ("eyeBlinkLeft", "eyeblinkleft"),
+            ("eyeBlink_L", "eyeblinkleft"),
+            ("eyeBlink.L", "eyeblinkleft"),
+            ("L_eyeBlink", "eyeblinkleft"),
+            ("blendShape1.eyeBlinkLeft", "eyeblinkleft"),
+            ("Head.mouthSmile_R", "mouthsmileright"),
+            ("jawOpen", "jawopen"),
+            ("jaw_open", "jawopen"),
+            ("cheekPuff", "cheekpuff"),
+        ] {
+            assert_eq!(canonical_key(name), key, "{name}");
+        }
+    }
+}
