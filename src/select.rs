@@ -5,7 +5,8 @@
 //! default scene) and are inclusive: sphere ‖p − c‖ ≤ r, box min ≤ p ≤ max, half-space
 //! (p − point)·n ≥ 0, so vertices on a symmetry plane belong to both halves. Per-vertex
 //! selectors (`vertices`, `attribute`, `texture`, `joint`, `material`) select a node when
-//! any of its vertices qualifies. Pure: textures arrive decoded in [`Textures`].
+//! any of its vertices qualifies. `preset` and `space: face` read the mesh's
+//! [`Face`], which the caller measures. Pure: textures arrive decoded in [`Textures`].
 
 use std::collections::HashMap;
 
@@ -13,6 +14,7 @@ use glam::{Mat4, Vec3};
 use serde_json::Value;
 
 use crate::error::{Error, ErrorKind, Result};
+use crate::face::Face;
 use crate::gltf::{accessor, Asset};
 use crate::mesh::{diameter, Expression, MeshModel};
 use crate::recipe::{self, MovingBound, NameOrIndex, Selector, Space};
@@ -71,6 +73,15 @@ pub struct SelectContext<'a> {
     pub textures: &'a Textures,
     /// Resolves a recipe expression to target indices of this mesh.
     pub resolve: &'a dyn Fn(&recipe::Expression) -> Result<Expression>,
+    /// The mesh's face, for `preset` and `space: face` (`None` when the recipe uses
+    /// neither).
+    pub face: Option<&'a Face>,
+}
+
+fn face_of<'a>(ctx: &SelectContext<'a>) -> Result<&'a Face> {
+    ctx.face.ok_or_else(|| {
+        Error::new(ErrorKind::Recipe, "presets and `space: face` need the face frame, which was not measured")
+    })
 }
 
 /// Evaluates a selector to one flag per node.
@@ -83,13 +94,14 @@ pub fn select(ctx: &SelectContext<'_>, selector: &Selector) -> Result<Vec<bool>>
 struct Cache {
     neutral: Option<Vec<Vec3>>,
     scene: Option<Vec<Vec3>>,
+    face: Option<Vec<Vec3>>,
 }
 
-fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) -> &'c [Vec3] {
+fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) -> Result<&'c [Vec3]> {
     if cache.neutral.is_none() {
         cache.neutral = Some(ctx.model.neutral_positions());
     }
-    match space {
+    Ok(match space {
         Space::Mesh => cache.neutral.as_deref().unwrap_or_default(),
         Space::Scene => {
             if cache.scene.is_none() {
@@ -98,7 +110,13 @@ fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) ->
             }
             cache.scene.as_deref().unwrap_or_default()
         }
-    }
+        Space::Face => {
+            if cache.face.is_none() {
+                cache.face = Some(face_of(ctx)?.face_positions());
+            }
+            cache.face.as_deref().unwrap_or_default()
+        }
+    })
 }
 
 fn v3(a: [f64; 3]) -> Vec3 {
@@ -116,15 +134,15 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
     Ok(match selector {
         Selector::Sphere(s) => {
             let (c, r) = (v3(s.center.value), s.radius.value as f32);
-            positions(ctx, cache, s.space).iter().map(|p| p.distance(c) <= r).collect()
+            positions(ctx, cache, s.space)?.iter().map(|p| p.distance(c) <= r).collect()
         }
         Selector::Box(b) => {
             let (lo, hi) = (v3(b.min.value), v3(b.max.value));
-            positions(ctx, cache, b.space).iter().map(|p| p.cmpge(lo).all() && p.cmple(hi).all()).collect()
+            positions(ctx, cache, b.space)?.iter().map(|p| p.cmpge(lo).all() && p.cmple(hi).all()).collect()
         }
         Selector::HalfSpace(h) => {
             let (q, nrm) = (v3(h.point.value), v3(h.normal.value));
-            positions(ctx, cache, h.space).iter().map(|p| (*p - q).dot(nrm) >= 0.0).collect()
+            positions(ctx, cache, h.space)?.iter().map(|p| (*p - q).dot(nrm) >= 0.0).collect()
         }
         Selector::Vertices(v) => {
             let mut out = vec![false; n];
@@ -199,7 +217,7 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
         Selector::Moving(m) => {
             let expression = (ctx.resolve)(&m.target.value)?;
             let moved = model.expression_positions(&expression);
-            let neutral = positions(ctx, cache, Space::Mesh);
+            let neutral = positions(ctx, cache, Space::Mesh)?;
             let bound = match m.bound() {
                 Some(MovingBound::Absolute(b)) => b as f32,
                 Some(MovingBound::RelativeToDiameter(f)) => f as f32 * diameter(neutral),
@@ -243,10 +261,11 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
             let inverse: Vec<bool> = eval(ctx, &g.of, cache, depth + 1)?.into_iter().map(|x| !x).collect();
             grow(model, &inverse, g.rings.value).into_iter().map(|x| !x).collect()
         }
+        Selector::Preset(name) => crate::face::preset_nodes(face_of(ctx)?, &name.value)?,
         Selector::Mirror(m) => {
             let base = eval(ctx, &m.of, cache, depth + 1)?;
             let (q, nrm) = (v3(m.plane.point.value), v3(m.plane.normal.value).normalize_or_zero());
-            let pts = positions(ctx, cache, m.space).to_vec();
+            let pts = positions(ctx, cache, m.space)?.to_vec();
             let d = diameter(&pts);
             mirror(&pts, &base, q, nrm, 0.01 * d)
         }

@@ -15,6 +15,7 @@
 mod masks;
 mod report;
 mod resolve;
+mod splits;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -24,6 +25,7 @@ use rayon::prelude::*;
 
 use crate::compose::{self, Blend, Overlap, PrimitiveDeltas, RegionMix};
 use crate::error::{Result, Warning};
+use crate::face::Face;
 use crate::falloff::{self, RegionFalloff, RingRule};
 use crate::gltf::Asset;
 use crate::mesh::{diameter, DecodeNeeds, Expression, MeshModel, TargetIndex};
@@ -35,6 +37,7 @@ use crate::write::{self, NewTarget, SparseMode, WriteOptions};
 
 pub use report::{render_text, BuildReport, RegionReport, TargetReport};
 pub use resolve::{falloff_params, overlap};
+pub use splits::{PlannedSplit, SplitReport};
 
 /// Options of a build.
 #[derive(Debug, Clone, Default)]
@@ -130,15 +133,24 @@ impl PlannedTarget {
 pub struct Plan {
     /// Targets in recipe order, then mesh order.
     pub targets: Vec<PlannedTarget>,
+    /// Halves of split targets, appended after `targets` on each mesh (see
+    /// `splits.rs` for the order).
+    pub splits: Vec<PlannedSplit>,
     /// The report.
     pub report: BuildReport,
     models: HashMap<usize, Arc<MeshModel>>,
+    faces: HashMap<usize, Arc<Face>>,
 }
 
 impl Plan {
     /// The mesh model a target was planned on.
     pub fn model(&self, mesh: usize) -> Option<&MeshModel> {
         self.models.get(&mesh).map(|m| m.as_ref())
+    }
+
+    /// The face of a mesh, when the recipe needed it (presets, `space: face`, splits).
+    pub fn face(&self, mesh: usize) -> Option<&Face> {
+        self.faces.get(&mesh).map(|f| f.as_ref())
     }
 }
 
@@ -203,16 +215,29 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
     resolve::check_registrations(&src, &expressions)?;
     let mut models = HashMap::new();
     for &m in &meshes {
-        let needs = DecodeNeeds::normals_of(resolve::composed_targets(&src, m, &indices[&m], &expressions));
+        // Splits halve NORMAL and TANGENT deltas too, of targets known only per mesh.
+        let needs = if src.recipe.splits.is_empty() {
+            DecodeNeeds::normals_of(resolve::composed_targets(&src, m, &indices[&m], &expressions))
+        } else {
+            DecodeNeeds::all()
+        };
         models.insert(m, cache.model(asset, m, needs, &mut warnings)?);
     }
+    let faces: HashMap<usize, Arc<Face>> = if splits::uses_face(src.recipe) {
+        meshes.par_iter().map(|&m| (m, Arc::new(Face::build(&models[&m], select::scene_transform(asset, m))))).collect()
+    } else {
+        HashMap::new()
+    };
     let jobs: Vec<(usize, usize)> =
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
     let diameters = diameters(&src, &models, &expressions, &jobs, cache);
     let plan_span = timings::span(Phase::Plan);
     let planned: Vec<Result<(PlannedTarget, TargetReport)>> = jobs
         .par_iter()
-        .map(|&(e, m)| plan_target(asset, &src, &models[&m], &expressions, e, textures, &diameters))
+        .map(|&(e, m)| {
+            let face = faces.get(&m).map(|f| f.as_ref());
+            plan_target(asset, &src, &models[&m], face, &expressions, e, textures, &diameters)
+        })
         .collect();
     drop(plan_span);
     let mut targets = Vec::new();
@@ -222,7 +247,18 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         targets.push(t);
         reports.push(r);
     }
-    let mut plan = Plan { targets, report: BuildReport { targets: reports, warnings }, models };
+    let mut planned_splits = Vec::new();
+    let mut split_reports = Vec::new();
+    for &m in &meshes {
+        let Some(face) = faces.get(&m).filter(|_| !src.recipe.splits.is_empty()) else { continue };
+        let elsewhere = |name: &str| meshes.iter().any(|&o| o != m && !indices[&o].find(name).is_empty());
+        let (p, r, w) = splits::plan_splits(src.recipe, &models[&m], face, &elsewhere)?;
+        planned_splits.extend(p);
+        split_reports.extend(r);
+        warnings.extend(w);
+    }
+    let report = BuildReport { targets: reports, splits: split_reports, warnings };
+    let mut plan = Plan { targets, splits: planned_splits, report, models, faces };
     let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
     plan.report.warnings.extend(overlaps);
     Ok(plan)
@@ -269,10 +305,12 @@ fn diameters(
     found
 }
 
+#[allow(clippy::too_many_arguments)]
 fn plan_target(
     asset: &Asset,
     src: &RecipeSource<'_>,
     model: &MeshModel,
+    face: Option<&Face>,
     vrm: &vrm::Expressions,
     e: usize,
     textures: &Textures,
@@ -289,7 +327,7 @@ fn plan_target(
     let mesh = falloff::MeshScale { diameter: d, triangles: model.triangle_count() };
     let resolver =
         |x: &crate::recipe::Expression| resolve::expression(src, model, vrm, &crate::recipe::Located::new(x.clone()));
-    let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver };
+    let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver, face };
     let mut regions = Vec::new();
     let mut reports = Vec::new();
     // How far each region's nodes travel at full weight, for the overlap warning.
@@ -484,7 +522,8 @@ pub fn apply(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &Bu
     let _encode = timings::span(Phase::Encode);
     let mut applied = Applied::default();
     if !options.masks_only {
-        let mut meshes: Vec<usize> = plan.targets.iter().map(|t| t.mesh).collect();
+        let mut meshes: Vec<usize> =
+            plan.targets.iter().map(|t| t.mesh).chain(plan.splits.iter().map(|s| s.mesh)).collect();
         meshes.sort_unstable();
         meshes.dedup();
         let write_options = WriteOptions { sparse: options.sparse, replace: options.replace };
@@ -492,10 +531,16 @@ pub fn apply(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &Bu
         let mut written: Vec<(usize, usize)> = vec![(0, 0); plan.targets.len()];
         for &m in &meshes {
             let on_mesh: Vec<usize> = (0..plan.targets.len()).filter(|&t| plan.targets[t].mesh == m).collect();
-            let new: Vec<NewTarget> = on_mesh
+            let mut new: Vec<NewTarget> = on_mesh
                 .iter()
                 .map(|&t| NewTarget { name: plan.targets[t].name.clone(), primitives: plan.targets[t].deltas.clone() })
                 .collect();
+            new.extend(
+                plan.splits
+                    .iter()
+                    .filter(|s| s.mesh == m)
+                    .map(|s| NewTarget { name: s.name.clone(), primitives: s.deltas.clone() }),
+            );
             let summary =
                 write::append_targets(asset, m, &new, write_options).map_err(|e| e.in_file(Path::new(src.name)))?;
             applied.warnings.extend(summary.warnings);

@@ -71,6 +71,8 @@ pub struct TargetReport {
 pub struct BuildReport {
     /// Planned targets.
     pub targets: Vec<TargetReport>,
+    /// Split targets, planned and skipped.
+    pub splits: Vec<super::SplitReport>,
     /// Warnings not tied to one region.
     pub warnings: Vec<Warning>,
 }
@@ -113,6 +115,19 @@ pub fn render_text(report: &BuildReport) -> String {
             for w in &r.warnings {
                 s.push_str(&format!("    warning: {w}\n"));
             }
+        }
+    }
+    for sp in &report.splits {
+        match &sp.skipped {
+            None => s.push_str(&format!(
+                "split {:?} on mesh {} → {} + {} (smaller side {:.0} % of its movement)\n",
+                sp.target,
+                sp.mesh,
+                sp.halves.first().map_or("", String::as_str),
+                sp.halves.get(1).map_or("", String::as_str),
+                100.0 * sp.smaller_share
+            )),
+            Some(why) => s.push_str(&format!("split {:?} on mesh {} skipped: {why}\n", sp.target, sp.mesh)),
         }
     }
     for w in &report.warnings {
@@ -162,7 +177,7 @@ mod tests {
             sigma: 1,
             regions: vec![region],
         };
-        let text = render_text(&BuildReport { targets: vec![target], warnings: vec![] });
+        let text = render_text(&BuildReport { targets: vec![target], splits: vec![], warnings: vec![] });
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 3, "{text}");
         assert_eq!(

@@ -11,7 +11,7 @@
 //! Every error is a [`RecipeError`] that reads `recipe.yaml:12:9: what — how to fix`.
 //!
 //! Files: `model.rs` (the document), `selector.rs`, `expr.rs`, `settings.rs`
-//! (falloff, overlap), `vrm.rs` (the per-target `vrm:` option), `located.rs` (values
+//! (falloff, overlap), `vrm.rs` (the per-target `vrm:` option), `split.rs` (`splits:`), `located.rs` (values
 //! with positions), `parse.rs` (reading), `validate.rs` (semantic checks), `error.rs`.
 
 mod error;
@@ -21,6 +21,7 @@ mod model;
 mod parse;
 mod selector;
 mod settings;
+mod split;
 mod validate;
 mod vrm;
 
@@ -40,6 +41,7 @@ pub use settings::{
     Blend, Curve, CurveMix, Falloff, FalloffOverride, MaxReach, Overlap, Preset, Refine, Rings, CURVE_NAMES,
     DEFAULT_GAMMA, DEFAULT_MAX_RINGS, PRESET_NAMES,
 };
+pub use split::{Split, SplitTargets, ALL_SYMMETRIC};
 pub use validate::MAX_TEXTURE_SIZE;
 pub use vrm::{VrmOptions, VrmOverride, VrmTarget};
 

@@ -19,6 +19,7 @@ use super::expr::{Expression, NameOrIndex};
 use super::located::Located;
 use super::selector::{Selector, SelectorVisitor};
 use super::settings::{self, Blend, Falloff, FalloffOverride, Overlap};
+use super::split::Split;
 use super::vrm::VrmTarget;
 
 /// The recipe format version this build reads.
@@ -52,6 +53,10 @@ pub struct Recipe {
     /// Region weights to export for engines (for masked blending), per recipe target.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub masks: Vec<Mask>,
+    /// Symmetric targets of the mesh to cut into left and right halves, appended after
+    /// `targets` in this order (entry, target, then `sides`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub splits: Vec<Split>,
 }
 
 fn one() -> Located<f64> {

@@ -6,7 +6,7 @@
 //! selectors, and a bare word gets one that says `region: NAME`); what each selects is
 //! [`crate::select`]'s business, and range checks (radius ≥ 0, non-zero normals,
 //! min ≤ max) are [`Recipe::validate`](super::Recipe::validate)'s. Spatial selectors read
-//! positions in mesh space unless `space: scene`; all are inclusive.
+//! positions in mesh space unless `space: scene` or `space: face`; all are inclusive.
 
 use std::fmt;
 
@@ -30,6 +30,10 @@ pub enum Space {
     Mesh,
     /// World coordinates of the node that instantiates the mesh in the default scene.
     Scene,
+    /// The face frame (docs/method.md §11.1): origin at the face centre, x toward the
+    /// character's left, y up, z forward, in units of the eye-to-mouth height (the
+    /// eyes at y = +0.5, the mouth at y = −0.5).
+    Face,
 }
 
 /// A set of nodes of the mesh.
@@ -72,6 +76,9 @@ pub enum Selector {
     /// The mirror image of a selection across a plane (default x = 0, the usual
     /// left/right symmetry plane), together with the selection itself.
     Mirror(Mirror),
+    /// A named part of the face (`mouth`, `leftEye`, …), selected by what the standard
+    /// targets move on this asset.
+    Preset(Located<String>),
 }
 
 /// The selector kinds, as written.
@@ -92,6 +99,7 @@ pub const SELECTOR_NAMES: &[&str] = &[
     "grow",
     "shrink",
     "mirror",
+    "preset",
 ];
 
 /// The fields of each selector kind whose payload is a map (for the "belongs inside"
@@ -132,6 +140,7 @@ impl Selector {
             Selector::Grow(_) => "grow",
             Selector::Shrink(_) => "shrink",
             Selector::Mirror(_) => "mirror",
+            Selector::Preset(_) => "preset",
         }
     }
 
@@ -286,7 +295,7 @@ pub struct Sphere {
     /// Radius, ≥ 0, in the units of `space`.
     #[schemars(range(min = 0))]
     pub radius: Located<f64>,
-    /// Coordinates of `center` and `radius`: `mesh` (default) or `scene`.
+    /// Coordinates of `center` and `radius`: `mesh` (default), `scene` or `face`.
     #[serde(default)]
     pub space: Space,
 }
@@ -299,7 +308,7 @@ pub struct Aabb {
     pub min: Located<Vec3>,
     /// Highest corner, `[x, y, z]`; ≥ `min` on every axis.
     pub max: Located<Vec3>,
-    /// Coordinates of the corners: `mesh` (default) or `scene`.
+    /// Coordinates of the corners: `mesh` (default), `scene` or `face`.
     #[serde(default)]
     pub space: Space,
 }
@@ -312,7 +321,7 @@ pub struct HalfSpace {
     pub point: Located<Vec3>,
     /// The plane's normal, pointing into the selected side (any non-zero length).
     pub normal: Located<Vec3>,
-    /// Coordinates of `point` and `normal`: `mesh` (default) or `scene`.
+    /// Coordinates of `point` and `normal`: `mesh` (default), `scene` or `face`.
     #[serde(default)]
     pub space: Space,
 }
@@ -436,7 +445,7 @@ pub struct Mirror {
     /// The mirror plane (default: point [0, 0, 0], normal [1, 0, 0], i.e. x = 0).
     #[serde(default)]
     pub plane: Plane,
-    /// Coordinates of the plane: `mesh` (default) or `scene`.
+    /// Coordinates of the plane: `mesh` (default), `scene` or `face`.
     #[serde(default)]
     pub space: Space,
 }
@@ -489,6 +498,7 @@ impl<'de> Visitor<'de> for SelectorVisitor {
             "grow" => Selector::Grow(map.next_value()?),
             "shrink" => Selector::Shrink(map.next_value()?),
             "mirror" => Selector::Mirror(map.next_value()?),
+            "preset" => Selector::Preset(map.next_value()?),
             _ => return Err(de::Error::unknown_variant(&kind, SELECTOR_NAMES)),
         };
         if let Some(extra) = map.next_key::<String>()? {
@@ -541,6 +551,8 @@ mod tests {
             ("grow: {of: {region: lips}, rings: 2}", "grow"),
             ("shrink: {of: {region: lips}, rings: 1}", "shrink"),
             ("mirror: {of: {region: leftBrow}}", "mirror"),
+            ("preset: mouth", "preset"),
+            ("sphere: {center: [0, -0.5, 0.2], radius: 0.3, space: face}", "sphere"),
             ("mirror: {of: {region: a}, plane: {point: [0, 0, 0], normal: [0, 1, 0]}, space: scene}", "mirror"),
         ];
         for (text, kind) in cases {

@@ -35,6 +35,9 @@ impl Recipe {
         checker.region_defs()?;
         checker.cycles()?;
         checker.targets()?;
+        for (i, split) in self.splits.iter().enumerate() {
+            split.validate(i, source_name)?;
+        }
         checker.masks()
     }
 }
@@ -380,6 +383,22 @@ impl Checker<'_> {
             Selector::Mirror(mirror) => {
                 let Plane { point, normal } = &mirror.plane;
                 self.plane(point, normal, context, "mirror plane")?;
+            }
+            Selector::Preset(name) => {
+                let presets = crate::face::PRESET_NAMES;
+                if !presets.contains(&name.as_str()) {
+                    let list = format!("presets: {}", list_names(presets.iter().copied()));
+                    let hint = match did_you_mean(name, presets.iter().copied()) {
+                        Some(suggestion) => format!("{suggestion} ({list})"),
+                        None => list,
+                    };
+                    return self.fail(
+                        RecipeErrorKind::Reference,
+                        name.position,
+                        format!("{context}: unknown preset `{}`", name.value),
+                        hint,
+                    );
+                }
             }
             Selector::Not(_) | Selector::Grow(_) | Selector::Shrink(_) => {}
         }
