@@ -461,6 +461,9 @@ fn build_command(
         };
         out.info(&format!("added target {:?} to mesh {} ({regions})", t.name, t.mesh));
     }
+    for s in report.splits.iter().filter(|s| s.skipped.is_none()) {
+        out.info(&format!("added targets {} to mesh {} (split of {:?})", s.halves.join(" and "), s.mesh, s.target));
+    }
     out.warn_all(report.all_warnings());
     out.detail(&build::render_text(&report));
     Ok(())

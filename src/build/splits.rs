@@ -4,7 +4,8 @@
 //! Split targets are appended after the recipe's `targets`, in this order: split entry,
 //! then target (as listed, or the mesh's order for `all_symmetric`), then side (left,
 //! right). A listed name is looked up exactly, then by its spelling-independent key
-//! (`eyeBlinkLeft` finds `eyeBlink_L`); the halves are named after the name as the recipe
+//! (`eyeBlinkLeft` finds `eyeBlink_L`); `all_symmetric` leaves out targets whose name
+//! names a side (`browInnerUp_L`) and those that move one side only; the halves are named after the name as the recipe
 //! writes it, so one recipe gives every asset the same names.
 
 use serde::Serialize;
@@ -75,7 +76,8 @@ pub(super) fn uses_face(recipe: &Recipe) -> bool {
 }
 
 /// The splits of `recipe` on one mesh, with their reports and warnings. A listed target
-/// the mesh lacks is an error only when `required` (no other mesh of the build has it).
+/// the mesh lacks is an error only when no other mesh of the build has it
+/// (`has_elsewhere`).
 pub(super) fn plan_splits(
     recipe: &Recipe,
     model: &MeshModel,
@@ -125,7 +127,9 @@ pub(super) fn plan_splits(
         let params = SplitParams { width: split.width.value as f32 };
         for (name, t) in wanted {
             let mesh_name = model.target_name(t);
-            match plan_split(model, face, t, params) {
+            let named_side = !listed && crate::face::names_a_side(&mesh_name);
+            let halved = if named_side { Err(None) } else { plan_split(model, face, t, params).map_err(Some) };
+            match halved {
                 Ok(plan) => {
                     let halves = [split.name_of(&name, 0), split.name_of(&name, 1)];
                     for (side, half) in [plan.left, plan.right].into_iter().enumerate() {
@@ -148,8 +152,9 @@ pub(super) fn plan_splits(
                 }
                 Err(skip) => {
                     let (why, share) = match skip {
-                        SplitSkip::Still => ("it moves no vertex".to_owned(), 0.0),
-                        SplitSkip::OneSided(share) => (
+                        None => ("its name says it is one side".to_owned(), 0.0),
+                        Some(SplitSkip::Still) => ("it moves no vertex".to_owned(), 0.0),
+                        Some(SplitSkip::OneSided(share)) => (
                             format!(
                                 "it is already one-sided ({:.1} % of its movement on the other side)",
                                 100.0 * share

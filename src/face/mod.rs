@@ -20,6 +20,7 @@ use glam::{Mat4, Vec3};
 
 pub use frame::{FaceFrame, FrameSource, MirrorMatch};
 pub use presets::{preset_nodes, PRESET_NAMES};
+
 pub use split::{plan_split, SplitHalf, SplitParams, SplitPlan, SplitSkip};
 
 use crate::mesh::{Expression, MeshModel};
@@ -134,6 +135,12 @@ impl Face {
     pub fn face_positions(&self) -> Vec<Vec3> {
         self.neutral.iter().map(|p| self.frame.to_face(*p)).collect()
     }
+}
+
+/// Whether a target name names one side (`eyeBlinkLeft`, `eyeBlink_L`, `L_eyeBlink`…).
+pub fn names_a_side(name: &str) -> bool {
+    let key = canonical_key(name);
+    key.ends_with("left") || key.ends_with("right")
 }
 
 /// The triangles of every primitive as node triples.

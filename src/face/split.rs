@@ -4,7 +4,8 @@
 //! units, positive on the character's left) is the smoothstep
 //! w_L = t²(3 − 2t), t = clamp(s / W + ½, 0, 1), over the band |s| ≤ W/2; the right
 //! half's is w_R = 1 − w_L, computed from w_L so that the two add up to exactly 1 at
-//! every node. On the plane t = ½ and w_L = w_R = ½ exactly. Each half's deltas —
+//! every node. On the plane (within 1e-6 of D, the weld tolerance) t = ½ and
+//! w_L = w_R = ½ exactly. Each half's deltas —
 //! POSITION, NORMAL and TANGENT alike — are the target's times its weight, so left +
 //! right is the original target to float rounding.
 
@@ -15,6 +16,10 @@ use crate::mesh::MeshModel;
 /// A target counts as one-sided when the smaller half carries less than this share of
 /// its movement (summed displacement).
 pub const ONE_SIDED_SHARE: f32 = 0.05;
+
+/// Nodes this close to the mid-plane (share of D; the weld tolerance) weigh ½ on
+/// each side.
+pub const ON_PLANE_OF_D: f32 = 1e-6;
 
 /// How a split is cut.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,7 +79,17 @@ pub fn plan_split(
     target: usize,
     params: SplitParams,
 ) -> std::result::Result<SplitPlan, SplitSkip> {
-    let left: Vec<f32> = face.neutral().iter().map(|p| left_weight(face.frame.side(*p), params.width)).collect();
+    // Within the weld tolerance of the plane a node is on it: ½ exactly, however the
+    // asset rounded its centre line.
+    let on_plane = ON_PLANE_OF_D * face.frame.diameter / face.frame.unit;
+    let left: Vec<f32> = face
+        .neutral()
+        .iter()
+        .map(|p| {
+            let s = face.frame.side(*p);
+            left_weight(if s.abs() <= on_plane { 0.0 } else { s }, params.width)
+        })
+        .collect();
     let right: Vec<f32> = left.iter().map(|w| 1.0 - w).collect();
     let (mut mass_left, mut mass_right) = (0.0f64, 0.0f64);
     if let Some(i) = face.measured(target) {

@@ -483,7 +483,7 @@ impl Checker<'_> {
 
     fn targets(&self) -> Checked {
         let targets = &self.recipe.targets;
-        if targets.is_empty() {
+        if targets.is_empty() && self.recipe.splits.is_empty() {
             return self.fail(
                 RecipeErrorKind::Value,
                 targets.position,

@@ -21,6 +21,7 @@ mod catalogue;
 mod cli;
 mod decoder;
 mod docs;
+mod face;
 mod falloff_density;
 mod falloff_quality;
 mod faults;
