@@ -199,6 +199,8 @@ enum Command {
 enum ShowColumn {
     /// How far each vertex of the result moves from the base (w·|δ| for one region).
     Displacement,
+    /// Each region of the target in its own colour.
+    Regions,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -408,8 +410,16 @@ fn run_command(args: Args) -> Result<()> {
         }
         Command::Preview { file, input, output, size, views, target, hard_mask, show, load } => {
             let displacement = show.contains(&ShowColumn::Displacement);
-            let options =
-                SheetOptions { size, views, only_target: None, hard_mask, displacement, ..SheetOptions::default() };
+            let regions = show.contains(&ShowColumn::Regions);
+            let options = SheetOptions {
+                size,
+                views,
+                only_target: None,
+                hard_mask,
+                displacement,
+                regions,
+                ..SheetOptions::default()
+            };
             preview_command(&file, input.as_deref(), &output, target, options, &load, out)
         }
         Command::Check { recipe, input, json, load, .. } => check(&recipe, &input, json, &load, out),

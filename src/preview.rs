@@ -14,7 +14,10 @@
 //! units. Each row has a label band (the target's name) and a band of column titles;
 //! inside a row, every view of [`SheetOptions::views`] is a sub-row of panels, framed
 //! alike (one camera per view fits every panel of the row, so they are comparable).
-//! Every triangle primitive of the mesh is drawn, in mesh space (node transforms are
+//! A plan with `splits:` adds a row per split target: the original, left + right at 1,
+//! each half, |left + right − original| and the left weight. With
+//! [`SheetOptions::regions`] each target's row gets a column with every region in its
+//! own colour. Every triangle primitive of the mesh is drawn, in mesh space (node transforms are
 //! not applied), with smooth normals computed from the displayed positions across the
 //! welded nodes (so UV seams do not show, while a crease in the geometry does).
 //!
@@ -26,7 +29,7 @@
 use glam::Vec3;
 use image::{Rgba, RgbaImage};
 
-use crate::build::Plan;
+use crate::build::{Plan, PlannedSplit};
 use crate::compose::{self, Blend};
 use crate::error::{Error, ErrorKind, Result};
 use crate::gltf::Asset;
@@ -42,6 +45,16 @@ pub const SELECTION_BLUE: [f32; 3] = [40.0 / 255.0, 90.0 / 255.0, 230.0 / 255.0]
 /// The top of the difference scale: rgb(220, 50, 50).
 pub const DIFFERENCE_RED: [f32; 3] = [220.0 / 255.0, 50.0 / 255.0, 50.0 / 255.0];
 
+/// The colours of regions 1, 2, … in the "regions" column (repeating after the last).
+pub const REGION_COLORS: [[f32; 3]; 6] = [
+    [40.0 / 255.0, 90.0 / 255.0, 230.0 / 255.0],
+    [230.0 / 255.0, 120.0 / 255.0, 20.0 / 255.0],
+    [30.0 / 255.0, 160.0 / 255.0, 70.0 / 255.0],
+    [190.0 / 255.0, 40.0 / 255.0, 160.0 / 255.0],
+    [20.0 / 255.0, 170.0 / 255.0, 190.0 / 255.0],
+    [200.0 / 255.0, 180.0 / 255.0, 20.0 / 255.0],
+];
+
 /// Largest sheet [`recipe_sheet`] and [`target_sheet`] make, in pixels (1 GiB of RGBA).
 pub const MAX_SHEET_PIXELS: u64 = 1 << 28;
 
@@ -56,6 +69,10 @@ pub struct SheetOptions {
     pub only_target: Option<String>,
     /// Add the "hard mask" column (default false).
     pub hard_mask: bool,
+    /// Add a "regions" column: each region of the target in its own colour of
+    /// [`REGION_COLORS`], faded by its weight (where regions overlap, the one of highest
+    /// weight shows). Default false.
+    pub regions: bool,
     /// Add a "moves" column beside the weights: how far each vertex of the result is from
     /// the base, |P − P_E0| (w·|δ| for a lone region at strength 1), on the difference
     /// scale (default false).
@@ -73,6 +90,7 @@ impl Default for SheetOptions {
             views: vec![View::Front, View::ThreeQuarter],
             only_target: None,
             hard_mask: false,
+            regions: false,
             displacement: false,
             projection: Projection::default(),
             render: RenderOptions::default(),
@@ -119,7 +137,10 @@ pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
     check_options(options)?;
     let planned: Vec<_> =
         plan.targets.iter().filter(|t| options.only_target.as_ref().is_none_or(|n| *n == t.name)).collect();
-    if planned.is_empty() {
+    let wanted_split = |name: &str| options.only_target.as_ref().is_none_or(|n| n == name);
+    let split_pairs: Vec<&[PlannedSplit]> =
+        plan.splits.chunks(2).filter(|pair| pair.len() == 2 && pair.iter().any(|s| wanted_split(&s.name))).collect();
+    if planned.is_empty() && split_pairs.is_empty() {
         let names: Vec<&str> = plan.targets.iter().map(|t| t.name.as_str()).collect();
         let wanted = options.only_target.as_deref().unwrap_or_default();
         return Err(match options.only_target {
@@ -196,6 +217,26 @@ pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
             colors: weight_colors,
         });
 
+        if options.regions {
+            let mut best = vec![(0.0f32, 0usize); model.n_nodes()];
+            for (r, region) in target.regions.iter().enumerate() {
+                for (b, &x) in best.iter_mut().zip(&region.weights) {
+                    if x > b.0 {
+                        *b = (x, r);
+                    }
+                }
+            }
+            let node_colors: Vec<[f32; 3]> =
+                best.iter().map(|&(w, r)| lerp3(BASE_GREY, REGION_COLORS[r % REGION_COLORS.len()], w)).collect();
+            let colors = (0..model.primitives().len()).map(|p| model.to_vertices(p, &node_colors)).collect();
+            let names: Vec<&str> = target.regions.iter().map(|r| r.label.as_str()).collect();
+            panels.push(Panel {
+                title: Title::text(format!("regions: {}", names.join(", "))),
+                positions: base_positions.clone(),
+                colors,
+            });
+        }
+
         if options.displacement {
             // What actually moves: the result against the base, after the overlap rule,
             // strengths and blends, on the base's shape like the weights.
@@ -236,7 +277,72 @@ pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
         let header = format!("{}  (mesh {})", target.name, heading(model));
         rows.push(Row { header, model, panels });
     }
+    for pair in split_pairs {
+        rows.push(split_row(plan, pair)?);
+    }
     draw_sheet(&rows, options)
+}
+
+/// A split's row: the original target, left + right at 1 (which should look the same),
+/// each half, and |left + right − original| on the difference scale (labelled in model
+/// units), each half's weight in the weight colours.
+fn split_row<'a>(plan: &'a Plan, pair: &[PlannedSplit]) -> Result<Row<'a>> {
+    let (left, right) = (&pair[0], &pair[1]);
+    let model = plan.model(left.mesh).ok_or_else(|| {
+        Error::new(ErrorKind::Usage, format!("split {:?}: the plan has no model of mesh {}", left.name, left.mesh))
+    })?;
+    let original = vertex_positions(model, &Expression::target(left.source));
+    let moved = |halves: &[&PlannedSplit]| -> Vec<Vec<Vec3>> {
+        model
+            .primitives()
+            .iter()
+            .enumerate()
+            .map(|(p, prim)| {
+                prim.positions
+                    .iter()
+                    .enumerate()
+                    .map(|(v, &x)| x + halves.iter().map(|h| h.deltas[p].position[v]).sum::<Vec3>())
+                    .collect()
+            })
+            .collect()
+    };
+    let both = moved(&[left, right]);
+    let grey: Vec<Vec<[f32; 3]>> = model.primitives().iter().map(|p| vec![BASE_GREY; p.n_vertices()]).collect();
+    let off: Vec<Vec<f32>> =
+        both.iter().zip(&original).map(|(b, o)| b.iter().zip(o).map(|(x, y)| x.distance(*y)).collect()).collect();
+    let worst = off.iter().flatten().copied().filter(|d| d.is_finite()).fold(0.0f32, f32::max);
+    // A scale of at least a millionth of the mesh's size, so rounding does not paint it red.
+    let size =
+        model.primitives().iter().flat_map(|p| p.positions.iter()).fold(0.0f32, |m, p| m.max(p.abs().max_element()));
+    let top = worst.max(1e-6 * size);
+    let neutral = vertex_positions(model, &Expression::neutral());
+    let weights = |half: &PlannedSplit| -> Vec<Vec<[f32; 3]>> {
+        (0..model.primitives().len())
+            .map(|p| model.to_vertices(p, &half.weights).into_iter().map(weight_color).collect())
+            .collect()
+    };
+    let panels = vec![
+        Panel {
+            title: Title::text(format!("original: {}", model.target_name(left.source))),
+            positions: original,
+            colors: grey.clone(),
+        },
+        Panel { title: Title::text(format!("{} + {}", left.name, right.name)), positions: both, colors: grey.clone() },
+        Panel { title: Title::text(left.name.clone()), positions: moved(&[left]), colors: grey.clone() },
+        Panel { title: Title::text(right.name.clone()), positions: moved(&[right]), colors: grey },
+        Panel {
+            title: Title::scale("|left + right - original|", "0", &significant(top), difference_color),
+            positions: neutral.clone(),
+            colors: off.iter().map(|d| d.iter().map(|&x| difference_color(x / top)).collect()).collect(),
+        },
+        Panel {
+            title: Title::scale(format!("{} weight", left.name), "0", "1", weight_color),
+            positions: neutral,
+            colors: weights(left),
+        },
+    ];
+    let header = format!("split of {}  (mesh {})", model.target_name(left.source), heading(model));
+    Ok(Row { header, model, panels })
 }
 
 /// A sheet of one existing target of `asset`: the neutral mesh, the target, and

@@ -366,3 +366,32 @@ mod shared {
         assert!(plan.report.splits.iter().any(|s| s.target == "eyeBlink_L" && s.skipped.is_some()));
     }
 }
+
+#[test]
+fn the_preview_colours_regions_and_shows_each_split_against_its_original() {
+    use morphmix::preview::{self, sheet_layout, SheetOptions};
+    use morphmix::render::View;
+    let asset = load(&root().join("samples/head_10k.glb"));
+    let plan = plan(&asset, &root().join(SAMPLE));
+    let size = 64;
+    let options = SheetOptions { size, views: vec![View::Front], regions: true, ..SheetOptions::default() };
+    let sheet = preview::recipe_sheet(&plan, &options).unwrap();
+    let layout = sheet_layout(size);
+    let row = layout.header_height + layout.title_height + size;
+    // Three targets (base, regions' targets, result, weights, regions: 6 columns for the
+    // two-region ones) and three split rows (original, left + right, left, right,
+    // difference, left weight).
+    assert_eq!(sheet.dimensions(), (6 * size, 6 * row));
+    // The regions column of smirkLeft shows its second region in the second colour.
+    let orange = |p: &image::Rgba<u8>| p[0] > 150 && p[1] > 60 && p[1] < 140 && p[2] < 80;
+    let x0 = 5 * size;
+    let panel_top = layout.header_height + layout.title_height;
+    let n = (x0..x0 + size)
+        .flat_map(|x| (panel_top..panel_top + size).map(move |y| (x, y)))
+        .filter(|&(x, y)| orange(sheet.get_pixel(x, y)))
+        .count();
+    assert!(n > 10, "only {n} orange pixels in the regions panel");
+    // One split on its own.
+    let one = SheetOptions { only_target: Some("cheekPuffRight".into()), ..options };
+    assert_eq!(preview::recipe_sheet(&plan, &one).unwrap().dimensions(), (6 * size, row));
+}
