@@ -251,6 +251,7 @@ fn a_moved_rotated_scaled_copy_selects_and_moves_the_same() {
 /// Left + right − original ≤ 1e-6 of D on POSITION and NORMAL at every vertex, weights
 /// summing to 1 and ½ on the mid-plane, for every split of `plan`.
 #[track_caller]
+#[allow(clippy::needless_range_loop)] // three arrays indexed by vertex
 fn assert_splits_add_up(plan: &Plan, what: &str) -> usize {
     let mut checked = 0;
     for pair in plan.splits.chunks(2) {
