@@ -270,7 +270,7 @@ targets:
                 Shape,
                 "recipe.yaml:3:12: unknown variant `spere`, expected one of `vertices`, `sphere`, \
                  `box`, `half_space`, `attribute`, `texture`, `joint`, `material`, `moving`, \
-                 `all_of`, `any_of`, `not`, `region`, `grow`, `shrink`, `mirror` — did you mean \
+                 `all_of`, `any_of`, `not`, `region`, `grow`, `shrink`, `mirror`, `preset` — did you mean \
                  `sphere`?",
             ),
             (
