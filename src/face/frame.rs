@@ -113,6 +113,22 @@ impl FaceFrame {
         ((p - self.origin).as_dvec3().dot(self.left.as_dvec3()) / f64::from(self.unit)) as f32
     }
 
+    /// This frame (in scene space) in the space of a mesh shown with world matrix
+    /// `world` of uniform scale `scale`.
+    pub fn in_space_of(&self, world: Mat4, scale: f32) -> FaceFrame {
+        let inverse = world.inverse();
+        let axis = |v: Vec3| inverse.transform_vector3(v).normalize_or(v);
+        FaceFrame {
+            origin: inverse.transform_point3(self.origin),
+            left: axis(self.left),
+            up: axis(self.up),
+            forward: axis(self.forward),
+            unit: self.unit / scale,
+            diameter: self.diameter / scale,
+            ..self.clone()
+        }
+    }
+
     /// glTF's convention: scene +X, +Y, +Z mapped into mesh space, through the
     /// bounding box's centre, unit D.
     pub fn fallback(points: &[Vec3], scene: Mat4) -> FaceFrame {

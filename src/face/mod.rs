@@ -34,12 +34,81 @@ pub struct Face {
     neutral: Vec<Vec3>,
     /// (canonical key, target index, displacement per node), in target order.
     moves: Vec<(String, usize, Vec<f32>)>,
+    /// Per move, the largest displacement that thresholds are relative to: the move's
+    /// own, or over every mesh of a character ([`Face::build_set`]), in this mesh's
+    /// units.
+    largest: Vec<f32>,
 }
 
 impl Face {
     /// Measures the face of `model`. `scene` is the world matrix of the node that shows
     /// the mesh; only the fallback frame (glTF's +Y up, +Z forward) reads it.
     pub fn build(model: &MeshModel, scene: Mat4) -> Face {
+        let mut face = Face::measure(model);
+        let triangles = node_triangles(model);
+        face.frame = frame::estimate(&face, &triangles, scene);
+        face
+    }
+
+    /// The faces of a character made of several meshes (head, teeth, eyes…), each
+    /// `(model, world matrix)`: one frame from all of them together in scene space, and
+    /// thresholds relative to each target's largest displacement over the whole set, so
+    /// the teeth's `jawOpen` counts as much of the mouth as the chin's. Each returned
+    /// face is in its own mesh's space; a uniform scale per node is assumed.
+    pub fn build_set(parts: &[(&MeshModel, Mat4)]) -> Vec<Face> {
+        let mut faces: Vec<Face> = parts.iter().map(|(m, _)| Face::measure(m)).collect();
+        let scales: Vec<f32> = parts
+            .iter()
+            .map(|(_, w)| {
+                let det = glam::Mat3::from_mat4(*w).determinant().abs().cbrt();
+                if det.is_finite() && det > 0.0 {
+                    det
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let mut keys: Vec<String> = Vec::new();
+        for face in &faces {
+            for (k, _, _) in &face.moves {
+                if !keys.contains(k) {
+                    keys.push(k.clone());
+                }
+            }
+        }
+        let (mut neutral, mut triangles) = (Vec::new(), Vec::new());
+        for (face, (model, world)) in faces.iter().zip(parts) {
+            let offset = neutral.len() as u32;
+            neutral.extend(face.neutral.iter().map(|p| world.transform_point3(*p)));
+            triangles.extend(node_triangles(model).into_iter().map(|t| t.map(|n| n + offset)));
+        }
+        let mut moves = Vec::new();
+        for (i, key) in keys.iter().enumerate() {
+            let mut disp = Vec::with_capacity(neutral.len());
+            for (face, &scale) in faces.iter().zip(&scales) {
+                match face.moves.iter().find(|(k, _, _)| k == key) {
+                    Some((_, _, d)) => disp.extend(d.iter().map(|x| x * scale)),
+                    None => disp.extend(std::iter::repeat_n(0.0, face.neutral.len())),
+                }
+            }
+            moves.push((key.clone(), i, disp));
+        }
+        let largest = moves.iter().map(|(_, _, d)| d.iter().copied().fold(0.0f32, f32::max)).collect();
+        let mut all = Face { frame: FaceFrame::fallback(&neutral, Mat4::IDENTITY), neutral, moves, largest };
+        all.frame = frame::estimate(&all, &triangles, Mat4::IDENTITY);
+        for ((face, (_, world)), &scale) in faces.iter_mut().zip(parts).zip(&scales) {
+            for (i, (key, _, _)) in face.moves.iter().enumerate() {
+                if let Some(j) = all.moves.iter().position(|(k, _, _)| k == key) {
+                    face.largest[i] = all.largest[j] / scale;
+                }
+            }
+            face.frame = all.frame.in_space_of(*world, scale);
+        }
+        faces
+    }
+
+    /// The displacements of every named target, with a fallback frame.
+    fn measure(model: &MeshModel) -> Face {
         let neutral = model.neutral_positions();
         let moves: Vec<(String, usize, Vec<f32>)> = (0..model.n_targets())
             .filter_map(|t| {
@@ -49,10 +118,8 @@ impl Face {
                 Some((canonical_key(&name), t, disp))
             })
             .collect();
-        let triangles = node_triangles(model);
-        let mut face = Face { frame: FaceFrame::fallback(&neutral, scene), neutral, moves };
-        face.frame = frame::estimate(&face, &triangles, scene);
-        face
+        let largest = moves.iter().map(|(_, _, d)| d.iter().copied().fold(0.0f32, f32::max)).collect();
+        Face { frame: FaceFrame::fallback(&neutral, Mat4::IDENTITY), neutral, moves, largest }
     }
 
     /// Neutral positions per node (mesh space).
@@ -99,7 +166,7 @@ impl Face {
         let mut any = false;
         for i in found {
             let disp = self.displacement(i);
-            let largest = disp.iter().copied().fold(0.0f32, f32::max);
+            let largest = self.largest[i];
             if largest <= 0.0 {
                 continue;
             }
@@ -120,7 +187,7 @@ impl Face {
         let mut total = 0.0f64;
         for i in names.iter().flat_map(|n| self.targets_for(n)) {
             let disp = self.displacement(i);
-            let largest = disp.iter().copied().fold(0.0f32, f32::max);
+            let largest = self.largest[i];
             for (p, &d) in self.neutral.iter().zip(disp) {
                 if largest > 0.0 && d >= fraction * largest {
                     sum += p.as_dvec3() * f64::from(d);

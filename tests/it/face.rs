@@ -396,3 +396,24 @@ fn the_preview_colours_regions_and_shows_each_split_against_its_original() {
     let one = SheetOptions { only_target: Some("cheekPuffRight".into()), ..options };
     assert_eq!(preview::recipe_sheet(&plan, &one).unwrap().dimensions(), (6 * size, row));
 }
+
+#[test]
+fn a_character_set_gives_each_mesh_the_frame_and_presets_of_the_whole() {
+    let asset = load(&root().join("samples/head_10k.glb"));
+    let (model, alone) = face_of(&asset, 0);
+    // The head as one part of a character, shown turned, moved and scaled.
+    let world = glam::Mat4::from_scale_rotation_translation(
+        Vec3::splat(2.0),
+        Quat::from_rotation_y(std::f32::consts::PI),
+        Vec3::new(0.0, 1.5, 0.2),
+    );
+    let set = Face::build_set(&[(&model, world)]);
+    let face = &set[0];
+    assert!(face.frame.left.distance(alone.frame.left) < 1e-4, "{} vs {}", face.frame.left, alone.frame.left);
+    assert!(face.frame.up.distance(alone.frame.up) < 1e-4, "{} vs {}", face.frame.up, alone.frame.up);
+    assert!((face.frame.unit / alone.frame.unit - 1.0).abs() < 1e-4);
+    for name in PRESET_NAMES {
+        let (a, b) = (preset_nodes(&alone, name).ok(), preset_nodes(face, name).ok());
+        assert!(a == b, "preset {name} differs in the set");
+    }
+}
