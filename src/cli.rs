@@ -203,6 +203,8 @@ enum Command {
 enum ShowColumn {
     /// How far each vertex of the result moves from the base (w·|δ| for one region).
     Displacement,
+    /// Each region of the target in its own colour.
+    Regions,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -412,8 +414,16 @@ fn run_command(args: Args) -> Result<()> {
         }
         Command::Preview { file, input, output, size, views, target, hard_mask, show, load } => {
             let displacement = show.contains(&ShowColumn::Displacement);
-            let options =
-                SheetOptions { size, views, only_target: None, hard_mask, displacement, ..SheetOptions::default() };
+            let regions = show.contains(&ShowColumn::Regions);
+            let options = SheetOptions {
+                size,
+                views,
+                only_target: None,
+                hard_mask,
+                displacement,
+                regions,
+                ..SheetOptions::default()
+            };
             preview_command(&file, input.as_deref(), &output, target, options, &load, out)
         }
         Command::Check { recipe, input, json, load, .. } => check(&recipe, &input, json, &load, out),
@@ -461,6 +471,9 @@ fn build_command(
     for t in &report.targets {
         let regions = morphmix::names::count(t.regions.len(), "region", "regions");
         out.info(&format!("added target {:?} to mesh {} ({regions})", t.name, t.mesh));
+    }
+    for s in report.splits.iter().filter(|s| s.skipped.is_none()) {
+        out.info(&format!("added targets {} to mesh {} (split of {:?})", s.halves.join(" and "), s.mesh, s.target));
     }
     out.warn_all(report.all_warnings());
     out.detail(&build::render_text(&report));

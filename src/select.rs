@@ -6,7 +6,8 @@
 //! and are inclusive: sphere ‖p − c‖ ≤ r, box min ≤ p ≤ max, half-space
 //! (p − point)·n ≥ 0, so vertices on a symmetry plane belong to both halves. Per-vertex
 //! selectors (`vertices`, `attribute`, `texture`, `joint`, `material`) select a node when
-//! any of its vertices qualifies. Pure: textures arrive decoded in [`Textures`].
+//! any of its vertices qualifies. `preset` and `space: face` read the mesh's
+//! [`Face`], which the caller measures. Pure: textures arrive decoded in [`Textures`].
 
 mod scene;
 
@@ -18,6 +19,7 @@ use glam::{Mat4, Vec3};
 use serde_json::Value;
 
 use crate::error::{Error, ErrorKind, Result};
+use crate::face::Face;
 use crate::gltf::{accessor, Asset};
 use crate::mesh::{diameter, Expression, MeshModel};
 use crate::recipe::{self, MovingBound, NameOrIndex, Selector, Space};
@@ -76,6 +78,15 @@ pub struct SelectContext<'a> {
     pub textures: &'a Textures,
     /// Resolves a recipe expression to target indices of this mesh.
     pub resolve: &'a dyn Fn(&recipe::Expression) -> Result<Expression>,
+    /// The mesh's face, for `preset` and `space: face` (`None` when the recipe uses
+    /// neither).
+    pub face: Option<&'a Face>,
+}
+
+fn face_of<'a>(ctx: &SelectContext<'a>) -> Result<&'a Face> {
+    ctx.face.ok_or_else(|| {
+        Error::new(ErrorKind::Recipe, "presets and `space: face` need the face frame, which was not measured")
+    })
 }
 
 /// Evaluates a selector to one flag per node.
@@ -88,6 +99,7 @@ pub fn select(ctx: &SelectContext<'_>, selector: &Selector) -> Result<Vec<bool>>
 struct Cache {
     neutral: Option<Vec<Vec3>>,
     scene: Option<Vec<Vec3>>,
+    face: Option<Vec<Vec3>>,
 }
 
 fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) -> Result<&'c [Vec3]> {
@@ -102,6 +114,12 @@ fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) ->
                 cache.scene = Some(scene_positions(ctx.asset, ctx.model, neutral)?);
             }
             cache.scene.as_deref().unwrap_or_default()
+        }
+        Space::Face => {
+            if cache.face.is_none() {
+                cache.face = Some(face_of(ctx)?.face_positions());
+            }
+            cache.face.as_deref().unwrap_or_default()
         }
     })
 }
@@ -248,6 +266,7 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
             let inverse: Vec<bool> = eval(ctx, &g.of, cache, depth + 1)?.into_iter().map(|x| !x).collect();
             grow(model, &inverse, g.rings.value).into_iter().map(|x| !x).collect()
         }
+        Selector::Preset(name) => crate::face::preset_nodes(face_of(ctx)?, &name.value)?,
         Selector::Mirror(m) => {
             let base = eval(ctx, &m.of, cache, depth + 1)?;
             let (q, nrm) = (v3(m.plane.point.value), v3(m.plane.normal.value).normalize_or_zero());

@@ -11,7 +11,8 @@
 //! Every error is a [`RecipeError`] that reads `recipe.yaml:12:9: what — how to fix`.
 //!
 //! Files: `model.rs` (the document), `selector.rs`, `expr.rs`, `settings.rs`
-//! (falloff, overlap), `templates.rs` (`for_each` entries), `meshes.rs` (`mesh:`), `vrm.rs` (the per-target `vrm:` option), `located.rs` (values
+//! (falloff, overlap), `templates.rs` (`for_each` entries), `meshes.rs` (`mesh:`), `vrm.rs`
+//! (the per-target `vrm:` option), `split.rs` (`splits:`), `located.rs` (values
 //! with positions), `parse.rs` (reading), `validate.rs` (semantic checks), `error.rs`.
 
 mod error;
@@ -23,6 +24,7 @@ mod parse;
 mod selector;
 mod settings;
 mod templates;
+mod split;
 mod validate;
 mod vrm;
 
@@ -44,6 +46,7 @@ pub use settings::{
     DEFAULT_GAMMA, DEFAULT_MAX_RINGS, PRESET_NAMES,
 };
 pub use templates::{MAX_EXPANDED_REGION_USES, PLACEHOLDER};
+pub use split::{Split, SplitTargets, ALL_SYMMETRIC};
 pub use validate::MAX_TEXTURE_SIZE;
 pub use vrm::{VrmOptions, VrmOverride, VrmTarget};
 

@@ -20,6 +20,7 @@ use super::located::Located;
 use super::meshes::MeshChoice;
 use super::selector::{Selector, SelectorVisitor};
 use super::settings::{self, Blend, Falloff, FalloffOverride, Overlap};
+use super::split::Split;
 use super::vrm::VrmTarget;
 
 /// The recipe format version this build reads.
@@ -59,6 +60,10 @@ pub struct Recipe {
     /// Region weights to export for engines (for masked blending), per recipe target.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub masks: Vec<Mask>,
+    /// Symmetric targets of the mesh to cut into left and right halves, appended after
+    /// `targets` in this order (entry, target, then `sides`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub splits: Vec<Split>,
 }
 
 /// How recipe target names match the asset's target names.

@@ -36,6 +36,9 @@ impl Recipe {
         checker.region_defs()?;
         checker.cycles()?;
         checker.targets()?;
+        for (i, split) in self.splits.iter().enumerate() {
+            split.validate(i, source_name)?;
+        }
         checker.masks()
     }
 }
@@ -395,6 +398,22 @@ impl Checker<'_> {
                 let Plane { point, normal } = &mirror.plane;
                 self.plane(point, normal, context, "mirror plane")?;
             }
+            Selector::Preset(name) => {
+                let presets = crate::face::PRESET_NAMES;
+                if !presets.contains(&name.as_str()) {
+                    let list = format!("presets: {}", list_names(presets.iter().copied()));
+                    let hint = match did_you_mean(name, presets.iter().copied()) {
+                        Some(suggestion) => format!("{suggestion} ({list})"),
+                        None => list,
+                    };
+                    return self.fail(
+                        RecipeErrorKind::Reference,
+                        name.position,
+                        format!("{context}: unknown preset `{}`", name.value),
+                        hint,
+                    );
+                }
+            }
             Selector::Not(_) | Selector::Grow(_) | Selector::Shrink(_) => {}
         }
         for child in selector.children() {
@@ -478,7 +497,7 @@ impl Checker<'_> {
 
     fn targets(&self) -> Checked {
         let targets = &self.recipe.targets;
-        if targets.is_empty() {
+        if targets.is_empty() && self.recipe.splits.is_empty() {
             return self.fail(
                 RecipeErrorKind::Value,
                 targets.position,
