@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 use morphmix::build::{self, BuildOptions, RecipeSource};
 use morphmix::gltf::{self, Asset, LoadOptions, SaveOptions};
 use morphmix::preview::{self, SheetOptions};
+use morphmix::serve::{Event as ServeEvent, ServeOptions, Server, Source};
 use morphmix::write::SparseMode;
 use morphmix::{batch, inspect, io, Error, ErrorKind, Result, Warning};
 
@@ -181,6 +182,41 @@ enum Command {
         #[command(flatten)]
         timings: TimingFlags,
     },
+    /// Serve the recipe's build to a WebGL2 viewer on 127.0.0.1 and rebuild on every save
+    /// of the recipe (or a painted mask it names). Prints the URL first; Ctrl-C stops.
+    #[command(
+        after_help = "Examples:\n  morphmix serve samples/scream.yaml -i samples/head_10k.glb\n  morphmix serve recipe.yaml -i face.vrm --port 0 --out out/face.vrm"
+    )]
+    Serve {
+        /// The recipe (YAML or JSON).
+        recipe: PathBuf,
+        /// The asset it applies to (loaded once).
+        #[arg(short, long)]
+        input: PathBuf,
+        /// The port on 127.0.0.1 (0: any free one).
+        #[arg(long, default_value_t = DEFAULT_PORT)]
+        port: u16,
+        /// Also write each good build here (.glb/.vrm or .gltf), as `build` would.
+        #[arg(short, long, visible_alias = "output")]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        build: BuildFlags,
+        #[command(flatten)]
+        load: LoadFlags,
+        #[command(flatten)]
+        out_flags: OutputFlags,
+    },
+    /// Serve an asset to the WebGL2 viewer on 127.0.0.1, reloading it when it changes.
+    #[command(after_help = "Example:\n  morphmix view samples/head_10k.glb --port 0")]
+    View {
+        /// The asset (.gltf, .glb or .vrm).
+        file: PathBuf,
+        /// The port on 127.0.0.1 (0: any free one).
+        #[arg(long, default_value_t = DEFAULT_PORT)]
+        port: u16,
+        #[command(flatten)]
+        load: LoadFlags,
+    },
     /// Print the recipe's JSON Schema (for editors and validation).
     #[command(after_help = "Example:\n  morphmix schema > schema/recipe.schema.json")]
     Schema,
@@ -193,6 +229,9 @@ enum Command {
         shell: clap_complete::Shell,
     },
 }
+
+/// `serve` and `view` listen here unless told otherwise.
+const DEFAULT_PORT: u16 = 8370;
 
 /// Extra columns of a recipe preview (`--show`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -413,6 +452,24 @@ fn run_command(args: Args) -> Result<()> {
             preview_command(&file, input.as_deref(), &output, target, options, &load, out)
         }
         Command::Check { recipe, input, json, load, .. } => check(&recipe, &input, json, &load, out),
+        Command::Serve { recipe, input, port, out: out_path, build, load, out_flags } => {
+            if let Some(path) = &out_path {
+                check_output_path(path)?;
+            }
+            let options = ServeOptions {
+                port,
+                load: load.options(),
+                build: build.options(),
+                out: out_path,
+                save: out_flags.build_options(),
+                ..ServeOptions::default()
+            };
+            serve(Source::Recipe { recipe, input }, options, out)
+        }
+        Command::View { file, port, load } => {
+            let options = ServeOptions { port, load: load.options(), ..ServeOptions::default() };
+            serve(Source::View { file }, options, out)
+        }
         Command::Schema => print_json(&morphmix::recipe::recipe_schema()),
         Command::Completions { shell } => completions(shell),
     }
@@ -564,6 +621,29 @@ fn check(recipe_path: &Path, input: &Path, json: bool, load: &LoadFlags, out: Re
     } else {
         print_out(&build::render_text(&plan.report))
     }
+}
+
+fn serve(source: Source, options: ServeOptions, out: Reporter) -> Result<()> {
+    let server = Server::start(source, options)?;
+    // The URL comes first on stdout, alone on its line: scripts read it.
+    print_out(&format!("{}\n", server.url()))?;
+    let stopper = server.stopper();
+    ctrlc::set_handler(move || stopper.stop())
+        .map_err(|e| Error::new(ErrorKind::Io, format!("cannot catch Ctrl-C: {e}")))?;
+    server.run(|event| match event {
+        ServeEvent::Built { build, summary, warnings } => {
+            out.info(&format!("build {build}: {summary}"));
+            for w in warnings {
+                out.info(&format!("warning: {w}"));
+            }
+        }
+        ServeEvent::Failed { message } => {
+            eprintln!("{} {message} (the page keeps the last good build)", paint(out.color, "31", "error:"))
+        }
+        ServeEvent::NotWritten { message } => {
+            eprintln!("{} {message} (the page shows the build)", paint(out.color, "31", "error:"))
+        }
+    })
 }
 
 fn completions(shell: clap_complete::Shell) -> Result<()> {

@@ -36,14 +36,7 @@ fn collect_textures<'a>(selector: &'a Selector, out: &mut Vec<&'a recipe::Locate
     }
 }
 
-/// Loads every PNG that the recipe's `texture` selectors name, relative to the
-/// recipe's folder, with the default [`LoadOptions`].
-pub fn load_textures(recipe: &Recipe, recipe_dir: &Path) -> Result<Textures> {
-    load_textures_with(recipe, recipe_dir, &LoadOptions::default())
-}
-
-/// Like [`load_textures`], with the options' folder rule and image cap.
-pub fn load_textures_with(recipe: &Recipe, recipe_dir: &Path, options: &LoadOptions) -> Result<Textures> {
+fn texture_selector_paths(recipe: &Recipe) -> Vec<&recipe::Located<String>> {
     let mut paths = Vec::new();
     for region in recipe.regions.iter() {
         collect_textures(&region.selector, &mut paths);
@@ -55,6 +48,24 @@ pub fn load_textures_with(recipe: &Recipe, recipe_dir: &Path, options: &LoadOpti
             }
         }
     }
+    paths
+}
+
+/// The painted mask files the recipe's `texture` selectors name, as written (relative to
+/// the recipe's folder): what `morphmix serve` watches beside the recipe.
+pub fn texture_paths(recipe: &Recipe) -> Vec<PathBuf> {
+    texture_selector_paths(recipe).into_iter().map(|p| PathBuf::from(&p.value)).collect()
+}
+
+/// Loads every PNG that the recipe's `texture` selectors name, relative to the
+/// recipe's folder, with the default [`LoadOptions`].
+pub fn load_textures(recipe: &Recipe, recipe_dir: &Path) -> Result<Textures> {
+    load_textures_with(recipe, recipe_dir, &LoadOptions::default())
+}
+
+/// Like [`load_textures`], with the options' folder rule and image cap.
+pub fn load_textures_with(recipe: &Recipe, recipe_dir: &Path, options: &LoadOptions) -> Result<Textures> {
+    let paths = texture_selector_paths(recipe);
     let mut textures = Textures::new();
     let jail = uri::Jail::new(recipe_dir, options.allow_outside_uris);
     for located in paths {

@@ -13,6 +13,9 @@
 //! 5. [`compose`] mixes expressions with the region weights into a new target.
 //! 6. [`gltf`] appends the new targets and masks and saves the asset.
 //!
+//! [`serve`] runs the same build in a loop behind a local HTTP server, for the bundled
+//! WebGL2 viewer.
+//!
 //! Only [`gltf`]'s load and save (and [`io`], for recipes and painted masks) touch the
 //! file system; everything between is pure and deterministic.
 //!
@@ -68,6 +71,7 @@ pub mod procedural;
 pub mod recipe;
 pub mod render;
 pub mod select;
+pub mod serve;
 pub mod timings;
 pub mod vrm;
 pub mod write;

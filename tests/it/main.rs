@@ -36,6 +36,7 @@ mod preview_show;
 mod readme;
 mod recipe_schema;
 mod roundtrip;
+mod serve;
 mod tidy;
 mod validator_selftest;
 mod vrm;

@@ -1,0 +1,157 @@
+//! `morphmix serve` and `morphmix view` over plain HTTP (no browser): what is served,
+//! what is refused, rebuilds on save, errors that keep the last good build, `--out`, and
+//! a clean stop on Ctrl-C. The page itself is checked in a browser by `serve_browser`.
+
+use std::path::Path;
+
+use crate::common::assets::{args, root};
+use crate::common::serve::Served;
+
+/// A copy of `samples/NAME` in a fresh folder, to edit.
+fn recipe_copy(name: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join(name);
+    std::fs::copy(root().join("samples").join(name), &path).expect("copy the recipe");
+    (dir, path)
+}
+
+fn head() -> std::path::PathBuf {
+    root().join("samples/head_10k.glb")
+}
+
+fn edit(path: &Path, from: &str, to: &str) {
+    let text = std::fs::read_to_string(path).expect("read the recipe");
+    assert!(text.contains(from), "{from:?} is not in {}", path.display());
+    std::fs::write(path, text.replace(from, to)).expect("write the recipe");
+}
+
+#[test]
+fn serves_the_page_the_asset_and_the_state() {
+    let (_dir, recipe) = recipe_copy("scream.yaml");
+    let served = Served::start(&args!["serve", recipe, "-i", head()]);
+    let page = served.get("/");
+    assert_eq!(page.status, 200);
+    assert!(page.header("content-type").is_some_and(|t| t.starts_with("text/html")));
+    assert!(String::from_utf8_lossy(&page.body).contains("viewer.js"));
+    for file in ["/viewer.js", "/glb.js", "/mesh.vert", "/mesh.frag", "/style.css", "/index.html"] {
+        assert_eq!(served.get(file).status, 200, "{file}");
+    }
+    let glb = served.get("/asset.glb");
+    assert_eq!(glb.status, 200);
+    assert_eq!(&glb.body[..4], b"glTF");
+    let state = served.wait_for("the first build", |s| s["build"] == 1);
+    assert!(state["error"].is_null(), "{state}");
+    let new = &state["scene"]["new"];
+    assert_eq!(new[0]["name"], "scream");
+    assert_eq!(new[0]["baseLabel"], "yawn");
+    assert_eq!(new[0]["regions"][0]["mask"], "_MASK_scream_mouth");
+    let targets = state["scene"]["meshes"][0]["targets"].as_array().expect("targets");
+    assert_eq!(targets.last().expect("a target"), "scream");
+    // The served asset has the mask attribute the page's masked blend reads.
+    assert!(String::from_utf8_lossy(&glb.body).contains("_MASK_scream_mouth"));
+}
+
+#[test]
+fn refuses_other_methods_and_paths_outside_what_it_serves() {
+    let (_dir, recipe) = recipe_copy("scream.yaml");
+    let served = Served::start(&args!["serve", recipe, "-i", head()]);
+    for method in ["POST", "PUT", "DELETE", "PATCH", "OPTIONS"] {
+        let reply = served.request(method, "/asset.glb");
+        assert_eq!(reply.status, 405, "{method}");
+        assert_eq!(reply.header("allow"), Some("GET"), "{method}");
+    }
+    for target in [
+        "/../etc/passwd",
+        "/files/../../etc/passwd",
+        "/./state.json",
+        "//etc/passwd",
+        "/%2e%2e/etc/passwd",
+        "/files/%2e%2e%2fCargo.toml",
+        "/files\\..\\Cargo.toml",
+        "http://127.0.0.1/etc/passwd",
+        "*",
+    ] {
+        let reply = served.get(target);
+        assert_eq!(reply.status, 400, "{target}: {}", String::from_utf8_lossy(&reply.body));
+        assert!(!String::from_utf8_lossy(&reply.body).contains("root:"), "{target}");
+    }
+    for target in ["/etc/passwd", "/Cargo.toml", "/files/scream.yaml", "/files/masks/none.png", "/web/viewer.js"] {
+        assert_eq!(served.get(target).status, 404, "{target}");
+    }
+}
+
+#[test]
+fn rebuilds_on_save_and_keeps_the_last_good_build_on_an_error() {
+    let (_dir, recipe) = recipe_copy("scream.yaml");
+    let served = Served::start(&args!["serve", recipe, "-i", head()]);
+    let first = served.wait_for("the first build", |s| s["build"] == 1);
+    let glb_1 = served.get("/asset.glb").body;
+
+    edit(&recipe, "radius: 0.035", "radius: 0.05");
+    let second = served.wait_for("a rebuild after the edit", |s| s["build"] == 2);
+    assert!(second["error"].is_null(), "{second}");
+    let glb_2 = served.get("/asset.glb").body;
+    assert_ne!(glb_1, glb_2, "a larger region gives another target");
+
+    edit(&recipe, "targets:", "targets: [");
+    let broken = served.wait_for("the error", |s| !s["error"].is_null());
+    assert_eq!(broken["build"], 2, "the last good build stays");
+    assert!(broken["error"].as_str().is_some_and(|e| e.contains("scream.yaml")), "{broken}");
+    assert_eq!(served.get("/asset.glb").body, glb_2, "the last good asset is still served");
+    assert_eq!(broken["scene"], second["scene"]);
+
+    edit(&recipe, "targets: [", "targets:");
+    let fixed = served.wait_for("the fixed build", |s| s["build"] == 3);
+    assert!(fixed["error"].is_null(), "{fixed}");
+    assert_eq!(first["scene"]["new"], fixed["scene"]["new"]);
+
+    let (status, stderr) = served.interrupt();
+    assert!(status.success(), "Ctrl-C ends with success: {status}\n{stderr}");
+    assert!(stderr.contains("build 1:") && stderr.contains("build 3:"), "{stderr}");
+    assert!(stderr.contains("error:"), "the error reached the terminal too: {stderr}");
+}
+
+#[test]
+fn out_gets_the_users_build_and_masks_only_when_asked() {
+    let (dir, recipe) = recipe_copy("blend.yaml");
+    let out = dir.path().join("out/head.glb");
+    let served = Served::start(&args!["serve", recipe, "-i", head(), "--out", out]);
+    let state = served.wait_for("the first build", |s| s["build"] == 1);
+    let served_glb = String::from_utf8_lossy(&served.get("/asset.glb").body).into_owned();
+    let written = std::fs::read(&out).expect("--out is written");
+    let written = String::from_utf8_lossy(&written);
+    for entry in state["scene"]["new"].as_array().expect("new targets") {
+        let name = entry["name"].as_str().expect("a name");
+        assert!(written.contains(name), "{name} in --out");
+        for region in entry["regions"].as_array().expect("regions") {
+            let mask = region["mask"].as_str().expect("served with a mask");
+            assert!(served_glb.contains(mask), "{mask} is served");
+            assert!(!written.contains(mask), "{mask} is not written into --out unless asked");
+        }
+    }
+    let listed: Vec<_> = std::fs::read_dir(dir.path()).expect("list").map(|e| e.expect("entry").file_name()).collect();
+    assert_eq!(listed.len(), 2, "only the recipe and --out's folder: {listed:?}");
+}
+
+#[test]
+fn view_serves_an_asset_without_a_recipe() {
+    let served = Served::start(&args!["view", head()]);
+    let state = served.wait_for("the load", |s| s["build"] == 1);
+    assert_eq!(state["scene"]["new"], serde_json::json!([]));
+    assert_eq!(state["scene"]["meshes"][0]["targets"][0], "jawOpen");
+    assert_eq!(&served.get("/asset.glb").body[..4], b"glTF");
+    let (status, _) = served.interrupt();
+    assert!(status.success(), "{status}");
+}
+
+#[test]
+fn a_recipe_that_fails_at_start_is_shown_not_fatal() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let recipe = dir.path().join("bad.yaml");
+    std::fs::write(&recipe, "version: 1\nregions:\n  all: { sphere: { center: [0, 0, 0], radius: 1 } }\ntargets:\n  - { name: x, base: noSuchTarget, regions: [ { region: all, target: jawOpen } ] }\n").expect("write");
+    let served = Served::start(&args!["serve", recipe, "-i", head()]);
+    let state = served.wait_for("the error", |s| !s["error"].is_null());
+    assert_eq!(state["build"], 0);
+    assert!(state["error"].as_str().is_some_and(|e| e.contains("noSuchTarget")), "{state}");
+    assert_eq!(served.get("/asset.glb").status, 404);
+}

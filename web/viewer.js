@@ -1,0 +1,436 @@
+// The morphmix viewer: polls /state.json, loads /asset.glb when the build number moves,
+// and draws it with WebGL2 in one to three panels. Nothing moves unless the user moves
+// it: frames are drawn on demand (a slider, the camera, a new build), and animations in
+// the asset are not played.
+
+import { loadScene } from './glb.js';
+
+const POLL_MS = 250;
+const FOV = (30 * Math.PI) / 180;
+const BACKGROUND = [0.114, 0.122, 0.137];
+
+const $ = (id) => document.getElementById(id);
+const canvas = $('canvas');
+const gl = canvas.getContext('webgl2', { preserveDrawingBuffer: true, antialias: true });
+
+const view = {
+  state: null, // the last /state.json
+  scene: null, // { doc, draws } of the shown build
+  shownBuild: 0,
+  weights: new Map(), // target name → slider weight
+  mode: 'result',
+  newTarget: null, // a new target's name
+  region: 0,
+  heat: false,
+  hard: false,
+  camera: { yaw: 0, pitch: 0, distance: 1, center: [0, 0, 0], radius: 1 },
+  pending: false,
+  frames: 0,
+};
+
+// ---- GL setup ----------------------------------------------------------------------
+
+const ATTRIBUTES = ['a_position', 'a_from', 'a_step0', 'a_step1', 'a_step2', 'a_step3', 'a_masks', 'a_heat'];
+const SIZES = { a_masks: 4, a_heat: 1 };
+let program = null;
+let uniforms = {};
+
+function compile(type, source) {
+  const shader = gl.createShader(type);
+  gl.shaderSource(shader, source);
+  gl.compileShader(shader);
+  if (!gl.getShaderParameter(shader, gl.COMPILE_STATUS)) throw new Error(gl.getShaderInfoLog(shader));
+  return shader;
+}
+
+async function setupGl() {
+  if (!gl) throw new Error('this browser has no WebGL2');
+  const [vs, fs] = await Promise.all(['mesh.vert', 'mesh.frag'].map((f) => fetch(f).then((r) => r.text())));
+  program = gl.createProgram();
+  gl.attachShader(program, compile(gl.VERTEX_SHADER, vs));
+  gl.attachShader(program, compile(gl.FRAGMENT_SHADER, fs));
+  ATTRIBUTES.forEach((name, i) => gl.bindAttribLocation(program, i, name));
+  gl.linkProgram(program);
+  if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(program));
+  for (const u of ['u_model', 'u_view', 'u_projection', 'u_engine', 'u_weight', 'u_strength', 'u_regions', 'u_overlap', 'u_hard', 'u_heatOn'])
+    uniforms[u] = gl.getUniformLocation(program, u);
+  gl.enable(gl.DEPTH_TEST);
+}
+
+// Per draw: a VAO over one buffer per attribute; a_position is rewritten per panel.
+function upload(draw) {
+  draw.vao = gl.createVertexArray();
+  gl.bindVertexArray(draw.vao);
+  draw.buffers = {};
+  ATTRIBUTES.forEach((name, i) => {
+    const buffer = gl.createBuffer();
+    gl.bindBuffer(gl.ARRAY_BUFFER, buffer);
+    gl.bufferData(gl.ARRAY_BUFFER, new Float32Array(draw.count * (SIZES[name] || 3)), gl.DYNAMIC_DRAW);
+    gl.enableVertexAttribArray(i);
+    gl.vertexAttribPointer(i, SIZES[name] || 3, gl.FLOAT, false, 0, 0);
+    draw.buffers[name] = buffer;
+  });
+  draw.indexBuffer = gl.createBuffer();
+  gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, draw.indexBuffer);
+  gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, draw.indices, gl.STATIC_DRAW);
+  gl.bindVertexArray(null);
+  draw.uploaded = {};
+}
+
+function release(scene) {
+  for (const d of scene?.draws || []) {
+    gl.deleteVertexArray(d.vao);
+    Object.values(d.buffers).forEach((b) => gl.deleteBuffer(b));
+    gl.deleteBuffer(d.indexBuffer);
+  }
+}
+
+// Writes an attribute unless the same data is there already.
+function setAttribute(draw, name, data, key) {
+  if (draw.uploaded[name] === key) return;
+  gl.bindBuffer(gl.ARRAY_BUFFER, draw.buffers[name]);
+  gl.bufferSubData(gl.ARRAY_BUFFER, 0, data);
+  draw.uploaded[name] = key;
+}
+
+// ---- Morphing on the CPU ------------------------------------------------------------
+
+// Neutral + Σ w_t Δ_t, for the (target index, weight) terms.
+function morphed(draw, terms) {
+  const out = Float32Array.from(draw.positions);
+  for (const [t, w] of terms) {
+    const delta = draw.targets[t];
+    if (!delta || w === 0) continue;
+    for (let i = 0; i < out.length; i++) out[i] += w * delta[i];
+  }
+  return out;
+}
+
+function delta(draw, terms) {
+  const out = new Float32Array(draw.positions.length);
+  for (const [t, w] of terms) {
+    const d = draw.targets[t];
+    if (d) for (let i = 0; i < out.length; i++) out[i] += w * d[i];
+  }
+  return out;
+}
+
+const meshTargets = (m) => view.state?.scene?.meshes?.[m]?.targets || [];
+const newEntries = () => view.state?.scene?.new || [];
+const entryOn = (name, mesh) => newEntries().find((e) => e.name === name && e.mesh === mesh);
+
+function sliderTerms(mesh) {
+  const terms = [];
+  meshTargets(mesh).forEach((name, t) => {
+    const w = view.weights.get(name) || 0;
+    if (w !== 0) terms.push([t, w]);
+  });
+  return terms;
+}
+
+function ownTerms(name, mesh, weight) {
+  const t = meshTargets(mesh).indexOf(name);
+  return t < 0 ? [] : [[t, weight]];
+}
+
+// ---- Panels ---------------------------------------------------------------------------
+
+// Each panel says, per draw, which CPU terms to show, or that it blends on the GPU.
+function panels() {
+  const target = view.newTarget;
+  const weight = target === null ? 0 : view.weights.get(target) || 0;
+  if (view.mode === 'compare' && target !== null) {
+    const region = (e) => e.regions[Math.min(view.region, e.regions.length - 1)];
+    return [
+      { title: 'base', terms: (d) => entryOn(target, d.mesh)?.base || [] },
+      { title: 'target', terms: (d) => (entryOn(target, d.mesh) ? region(entryOn(target, d.mesh)).target : []) },
+      { title: `result: ${target}`, terms: (d) => ownTerms(target, d.mesh, 1) },
+    ];
+  }
+  if (view.mode === 'engine' && target !== null) {
+    return [
+      { title: `baked ${target} = ${weight.toFixed(2)}`, terms: (d) => ownTerms(target, d.mesh, weight) },
+      { title: 'engine-side masked blend', engine: true, weight, terms: () => [] },
+    ];
+  }
+  return [{ title: '', terms: (d) => sliderTerms(d.mesh) }];
+}
+
+// What the engine-side blend needs on a draw, or null when its masks are missing.
+function engineInputs(draw, entry) {
+  if (!entry || entry.regions.length > 4 || entry.regions.some((r) => !r.mask || !draw.masks[r.mask])) return null;
+  const key = `${view.shownBuild}/${entry.name}`;
+  if (draw.engineKey !== key) {
+    const from = delta(draw, entry.base);
+    const steps = entry.regions.map((r) => {
+      const to = delta(draw, r.target);
+      if (r.blend === 'replace') for (let i = 0; i < to.length; i++) to[i] -= from[i];
+      return to;
+    });
+    const masks = new Float32Array(draw.count * 4);
+    entry.regions.forEach((r, k) => draw.masks[r.mask].forEach((w, i) => (masks[i * 4 + k] = w)));
+    draw.engine = { from, steps, masks };
+    draw.engineKey = key;
+  }
+  return draw.engine;
+}
+
+function heatOf(draw) {
+  const entry = view.newTarget === null ? null : entryOn(view.newTarget, draw.mesh);
+  const region = entry?.regions[Math.min(view.region, entry.regions.length - 1)];
+  const mask = region?.mask && draw.masks[region.mask];
+  return { data: mask || new Float32Array(draw.count), key: mask ? `${view.shownBuild}/${region.mask}` : 'none' };
+}
+
+// ---- Camera ---------------------------------------------------------------------------
+
+function perspective(aspect, near, far) {
+  const f = 1 / Math.tan(FOV / 2);
+  return Float32Array.from([f / aspect, 0, 0, 0, 0, f, 0, 0, 0, 0, (far + near) / (near - far), -1, 0, 0, (2 * far * near) / (near - far), 0]);
+}
+
+function lookAt() {
+  const c = view.camera;
+  const eye = [
+    c.center[0] + c.distance * Math.cos(c.pitch) * Math.sin(c.yaw),
+    c.center[1] + c.distance * Math.sin(c.pitch),
+    c.center[2] + c.distance * Math.cos(c.pitch) * Math.cos(c.yaw),
+  ];
+  const sub = (a, b) => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+  const norm = (a) => { const l = Math.hypot(...a) || 1; return a.map((x) => x / l); };
+  const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+  const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  const z = norm(sub(eye, c.center));
+  const x = norm(cross([0, 1, 0], z));
+  const y = cross(z, x);
+  return Float32Array.from([x[0], y[0], z[0], 0, x[1], y[1], z[1], 0, x[2], y[2], z[2], 0, -dot(x, eye), -dot(y, eye), -dot(z, eye), 1]);
+}
+
+function frame(scene) {
+  const lo = [Infinity, Infinity, Infinity];
+  const hi = [-Infinity, -Infinity, -Infinity];
+  for (const d of scene.draws) {
+    const m = d.world;
+    for (let i = 0; i < d.positions.length; i += 3) {
+      const [x, y, z] = [d.positions[i], d.positions[i + 1], d.positions[i + 2]];
+      const p = [0, 1, 2].map((r) => m[r] * x + m[4 + r] * y + m[8 + r] * z + m[12 + r]);
+      for (let k = 0; k < 3; k++) { lo[k] = Math.min(lo[k], p[k]); hi[k] = Math.max(hi[k], p[k]); }
+    }
+  }
+  if (!isFinite(lo[0])) return;
+  view.camera.center = lo.map((l, k) => (l + hi[k]) / 2);
+  view.camera.radius = Math.max(Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) / 2, 1e-6);
+  view.camera.distance = (1.15 * view.camera.radius) / Math.sin(FOV / 2);
+}
+
+// ---- Drawing --------------------------------------------------------------------------
+
+function render() {
+  view.pending = false;
+  const dpr = window.devicePixelRatio || 1;
+  const width = Math.max(1, Math.round(canvas.clientWidth * dpr));
+  const height = Math.max(1, Math.round(canvas.clientHeight * dpr));
+  if (canvas.width !== width || canvas.height !== height) { canvas.width = width; canvas.height = height; }
+  gl.disable(gl.SCISSOR_TEST);
+  gl.viewport(0, 0, width, height);
+  gl.clearColor(...BACKGROUND, 1);
+  gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+  const labels = $('labels');
+  labels.replaceChildren();
+  if (!view.scene) return;
+  const list = panels();
+  const c = view.camera;
+  gl.useProgram(program);
+  gl.uniformMatrix4fv(uniforms.u_view, false, lookAt());
+  gl.uniform1i(uniforms.u_hard, view.hard ? 1 : 0);
+  gl.uniform1i(uniforms.u_heatOn, view.heat ? 1 : 0);
+  let missing = false;
+  list.forEach((panel, p) => {
+    const x0 = Math.round((p * width) / list.length);
+    const x1 = Math.round(((p + 1) * width) / list.length);
+    gl.viewport(x0, 0, x1 - x0, height);
+    gl.uniformMatrix4fv(uniforms.u_projection, false, perspective((x1 - x0) / height, c.distance * 0.02, c.distance + 4 * c.radius));
+    for (const draw of view.scene.draws) {
+      const entry = panel.engine ? entryOn(view.newTarget, draw.mesh) : null;
+      const engine = panel.engine && entry ? engineInputs(draw, entry) : null;
+      if (panel.engine && entry && !engine) missing = true;
+      if (engine) {
+        setAttribute(draw, 'a_position', draw.positions, 'neutral');
+        setAttribute(draw, 'a_from', engine.from, draw.engineKey);
+        for (let k = 0; k < 4; k++) setAttribute(draw, `a_step${k}`, engine.steps[k] || new Float32Array(draw.positions.length), `${draw.engineKey}/${k}`);
+        setAttribute(draw, 'a_masks', engine.masks, draw.engineKey);
+        const s = [0, 1, 2, 3].map((k) => entry.regions[k]?.strength || 0);
+        gl.uniform4f(uniforms.u_strength, ...s);
+        gl.uniform1i(uniforms.u_regions, entry.regions.length);
+        gl.uniform1i(uniforms.u_overlap, { normalize: 0, add: 1, max: 2 }[entry.overlap] ?? 0);
+        gl.uniform1f(uniforms.u_weight, panel.weight);
+        gl.uniform1i(uniforms.u_engine, 1);
+      } else {
+        const terms = panel.terms(draw);
+        setAttribute(draw, 'a_position', morphed(draw, terms), JSON.stringify(terms));
+        gl.uniform1i(uniforms.u_engine, 0);
+      }
+      const heat = heatOf(draw);
+      setAttribute(draw, 'a_heat', heat.data, heat.key);
+      gl.uniformMatrix4fv(uniforms.u_model, false, draw.world);
+      gl.bindVertexArray(draw.vao);
+      gl.drawElements(gl.TRIANGLES, draw.indices.length, gl.UNSIGNED_INT, 0);
+    }
+    if (panel.title) {
+      const label = document.createElement('div');
+      label.className = 'label';
+      label.textContent = panel.title;
+      label.style.left = `${((x0 + x1) / 2 / width) * 100}%`;
+      labels.append(label);
+    }
+  });
+  gl.bindVertexArray(null);
+  const note = $('note');
+  note.hidden = !missing;
+  note.textContent = missing ? 'this target has no _MASK_ attribute for every region (or more than four regions): shown unblended' : '';
+  view.frames++;
+}
+
+function requestRender() {
+  if (view.pending) return;
+  view.pending = true;
+  requestAnimationFrame(render);
+}
+
+// ---- Controls -------------------------------------------------------------------------
+
+function allTargets() {
+  const names = [];
+  for (const m of view.state?.scene?.meshes || []) for (const n of m.targets) if (!names.includes(n)) names.push(n);
+  const isNew = new Set(newEntries().map((e) => e.name));
+  return [...names.filter((n) => isNew.has(n)), ...names.filter((n) => !isNew.has(n))].map((name) => ({ name, isNew: isNew.has(name) }));
+}
+
+function buildControls() {
+  const sliders = $('sliders');
+  sliders.replaceChildren();
+  for (const { name, isNew } of allTargets()) {
+    const row = document.createElement('label');
+    row.className = isNew ? 'slider new' : 'slider';
+    const title = document.createElement('span');
+    title.className = 'name';
+    title.textContent = name;
+    title.title = name;
+    const input = document.createElement('input');
+    Object.assign(input, { type: 'range', min: 0, max: 1, step: 0.01 });
+    input.value = view.weights.get(name) || 0;
+    input.dataset.target = name;
+    const out = document.createElement('output');
+    out.textContent = Number(input.value).toFixed(2);
+    input.addEventListener('input', () => {
+      view.weights.set(name, Number(input.value));
+      out.textContent = Number(input.value).toFixed(2);
+      requestRender();
+    });
+    row.append(title, input, out);
+    sliders.append(row);
+  }
+  const names = [...new Set(newEntries().map((e) => e.name))];
+  if (!names.includes(view.newTarget)) view.newTarget = names[0] ?? null;
+  fillSelect($('new-target'), names, view.newTarget);
+  const entry = newEntries().find((e) => e.name === view.newTarget);
+  const regions = entry ? entry.regions.map((r) => r.label) : [];
+  view.region = Math.min(view.region, Math.max(regions.length - 1, 0));
+  fillSelect($('region'), regions, regions[view.region]);
+}
+
+function fillSelect(select, values, chosen) {
+  select.replaceChildren(...values.map((v) => Object.assign(document.createElement('option'), { value: v, textContent: v })));
+  if (chosen !== undefined && chosen !== null) select.value = chosen;
+  select.disabled = values.length === 0;
+}
+
+function bindControls() {
+  for (const radio of document.querySelectorAll('input[name=mode]'))
+    radio.addEventListener('change', () => { view.mode = radio.value; requestRender(); });
+  $('new-target').addEventListener('change', (e) => { view.newTarget = e.target.value; view.region = 0; buildControls(); requestRender(); });
+  $('region').addEventListener('change', (e) => { view.region = e.target.selectedIndex; requestRender(); });
+  $('heat').addEventListener('change', (e) => { view.heat = e.target.checked; requestRender(); });
+  $('hard').addEventListener('change', (e) => { view.hard = e.target.checked; requestRender(); });
+  $('reset-camera').addEventListener('click', () => { view.camera.yaw = 0; view.camera.pitch = 0; if (view.scene) frame(view.scene); requestRender(); });
+  let drag = null;
+  canvas.addEventListener('pointerdown', (e) => { drag = { x: e.clientX, y: e.clientY }; canvas.setPointerCapture(e.pointerId); });
+  canvas.addEventListener('pointerup', () => { drag = null; });
+  canvas.addEventListener('pointermove', (e) => {
+    if (!drag) return;
+    view.camera.yaw -= (e.clientX - drag.x) * 0.01;
+    view.camera.pitch = Math.max(-1.5, Math.min(1.5, view.camera.pitch + (e.clientY - drag.y) * 0.01));
+    drag = { x: e.clientX, y: e.clientY };
+    requestRender();
+  });
+  canvas.addEventListener('wheel', (e) => {
+    e.preventDefault();
+    view.camera.distance *= Math.exp(e.deltaY * 0.001);
+    requestRender();
+  }, { passive: false });
+  window.addEventListener('resize', requestRender);
+}
+
+// ---- Polling --------------------------------------------------------------------------
+
+function showState(state) {
+  const s = state.scene;
+  const where = s ? [s.recipe, s.asset].filter(Boolean).join(' on ') : '';
+  $('status').textContent = state.build ? `build ${state.build}${where ? ` · ${where}` : ''}` : 'no good build yet';
+  const error = $('error');
+  error.hidden = !state.error;
+  error.textContent = state.error ? `${state.error}\n(showing the last good build)` : '';
+}
+
+async function poll() {
+  try {
+    const state = await (await fetch('state.json', { cache: 'no-store' })).json();
+    if (state.build !== view.shownBuild && state.build > 0) {
+      const bytes = await (await fetch(`asset.glb?build=${state.build}`, { cache: 'no-store' })).arrayBuffer();
+      const scene = loadScene(bytes);
+      scene.draws.forEach(upload);
+      const first = view.scene === null;
+      release(view.scene);
+      view.scene = scene;
+      view.state = state;
+      view.shownBuild = state.build;
+      if (first) frame(scene);
+      buildControls();
+      requestRender();
+    }
+    view.state = { ...state, scene: view.shownBuild === state.build ? state.scene : view.state?.scene };
+    showState(state);
+  } catch (err) {
+    $('status').textContent = `server not answering (${err.message})`;
+  }
+  setTimeout(poll, POLL_MS);
+}
+
+// For tests and scripts: what is shown, and the pixels of the canvas.
+window.morphmix = {
+  get shownBuild() { return view.shownBuild; },
+  get frames() { return view.frames; },
+  get state() { return view.state; },
+  renderNow() { render(); },
+  pixels() {
+    render();
+    const { width, height } = canvas;
+    const data = new Uint8Array(width * height * 4);
+    gl.readPixels(0, 0, width, height, gl.RGBA, gl.UNSIGNED_BYTE, data);
+    let binary = '';
+    for (let i = 0; i < data.length; i += 0x8000) binary += String.fromCharCode(...data.subarray(i, i + 0x8000));
+    return { width, height, data: btoa(binary) };
+  },
+};
+
+(async () => {
+  try {
+    await setupGl();
+  } catch (err) {
+    $('error').hidden = false;
+    $('error').textContent = `cannot start WebGL2: ${err.message}`;
+    return;
+  }
+  bindControls();
+  poll();
+})();
