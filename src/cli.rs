@@ -709,7 +709,7 @@ mod tests {
         let has = |sub: &str, flag: &str| {
             command.find_subcommand(sub).is_some_and(|c| c.get_arguments().any(|a| a.get_long() == Some(flag)))
         };
-        for sub in ["inspect", "copy", "build", "batch", "mask", "preview", "check"] {
+        for sub in ["inspect", "copy", "build", "batch", "mask", "preview", "check", "serve", "view"] {
             for flag in ["allow-outside-uris", "allow-invalid", "allow-unknown-extensions", "max-image-bytes"] {
                 assert!(has(sub, flag), "{sub} reads an asset but has no --{flag}");
             }
@@ -717,7 +717,7 @@ mod tests {
         for sub in ["copy", "build", "check"] {
             assert!(has(sub, "timings"), "{sub} has no --timings");
         }
-        for sub in ["build", "batch"] {
+        for sub in ["build", "batch", "serve"] {
             for flag in ["replace", "sparse", "emit-weights"] {
                 assert!(has(sub, flag), "{sub} has no --{flag}");
             }

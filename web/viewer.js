@@ -375,7 +375,8 @@ function bindControls() {
 
 function showState(state) {
   const s = state.scene;
-  const where = s ? [s.recipe, s.asset].filter(Boolean).join(' on ') : '';
+  const base = (p) => p.split(/[\\/]/).pop();
+  const where = s ? [s.recipe, s.asset].filter(Boolean).map(base).join(' on ') : '';
   $('status').textContent = state.build ? `build ${state.build}${where ? ` · ${where}` : ''}` : 'no good build yet';
   const error = $('error');
   error.hidden = !state.error;

@@ -37,6 +37,7 @@ mod readme;
 mod recipe_schema;
 mod roundtrip;
 mod serve;
+mod serve_browser;
 mod tidy;
 mod validator_selftest;
 mod vrm;

@@ -1,0 +1,48 @@
+//! The viewer in the system Chromium (headless, WebGL2 on SwiftShader), by
+//! `tools/serve-check.mjs`: the page loads without console output, is not blank, a new
+//! target's slider moves the face and not the background, a save shows within 2 s, a
+//! broken recipe shows its error and keeps the image, the engine-side masked blend at
+//! weight 1 matches the baked target (at most 0.2 % of a panel's pixels off by more than
+//! 8/255), and the heat map and hard mask change the picture. The script's figures are
+//! printed. With `MORPHMIX_BLESS=1` its screenshot replaces `docs/images/serve.png`.
+
+use std::process::Command;
+
+use crate::common::assets::root;
+use crate::common::browser;
+
+#[test]
+fn the_viewer_in_chromium() {
+    if browser::missing() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let recipe = dir.path().join("scream.yaml");
+    std::fs::copy(root().join("samples/scream.yaml"), &recipe).expect("copy the recipe");
+    let bless = std::env::var("MORPHMIX_BLESS").is_ok_and(|v| v == "1");
+    let screenshot = if bless { root().join("docs/images/serve.png") } else { dir.path().join("serve.png") };
+    let out = Command::new("node")
+        .arg(root().join("tools/serve-check.mjs"))
+        .arg("--morphmix")
+        .arg(env!("CARGO_BIN_EXE_morphmix"))
+        .arg("--recipe")
+        .arg(&recipe)
+        .arg("--asset")
+        .arg(root().join("samples/head_10k.glb"))
+        .arg("--screenshot")
+        .arg(&screenshot)
+        .arg("--chromium")
+        .arg(browser::chromium())
+        .current_dir(root())
+        .output()
+        .expect("run node");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stdout}");
+    assert!(out.status.success(), "tools/serve-check.mjs failed ({}):\n{stdout}\n{stderr}", out.status);
+    let report: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON line");
+    assert_eq!(report["failures"], serde_json::json!([]), "{report}");
+    assert_eq!(report["console"], serde_json::json!([]), "{report}");
+    let png = std::fs::read(&screenshot).expect("the screenshot");
+    assert_eq!(&png[1..4], b"PNG");
+}
