@@ -155,3 +155,28 @@ fn a_recipe_that_fails_at_start_is_shown_not_fatal() {
     assert!(state["error"].as_str().is_some_and(|e| e.contains("noSuchTarget")), "{state}");
     assert_eq!(served.get("/asset.glb").status, 404);
 }
+
+#[test]
+fn a_save_of_a_painted_mask_rebuilds() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::create_dir(dir.path().join("masks")).expect("mkdir");
+    let mask = dir.path().join("masks/painted.png");
+    std::fs::copy(root().join("docs/masks/right_half_u.png"), &mask).expect("copy the mask");
+    let recipe = dir.path().join("painted.yaml");
+    std::fs::write(
+        &recipe,
+        "version: 1\nregions:\n  painted: { texture: { path: masks/painted.png, channel: 0, threshold: 0.5, uv: 0 } }\n\
+         targets:\n  - { name: paintedSurprise, regions: [ { region: painted, target: surprise } ] }\n",
+    )
+    .expect("write the recipe");
+    let served = Served::start(&args!["serve", recipe, "-i", head()]);
+    served.wait_for("the first build", |s| s["build"] == 1);
+    let first = served.get("/asset.glb").body;
+    // Paint the other half: the complement of the mask.
+    let mut image = image::open(&mask).expect("read the mask").to_luma8();
+    image.pixels_mut().for_each(|p| p.0[0] = 255 - p.0[0]);
+    image.save(&mask).expect("write the mask");
+    let state = served.wait_for("a rebuild after the mask changed", |s| s["build"] == 2);
+    assert!(state["error"].is_null(), "{state}");
+    assert_ne!(served.get("/asset.glb").body, first, "the other half gives another target");
+}
