@@ -12,13 +12,17 @@
 //   5. a broken recipe shows its error in the page and keeps the last image exactly;
 //   6. the engine-side masked blend at weight 1 matches the baked target (tolerance
 //      below);
-//   7. the weight heat map and the hard-mask toggle change the picture.
+//   7. the weight heat map and the hard-mask toggle change the picture;
+//   8. with --texture-recipe (a recipe that bakes a UV mask texture of a target), the
+//      engine-side blend from that texture matches the baked target too, within a
+//      looser tolerance (below).
 //
 // Writes a screenshot of the page (base · target · result with the heat map) to
 // --screenshot. Prints one JSON line of figures; exits 1 with the failed checks.
 //
 //   node tools/serve-check.mjs --morphmix target/debug/morphmix --recipe R.yaml \
 //     --asset samples/head_10k.glb --screenshot out.png [--chromium /usr/bin/chromium]
+//     [--texture-recipe samples/brows_and_mouth.yaml]
 //
 // The recipe is edited in place: pass a copy.
 
@@ -34,6 +38,11 @@ import puppeteer from 'puppeteer-core';
 // a few silhouette and crease pixels by a shade.
 const DIFF_LEVEL = 8;
 const MAX_DIFF_SHARE = 0.002;
+// The blend from a UV mask texture samples baked texels at each vertex's UV (8 or 16 bit,
+// bilinear), not the vertex's own weight: near the border of a region, where the weight
+// falls off, a vertex can move a little differently. At most this share of a panel's
+// pixels may differ by more than DIFF_LEVEL.
+const MAX_TEXTURE_DIFF_SHARE = 0.01;
 // How soon a save must show, from the write to the page drawing the new build.
 const SAVE_TO_PAGE_MS = 2000;
 
@@ -53,14 +62,19 @@ const check = (ok, what) => {
   return ok;
 };
 
-const server = spawn(args.morphmix, ['serve', args.recipe, '-i', args.asset, '--port', '0'], { stdio: ['ignore', 'pipe', 'pipe'] });
 let serverLog = '';
-server.stderr.on('data', (d) => (serverLog += d));
-const url = await new Promise((resolve, reject) => {
-  const lines = createInterface({ input: server.stdout });
-  lines.once('line', (line) => resolve(line.trim()));
-  server.once('exit', (code) => reject(new Error(`morphmix serve exited (${code}): ${serverLog}`)));
-});
+const servers = [];
+async function serve(recipe) {
+  const server = spawn(args.morphmix, ['serve', recipe, '-i', args.asset, '--port', '0'], { stdio: ['ignore', 'pipe', 'pipe'] });
+  servers.push(server);
+  server.stderr.on('data', (d) => (serverLog += d));
+  return new Promise((resolve, reject) => {
+    const lines = createInterface({ input: server.stdout });
+    lines.once('line', (line) => resolve(line.trim()));
+    server.once('exit', (code) => reject(new Error(`morphmix serve exited (${code}): ${serverLog}`)));
+  });
+}
+const url = await serve(args.recipe);
 
 const browser = await puppeteer.launch({
   executablePath: args.chromium || '/usr/bin/chromium',
@@ -68,6 +82,32 @@ const browser = await puppeteer.launch({
   args: ['--headless=new', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--no-sandbox', '--window-size=1280,720'],
 });
 const consoleMessages = [];
+
+// The left and right halves of the canvas (two panels), pixel by pixel.
+function compareHalves(both, maxShare, what) {
+  const half = Math.floor(both.width / 2);
+  check(both.width % 2 === 0, 'the canvas width is odd');
+  let differ = 0;
+  let maxDiff = 0;
+  let sumDiff = 0;
+  let lit = 0;
+  for (let y = 0; y < both.height; y++)
+    for (let x = 0; x < half; x++) {
+      const a = (y * both.width + x) * 4;
+      const b = a + half * 4;
+      let d = 0;
+      for (let c = 0; c < 3; c++) d = Math.max(d, Math.abs(both.data[a + c] - both.data[b + c]));
+      if (d > DIFF_LEVEL) differ++;
+      maxDiff = Math.max(maxDiff, d);
+      sumDiff += d;
+      const [r, g, bl] = [both.data[a], both.data[a + 1], both.data[a + 2]];
+      if (Math.abs(r - 29) > 1 || Math.abs(g - 31) > 1 || Math.abs(bl - 35) > 1) lit++;
+    }
+  const n = half * both.height;
+  check(lit > 0.02 * n, `${what}: the baked panel is blank`);
+  check(differ <= maxShare * n, `${what}: ${differ} pixels (${((100 * differ) / n).toFixed(3)} %) differ by more than ${DIFF_LEVEL}`);
+  return { panel: [half, both.height], litPixels: lit, over: differ, share: differ / n, maxDiff, meanDiff: sumDiff / n, level: DIFF_LEVEL, maxShare };
+}
 try {
   const page = await browser.newPage();
   await page.setViewport({ width: 1280, height: 720, deviceScaleFactor: 1 });
@@ -165,27 +205,7 @@ try {
 
   // 6. Engine-side masked blend against the baked target, at weight 1.
   await click('input[name=mode][value=engine]');
-  const both = await pixels();
-  const half = Math.floor(both.width / 2);
-  check(both.width % 2 === 0, 'the canvas width is odd');
-  let differ = 0;
-  let maxDiff = 0;
-  let sumDiff = 0;
-  let lit = 0;
-  for (let y = 0; y < both.height; y++)
-    for (let x = 0; x < half; x++) {
-      const a = (y * both.width + x) * 4;
-      const b = a + half * 4;
-      let d = 0;
-      for (let c = 0; c < 3; c++) d = Math.max(d, Math.abs(both.data[a + c] - both.data[b + c]));
-      if (d > DIFF_LEVEL) differ++;
-      maxDiff = Math.max(maxDiff, d);
-      sumDiff += d;
-      if (!background(both, a)) lit++;
-    }
-  figures.engine = { panel: [half, both.height], litPixels: lit, over: differ, share: differ / (half * both.height), maxDiff, meanDiff: sumDiff / (half * both.height), level: DIFF_LEVEL, maxShare: MAX_DIFF_SHARE };
-  check(lit > 0.02 * half * both.height, 'the baked panel is blank');
-  check(differ <= MAX_DIFF_SHARE * half * both.height, `engine-side blend vs baked: ${differ} pixels differ by more than ${DIFF_LEVEL}`);
+  figures.engine = compareHalves(await pixels(), MAX_DIFF_SHARE, 'engine-side blend vs baked');
 
   // 7. Heat map and hard mask.
   await click('input[name=mode][value=compare]');
@@ -211,12 +231,36 @@ try {
   await page.evaluate(() => window.morphmix.renderNow());
   await page.screenshot({ path: args.screenshot });
 
+  // 8. The blend from a baked UV mask texture.
+  if (args['texture-recipe']) {
+    const textureUrl = await serve(args['texture-recipe']);
+    await page.goto(textureUrl, { waitUntil: 'load' });
+    await page.waitForFunction(() => window.morphmix && window.morphmix.shownBuild >= 1, { timeout: 60000 });
+    const withTexture = await page.evaluate(() => {
+      const meshes = window.morphmix.state.scene.new;
+      return meshes.find((e) => e.regions.every((r) => r.textureUv !== null))?.name;
+    });
+    check(withTexture, 'the texture recipe bakes no UV mask texture of every region of a target');
+    if (withTexture) {
+      await page.select('#new-target', withTexture);
+      await setSlider(withTexture, 1);
+      await click('input[name=mode][value=engine]');
+      figures.textureAttributes = compareHalves(await pixels(), MAX_DIFF_SHARE, `${withTexture}: attribute blend vs baked`);
+      await click('#uv-mask');
+      const fromTexture = await pixels();
+      figures.texture = compareHalves(fromTexture, MAX_TEXTURE_DIFF_SHARE, `${withTexture}: UV-texture blend vs baked`);
+      figures.texture.target = withTexture;
+      const note = await page.evaluate(() => document.getElementById('note').hidden);
+      check(note, 'the page says the texture masks are missing');
+    }
+  }
+
   check(consoleMessages.length === 0, `the page logged: ${consoleMessages.join(' | ')}`);
 } catch (err) {
   failures.push(`${err.stack || err}`);
 } finally {
   await browser.close();
-  server.kill('SIGINT');
+  for (const server of servers) server.kill('SIGINT');
 }
 console.log(JSON.stringify({ failures, figures, console: consoleMessages }));
 if (failures.length) {

@@ -1,7 +1,7 @@
 // GLB → plain arrays: the document, its accessors (dense, sparse, normalized integers,
 // interleaved views) and the scene's triangle primitives with their world matrices.
 // Only what the viewer draws is decoded: positions, indices, morph target POSITION
-// deltas and scalar `_MASK_*` attributes.
+// deltas, scalar `_MASK_*` attributes, UVs, and embedded images on request.
 
 const COMPONENTS = { SCALAR: 1, VEC2: 2, VEC3: 3, VEC4: 4, MAT4: 16 };
 const TYPES = {
@@ -140,7 +140,16 @@ export function loadScene(buffer) {
   const roots = scene ? scene.nodes || [] : (doc.meshes || []).map((_, m) => ({ mesh: m }));
   if (scene) for (const n of roots) visit(n, identity, 0);
   else for (const { mesh } of roots) for (const prim of primitivesOf(doc, bin, mesh, decoded)) draws.push({ ...prim, world: identity });
-  return { doc, draws };
+  return { doc, bin, draws };
+}
+
+/// The bytes and MIME type of an image stored in a bufferView (what morphmix embeds).
+export function imageBytes(doc, bin, index) {
+  const image = doc.images?.[index];
+  if (!image || image.bufferView === undefined) return null;
+  const bv = doc.bufferViews[image.bufferView];
+  const bytes = bufferBytes(doc, bin, bv.buffer);
+  return { bytes: bytes.slice(bv.byteOffset || 0, (bv.byteOffset || 0) + bv.byteLength), type: image.mimeType || 'image/png' };
 }
 
 function primitivesOf(doc, bin, m, decoded) {
@@ -157,10 +166,12 @@ function primitivesOf(doc, bin, m, decoded) {
         : Uint32Array.from(readAccessor(doc, bin, p.indices));
     const targets = (p.targets || []).map((t) => (t.POSITION === undefined ? null : readAccessor(doc, bin, t.POSITION)));
     const masks = {};
+    const uvs = {};
     for (const [name, accessor] of Object.entries(p.attributes)) {
       if (name.startsWith('_MASK_') && doc.accessors[accessor].type === 'SCALAR') masks[name] = readAccessor(doc, bin, accessor);
+      if (name.startsWith('TEXCOORD_')) uvs[Number(name.slice(9))] = readAccessor(doc, bin, accessor);
     }
-    out.push({ mesh: m, primitive: index, positions, indices, targets, masks, count });
+    out.push({ mesh: m, primitive: index, material: p.material ?? null, positions, indices, targets, masks, uvs, count });
   });
   decoded.set(m, out);
   return out;

@@ -3,7 +3,7 @@
 // it: frames are drawn on demand (a slider, the camera, a new build), and animations in
 // the asset are not played.
 
-import { loadScene } from './glb.js';
+import { imageBytes, loadScene } from './glb.js';
 
 const POLL_MS = 250;
 const FOV = (30 * Math.PI) / 180;
@@ -23,6 +23,7 @@ const view = {
   region: 0,
   heat: false,
   hard: false,
+  uvMask: false,
   camera: { yaw: 0, pitch: 0, distance: 1, center: [0, 0, 0], radius: 1 },
   pending: false,
   frames: 0,
@@ -30,9 +31,57 @@ const view = {
 
 // ---- GL setup ----------------------------------------------------------------------
 
-const ATTRIBUTES = ['a_position', 'a_from', 'a_step0', 'a_step1', 'a_step2', 'a_step3', 'a_masks', 'a_heat'];
-const SIZES = { a_masks: 4, a_heat: 1 };
+const ATTRIBUTES = ['a_position', 'a_from', 'a_step0', 'a_step1', 'a_step2', 'a_step3', 'a_masks', 'a_heat', 'a_uv'];
+const SIZES = { a_masks: 4, a_heat: 1, a_uv: 2 };
 let program = null;
+let blank = null;
+
+function texture2d(width, height, pixels) {
+  const t = gl.createTexture();
+  gl.bindTexture(gl.TEXTURE_2D, t);
+  gl.pixelStorei(gl.UNPACK_FLIP_Y_WEBGL, false);
+  gl.pixelStorei(gl.UNPACK_PREMULTIPLY_ALPHA_WEBGL, false);
+  gl.pixelStorei(gl.UNPACK_COLORSPACE_CONVERSION_WEBGL, gl.NONE);
+  if (pixels instanceof Uint8Array) gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA, width, height, 0, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
+  else gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
+  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR);
+  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE);
+  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
+  return t;
+}
+
+// The embedded mask textures of a build (glTF texture index → GL texture), decoded
+// without colour conversion or premultiplied alpha: the channels are weights.
+async function maskTextures(scene) {
+  const wanted = new Set();
+  for (const mesh of scene.doc.meshes || [])
+    for (const v of Object.values(mesh.extras?.morphmixMasks || {})) for (const e of [v].flat()) wanted.add(e.texture);
+  const out = new Map();
+  for (const t of wanted) {
+    const source = scene.doc.textures?.[t]?.source;
+    const image = source === undefined ? null : imageBytes(scene.doc, scene.bin, source);
+    if (!image) continue;
+    const bitmap = await createImageBitmap(new Blob([image.bytes], { type: image.type }), { premultiplyAlpha: 'none', colorSpaceConversion: 'none' });
+    out.set(t, texture2d(bitmap.width, bitmap.height, bitmap));
+  }
+  return out;
+}
+
+// The UV mask of each region of `entry` on `draw` — {texture, channel, uv} — or null
+// when some region has none there.
+function textureMasks(draw, entry) {
+  const masks = view.scene.doc.meshes[draw.mesh]?.extras?.morphmixMasks || {};
+  const out = [];
+  for (const r of entry.regions) {
+    const found = masks[`${entry.name}/${r.label}`];
+    const item = Array.isArray(found) ? found.find((e) => (e.material ?? null) === draw.material) : found;
+    const texture = item && view.scene.textures.get(item.texture);
+    if (!texture || r.textureUv === null || r.textureUv === undefined || !draw.uvs[r.textureUv]) return null;
+    out.push({ texture, channel: item.channel, uv: draw.uvs[r.textureUv], key: `${view.shownBuild}/${r.textureUv}` });
+  }
+  return out;
+}
 let uniforms = {};
 
 function compile(type, source) {
@@ -52,8 +101,13 @@ async function setupGl() {
   ATTRIBUTES.forEach((name, i) => gl.bindAttribLocation(program, i, name));
   gl.linkProgram(program);
   if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(program));
-  for (const u of ['u_model', 'u_view', 'u_projection', 'u_engine', 'u_weight', 'u_strength', 'u_regions', 'u_overlap', 'u_hard', 'u_heatOn'])
-    uniforms[u] = gl.getUniformLocation(program, u);
+  const names = ['u_model', 'u_view', 'u_projection', 'u_engine', 'u_weight', 'u_strength', 'u_regions', 'u_overlap', 'u_hard', 'u_heatOn', 'u_texMask'];
+  for (let k = 0; k < 4; k++) names.push(`u_mask${k}`, `u_channel${k}`);
+  for (const u of names) uniforms[u] = gl.getUniformLocation(program, u);
+  gl.useProgram(program);
+  for (let k = 0; k < 4; k++) gl.uniform1i(uniforms[`u_mask${k}`], k);
+  // Every sampler always has a texture: a black texel where no mask is in use.
+  blank = texture2d(1, 1, new Uint8Array(4));
   gl.enable(gl.DEPTH_TEST);
 }
 
@@ -78,6 +132,7 @@ function upload(draw) {
 }
 
 function release(scene) {
+  for (const t of scene?.textures?.values() || []) gl.deleteTexture(t);
   for (const d of scene?.draws || []) {
     gl.deleteVertexArray(d.vao);
     Object.values(d.buffers).forEach((b) => gl.deleteBuffer(b));
@@ -245,6 +300,12 @@ function render() {
   gl.uniform1i(uniforms.u_hard, view.hard ? 1 : 0);
   gl.uniform1i(uniforms.u_heatOn, view.heat ? 1 : 0);
   let missing = false;
+  let missingTexture = false;
+  for (let k = 0; k < 4; k++) {
+    gl.activeTexture(gl.TEXTURE0 + k);
+    gl.bindTexture(gl.TEXTURE_2D, blank);
+  }
+  gl.uniform1i(uniforms.u_texMask, 0);
   list.forEach((panel, p) => {
     const x0 = Math.round((p * width) / list.length);
     const x1 = Math.round(((p + 1) * width) / list.length);
@@ -265,6 +326,16 @@ function render() {
         gl.uniform1i(uniforms.u_overlap, { normalize: 0, add: 1, max: 2 }[entry.overlap] ?? 0);
         gl.uniform1f(uniforms.u_weight, panel.weight);
         gl.uniform1i(uniforms.u_engine, 1);
+        const textures = view.uvMask ? textureMasks(draw, entry) : null;
+        if (view.uvMask && !textures) missingTexture = true;
+        gl.uniform1i(uniforms.u_texMask, textures ? 1 : 0);
+        for (let k = 0; k < 4; k++) {
+          gl.activeTexture(gl.TEXTURE0 + k);
+          gl.bindTexture(gl.TEXTURE_2D, textures?.[k]?.texture || blank);
+          const c = textures?.[k]?.channel;
+          gl.uniform4f(uniforms[`u_channel${k}`], c === 0 ? 1 : 0, c === 1 ? 1 : 0, c === 2 ? 1 : 0, c === 3 ? 1 : 0);
+        }
+        if (textures) setAttribute(draw, 'a_uv', textures[0].uv, textures[0].key);
       } else {
         const terms = panel.terms(draw);
         setAttribute(draw, 'a_position', morphed(draw, terms), JSON.stringify(terms));
@@ -286,8 +357,12 @@ function render() {
   });
   gl.bindVertexArray(null);
   const note = $('note');
-  note.hidden = !missing;
-  note.textContent = missing ? 'this target has no _MASK_ attribute for every region (or more than four regions): shown unblended' : '';
+  note.hidden = !missing && !missingTexture;
+  note.textContent = missing
+    ? 'this target has no _MASK_ attribute for every region (or more than four regions): shown unblended'
+    : missingTexture
+      ? 'the recipe bakes no UV mask texture of every region of this target: the attributes are used'
+      : '';
   view.frames++;
 }
 
@@ -352,6 +427,7 @@ function bindControls() {
   $('region').addEventListener('change', (e) => { view.region = e.target.selectedIndex; requestRender(); });
   $('heat').addEventListener('change', (e) => { view.heat = e.target.checked; requestRender(); });
   $('hard').addEventListener('change', (e) => { view.hard = e.target.checked; requestRender(); });
+  $('uv-mask').addEventListener('change', (e) => { view.uvMask = e.target.checked; requestRender(); });
   $('reset-camera').addEventListener('click', () => { view.camera.yaw = 0; view.camera.pitch = 0; if (view.scene) frame(view.scene); requestRender(); });
   let drag = null;
   canvas.addEventListener('pointerdown', (e) => { drag = { x: e.clientX, y: e.clientY }; canvas.setPointerCapture(e.pointerId); });
@@ -389,6 +465,7 @@ async function poll() {
     if (state.build !== view.shownBuild && state.build > 0) {
       const bytes = await (await fetch(`asset.glb?build=${state.build}`, { cache: 'no-store' })).arrayBuffer();
       const scene = loadScene(bytes);
+      scene.textures = await maskTextures(scene);
       scene.draws.forEach(upload);
       const first = view.scene === null;
       release(view.scene);

@@ -70,7 +70,8 @@ pub(super) fn build(
         1 => format!("built 1 target ({})", new[0]),
         n => format!("built {n} targets ({})", new.join(", ")),
     };
-    let description = describe(&served, Some(&plan), &recipe_path.to_string_lossy(), &input.to_string_lossy());
+    let description =
+        describe(&served, Some((&plan, recipe)), &recipe_path.to_string_lossy(), &input.to_string_lossy());
     Ok((Snapshot { glb, files, description, summary, warnings }, written))
 }
 
@@ -86,8 +87,13 @@ pub(super) fn view(asset: &Asset, file: &Path) -> Result<(Snapshot, Result<()>)>
 /// The recipe plus a float-attribute mask of every target that asks for no scalar
 /// attribute mask (none, or only `COLOR`): what the page's masked blend reads. A target
 /// with scalar masks of some of its regions keeps just those (the names would clash).
+/// Texture masks are embedded, so that the page finds them through
+/// `mesh.extras.morphmixMasks`.
 fn with_float_masks(recipe: &Recipe) -> Recipe {
     let mut served = recipe.clone();
+    for mask in served.masks.iter_mut().filter(|m| m.texture.is_some()) {
+        mask.embed = true;
+    }
     let scalar =
         |a: Option<MaskAttribute>| matches!(a, Some(MaskAttribute::Float | MaskAttribute::U8 | MaskAttribute::U16));
     for entry in &recipe.targets.value {
@@ -116,8 +122,9 @@ fn terms(e: &Expression) -> Value {
 
 /// Every mesh's target names; for a build, the new targets (first, in recipe order) and,
 /// per new target, its base, overlap rule and regions (target expression, strength,
-/// blend, and the mask attribute that holds the weights, when every primitive has it).
-fn describe(asset: &Asset, plan: Option<&Plan>, recipe: &str, input: &str) -> Value {
+/// blend, the mask attribute that holds the weights, when every primitive has it, and
+/// the `TEXCOORD_n` of its UV mask texture, when one is baked).
+fn describe(asset: &Asset, plan: Option<(&Plan, &Recipe)>, recipe: &str, input: &str) -> Value {
     let meshes: Vec<Value> = asset
         .array("meshes")
         .iter()
@@ -134,7 +141,15 @@ fn describe(asset: &Asset, plan: Option<&Plan>, recipe: &str, input: &str) -> Va
         let prims = asset.array("meshes").get(mesh).and_then(|m| m.get("primitives")).and_then(Value::as_array);
         prims.is_some_and(|p| !p.is_empty() && p.iter().all(|p| p.pointer(&format!("/attributes/{name}")).is_some()))
     };
-    let new: Vec<Value> = plan.map_or(Vec::new(), |plan| {
+    let texture_uv = |recipe: &Recipe, target: &str, label: &str| {
+        recipe
+            .masks
+            .iter()
+            .filter(|m| m.of.value == target && m.texture.is_some())
+            .find(|m| m.regions.as_ref().is_none_or(|r| r.iter().any(|x| x.value == label)))
+            .map(|m| m.uv.unwrap_or(0))
+    };
+    let new: Vec<Value> = plan.map_or(Vec::new(), |(plan, source)| {
         plan.targets
             .iter()
             .map(|t| {
@@ -150,6 +165,7 @@ fn describe(asset: &Asset, plan: Option<&Plan>, recipe: &str, input: &str) -> Va
                             "strength": r.strength,
                             "blend": match r.blend { Blend::Replace => "replace", Blend::Add => "add" },
                             "mask": has_attribute(t.mesh, &mask).then_some(mask),
+                            "textureUv": texture_uv(source, &t.name, &r.label),
                         })
                     })
                     .collect();

@@ -3,8 +3,9 @@
 //! target's slider moves the face and not the background, a save shows within 2 s, a
 //! broken recipe shows its error and keeps the image, the engine-side masked blend at
 //! weight 1 matches the baked target (at most 0.2 % of a panel's pixels off by more than
-//! 8/255), and the heat map and hard mask change the picture. The script's figures are
-//! printed. With `MORPHMIX_BLESS=1` its screenshot replaces `docs/images/serve.png`.
+//! 8/255), so does the blend from the baked UV mask texture of `brows_and_mouth.yaml`
+//! (at most 1 %), and the heat map and hard mask change the picture. The script's
+//! figures are printed. With `MORPHMIX_BLESS=1` its screenshot replaces `docs/images/serve.png`.
 
 use std::process::Command;
 
@@ -19,6 +20,8 @@ fn the_viewer_in_chromium() {
     let dir = tempfile::tempdir().expect("tempdir");
     let recipe = dir.path().join("scream.yaml");
     std::fs::copy(root().join("samples/scream.yaml"), &recipe).expect("copy the recipe");
+    let textured = dir.path().join("brows_and_mouth.yaml");
+    std::fs::copy(root().join("samples/brows_and_mouth.yaml"), &textured).expect("copy the recipe");
     let bless = std::env::var("MORPHMIX_BLESS").is_ok_and(|v| v == "1");
     let screenshot = if bless { root().join("docs/images/serve.png") } else { dir.path().join("serve.png") };
     let out = Command::new("node")
@@ -31,6 +34,8 @@ fn the_viewer_in_chromium() {
         .arg(root().join("samples/head_10k.glb"))
         .arg("--screenshot")
         .arg(&screenshot)
+        .arg("--texture-recipe")
+        .arg(&textured)
         .arg("--chromium")
         .arg(browser::chromium())
         .current_dir(root())
@@ -43,6 +48,7 @@ fn the_viewer_in_chromium() {
     let report: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON line");
     assert_eq!(report["failures"], serde_json::json!([]), "{report}");
     assert_eq!(report["console"], serde_json::json!([]), "{report}");
+    assert_eq!(report["figures"]["texture"]["target"], "browsUpSmile", "{report}");
     let png = std::fs::read(&screenshot).expect("the screenshot");
     assert_eq!(&png[1..4], b"PNG");
 }
