@@ -72,27 +72,25 @@ pub(crate) fn route(method: &str, target: &str) -> Result<Route, Refusal> {
 }
 
 /// Bytes shared with the snapshot, so a response copies nothing under the lock.
-struct Shared_(Arc<[u8]>);
+struct SharedBytes(Arc<[u8]>);
 
-impl AsRef<[u8]> for Shared_ {
+impl AsRef<[u8]> for SharedBytes {
     fn as_ref(&self) -> &[u8] {
         &self.0
     }
 }
 
-fn header(name: &str, value: &str) -> Header {
-    // Both are ASCII constants or ASCII-only values built here.
-    Header::from_bytes(name.as_bytes(), value.as_bytes()).unwrap_or_else(|()| {
-        Header::from_bytes(&b"X-Invalid"[..], &b"1"[..]).unwrap_or_else(|()| unreachable!("constant header"))
-    })
+/// A header from constant ASCII text (tiny_http refuses only non-ASCII).
+fn header(name: &str, value: &str) -> Option<Header> {
+    Header::from_bytes(name.as_bytes(), value.as_bytes()).ok()
 }
 
-fn bytes(status: u16, content_type: &str, data: Arc<[u8]>) -> Response<Cursor<Shared_>> {
+fn bytes(status: u16, content_type: &str, data: Arc<[u8]>) -> Response<Cursor<SharedBytes>> {
     let len = data.len();
     Response::new(
         StatusCode(status),
-        vec![header("Content-Type", content_type), header("Cache-Control", "no-store")],
-        Cursor::new(Shared_(data)),
+        [header("Content-Type", content_type), header("Cache-Control", "no-store")].into_iter().flatten().collect(),
+        Cursor::new(SharedBytes(data)),
         Some(len),
         None,
     )
@@ -100,10 +98,10 @@ fn bytes(status: u16, content_type: &str, data: Arc<[u8]>) -> Response<Cursor<Sh
     .with_chunked_threshold(usize::MAX)
 }
 
-fn text(status: u16, message: &str) -> Response<Cursor<Shared_>> {
+fn text(status: u16, message: &str) -> Response<Cursor<SharedBytes>> {
     let mut response = bytes(status, "text/plain; charset=utf-8", message.as_bytes().into());
-    if status == 405 {
-        response.add_header(header("Allow", "GET"));
+    if let Some(allow) = header("Allow", "GET").filter(|_| status == 405) {
+        response.add_header(allow);
     }
     response
 }

@@ -73,14 +73,18 @@ impl Watcher {
         for gone in self.folders.difference(&folders) {
             let _ = self.watcher.unwatch(gone);
         }
-        for new in folders.difference(&self.folders) {
+        let mut watched = BTreeSet::new();
+        for folder in folders {
             // A folder that does not exist (a mask path with a typo) is not watched; the
-            // build reports the missing file.
-            if new.is_dir() {
-                self.watcher.watch(new, RecursiveMode::NonRecursive).map_err(watch_error)?;
+            // build reports the missing file, and the next save of the recipe looks again.
+            if self.folders.contains(&folder) {
+                watched.insert(folder);
+            } else if folder.is_dir() {
+                self.watcher.watch(&folder, RecursiveMode::NonRecursive).map_err(watch_error)?;
+                watched.insert(folder);
             }
         }
-        self.folders = folders;
+        self.folders = watched;
         *self.files.lock().unwrap_or_else(|p| p.into_inner()) = files;
         Ok(())
     }
