@@ -12,8 +12,9 @@
 //! `--out` file is built with the user's own options and gets them only if the recipe
 //! (or `--emit-weights`) asks.
 //!
-//! Threads: the HTTP workers only clone an `Arc` of the latest snapshot under a short
-//! lock, so a slow client never holds up a build, and a build never waits on a client.
+//! Threads: one per request, which only clones an `Arc` of the latest snapshot under a
+//! short lock, so a slow client never holds up a build or another client, and a build
+//! never waits on a client.
 
 mod http;
 mod snapshot;
@@ -221,22 +222,22 @@ impl Server {
         result
     }
 
+    /// The acceptor: each request is answered on a thread of its own, so a client that
+    /// reads slowly (or not at all) holds up nobody else.
     fn spawn_workers(&self, stop: &Arc<AtomicBool>) -> Vec<JoinHandle<()>> {
-        const WORKERS: usize = 4;
-        (0..WORKERS)
-            .map(|_| {
-                let (http, state, stop) = (self.http.clone(), self.state.clone(), stop.clone());
-                std::thread::spawn(move || {
-                    while !stop.load(Ordering::SeqCst) {
-                        match http.recv_timeout(Duration::from_millis(100)) {
-                            Ok(Some(request)) => http::respond(request, &state),
-                            Ok(None) => {}
-                            Err(_) => break,
-                        }
+        let (http, state, stop) = (self.http.clone(), self.state.clone(), stop.clone());
+        vec![std::thread::spawn(move || {
+            while !stop.load(Ordering::SeqCst) {
+                match http.recv_timeout(Duration::from_millis(100)) {
+                    Ok(Some(request)) => {
+                        let state = state.clone();
+                        std::thread::spawn(move || http::respond(request, &state));
                     }
-                })
-            })
-            .collect()
+                    Ok(None) => {}
+                    Err(_) => break,
+                }
+            }
+        })]
     }
 
     fn watch_loop(&mut self, log: &mut impl FnMut(Event)) -> Result<()> {

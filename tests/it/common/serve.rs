@@ -64,6 +64,8 @@ impl Served {
     /// Sends `request` (a whole HTTP request) as raw bytes and reads the response.
     pub fn raw(&self, request: &str) -> Reply {
         let mut stream = TcpStream::connect(&self.addr).expect("connect");
+        // A bound on a hang (a server that stopped answering), not a speed requirement.
+        stream.set_read_timeout(Some(Duration::from_secs(30))).expect("set a read timeout");
         stream.write_all(request.as_bytes()).expect("send");
         let mut bytes = Vec::new();
         stream.read_to_end(&mut bytes).expect("read");
