@@ -200,3 +200,18 @@ fn clients_that_never_read_hold_up_neither_builds_nor_other_clients() {
     assert_eq!(served.get("/").status, 200);
     drop(stalled);
 }
+
+#[test]
+fn view_reloads_the_asset_when_it_changes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let asset = dir.path().join("head.glb");
+    std::fs::copy(head(), &asset).expect("copy the asset");
+    let served = Served::start(&args!["view", asset]);
+    served.wait_for("the load", |s| s["build"] == 1);
+    assert!(!String::from_utf8_lossy(&served.get("/asset.glb").body).contains("VRMC_vrm"));
+    // Another asset under the same name: the procedural head as a VRM 1.0 avatar.
+    std::fs::copy(root().join("samples/head_vrm1.vrm"), &asset).expect("replace the asset");
+    let second = served.wait_for("the reload", |s| s["build"] == 2);
+    assert!(second["error"].is_null(), "{second}");
+    assert!(String::from_utf8_lossy(&served.get("/asset.glb").body).contains("VRMC_vrm"), "the new file is shown");
+}
