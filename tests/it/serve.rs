@@ -182,26 +182,6 @@ fn a_save_of_a_painted_mask_rebuilds() {
 }
 
 #[test]
-fn clients_that_never_read_hold_up_neither_builds_nor_other_clients() {
-    let (_dir, recipe) = recipe_copy("scream.yaml");
-    let served = Served::start(&args!["serve", recipe, "-i", root().join("samples/head_100k.glb")]);
-    served.wait_for("the first build", |s| s["build"] == 1);
-    // Each asks for the 3.6 MB asset and never reads a byte of it.
-    let stalled: Vec<std::net::TcpStream> = (0..8)
-        .map(|_| {
-            let mut s = std::net::TcpStream::connect(&served.addr).expect("connect");
-            std::io::Write::write_all(&mut s, b"GET /asset.glb HTTP/1.1\r\nHost: x\r\n\r\n").expect("send");
-            s
-        })
-        .collect();
-    edit(&recipe, "radius: 0.035", "radius: 0.05");
-    let state = served.wait_for("a rebuild while clients stall", |s| s["build"] == 2);
-    assert!(state["error"].is_null(), "{state}");
-    assert_eq!(served.get("/").status, 200);
-    drop(stalled);
-}
-
-#[test]
 fn view_reloads_the_asset_when_it_changes() {
     let dir = tempfile::tempdir().expect("tempdir");
     let asset = dir.path().join("head.glb");

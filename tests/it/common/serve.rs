@@ -61,15 +61,30 @@ impl Served {
         Served { child, url, addr, stderr }
     }
 
-    /// Sends `request` (a whole HTTP request) as raw bytes and reads the response.
+    /// Sends `request` (a whole HTTP request) as raw bytes and reads the response: its
+    /// head, then as many bytes as its Content-Length says (or to the end without one),
+    /// as a browser does.
     pub fn raw(&self, request: &str) -> Reply {
         let mut stream = TcpStream::connect(&self.addr).expect("connect");
         // A bound on a hang (a server that stopped answering), not a speed requirement.
         stream.set_read_timeout(Some(Duration::from_secs(30))).expect("set a read timeout");
         stream.write_all(request.as_bytes()).expect("send");
         let mut bytes = Vec::new();
-        stream.read_to_end(&mut bytes).expect("read");
-        parse(&bytes)
+        let mut chunk = [0u8; 65536];
+        loop {
+            if let Some(end) = bytes.windows(4).position(|w| w == b"\r\n\r\n") {
+                let reply = parse(&bytes);
+                let length = reply.header("content-length").and_then(|l| l.parse::<usize>().ok());
+                if length.is_some_and(|l| bytes.len() >= end + 4 + l) {
+                    bytes.truncate(end + 4 + length.unwrap_or(0));
+                    return parse(&bytes);
+                }
+            }
+            match stream.read(&mut chunk).expect("read") {
+                0 => return parse(&bytes),
+                n => bytes.extend_from_slice(&chunk[..n]),
+            }
+        }
     }
 
     /// `METHOD TARGET` with `Connection: close`.
