@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 use morphmix::build::{self, BuildOptions, RecipeSource};
 use morphmix::gltf::{self, Asset, LoadOptions, SaveOptions};
 use morphmix::preview::{self, SheetOptions};
+use morphmix::serve::{Event as ServeEvent, ServeOptions, Server, Source};
 use morphmix::write::SparseMode;
 use morphmix::{batch, inspect, io, Error, ErrorKind, Result, Warning};
 
@@ -21,7 +22,7 @@ use morphmix::{batch, inspect, io, Error, ErrorKind, Result, Warning};
 /// morphmix reads a .gltf, .glb or .vrm with morph targets (blend shapes), and writes
 /// it back losslessly with new targets that mix existing ones region by region.
 #[derive(Debug, Parser)]
-#[command(name = "morphmix", version, about, long_about = None, after_help = "Typical session:\n  morphmix inspect samples/head_10k.glb                              # what targets are there\n  morphmix check samples/scream.yaml -i samples/head_10k.glb         # what the falloff will do\n  morphmix build samples/scream.yaml -i samples/head_10k.glb -o scream.glb\n  morphmix preview samples/scream.yaml -i samples/head_10k.glb -o scream.png\n\nRecipes are described in docs/recipe.md; `morphmix schema` prints their JSON Schema.\nRun `morphmix <command> --help` for each command's options. Exit codes: 0 ok, 1 failed, 2 usage.\nColours follow the terminal; NO_COLOR=1 turns them off.")]
+#[command(name = "morphmix", version, about, long_about = None, after_help = "Typical session:\n  morphmix inspect samples/head_10k.glb                              # what targets are there\n  morphmix check samples/scream.yaml -i samples/head_10k.glb         # what the falloff will do\n  morphmix build samples/scream.yaml -i samples/head_10k.glb -o scream.glb\n  morphmix preview samples/scream.yaml -i samples/head_10k.glb -o scream.png\n  morphmix serve samples/scream.yaml -i samples/head_10k.glb         # live, in the browser\n\nRecipes are described in docs/recipe.md; `morphmix schema` prints their JSON Schema.\nRun `morphmix <command> --help` for each command's options. Exit codes: 0 ok, 1 failed, 2 usage.\nColours follow the terminal; NO_COLOR=1 turns them off.")]
 pub struct Args {
     #[command(subcommand)]
     command: Command,
@@ -185,6 +186,41 @@ enum Command {
         #[command(flatten)]
         timings: TimingFlags,
     },
+    /// Serve the recipe's build to a WebGL2 viewer on 127.0.0.1 and rebuild on every save
+    /// of the recipe (or a painted mask it names). Prints the URL first; Ctrl-C stops.
+    #[command(
+        after_help = "Examples:\n  morphmix serve samples/scream.yaml -i samples/head_10k.glb\n  morphmix serve recipe.yaml -i face.vrm --port 0 --out out/face.vrm"
+    )]
+    Serve {
+        /// The recipe (YAML or JSON).
+        recipe: PathBuf,
+        /// The asset it applies to (loaded once).
+        #[arg(short, long)]
+        input: PathBuf,
+        /// The port on 127.0.0.1 (0: any free one).
+        #[arg(long, default_value_t = DEFAULT_PORT)]
+        port: u16,
+        /// Also write each good build here (.glb/.vrm or .gltf), as `build` would.
+        #[arg(short, long, visible_alias = "output")]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        build: BuildFlags,
+        #[command(flatten)]
+        load: LoadFlags,
+        #[command(flatten)]
+        out_flags: OutputFlags,
+    },
+    /// Serve an asset to the WebGL2 viewer on 127.0.0.1, reloading it when it changes.
+    #[command(after_help = "Example:\n  morphmix view samples/head_10k.glb --port 0")]
+    View {
+        /// The asset (.gltf, .glb or .vrm).
+        file: PathBuf,
+        /// The port on 127.0.0.1 (0: any free one).
+        #[arg(long, default_value_t = DEFAULT_PORT)]
+        port: u16,
+        #[command(flatten)]
+        load: LoadFlags,
+    },
     /// Print the recipe's JSON Schema (for editors and validation).
     #[command(after_help = "Example:\n  morphmix schema > schema/recipe.schema.json")]
     Schema,
@@ -197,6 +233,9 @@ enum Command {
         shell: clap_complete::Shell,
     },
 }
+
+/// `serve` and `view` listen here unless told otherwise.
+const DEFAULT_PORT: u16 = 8370;
 
 /// Extra columns of a recipe preview (`--show`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -427,6 +466,24 @@ fn run_command(args: Args) -> Result<()> {
             preview_command(&file, input.as_deref(), &output, target, options, &load, out)
         }
         Command::Check { recipe, input, json, load, .. } => check(&recipe, &input, json, &load, out),
+        Command::Serve { recipe, input, port, out: out_path, build, load, out_flags } => {
+            if let Some(path) = &out_path {
+                check_output_path(path)?;
+            }
+            let options = ServeOptions {
+                port,
+                load: load.options(),
+                build: build.options(),
+                out: out_path,
+                save: out_flags.build_options(),
+                ..ServeOptions::default()
+            };
+            serve(Source::Recipe { recipe, input }, options, out)
+        }
+        Command::View { file, port, load } => {
+            let options = ServeOptions { port, load: load.options(), ..ServeOptions::default() };
+            serve(Source::View { file }, options, out)
+        }
         Command::Schema => print_json(&morphmix::recipe::recipe_schema()),
         Command::Completions { shell } => completions(shell),
     }
@@ -580,6 +637,29 @@ fn check(recipe_path: &Path, input: &Path, json: bool, load: &LoadFlags, out: Re
     }
 }
 
+fn serve(source: Source, options: ServeOptions, out: Reporter) -> Result<()> {
+    let server = Server::start(source, options)?;
+    // The URL comes first on stdout, alone on its line: scripts read it.
+    print_out(&format!("{}\n", server.url()))?;
+    let stopper = server.stopper();
+    ctrlc::set_handler(move || stopper.stop())
+        .map_err(|e| Error::new(ErrorKind::Io, format!("cannot catch Ctrl-C: {e}")))?;
+    server.run(|event| match event {
+        ServeEvent::Built { build, summary, warnings } => {
+            out.info(&format!("build {build}: {summary}"));
+            for w in warnings {
+                out.info(&format!("warning: {w}"));
+            }
+        }
+        ServeEvent::Failed { message } => {
+            eprintln!("{} {message} (the page keeps the last good build)", paint(out.color, "31", "error:"))
+        }
+        ServeEvent::NotWritten { message } => {
+            eprintln!("{} {message} (the page shows the build)", paint(out.color, "31", "error:"))
+        }
+    })
+}
+
 fn completions(shell: clap_complete::Shell) -> Result<()> {
     use clap::CommandFactory as _;
     let mut script = Vec::new();
@@ -643,7 +723,7 @@ mod tests {
         let has = |sub: &str, flag: &str| {
             command.find_subcommand(sub).is_some_and(|c| c.get_arguments().any(|a| a.get_long() == Some(flag)))
         };
-        for sub in ["inspect", "copy", "build", "batch", "mask", "preview", "check"] {
+        for sub in ["inspect", "copy", "build", "batch", "mask", "preview", "check", "serve", "view"] {
             for flag in ["allow-outside-uris", "allow-invalid", "allow-unknown-extensions", "max-image-bytes"] {
                 assert!(has(sub, flag), "{sub} reads an asset but has no --{flag}");
             }
@@ -651,7 +731,7 @@ mod tests {
         for sub in ["copy", "build", "check"] {
             assert!(has(sub, "timings"), "{sub} has no --timings");
         }
-        for sub in ["build", "batch"] {
+        for sub in ["build", "batch", "serve"] {
             for flag in ["replace", "sparse", "emit-weights"] {
                 assert!(has(sub, flag), "{sub} has no --{flag}");
             }

@@ -38,6 +38,8 @@ mod preview_show;
 mod readme;
 mod recipe_schema;
 mod roundtrip;
+mod serve;
+mod serve_browser;
 mod tidy;
 mod validator_selftest;
 mod vrm;
