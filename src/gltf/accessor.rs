@@ -275,6 +275,11 @@ fn view_bytes<'a>(asset: &'a Asset, view_index: usize, referenced_from: &str) ->
         None => None,
         Some(_) => Some(get_usize(view, "byteStride", &p, None)?),
     };
+    if let Some(decoded) = asset.decoded_view(view_index) {
+        // A compressed view: accessors read the decoded bytes (exactly byteLength long,
+        // checked when they were decoded).
+        return Ok((decoded, stride));
+    }
     let buffer = asset
         .buffers()
         .get(buffer_index)

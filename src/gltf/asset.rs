@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Map, Value};
 
 use crate::error::{Error, ErrorKind, Result, Warning};
-use crate::gltf::{glb, uri, validate};
+use crate::gltf::{glb, meshopt, uri, validate};
 use crate::timings::{self, Phase};
 
 /// How a file is packaged.
@@ -45,6 +45,10 @@ pub enum BufferOrigin {
     DataUri,
     /// Created by morphmix for appended data.
     New,
+    /// An `EXT_meshopt_compression` fallback buffer without a `uri`: it has a
+    /// `byteLength` but no bytes, since every view into it is compressed elsewhere.
+    /// Nothing is ever written into it.
+    Fallback,
 }
 
 /// One buffer's bytes.
@@ -99,10 +103,10 @@ pub struct Asset {
     jail: uri::Jail,
     options: LoadOptions,
     warnings: Vec<Warning>,
+    /// The decoded bytes of each `EXT_meshopt_compression` bufferView (by index; `None`
+    /// for a plain view): what accessors over it read. Never written.
+    decoded: Vec<Option<Vec<u8>>>,
 }
-
-/// Extensions whose data morphmix cannot decode; the hint says how to get rid of them.
-const COMPRESSION_EXTENSIONS: &[&str] = &["EXT_meshopt_compression", "KHR_draco_mesh_compression"];
 
 impl Asset {
     /// Reads a `.gltf`, `.glb` or `.vrm` file and every buffer it references.
@@ -210,12 +214,23 @@ impl Asset {
             jail: uri::Jail::new(base_dir, options.allow_outside_uris),
             options: options.clone(),
             warnings: Vec::new(),
+            decoded: Vec::new(),
         };
         asset.check_version()?;
         asset.check_compression()?;
         asset.warnings = validate::check_extensions(&asset.json, options)?;
         drop(parse);
         asset.buffers = asset.read_buffers(bin)?;
+        // Decoded before the structural checks, which read accessors through them.
+        if asset
+            .json
+            .get("extensionsUsed")
+            .and_then(Value::as_array)
+            .is_some_and(|u| u.iter().any(|e| e == meshopt::EXTENSION))
+        {
+            let _decode = timings::span(Phase::Decode);
+            asset.decoded = meshopt::decode_views(&asset.json, &asset.buffers)?;
+        }
         let check = timings::span(Phase::ParseJson);
         let problems = validate::check_document(&asset);
         if let Some(first) = problems.first() {
@@ -256,6 +271,7 @@ impl Asset {
             jail: uri::Jail::new(Path::new("."), false),
             options: LoadOptions::default(),
             warnings: Vec::new(),
+            decoded: Vec::new(),
         };
         asset.check_version()?;
         Ok(asset)
@@ -272,29 +288,15 @@ impl Asset {
         }
     }
 
+    /// Draco-compressed geometry cannot be read; when Draco is required there are no
+    /// uncompressed attributes to fall back on.
     fn check_compression(&self) -> Result<()> {
-        let listed = |key: &str| -> Vec<String> {
-            self.json
-                .get(key)
-                .and_then(Value::as_array)
-                .into_iter()
-                .flatten()
-                .filter_map(Value::as_str)
-                .map(str::to_owned)
-                .collect()
-        };
-        let used = listed("extensionsUsed");
-        let required = listed("extensionsRequired");
-        for &ext in COMPRESSION_EXTENSIONS {
-            // Draco keeps uncompressed fallback attributes unless it is required; meshopt's
-            // fallback buffers are often empty, so any use of it is refused.
-            let blocking = required.iter().any(|e| e == ext)
-                || (ext == "EXT_meshopt_compression" && used.iter().any(|e| e == ext));
-            if blocking {
-                return Err(Error::new(ErrorKind::Unsupported, format!("the asset uses {ext}, whose compressed geometry morphmix cannot decode"))
-                    .at("/extensionsUsed")
-                    .hint("decompress it first, e.g. `npx @gltf-transform/cli copy IN OUT` after removing the compression, or re-export from your DCC tool without mesh compression"));
-            }
+        const DRACO: &str = "KHR_draco_mesh_compression";
+        let required = self.json.get("extensionsRequired").and_then(Value::as_array);
+        if required.is_some_and(|r| r.iter().any(|e| e == DRACO)) {
+            return Err(Error::new(ErrorKind::Unsupported, format!("the asset requires {DRACO}, whose compressed geometry morphmix cannot decode"))
+                .at("/extensionsRequired")
+                .hint("decompress it first: `npx @gltf-transform/cli copy IN OUT` decodes Draco (gltfpack cannot read it); recompress the output afterwards, e.g. with gltfpack -cc"));
         }
         Ok(())
     }
@@ -315,6 +317,7 @@ impl Asset {
                         .ok_or_else(|| Error::invalid(&place, "buffer 0 has no uri but the GLB has no BIN chunk"))?;
                     (bin, BufferOrigin::GlbBin)
                 }
+                None if meshopt::is_fallback(buffer) => (Vec::new(), BufferOrigin::Fallback),
                 None => {
                     return Err(Error::invalid(&place, "buffer without uri (only a GLB's first buffer may omit it)"))
                 }
@@ -338,7 +341,7 @@ impl Asset {
                 }
                 Some(_) => return Err(Error::invalid(format!("{place}/uri"), "uri is not a string")),
             };
-            if data.len() < byte_length {
+            if data.len() < byte_length && origin != BufferOrigin::Fallback {
                 return Err(Error::invalid(
                     &place,
                     format!("byteLength is {byte_length} but only {} bytes are present", data.len()),
@@ -409,6 +412,12 @@ impl Asset {
         &mut self.json
     }
 
+    /// The bytes accessors read for bufferView `index` when it is compressed
+    /// (`EXT_meshopt_compression`, decoded at load); `None` for a plain view.
+    pub fn decoded_view(&self, index: usize) -> Option<&[u8]> {
+        self.decoded.get(index)?.as_deref()
+    }
+
     /// The buffers, aligned with the document's `buffers` array.
     pub fn buffers(&self) -> &[Buffer] {
         &self.buffers
@@ -460,21 +469,18 @@ impl Asset {
     /// buffer 0 (created when the asset has none), aligned to 4 bytes so any accessor
     /// component type fits. `byte_stride` and `target` are written when given.
     pub fn append_buffer_view(&mut self, bytes: &[u8], byte_stride: Option<usize>, target: Option<u32>) -> usize {
-        if self.buffers.is_empty() {
-            self.buffers.push(Buffer { data: Vec::new(), origin: BufferOrigin::New, modified: true });
-            self.push("buffers", json!({ "byteLength": 0 }));
-        }
-        let buffer = &mut self.buffers[0];
+        let index = self.append_target();
+        let buffer = &mut self.buffers[index];
         let offset = buffer.data.len().next_multiple_of(4);
         buffer.data.resize(offset, 0);
         buffer.data.extend_from_slice(bytes);
         buffer.modified = true;
         let new_len = buffer.data.len();
-        if let Some(b0) = self.json.get_mut("buffers").and_then(|b| b.get_mut(0)) {
-            b0["byteLength"] = json!(new_len);
+        if let Some(b) = self.json.get_mut("buffers").and_then(|b| b.get_mut(index)) {
+            b["byteLength"] = json!(new_len);
         }
         let mut view = Map::new();
-        view.insert("buffer".into(), json!(0));
+        view.insert("buffer".into(), json!(index));
         view.insert("byteOffset".into(), json!(offset));
         view.insert("byteLength".into(), json!(bytes.len()));
         if let Some(stride) = byte_stride {
@@ -484,6 +490,23 @@ impl Asset {
             view.insert("target".into(), json!(target));
         }
         self.push("bufferViews", Value::Object(view))
+    }
+
+    /// The buffer appends go to: buffer 0, unless it is a meshopt fallback buffer
+    /// (never written into), then the first buffer morphmix created, made when needed.
+    fn append_target(&mut self) -> usize {
+        let fallback = |asset: &Asset, i: usize| {
+            asset.array("buffers").get(i).is_some_and(meshopt::is_fallback)
+                || asset.buffers.get(i).is_some_and(|b| b.origin == BufferOrigin::Fallback)
+        };
+        if !self.buffers.is_empty() && !fallback(self, 0) {
+            return 0;
+        }
+        if let Some(i) = self.buffers.iter().position(|b| b.origin == BufferOrigin::New) {
+            return i;
+        }
+        self.buffers.push(Buffer { data: Vec::new(), origin: BufferOrigin::New, modified: true });
+        self.push("buffers", json!({ "byteLength": 0 }))
     }
 
     /// Replaces buffer data wholesale; used by saving when buffers are merged.

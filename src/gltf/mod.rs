@@ -6,6 +6,7 @@ pub mod accessor;
 mod asset;
 pub mod gl;
 pub mod glb;
+pub mod meshopt;
 mod save;
 pub mod uri;
 pub mod validate;

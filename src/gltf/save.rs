@@ -127,8 +127,9 @@ fn read_resource(asset: &Asset, rel: &Path, place: &str) -> Result<Vec<u8>> {
 }
 
 fn render_glb<'a>(asset: &'a Asset, path: &Path) -> Result<PendingFile<'a>> {
-    let single_bin =
-        asset.buffers().len() == 1 && matches!(asset.buffers()[0].origin, BufferOrigin::GlbBin | BufferOrigin::New);
+    // Meshopt fallback buffers have no bytes and stay as they are, after the BIN buffer.
+    let single_bin = matches!(asset.buffers().first(), Some(b) if matches!(b.origin, BufferOrigin::GlbBin | BufferOrigin::New))
+        && asset.buffers()[1..].iter().all(|b| b.origin == BufferOrigin::Fallback);
     let images_by_uri = asset.array("images").iter().any(|i| i.get("uri").is_some());
     if single_bin && !images_by_uri && asset.json().pointer("/buffers/0/uri").is_none() {
         // The common case (GLB in, GLB out): the BIN chunk is written from the asset's own
@@ -159,39 +160,65 @@ fn serialise(json: &Value) -> Result<Vec<u8>> {
     serde_json::to_vec(json).map_err(|e| Error::new(ErrorKind::Json, format!("cannot serialise the document: {e}")))
 }
 
-/// Concatenates every buffer into buffer 0 and re-points the bufferViews.
+/// Concatenates every buffer with bytes into buffer 0 and re-points the bufferViews
+/// (and the compressed views' own references). Meshopt fallback buffers have no bytes
+/// and follow buffer 0 in their order.
 fn merge_buffers(doc: &mut Asset) -> Result<()> {
     let mut merged = Vec::new();
-    let mut bases = Vec::new();
-    for buffer in doc.buffers() {
+    // Where each old buffer goes: (new buffer index, byte offset in it).
+    let mut moves = Vec::new();
+    let mut kept = Vec::new();
+    for (i, buffer) in doc.buffers().iter().enumerate() {
+        if buffer.origin == BufferOrigin::Fallback {
+            kept.push(i);
+            moves.push((kept.len(), 0));
+            continue;
+        }
         let base = merged.len().next_multiple_of(8);
         merged.resize(base, 0);
         merged.extend_from_slice(&buffer.data);
-        bases.push(base);
+        moves.push((0, base));
     }
     let total = merged.len();
     let json = doc.json_mut();
+    let repoint = |obj: &mut Value, place: &str| -> Result<()> {
+        let b = obj.get("buffer").and_then(Value::as_u64).unwrap_or(0) as usize;
+        let &(to, base) = moves
+            .get(b)
+            .ok_or_else(|| Error::invalid(format!("{place}/buffer"), format!("buffer {b} does not exist")))?;
+        let offset = obj.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
+        obj["buffer"] = json!(to);
+        if base + offset != 0 || obj.get("byteOffset").is_some() {
+            obj["byteOffset"] = json!(base + offset);
+        }
+        Ok(())
+    };
     if let Some(views) = json.get_mut("bufferViews").and_then(Value::as_array_mut) {
         for (i, view) in views.iter_mut().enumerate() {
-            let b = view.get("buffer").and_then(Value::as_u64).unwrap_or(0) as usize;
-            let base = *bases.get(b).ok_or_else(|| {
-                Error::invalid(format!("/bufferViews/{i}/buffer"), format!("buffer {b} does not exist"))
-            })?;
-            let offset = view.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
-            view["buffer"] = json!(0);
-            if base + offset != 0 || view.get("byteOffset").is_some() {
-                view["byteOffset"] = json!(base + offset);
+            let place = format!("/bufferViews/{i}");
+            repoint(view, &place)?;
+            if let Some(ext) = view.pointer_mut("/extensions/EXT_meshopt_compression") {
+                repoint(ext, &format!("{place}/extensions/EXT_meshopt_compression"))?;
             }
         }
     }
     if let Some(buffers) = json.get_mut("buffers").and_then(Value::as_array_mut) {
+        let fallbacks: Vec<Value> = kept.iter().filter_map(|&i| buffers.get(i).cloned()).collect();
         buffers.truncate(1);
         if let Some(b0) = buffers.get_mut(0).and_then(Value::as_object_mut) {
             b0.remove("uri");
+            b0.remove("extensions");
             b0.insert("byteLength".into(), json!(total));
         }
+        buffers.extend(fallbacks);
     }
-    doc.set_buffers(vec![Buffer { data: merged, origin: BufferOrigin::GlbBin, modified: true }]);
+    let mut new_buffers = vec![Buffer { data: merged, origin: BufferOrigin::GlbBin, modified: true }];
+    new_buffers.extend(kept.iter().map(|_| Buffer {
+        data: Vec::new(),
+        origin: BufferOrigin::Fallback,
+        modified: false,
+    }));
+    doc.set_buffers(new_buffers);
     Ok(())
 }
 
@@ -254,6 +281,8 @@ fn render_gltf<'a>(asset: &'a Asset, path: &Path) -> Result<Vec<PendingFile<'a>>
             BufferOrigin::External(rel) if !buffer.modified => {
                 files.push(PendingFile::borrowed(beside(&out_dir, rel, &place)?, &buffer.data));
             }
+            // No bytes, no file: the document keeps it as it was.
+            BufferOrigin::Fallback => {}
             BufferOrigin::External(_) | BufferOrigin::GlbBin | BufferOrigin::New => {
                 let name = fresh_names.next(i);
                 files.push(PendingFile::borrowed(out_dir.join(&name), &buffer.data));

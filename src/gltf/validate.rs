@@ -49,13 +49,15 @@ pub struct Problem {
 
 /// Extensions that morphmix may pass through untouched even when required: they change
 /// materials, textures, lights, instancing or metadata, never how a mesh's accessors are
-/// read (KHR_mesh_quantization only widens the component types, which the decoder reads).
+/// read (KHR_mesh_quantization only widens the component types, which the decoder reads;
+/// EXT_meshopt_compression's views are decoded at load).
 const KNOWN_EXTENSIONS: &[&str] = &[
     "KHR_mesh_quantization",
     "KHR_lights_punctual",
     "KHR_animation_pointer",
     "KHR_xmp_json_ld",
     "KHR_draco_mesh_compression",
+    "EXT_meshopt_compression",
     "EXT_mesh_gpu_instancing",
     "EXT_lights_image_based",
     "VRM",

@@ -109,12 +109,17 @@ fn nan_positions() {
 }
 
 #[test]
-fn mesh_compression_is_refused_with_a_way_out() {
+fn required_draco_is_refused_with_a_way_out() {
     let glb = broken(|json, _| {
-        json["extensionsUsed"] = json!(["EXT_meshopt_compression"]);
-        json["extensionsRequired"] = json!(["EXT_meshopt_compression"]);
+        json["extensionsUsed"] = json!(["KHR_draco_mesh_compression"]);
+        json["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
     });
-    assert_rejected("meshopt.glb", &glb, &[], &["EXT_meshopt_compression", "hint: decompress"]);
+    assert_rejected(
+        "draco.glb",
+        &glb,
+        &[],
+        &["/extensionsRequired", "KHR_draco_mesh_compression", "hint: decompress it first", "@gltf-transform/cli copy"],
+    );
 }
 
 #[test]
