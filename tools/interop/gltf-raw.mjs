@@ -63,7 +63,10 @@ export async function loadGltf(file) {
   const buffers = [];
   const externalBuffers = {}; // uri → absolute path, for loaders that fetch by URI
   for (const [i, buffer] of (json.buffers ?? []).entries()) {
-    if (buffer.uri === undefined) {
+    if (buffer.uri === undefined && buffer.extensions?.EXT_meshopt_compression?.fallback) {
+      // An EXT_meshopt_compression fallback buffer: no bytes, only compressed views point into it.
+      buffers.push(new Uint8Array(0));
+    } else if (buffer.uri === undefined) {
       if (!glb || i !== 0 || !bin) throw new Error(`buffer ${i} has no uri and is not the GLB's BIN chunk`);
       buffers.push(bin);
     } else if (buffer.uri.startsWith("data:")) {

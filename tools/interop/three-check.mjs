@@ -18,6 +18,8 @@ globalThis.self ??= globalThis;
 
 const THREE = await import("three");
 const { GLTFLoader } = await import("three/examples/jsm/loaders/GLTFLoader.js");
+// Decodes EXT_meshopt_compression (the loader uses it only for assets with that extension).
+const { MeshoptDecoder } = await import("three/examples/jsm/libs/meshopt_decoder.module.js");
 
 class NoImageLoader {
   load(_url, onLoad) {
@@ -42,6 +44,7 @@ export async function loadWithThree(raw, { plugins = [] } = {}) {
     cacheKeys.push(key);
   }
   const loader = new GLTFLoader(new THREE.LoadingManager());
+  loader.setMeshoptDecoder(MeshoptDecoder);
   loader.register((parser) => {
     parser.textureLoader = new NoImageLoader();
     return { name: "interop_no_image_decoding" };
