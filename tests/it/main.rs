@@ -19,6 +19,7 @@ mod blend;
 mod build;
 mod catalogue;
 mod cli;
+mod compressed;
 mod decoder;
 mod docs;
 mod falloff_density;

@@ -1,0 +1,642 @@
+//! `EXT_meshopt_compression` and `KHR_mesh_quantization` inputs, made at test time by
+//! the pinned npm `gltfpack` (tools/package.json) from the samples and from ICT-FaceKit:
+//! the new targets equal those of the uncompressed build (compared by position, since
+//! gltfpack drops mesh names and merges and reorders vertices), the compressed views are
+//! written back byte for byte, three.js (GLTFLoader with `MeshoptDecoder`) loads the
+//! output with the new targets and the validator reports no error. Also the shipping
+//! pipeline `morphmix build` → `gltfpack`, and broken compressed streams.
+//!
+//! gltfpack follows the validator's policy (common/validator.rs): with
+//! `MORPHMIX_REQUIRE_VALIDATOR=1` a missing gltfpack or node fails the test; otherwise
+//! the test prints why and checks nothing more.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use glam::{Mat4, Quat, Vec3};
+use morphmix::gltf::{accessor, Asset, LoadOptions};
+use serde::Deserialize;
+use serde_json::{json, Value};
+
+use crate::common::assets::{self, args};
+use crate::common::fixtures;
+use crate::common::validator::{self, REQUIRE_ENV};
+
+const INSTALL_HINT: &str = "run `npm ci --prefix tools`";
+const EXT: &str = "EXT_meshopt_compression";
+
+fn tools_dir() -> PathBuf {
+    assets::root().join("tools")
+}
+
+/// Why gltfpack cannot run, or `None` when it can. Checked once per test process.
+fn gltfpack_missing() -> Option<&'static str> {
+    static REASON: OnceLock<Option<String>> = OnceLock::new();
+    REASON
+        .get_or_init(|| {
+            let installed = tools_dir().join("node_modules/gltfpack/package.json");
+            let Ok(text) = std::fs::read_to_string(&installed) else {
+                return Some(format!("{} is missing", installed.display()));
+            };
+            let manifest = std::fs::read_to_string(tools_dir().join("package.json")).expect("tools/package.json");
+            let pinned: Value = serde_json::from_str(&manifest).expect("tools/package.json is JSON");
+            let found: Value = serde_json::from_str(&text).expect("gltfpack's package.json is JSON");
+            assert_eq!(
+                found["version"], pinned["dependencies"]["gltfpack"],
+                "tools/node_modules holds another gltfpack than tools/package.json pins: {INSTALL_HINT}"
+            );
+            match Command::new("node").arg("--version").output() {
+                Ok(out) if out.status.success() => None,
+                Ok(out) => Some(format!("`node --version` failed: {}", out.status)),
+                Err(err) => Some(format!("cannot run `node`: {err}")),
+            }
+        })
+        .as_deref()
+}
+
+/// Runs the pinned gltfpack; `None` when it is not installed and not required.
+#[must_use = "None means gltfpack did not run"]
+fn gltfpack(input: &Path, output: &Path, flags: &[&str]) -> Option<()> {
+    if let Some(reason) = gltfpack_missing() {
+        let required = std::env::var(REQUIRE_ENV).is_ok_and(|v| v == "1");
+        assert!(!required, "gltfpack required ({REQUIRE_ENV}=1) but not available: {reason}; {INSTALL_HINT}");
+        eprintln!("gltfpack not installed: {INSTALL_HINT} ({reason})");
+        return None;
+    }
+    let out = Command::new("node")
+        .arg(tools_dir().join("node_modules/gltfpack/cli.js"))
+        .arg("-i")
+        .arg(input)
+        .arg("-o")
+        .arg(output)
+        .args(flags)
+        .output()
+        .expect("cannot run node");
+    assert!(
+        out.status.success() && output.is_file(),
+        "gltfpack {flags:?} on {} failed ({}):\n{}{}",
+        input.display(),
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(())
+}
+
+/// What three.js makes of a file's morph targets (tools/three-morphs.mjs).
+#[derive(Debug, Deserialize)]
+struct ThreeReport {
+    warnings: Vec<String>,
+    meshes: Vec<ThreeMesh>,
+}
+
+#[derive(Debug, Deserialize)]
+struct ThreeMesh {
+    mesh: usize,
+    primitive: usize,
+    names: Vec<Option<String>>,
+    targets: Vec<ThreeTarget>,
+}
+
+#[derive(Debug, Deserialize)]
+struct ThreeTarget {
+    count: usize,
+    sum_abs: f64,
+}
+
+/// Loads `file` in three.js; runs only where gltfpack did (same tools folder).
+fn three_morphs(file: &Path) -> ThreeReport {
+    let out = Command::new("node")
+        .arg(tools_dir().join("three-morphs.mjs"))
+        .arg(file)
+        .current_dir(assets::root())
+        .output()
+        .expect("cannot run node");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "three-morphs.mjs failed on {} ({}):\n{}{stdout}",
+        file.display(),
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("bad three-morphs output ({e}): {stdout}"))
+}
+
+fn load(path: &Path) -> Asset {
+    Asset::load(path, &LoadOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The world matrix of the first node that shows mesh `mesh`.
+fn world_of_mesh(json: &Value, mesh: usize) -> Mat4 {
+    let nodes = json["nodes"].as_array().expect("nodes");
+    let local = |n: &Value| -> Mat4 {
+        if let Some(m) = n.get("matrix").and_then(Value::as_array) {
+            let m: Vec<f32> = m.iter().map(|x| x.as_f64().unwrap() as f32).collect();
+            return Mat4::from_cols_slice(&m);
+        }
+        let v = |key: &str, default: &[f32]| -> Vec<f32> {
+            n.get(key)
+                .and_then(Value::as_array)
+                .map_or(default.to_vec(), |a| a.iter().map(|x| x.as_f64().unwrap() as f32).collect())
+        };
+        let (t, r, s) = (v("translation", &[0.0; 3]), v("rotation", &[0.0, 0.0, 0.0, 1.0]), v("scale", &[1.0; 3]));
+        Mat4::from_scale_rotation_translation(
+            Vec3::from_slice(&s),
+            Quat::from_xyzw(r[0], r[1], r[2], r[3]),
+            Vec3::from_slice(&t),
+        )
+    };
+    let parent: HashMap<usize, usize> = nodes
+        .iter()
+        .enumerate()
+        .flat_map(|(p, n)| {
+            n["children"].as_array().into_iter().flatten().map(move |c| (c.as_u64().unwrap() as usize, p))
+        })
+        .collect();
+    let mut at = nodes.iter().position(|n| n["mesh"].as_u64() == Some(mesh as u64)).expect("a node shows the mesh");
+    let mut m = local(&nodes[at]);
+    while let Some(&p) = parent.get(&at) {
+        m = local(&nodes[p]) * m;
+        at = p;
+    }
+    m
+}
+
+/// Every vertex of mesh 0 in world space, with the world-space POSITION delta of each
+/// named target.
+struct Vertices {
+    positions: Vec<Vec3>,
+    deltas: HashMap<String, Vec<Vec3>>,
+}
+
+fn world_vertices(path: &Path, names: &[&str]) -> Vertices {
+    let asset = load(path);
+    let json = asset.json();
+    let world = world_of_mesh(json, 0);
+    let target_names: Vec<&str> = json["meshes"][0]["extras"]["targetNames"]
+        .as_array()
+        .expect("targetNames")
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    let mut out = Vertices { positions: Vec::new(), deltas: HashMap::new() };
+    for prim in json["meshes"][0]["primitives"].as_array().unwrap() {
+        let base =
+            accessor::read_vec3(&asset, prim["attributes"]["POSITION"].as_u64().unwrap() as usize, "/test").unwrap();
+        out.positions.extend(base.iter().map(|p| world.transform_point3(*p)));
+        for name in names {
+            let t =
+                target_names.iter().position(|n| n == name).unwrap_or_else(|| panic!("{name} not in {target_names:?}"));
+            let d = accessor::read_vec3(&asset, prim["targets"][t]["POSITION"].as_u64().unwrap() as usize, "/test")
+                .unwrap();
+            out.deltas.entry(name.to_string()).or_default().extend(d.iter().map(|v| world.transform_vector3(*v)));
+        }
+    }
+    out
+}
+
+/// For each vertex of `got`, the vertex of `want` at the nearest position (a grid of
+/// cells `cell` wide; gltfpack merges and reorders vertices, so indices do not match).
+fn match_by_position(got: &[Vec3], want: &[Vec3], cell: f32) -> Vec<usize> {
+    let key = |p: Vec3| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64);
+    let mut grid: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
+    for (i, p) in want.iter().enumerate() {
+        grid.entry(key(*p)).or_default().push(i);
+    }
+    got.iter()
+        .map(|p| {
+            let (x, y, z) = key(*p);
+            let mut best = (f32::INFINITY, usize::MAX);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        for &i in grid.get(&(x + dx, y + dy, z + dz)).into_iter().flatten() {
+                            let d = want[i].distance(*p);
+                            if d < best.0 {
+                                best = (d, i);
+                            }
+                        }
+                    }
+                }
+            }
+            assert!(best.1 != usize::MAX, "no uncompressed vertex within {cell} of {p}");
+            best.1
+        })
+        .collect()
+}
+
+/// The largest difference of the named targets' deltas, compressed build vs plain build,
+/// over vertices matched by position.
+fn max_delta_difference(compressed: &Path, plain: &Path, names: &[&str], cell: f32) -> f32 {
+    let c = world_vertices(compressed, names);
+    let p = world_vertices(plain, names);
+    let matched = match_by_position(&c.positions, &p.positions, cell);
+    let mut worst = 0.0f32;
+    for name in names {
+        let (dc, dp) = (&c.deltas[*name], &p.deltas[*name]);
+        for (i, &j) in matched.iter().enumerate() {
+            worst = worst.max((dc[i] - dp[j]).length());
+        }
+    }
+    worst
+}
+
+fn diameter(path: &Path) -> f32 {
+    let report: Value = serde_json::from_str(&assets::morphmix_ok(args!["inspect", "--json", path])).unwrap();
+    report["meshes"][0]["diameter"].as_f64().unwrap() as f32
+}
+
+/// The compressed views of `input` are in `output` byte for byte, the input's
+/// bufferViews, buffers (fallback included) and extension lists are unchanged.
+fn assert_compressed_views_kept(input: &Path, output: &Path) {
+    let (a, b) = (load(input), load(output));
+    let (ja, jb) = (a.json(), b.json());
+    assert_eq!(ja["extensionsUsed"], jb["extensionsUsed"]);
+    assert_eq!(ja["extensionsRequired"], jb["extensionsRequired"]);
+    let views = ja["bufferViews"].as_array().unwrap();
+    let mut compressed = 0;
+    for (i, view) in views.iter().enumerate() {
+        assert_eq!(view, &jb["bufferViews"][i], "bufferView {i} changed");
+        let Some(ext) = view["extensions"].get(EXT) else { continue };
+        compressed += 1;
+        let bytes = |asset: &Asset| {
+            let data = &asset.buffers()[ext["buffer"].as_u64().unwrap() as usize].data;
+            let start = ext["byteOffset"].as_u64().unwrap_or(0) as usize;
+            data[start..start + ext["byteLength"].as_u64().unwrap() as usize].to_vec()
+        };
+        assert!(bytes(&a) == bytes(&b), "the compressed bytes of bufferView {i} changed");
+    }
+    assert!(compressed > 0, "{} has no compressed bufferView", input.display());
+    for (i, buffer) in ja["buffers"].as_array().unwrap().iter().enumerate() {
+        if buffer.pointer("/extensions/EXT_meshopt_compression/fallback").is_some() {
+            assert_eq!(buffer, &jb["buffers"][i], "the fallback buffer {i} changed");
+        }
+    }
+}
+
+/// three.js loads `output` with `names` among mesh 0's targets, POSITION values as the
+/// file has them; and the validator reports no error.
+fn assert_clients_load(output: &Path, names: &[&str]) {
+    let report = three_morphs(output);
+    assert!(report.warnings.is_empty(), "three.js warned: {:?}", report.warnings);
+    let asset = load(output);
+    let prims = asset.json()["meshes"][0]["primitives"].as_array().unwrap().clone();
+    for m in report.meshes.iter().filter(|m| m.mesh == 0) {
+        for name in names {
+            let t =
+                m.names.iter().position(|n| n.as_deref() == Some(name)).unwrap_or_else(|| {
+                    panic!("three.js has no target {name} on primitive {}: {:?}", m.primitive, m.names)
+                });
+            let acc = prims[m.primitive]["targets"][t]["POSITION"].as_u64().unwrap() as usize;
+            let values = accessor::read_vec3(&asset, acc, "/test").unwrap();
+            let sum: f64 = values.iter().map(|v| f64::from(v.abs().element_sum())).sum();
+            assert_eq!(m.targets[t].count, values.len());
+            assert!(
+                (m.targets[t].sum_abs - sum).abs() <= 1e-4 * sum.max(1e-9),
+                "{name} on primitive {}: three.js reads Σ|Δ| = {}, the file has {sum}",
+                m.primitive,
+                m.targets[t].sum_abs
+            );
+        }
+    }
+    assert!(report.meshes.iter().any(|m| m.mesh == 0), "three.js shows no primitive of mesh 0");
+    validator::assert_valid(&[output]);
+}
+
+/// `recipe` with the smooth refinement as its default falloff refinement. The default
+/// (eq. 9, `refine: hausdorff`) breaks ties between border nodes by node order, and
+/// gltfpack reorders vertices, so it can differ by up to ~0.4 % of D on a reordered
+/// copy of the same mesh; the rings and the smooth refinement do not depend on the order.
+fn order_independent(recipe: &str) -> String {
+    assert!(!recipe.contains("defaults:"), "the recipe has defaults already");
+    recipe.replacen("version: 1\n", "version: 1\ndefaults:\n  falloff: { refine: smooth }\n", 1)
+}
+
+/// The sample recipe for head_10k without its mesh name (gltfpack drops mesh names), with
+/// the region in scene space when `scene`.
+fn head_recipe(dir: &Path, scene: bool) -> PathBuf {
+    let text = std::fs::read_to_string(assets::root().join("samples/blend.yaml")).unwrap();
+    let text: String = text.lines().filter(|l| !l.starts_with("mesh:")).map(|l| format!("{l}\n")).collect();
+    let mut text = order_independent(&text);
+    if scene {
+        text = text.replace("radius: 0.02 }", "radius: 0.02, space: scene }");
+        assert!(text.contains("space: scene"), "the sample recipe changed: {text}");
+    }
+    let path = dir.join(if scene { "head_scene.yaml" } else { "head.yaml" });
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+const HEAD_TARGETS: &[&str] = &["jawOpenSmileReplace", "jawOpenSmileAdd"];
+
+/// gltfpack `flags` on `input`, then the recipe on the compressed and the plain input;
+/// returns the largest delta difference, D and the scale of the mesh's node in the
+/// compressed file (gltfpack's dequantization scale: the integer step in scene units).
+fn compressed_vs_plain(input: &Path, recipe: &Path, flags: &[&str], names: &[&str]) -> Option<(f32, f32, f32)> {
+    let dir = tempfile::tempdir().unwrap();
+    let packed = dir.path().join("packed.glb");
+    gltfpack(input, &packed, flags)?;
+    let (out_c, out_p) = (dir.path().join("c.glb"), dir.path().join("p.glb"));
+    assets::morphmix_ok(args!["build", "-q", recipe, "-i", packed, "-o", out_c]);
+    assets::morphmix_ok(args!["build", "-q", recipe, "-i", input, "-o", out_p]);
+    let d = diameter(input);
+    let worst = max_delta_difference(&out_c, &out_p, names, d * 1e-3);
+    assert_compressed_views_kept(&packed, &out_c);
+    assert_clients_load(&out_c, names);
+    let step = world_of_mesh(load(&packed).json(), 0).x_axis.length();
+    Some((worst, d, step))
+}
+
+#[test]
+fn compression_only_gives_the_uncompressed_targets() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = head_recipe(dir.path(), false);
+    let head = assets::root().join("samples/head_10k.glb");
+    let Some((worst, d, step)) = compressed_vs_plain(&head, &recipe, &["-cc", "-noq", "-kn", "-km"], HEAD_TARGETS)
+    else {
+        return;
+    };
+    eprintln!("-cc -noq: largest delta difference {worst:e} = {:e} D", worst / d);
+    assert_eq!(step, 1.0, "-noq keeps the node transform");
+    assert!(worst <= 1e-6 * d, "-cc -noq: deltas differ by {worst} (D = {d})");
+}
+
+#[test]
+fn float_quantized_positions_give_the_targets_within_the_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = head_recipe(dir.path(), false);
+    let head = assets::root().join("samples/head_10k.glb");
+    let Some((worst, d, step)) = compressed_vs_plain(&head, &recipe, &["-cc", "-vpf", "-kn", "-km"], HEAD_TARGETS)
+    else {
+        return;
+    };
+    eprintln!("-cc -vpf: largest delta difference {worst:e} = {:e} D", worst / d);
+    assert_eq!(step, 1.0, "-vpf keeps the node transform");
+    // -vpf keeps 14 mantissa bits of a float position (gltfpack's default -vp 14): a
+    // relative step of 2^-14 of the coordinate, at most D × 2^-14.
+    assert!(worst <= d / 16384.0, "-cc -vpf: deltas differ by {worst} (D = {d})");
+}
+
+#[test]
+fn integer_positions_select_in_scene_space() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = head_recipe(dir.path(), true);
+    let head = assets::root().join("samples/head_10k.glb");
+    let Some((worst, d, step)) = compressed_vs_plain(&head, &recipe, &["-cc", "-kn", "-km"], HEAD_TARGETS) else {
+        return;
+    };
+    eprintln!("-cc: largest delta difference {worst:e} = {:e} D", worst / d);
+    // Integer positions and deltas, each rounded to the step: a delta is off by at most
+    // one step a component.
+    eprintln!("-cc: step {step:e} = {:e} D", step / d);
+    assert!(worst <= 3f32.sqrt() * step, "-cc: deltas differ by {worst} (step {step}, D = {d})");
+}
+
+#[test]
+fn the_mesh_space_recipe_on_integer_positions_says_to_use_scene_space() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = head_recipe(dir.path(), false);
+    let packed = dir.path().join("packed.glb");
+    let Some(()) = gltfpack(&assets::root().join("samples/head_10k.glb"), &packed, &["-cc", "-kn", "-km"]) else {
+        return;
+    };
+    let out = dir.path().join("out.glb");
+    let err = assets::morphmix_fails(args!["build", recipe, "-i", packed, "-o", out]);
+    assert!(err.contains("selects no vertex") && err.contains("space: scene"), "{err}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_gltf_with_a_fallback_buffer_writes_gltf_and_glb() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = head_recipe(dir.path(), false);
+    let packed = dir.path().join("packed.gltf");
+    let Some(()) = gltfpack(&assets::root().join("samples/head_10k.glb"), &packed, &["-cc", "-noq", "-kn", "-km"])
+    else {
+        return;
+    };
+    for out in ["out.gltf", "out.glb"] {
+        let out = dir.path().join(out);
+        assets::morphmix_ok(args!["build", "-q", recipe, "-i", packed, "-o", out]);
+        assert_compressed_views_kept(&packed, &out);
+        assert_clients_load(&out, HEAD_TARGETS);
+    }
+}
+
+/// The pipeline the README recommends for shipping: build on the plain asset, then
+/// compress with gltfpack; names survive with -kn -km (gltfpack keeps
+/// `extras.targetNames`), and three.js loads the targets under their names.
+#[test]
+fn build_then_gltfpack_keeps_the_targets_and_their_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let built = dir.path().join("built.glb");
+    assets::morphmix_ok(args![
+        "build",
+        "-q",
+        assets::root().join("samples/blend.yaml"),
+        "-i",
+        assets::root().join("samples/head_10k.glb"),
+        "-o",
+        built
+    ]);
+    let shipped = dir.path().join("shipped.glb");
+    let Some(()) = gltfpack(&built, &shipped, &["-cc", "-kn", "-km"]) else { return };
+    let json = load(&shipped).json().clone();
+    let names = json["meshes"][0]["extras"]["targetNames"].as_array().expect("gltfpack kept targetNames").clone();
+    for name in HEAD_TARGETS {
+        assert!(names.iter().any(|n| n == name), "{name} lost by gltfpack: {names:?}");
+    }
+    let report = three_morphs(&shipped);
+    for m in &report.meshes {
+        for name in HEAD_TARGETS {
+            let t = m.names.iter().position(|n| n.as_deref() == Some(name));
+            let t = t.unwrap_or_else(|| panic!("three.js has no {name} on primitive {}: {:?}", m.primitive, m.names));
+            assert!(m.targets[t].count > 0);
+        }
+    }
+    let moved = report
+        .meshes
+        .iter()
+        .map(|m| m.targets[m.names.iter().position(|n| n.as_deref() == Some(HEAD_TARGETS[0])).unwrap()].sum_abs)
+        .sum::<f64>();
+    assert!(moved > 0.0, "{} does not move after gltfpack", HEAD_TARGETS[0]);
+    validator::assert_valid(&[&shipped]);
+    // And morphmix reads the shipped file back.
+    assets::morphmix_ok(args!["inspect", shipped]);
+}
+
+// --- Broken compressed streams: exit 1 naming the bufferView, no output. -------------
+
+/// The triangle fixture with its POSITION view compressed (attributes, stride 12) into
+/// a second view of buffer 0, the original view turned into a fallback-buffer view.
+fn compressed_triangle(edit: impl FnOnce(&mut Value, &mut Vec<u8>)) -> Vec<u8> {
+    let (mut json, mut bin) = fixtures::triangle([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    let view = &json["bufferViews"][0];
+    let (offset, length) =
+        (view["byteOffset"].as_u64().unwrap_or(0) as usize, view["byteLength"].as_u64().unwrap() as usize);
+    let positions: Vec<[u32; 3]> = bin[offset..offset + length]
+        .chunks_exact(12)
+        .map(|c| std::array::from_fn(|k| u32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]])))
+        .collect();
+    let encoded = meshopt::encode_vertex_buffer(&positions).unwrap();
+    let at = bin.len().next_multiple_of(4);
+    bin.resize(at, 0);
+    bin.extend_from_slice(&encoded);
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    json["buffers"][0]["byteLength"] = json!(bin.len());
+    json["buffers"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"byteLength": length, "extensions": {EXT: {"fallback": true}}}));
+    json["bufferViews"][0] = json!({
+        "buffer": 1, "byteOffset": 0, "byteLength": length, "byteStride": 12,
+        "extensions": {EXT: {"buffer": 0, "byteOffset": at, "byteLength": encoded.len(), "byteStride": 12, "mode": "ATTRIBUTES", "count": positions.len()}}
+    });
+    json["extensionsUsed"] = json!([EXT]);
+    json["extensionsRequired"] = json!([EXT]);
+    edit(&mut json, &mut bin);
+    morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).unwrap()
+}
+
+fn assert_refused(name: &str, glb: &[u8], expected: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join(name);
+    std::fs::write(&input, glb).unwrap();
+    let out = dir.path().join("out.glb");
+    let err = assets::morphmix_fails(args!["copy", input, out]);
+    for e in expected {
+        assert!(err.contains(e), "{name}: {err:?} should contain {e:?}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!out.exists(), "{name}: no output may be written");
+}
+
+const PLACE: &str = "/bufferViews/0/extensions/EXT_meshopt_compression";
+
+#[test]
+fn a_sound_compressed_fixture_loads_and_copies_unchanged() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("ok.glb");
+    let glb = compressed_triangle(|_, _| {});
+    std::fs::write(&input, &glb).unwrap();
+    let out = dir.path().join("out.glb");
+    assets::morphmix_ok(args!["copy", input, out]);
+    assert!(std::fs::read(&out).unwrap() == glb, "copy changed a compressed asset");
+}
+
+#[test]
+fn a_truncated_stream_is_refused() {
+    let glb = compressed_triangle(|json, _| {
+        let n = json["bufferViews"][0]["extensions"][EXT]["byteLength"].as_u64().unwrap();
+        json["bufferViews"][0]["extensions"][EXT]["byteLength"] = json!(n - 4);
+    });
+    assert_refused("cut.glb", &glb, &[PLACE, "does not decode", "truncated"]);
+}
+
+#[test]
+fn a_damaged_stream_header_is_refused() {
+    let glb = compressed_triangle(|json, bin| {
+        let at = json["bufferViews"][0]["extensions"][EXT]["byteOffset"].as_u64().unwrap() as usize;
+        bin[at] = 0x00;
+    });
+    assert_refused("header.glb", &glb, &[PLACE, "does not decode", "version"]);
+}
+
+#[test]
+fn a_filter_that_does_not_fit_the_stride_is_refused() {
+    for (filter, needs) in [("QUATERNION", "needs 8"), ("OCTAHEDRAL", "needs 4 or 8")] {
+        let glb = compressed_triangle(|json, _| json["bufferViews"][0]["extensions"][EXT]["filter"] = json!(filter));
+        assert_refused("filter.glb", &glb, &[PLACE, filter, "byteStride 12", needs]);
+    }
+    let glb = compressed_triangle(|json, _| json["bufferViews"][0]["extensions"][EXT]["mode"] = json!("TRIANGLES"));
+    assert_refused("mode.glb", &glb, &[PLACE, "TRIANGLES", "byteStride of 2 or 4"]);
+}
+
+#[test]
+fn a_count_that_disagrees_with_the_view_is_refused() {
+    let glb = compressed_triangle(|json, _| json["bufferViews"][0]["extensions"][EXT]["count"] = json!(4));
+    assert_refused("count.glb", &glb, &[&format!("{PLACE}/count"), "count 4 × byteStride 12", "byteLength 36"]);
+    // A count the view agrees with but the accessor overruns.
+    let glb = compressed_triangle(|json, _| json["accessors"][0]["count"] = json!(4));
+    assert_refused("accessor.glb", &glb, &["/accessors/0", "run past bufferView 0"]);
+    // A huge count that no compressed stream of this size could hold.
+    let glb = compressed_triangle(|json, _| {
+        json["bufferViews"][0]["extensions"][EXT]["count"] = json!(1u64 << 40);
+        json["bufferViews"][0]["byteLength"] = json!(12u64 << 40);
+        json["buffers"][1]["byteLength"] = json!(12u64 << 40);
+    });
+    assert_refused("huge.glb", &glb, &[PLACE, "far more than"]);
+}
+
+#[test]
+fn compressed_bytes_in_the_fallback_buffer_are_refused() {
+    let glb = compressed_triangle(|json, _| json["bufferViews"][0]["extensions"][EXT]["buffer"] = json!(1));
+    assert_refused("fallback.glb", &glb, &[PLACE, "run past the end of buffer 1", "fallback"]);
+}
+
+// --- ICT-FaceKit ---------------------------------------------------------------------
+
+#[cfg(feature = "shared-assets")]
+mod ict {
+    use super::*;
+
+    const ICT_TARGETS: &[&str] = &["jawOpenMasked", "smileBlinkLeft"];
+
+    /// ICT-FaceKit and its interop recipe, made order independent, in `dir`; with the
+    /// half-space in scene space when `scene`.
+    fn ict(dir: &Path, scene: bool) -> (PathBuf, PathBuf) {
+        let text = std::fs::read_to_string(assets::root().join("tests/interop/recipes/ict_facekit.yaml")).unwrap();
+        let mut text = order_independent(&text);
+        if scene {
+            text = text.replace("normal: [1, 0, 0] }", "normal: [1, 0, 0], space: scene }");
+            assert!(text.contains("space: scene"), "the ICT recipe changed");
+        }
+        let recipe = dir.join("ict.yaml");
+        std::fs::write(&recipe, text).unwrap();
+        (assets::shared("ict-facekit/ict_facekit.glb"), recipe)
+    }
+
+    #[test]
+    fn ict_compression_only_gives_the_uncompressed_targets() {
+        let dir = tempfile::tempdir().unwrap();
+        let (ict, recipe) = ict(dir.path(), false);
+        let Some((worst, d, step)) = compressed_vs_plain(&ict, &recipe, &["-cc", "-noq", "-kn", "-km"], ICT_TARGETS)
+        else {
+            return;
+        };
+        eprintln!("ICT -cc -noq: largest delta difference {worst:e} = {:e} D (step {step})", worst / d);
+        assert!(worst <= 1e-6 * d, "ICT -cc -noq: deltas differ by {worst} (D = {d})");
+    }
+
+    #[test]
+    fn ict_float_quantized_positions_give_the_targets_within_the_step() {
+        let dir = tempfile::tempdir().unwrap();
+        let (ict, recipe) = ict(dir.path(), false);
+        let Some((worst, d, step)) = compressed_vs_plain(&ict, &recipe, &["-cc", "-vpf", "-kn", "-km"], ICT_TARGETS)
+        else {
+            return;
+        };
+        eprintln!("ICT -cc -vpf: largest delta difference {worst:e} = {:e} D (step {step})", worst / d);
+        assert!(worst <= d / 16384.0, "ICT -cc -vpf: deltas differ by {worst} (D = {d})");
+    }
+
+    #[test]
+    fn ict_integer_positions_give_the_targets_within_the_step() {
+        // The ICT recipe selects by how far targets move (relative to D) and by a
+        // half-space through the origin, which the dequantization transform moves: in
+        // scene space it is the same plane.
+        let dir = tempfile::tempdir().unwrap();
+        let (ict, scene) = ict(dir.path(), true);
+        let Some((worst, d, step)) = compressed_vs_plain(&ict, &scene, &["-cc", "-kn", "-km"], ICT_TARGETS) else {
+            return;
+        };
+        eprintln!("ICT -cc: largest delta difference {worst:e} = {:e} D", worst / d);
+        eprintln!("ICT -cc: step {step:e} = {:e} D", step / d);
+        assert!(worst <= 3f32.sqrt() * step, "ICT -cc: deltas differ by {worst} (step {step}, D = {d})");
+    }
+}
