@@ -547,11 +547,31 @@ pub struct NewExpression<'a> {
     pub binds: Vec<(usize, usize)>,
 }
 
+/// One expression that [`register`] wrote or updated, as `build --json` reports it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RegisteredExpression {
+    /// The recipe target it registers.
+    pub target: String,
+    /// The VRM version of the extension it went to: `"0.x"` or `"1.0"`.
+    pub version: &'static str,
+    /// The expression's name (0.x group `name`, 1.0 key in `custom` or `preset`).
+    pub name: String,
+    /// 0.x `presetName`; 1.0 the preset slot, or `None` for a custom expression.
+    pub preset: Option<String>,
+    /// Where it is in the document (JSON pointer).
+    pub pointer: String,
+    /// True when `--replace` updated an existing expression instead of adding one.
+    pub updated: bool,
+    /// The binds written for the new target: 0.x `{mesh, index, weight: 100}`, 1.0
+    /// `{node, index, weight: 1.0}`.
+    pub binds: Vec<Value>,
+}
+
 /// What [`register`] did.
 #[derive(Debug, Clone, Default)]
 pub struct Registered {
-    /// One line per expression written: `VRM 0.x group "name"` and the like.
-    pub written: Vec<String>,
+    /// Every expression written or updated, in recipe order (0.x first).
+    pub written: Vec<RegisteredExpression>,
     /// Things worth telling the user.
     pub warnings: Vec<Warning>,
 }
@@ -800,6 +820,17 @@ fn register_v0(asset: &mut Asset, n: &NewExpression<'_>, replace: bool, done: &m
         }
     }
     // Everything is checked: edit.
+    let new_binds: Vec<Value> =
+        n.binds.iter().map(|&(mesh, index)| json!({"mesh": mesh, "index": index, "weight": 100})).collect();
+    let record = |pointer: String, updated: bool| RegisteredExpression {
+        target: n.target.to_owned(),
+        version: "0.x",
+        name: reg.name.clone(),
+        preset: Some(preset.unwrap_or("unknown").to_owned()),
+        pointer,
+        updated,
+        binds: new_binds.clone(),
+    };
     let preset_name = json!(preset.unwrap_or("unknown"));
     let is_binary = json!(reg.is_binary.unwrap_or(false));
     let groups = asset
@@ -811,10 +842,9 @@ fn register_v0(asset: &mut Asset, n: &NewExpression<'_>, replace: bool, done: &m
         .ok_or_else(|| not_a(V0_GROUPS, "an array"))?;
     match action {
         Action::Add => {
-            let binds: Vec<Value> =
-                n.binds.iter().map(|&(mesh, index)| json!({"mesh": mesh, "index": index, "weight": 100})).collect();
-            groups.push(json!({"name": reg.name, "presetName": preset_name, "binds": binds, "isBinary": is_binary}));
-            done.written.push(format!("VRM 0.x group `{}` at {V0_GROUPS}/{}", reg.name, groups.len() - 1));
+            groups
+                .push(json!({"name": reg.name, "presetName": preset_name, "binds": new_binds, "isBinary": is_binary}));
+            done.written.push(record(format!("{V0_GROUPS}/{}", groups.len() - 1), false));
         }
         Action::Update => {
             let g = ours.unwrap_or(usize::MAX);
@@ -830,7 +860,7 @@ fn register_v0(asset: &mut Asset, n: &NewExpression<'_>, replace: bool, done: &m
             if let Value::Array(binds) = binds {
                 merge_binds(binds, "mesh", &n.binds, &json!(100));
             }
-            done.written.push(format!("VRM 0.x group `{}` at {V0_GROUPS}/{g}, updated", reg.name));
+            done.written.push(record(format!("{V0_GROUPS}/{g}"), true));
         }
     }
     Ok(())
@@ -897,6 +927,17 @@ fn register_v1(asset: &mut Asset, n: &NewExpression<'_>, replace: bool, done: &m
         }
     };
     // Everything is checked: edit.
+    let new_binds: Vec<Value> =
+        node_binds.iter().map(|&(node, index)| json!({"node": node, "index": index, "weight": 1.0})).collect();
+    let record = |updated: bool| RegisteredExpression {
+        target: n.target.to_owned(),
+        version: "1.0",
+        name: key.clone(),
+        preset: (group == "preset").then(|| key.clone()),
+        pointer: pointer.clone(),
+        updated,
+        binds: new_binds.clone(),
+    };
     let expression = asset
         .json_mut()
         .pointer_mut("/extensions/VRMC_vrm")
@@ -906,13 +947,11 @@ fn register_v1(asset: &mut Asset, n: &NewExpression<'_>, replace: bool, done: &m
         .ok_or_else(|| not_a(&group_pointer, "an object"))?;
     match action {
         Action::Add => {
-            let binds: Vec<Value> =
-                node_binds.iter().map(|&(node, index)| json!({"node": node, "index": index, "weight": 1.0})).collect();
             let mut obj = Map::new();
-            obj.insert("morphTargetBinds".into(), Value::Array(binds));
+            obj.insert("morphTargetBinds".into(), Value::Array(new_binds.clone()));
             set_fields(&mut obj, reg);
             *expression = Value::Object(obj);
-            done.written.push(format!("VRM 1.0 expression `{key}` at {pointer}"));
+            done.written.push(record(false));
         }
         Action::Update => {
             if let Value::Object(obj) = expression {
@@ -925,7 +964,7 @@ fn register_v1(asset: &mut Asset, n: &NewExpression<'_>, replace: bool, done: &m
                 }
                 set_fields(obj, reg);
             }
-            done.written.push(format!("VRM 1.0 expression `{key}` at {pointer}, updated"));
+            done.written.push(record(true));
         }
     }
     Ok(())

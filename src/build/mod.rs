@@ -60,8 +60,8 @@ pub struct Applied {
     pub warnings: Vec<Warning>,
     /// Mask textures to write beside the output.
     pub files: Vec<MaskFile>,
-    /// The VRM expressions written or updated, one line each.
-    pub vrm_expressions: Vec<String>,
+    /// The VRM expressions written or updated.
+    pub vrm_expressions: Vec<vrm::RegisteredExpression>,
 }
 
 /// The recipe with the name it is reported under (its path).
@@ -222,7 +222,7 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         targets.push(t);
         reports.push(r);
     }
-    let mut plan = Plan { targets, report: BuildReport { targets: reports, warnings }, models };
+    let mut plan = Plan { targets, report: BuildReport { targets: reports, warnings, vrm: Vec::new() }, models };
     let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
     plan.report.warnings.extend(overlaps);
     Ok(plan)
@@ -555,6 +555,7 @@ pub fn build_with_files(
     let applied = apply(asset, &plan, src, options)?;
     let mut report = plan.report;
     report.warnings.extend(applied.warnings);
+    report.vrm = applied.vrm_expressions;
     Ok((report, applied.files))
 }
 

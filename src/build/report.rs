@@ -73,6 +73,10 @@ pub struct BuildReport {
     pub targets: Vec<TargetReport>,
     /// Warnings not tied to one region.
     pub warnings: Vec<Warning>,
+    /// The VRM expressions a build registered (none for `check`, or for an asset that
+    /// is not a VRM; then the field is left out of the JSON).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub vrm: Vec<crate::vrm::RegisteredExpression>,
 }
 
 impl BuildReport {
@@ -162,7 +166,7 @@ mod tests {
             sigma: 1,
             regions: vec![region],
         };
-        let text = render_text(&BuildReport { targets: vec![target], warnings: vec![] });
+        let text = render_text(&BuildReport { targets: vec![target], warnings: vec![], vrm: vec![] });
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 3, "{text}");
         assert_eq!(
