@@ -614,6 +614,7 @@ fn build_parsed(
     let applied = apply(&mut asset, &plan, src, options).map_err(|e| e.in_file(input))?;
     let mut report = plan.report;
     report.warnings.extend(applied.warnings);
+    report.vrm = applied.vrm_expressions;
     report.warnings.splice(0..0, asset.load_warnings().iter().cloned());
     crate::gltf::save_with_files(&asset, output, &applied.files, save)?;
     Ok(report)

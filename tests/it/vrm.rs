@@ -151,6 +151,97 @@ fn vrm1_new_targets_are_expressions_that_three_vrm_drives() {
 }
 
 #[test]
+fn build_json_lists_the_vrm_registrations() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = dir.path().join("head.yaml");
+    std::fs::write(&recipe, HEAD_RECIPE).unwrap();
+    let out = dir.path().join("head.vrm");
+    let input = head_vrm1();
+    let report: Value =
+        serde_json::from_str(&assets::morphmix_ok(args!["build", recipe, "-i", input, "-o", out, "--json"])).unwrap();
+    let binds = |index: usize| json!([{"node": 0, "index": index, "weight": 1.0}]);
+    assert_eq!(
+        report["vrm"],
+        json!([
+            {"target": "smirk", "version": "1.0", "name": "smirk", "preset": null,
+             "pointer": "/extensions/VRMC_vrm/expressions/custom/smirk", "updated": false, "binds": binds(14)},
+            {"target": "calm", "version": "1.0", "name": "relaxed", "preset": "relaxed",
+             "pointer": "/extensions/VRMC_vrm/expressions/preset/relaxed", "updated": false, "binds": binds(15)},
+        ])
+    );
+    // What the report says is what the file has.
+    let asset = load(&out);
+    for entry in report["vrm"].as_array().unwrap() {
+        let written = asset.json().pointer(entry["pointer"].as_str().unwrap()).expect("the pointer exists");
+        assert_eq!(written["morphTargetBinds"], entry["binds"]);
+    }
+    // A plain asset's report has no `vrm` entry; `check` has none either.
+    let plain = dir.path().join("plain.glb");
+    let text = HEAD_RECIPE
+        .replace("vrm:happy", "jawOpen")
+        .replace("vrm:ih", "mouthPucker")
+        .replace("vrm:joy", "jawOpen")
+        .replace("vrm:surprised", "surprise")
+        .replace("    vrm: { preset: relaxed, isBinary: true, overrideBlink: block }\n", "")
+        .replace("    vrm: false\n", "");
+    std::fs::write(&recipe, text).unwrap();
+    let report: Value = serde_json::from_str(&assets::morphmix_ok(args![
+        "build",
+        recipe,
+        "-i",
+        assets::root().join("samples/head_10k.glb"),
+        "-o",
+        plain,
+        "--json"
+    ]))
+    .unwrap();
+    assert!(report.get("vrm").is_none(), "{report}");
+}
+
+#[test]
+fn vrm0_build_json_reports_groups_and_updates() {
+    // The 0.x fields: presetName and {mesh, index, weight: 100} binds, and `updated`
+    // after --replace; on the 1.0 sample turned into a 0.x document in code.
+    let dir = tempfile::tempdir().unwrap();
+    let mut asset = load(&head_vrm1());
+    let json = asset.json_mut();
+    json["extensions"].as_object_mut().unwrap().remove("VRMC_vrm");
+    json["extensions"]["VRM"] = json!({"blendShapeMaster": {"blendShapeGroups": []}});
+    let input = dir.path().join("v0.vrm");
+    std::fs::write(&input, morphmix::gltf::glb_bytes(&asset).unwrap()).unwrap();
+    let recipe = dir.path().join("t.yaml");
+    std::fs::write(
+        &recipe,
+        "version: 1\nmesh: Head\nregions:\n  mouth: { sphere: { center: [0.0, -0.045, 0.09], radius: 0.03 } }\n\
+         targets:\n  - { name: wide, regions: [ { region: mouth, target: jawOpen } ] }\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out.vrm");
+    let report: Value =
+        serde_json::from_str(&assets::morphmix_ok(args!["build", recipe, "-i", input, "-o", out, "--json"])).unwrap();
+    assert_eq!(
+        report["vrm"],
+        json!([{"target": "wide", "version": "0.x", "name": "wide", "preset": "unknown",
+                "pointer": "/extensions/VRM/blendShapeMaster/blendShapeGroups/0", "updated": false,
+                "binds": [{"mesh": 0, "index": 14, "weight": 100}]}])
+    );
+    let again = dir.path().join("again.vrm");
+    let report: Value = serde_json::from_str(&assets::morphmix_ok(args![
+        "build",
+        recipe,
+        "-i",
+        out,
+        "-o",
+        again,
+        "--json",
+        "--replace"
+    ]))
+    .unwrap();
+    assert_eq!(report["vrm"][0]["updated"], json!(true), "{report}");
+    assert_eq!(report["vrm"][0]["pointer"], json!("/extensions/VRM/blendShapeMaster/blendShapeGroups/0"));
+}
+
+#[test]
 fn vrm1_replace_updates_the_registration_instead_of_adding_one() {
     let dir = tempfile::tempdir().unwrap();
     let first = build(dir.path(), "first", HEAD_RECIPE, &head_vrm1(), &[]);
