@@ -11,7 +11,7 @@ fuzz="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(cd "$fuzz/.." && pwd)"
 shared="${1:-$repo/../shared/assets}"
 
-mkdir -p "$fuzz/corpus/load_asset" "$fuzz/corpus/accessor" "$fuzz/corpus/recipe"
+mkdir -p "$fuzz/corpus/load_asset" "$fuzz/corpus/accessor" "$fuzz/corpus/recipe" "$fuzz/corpus/meshopt"
 
 # Copies FILE into corpus/TARGET under its SHA-1 (libFuzzer's own naming).
 add() {
@@ -76,6 +76,13 @@ done
 printf '\x01\x02\x03\x04\x05\x06\x07\x08\x09\x0a\x0b\x0c\x0d\x0e\x0f\x10' >"$tmp/counting"
 add accessor "$tmp/counting"
 
+# --- meshopt: structured input (arbitrary) for the EXT_meshopt_compression decoder ----
+# The same slices: their first bytes pick the mode, filter, count and stride; the
+# target also encodes sound streams itself, so no compressed file is needed here.
+for f in "$fuzz"/corpus/accessor/*; do
+  add meshopt "$f"
+done
+
 # --- recipe: the sample and interop recipes, and JSON versions of a few ---------------
 for f in "$repo"/samples/*.yaml "$repo"/tests/interop/recipes/*.yaml; do
   [ -f "$f" ] && add recipe "$f"
@@ -85,6 +92,6 @@ cat >"$tmp/scream.json" <<'JSON'
 JSON
 add recipe "$tmp/scream.json"
 
-for t in load_asset accessor recipe; do
+for t in load_asset accessor recipe meshopt; do
   echo "corpus/$t: $(find "$fuzz/corpus/$t" -type f | wc -l) files"
 done
