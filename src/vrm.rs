@@ -1172,7 +1172,9 @@ mod tests {
         let mut a =
             asset(v0(json!([{"name": "Joy", "presetName": "joy", "binds": [{"mesh": 0, "index": 1, "weight": 100}]}])));
         let done = run(&mut a, &registration("smirk"), vec![(0, 4), (1, 2)], false).unwrap();
-        assert_eq!(done.written, ["VRM 0.x group `smirk` at /extensions/VRM/blendShapeMaster/blendShapeGroups/1"]);
+        let pointers: Vec<&str> = done.written.iter().map(|w| w.pointer.as_str()).collect();
+        assert_eq!(pointers, ["/extensions/VRM/blendShapeMaster/blendShapeGroups/1"]);
+        assert_eq!((done.written[0].version, done.written[0].updated), ("0.x", false));
         let groups = &a.json()["extensions"]["VRM"]["blendShapeMaster"]["blendShapeGroups"];
         assert_eq!(
             groups[1],
@@ -1186,7 +1188,7 @@ mod tests {
         reg.is_binary = Some(true);
         reg.preset = Some("relaxed".into());
         let done = run(&mut a, &reg, vec![(0, 4)], true).unwrap();
-        assert!(done.written[0].ends_with("updated"));
+        assert!(done.written[0].updated);
         let groups = a.json()["extensions"]["VRM"]["blendShapeMaster"]["blendShapeGroups"].as_array().unwrap();
         assert_eq!(groups.len(), 2);
         assert_eq!((groups[1]["presetName"].as_str(), groups[1]["isBinary"].as_bool()), (Some("fun"), Some(true)));
@@ -1223,7 +1225,9 @@ mod tests {
         reg.override_mouth = Some(Override::Block);
         reg.is_binary = Some(false);
         let done = run(&mut a, &reg, vec![(0, 4)], false).unwrap();
-        assert_eq!(done.written, ["VRM 1.0 expression `smirk` at /extensions/VRMC_vrm/expressions/custom/smirk"]);
+        let pointers: Vec<&str> = done.written.iter().map(|w| w.pointer.as_str()).collect();
+        assert_eq!(pointers, ["/extensions/VRMC_vrm/expressions/custom/smirk"]);
+        assert_eq!((done.written[0].version, done.written[0].updated), ("1.0", false));
         assert_eq!(
             a.json()["extensions"]["VRMC_vrm"]["expressions"]["custom"]["smirk"],
             json!({"morphTargetBinds": [{"node": 0, "index": 4, "weight": 1.0}, {"node": 2, "index": 4, "weight": 1.0}],
