@@ -207,7 +207,6 @@ fn merge_buffers(doc: &mut Asset) -> Result<()> {
         buffers.truncate(1);
         if let Some(b0) = buffers.get_mut(0).and_then(Value::as_object_mut) {
             b0.remove("uri");
-            b0.remove("extensions");
             b0.insert("byteLength".into(), json!(total));
         }
         buffers.extend(fallbacks);
