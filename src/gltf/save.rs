@@ -204,7 +204,14 @@ fn merge_buffers(doc: &mut Asset) -> Result<()> {
     }
     if let Some(buffers) = json.get_mut("buffers").and_then(Value::as_array_mut) {
         let fallbacks: Vec<Value> = kept.iter().filter_map(|&i| buffers.get(i).cloned()).collect();
+        // The merged buffer keeps the fields of the first buffer with bytes (buffer 0,
+        // unless that is a fallback).
+        let first = (0..buffers.len()).find(|i| !kept.contains(i));
+        let merged_json = first.and_then(|i| buffers.get(i).cloned()).unwrap_or_else(|| json!({}));
         buffers.truncate(1);
+        if let Some(b0) = buffers.get_mut(0) {
+            *b0 = merged_json;
+        }
         if let Some(b0) = buffers.get_mut(0).and_then(Value::as_object_mut) {
             b0.remove("uri");
             b0.insert("byteLength".into(), json!(total));

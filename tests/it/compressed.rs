@@ -527,8 +527,12 @@ fn compressed_triangle(edit: impl FnOnce(&mut Value, &mut Vec<u8>)) -> Vec<u8> {
         "buffer": 1, "byteOffset": 0, "byteLength": length, "byteStride": 12,
         "extensions": {EXT: {"buffer": 0, "byteOffset": at, "byteLength": encoded.len(), "byteStride": 12, "mode": "ATTRIBUTES", "count": positions.len()}}
     });
-    json["extensionsUsed"] = json!([EXT]);
-    json["extensionsRequired"] = json!([EXT]);
+    for list in ["extensionsUsed", "extensionsRequired"] {
+        match json[list].as_array_mut() {
+            Some(names) => names.push(json!(EXT)),
+            None => json[list] = json!([EXT]),
+        }
+    }
     edit(&mut json, &mut bin);
     morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).unwrap()
 }
@@ -687,5 +691,56 @@ mod ict {
         eprintln!("ICT -cc: step {step:e} = {:e} D", step / d);
         // As with -vpf, borders move by a step: ~0.24 % of D measured, not within it.
         assert!(worst <= 0.01 * d, "ICT -cc: deltas differ by {worst} (step {step}, D = {d})");
+    }
+}
+
+/// A fallback buffer in first place is never appended to: new bytes go to a buffer of
+/// their own, which a `.gltf` output writes as a new file and a `.glb` as the BIN chunk.
+#[test]
+fn appends_skip_a_fallback_buffer_in_first_place() {
+    let mut json = Value::Null;
+    let glb = compressed_triangle(|j, b| {
+        // Move the real bytes to a data URI in buffer 1 and the fallback to buffer 0.
+        let fallback = j["buffers"][1].clone();
+        let data =
+            json!({"byteLength": b.len(), "uri": morphmix::gltf::uri::encode_data("application/octet-stream", b)});
+        j["buffers"] = json!([fallback, data]);
+        for view in j["bufferViews"].as_array_mut().unwrap() {
+            let b = view["buffer"].as_u64().unwrap();
+            view["buffer"] = json!(1 - b);
+            if let Some(ext) = view.pointer_mut("/extensions/EXT_meshopt_compression") {
+                ext["buffer"] = json!(1);
+            }
+        }
+        json = j.clone();
+    });
+    let text = {
+        let chunks = morphmix::gltf::glb::parse(&glb).unwrap();
+        String::from_utf8(chunks.json.to_vec()).unwrap()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut asset =
+        Asset::from_bytes(text.as_bytes(), Some(&dir.path().join("in.gltf")), dir.path(), &LoadOptions::default())
+            .unwrap();
+    assert_eq!(accessor::read_vec3(&asset, 0, "/test").unwrap()[1], Vec3::new(1.0, 0.0, 0.0));
+    let view = asset.append_buffer_view(&[1, 2, 3, 4], None, None);
+    assert_eq!(asset.json()["bufferViews"][view]["buffer"], json!(2), "a new buffer, not the fallback");
+    assert!(asset.buffers()[0].data.is_empty(), "nothing is written into the fallback buffer");
+    assert_eq!(asset.json()["buffers"][0], json["buffers"][0]);
+    for out in ["out.gltf", "out.glb"] {
+        let files = morphmix::gltf::render_files(&asset, &dir.path().join(out)).unwrap();
+        let path = dir.path().join(out);
+        for (p, bytes) in &files {
+            std::fs::write(p, bytes).unwrap();
+        }
+        let back = load(&path);
+        let fallbacks: Vec<&Value> = back
+            .array("buffers")
+            .iter()
+            .filter(|b| b.pointer("/extensions/EXT_meshopt_compression").is_some())
+            .collect();
+        assert_eq!(fallbacks, [&json["buffers"][0]], "{out}: the fallback buffer is as it was");
+        assert_eq!(accessor::read_vec3(&back, 0, "/test").unwrap()[1], Vec3::new(1.0, 0.0, 0.0), "{out}");
+        validator::assert_valid(&[&path]);
     }
 }
