@@ -73,7 +73,7 @@ impl Stream {
         let stride = self.stride;
         let bad = |what: String| Err(Error::invalid(place, what));
         match self.mode {
-            Mode::Attributes if stride == 0 || stride > 256 || stride % 4 != 0 => {
+            Mode::Attributes if stride == 0 || stride > 256 || !stride.is_multiple_of(4) => {
                 return bad(format!(
                     "mode ATTRIBUTES needs a byteStride that is a multiple of 4 up to 256, not {stride}"
                 ))
@@ -81,7 +81,7 @@ impl Stream {
             Mode::Triangles | Mode::Indices if stride != 2 && stride != 4 => {
                 return bad(format!("mode {} needs a byteStride of 2 or 4, not {stride}", self.mode_name()))
             }
-            Mode::Triangles if self.count % 3 != 0 => {
+            Mode::Triangles if !self.count.is_multiple_of(3) => {
                 return bad(format!("mode TRIANGLES needs a count that is a multiple of 3, not {}", self.count))
             }
             _ => {}
