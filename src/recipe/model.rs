@@ -15,8 +15,9 @@ use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::ser::{SerializeMap, Serializer};
 use serde::{Deserialize, Serialize};
 
-use super::expr::{Expression, NameOrIndex};
+use super::expr::Expression;
 use super::located::Located;
+use super::meshes::MeshChoice;
 use super::selector::{Selector, SelectorVisitor};
 use super::settings::{self, Blend, Falloff, FalloffOverride, Overlap};
 use super::vrm::VrmTarget;
@@ -36,10 +37,16 @@ pub struct Recipe {
     /// The recipe format version: 1.
     #[schemars(extend("const" = 1))]
     pub version: Located<u32>,
-    /// The mesh to add the targets to, by name or index. Default: every mesh that has
-    /// the targets the recipe names.
+    /// The mesh to add the targets to, by name or index, or a list of meshes (a
+    /// region that selects nothing on one of them is a note there, an error only when it
+    /// selects nothing on all). Default: every mesh that has the targets the recipe names.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mesh: Option<Located<NameOrIndex>>,
+    pub mesh: Option<Located<MeshChoice>>,
+    /// How the target names in expressions match the asset's: `normalized` (the
+    /// default: the exact name, else the one name that is equal once case, separators,
+    /// side markers and exporter prefixes are normalised) or `exact`.
+    #[serde(default, skip_serializing_if = "NameMatching::is_default")]
+    pub names: NameMatching,
     /// Settings for every target and region, each overridable where it is used.
     #[serde(default, skip_serializing_if = "Defaults::is_default")]
     pub defaults: Defaults,
@@ -52,6 +59,30 @@ pub struct Recipe {
     /// Region weights to export for engines (for masked blending), per recipe target.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub masks: Vec<Mask>,
+}
+
+/// How recipe target names match the asset's target names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum NameMatching {
+    /// The exact name wins; else the one target whose normalised name is equal
+    /// (`eyeBlinkLeft` finds `eyeBlink_L`, `EyeBlink.L`, `blendShape1.eyeBlinkLeft`).
+    #[default]
+    Normalized,
+    /// Only the exact name.
+    Exact,
+}
+
+impl NameMatching {
+    /// Whether this is the default, `normalized`.
+    pub fn is_default(&self) -> bool {
+        *self == NameMatching::Normalized
+    }
+
+    /// Whether only exact names match.
+    pub fn exact_only(self) -> bool {
+        self == NameMatching::Exact
+    }
 }
 
 fn one() -> Located<f64> {
@@ -201,8 +232,13 @@ impl JsonSchema for RegionDefs {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TargetEntry {
-    /// The new target's name (in `targetNames`); unique in the recipe.
+    /// The new target's name (in `targetNames`); unique in the recipe. With `for_each`,
+    /// it contains `{target}`.
     pub name: Located<String>,
+    /// Makes the entry a template: one target per name listed, with `{target}` in
+    /// `name`, `base` and the regions' `target` and `name` replaced by it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub for_each: Option<Located<Vec<Located<String>>>>,
     /// The expression it starts from (default `neutral`).
     #[serde(default)]
     pub base: Located<Expression>,
