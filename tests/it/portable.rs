@@ -29,8 +29,13 @@ fn plan(asset: &Asset, text: &str) -> Plan {
 /// name, and the side as `.L`/`.R` or as an `L_`/`R_` prefix by turns.
 fn respelt(name: &str, i: usize) -> String {
     let sided = [("Left", 'L'), ("Right", 'R')].into_iter().find_map(|(word, letter)| {
-        name.strip_suffix(word)
-            .map(|stem| if i % 2 == 0 { format!("{stem}.{letter}") } else { format!("{letter}_{stem}") })
+        name.strip_suffix(word).map(|stem| {
+            if i.is_multiple_of(2) {
+                format!("{stem}.{letter}")
+            } else {
+                format!("{letter}_{stem}")
+            }
+        })
     });
     format!("blendShape1.{}", sided.unwrap_or_else(|| name.to_owned()))
 }
