@@ -63,8 +63,8 @@ pub struct Applied {
     pub warnings: Vec<Warning>,
     /// Mask textures to write beside the output.
     pub files: Vec<MaskFile>,
-    /// The VRM expressions written or updated, one line each.
-    pub vrm_expressions: Vec<String>,
+    /// The VRM expressions written or updated.
+    pub vrm_expressions: Vec<vrm::RegisteredExpression>,
 }
 
 /// The recipe with the name it is reported under (its path).
@@ -223,10 +223,16 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         };
         models.insert(m, cache.model(asset, m, needs, &mut warnings)?);
     }
-    let faces: HashMap<usize, Arc<Face>> = if splits::uses_face(src.recipe) {
-        meshes.par_iter().map(|&m| (m, Arc::new(Face::build(&models[&m], select::scene_transform(asset, m))))).collect()
-    } else {
+    // A character of several meshes has one face: one frame and set-wide thresholds, so
+    // the teeth's share of `jawOpen` is part of the mouth and the eyes have none.
+    let faces: HashMap<usize, Arc<Face>> = if !splits::uses_face(src.recipe) {
         HashMap::new()
+    } else if meshes.len() > 1 {
+        let parts: Vec<(&MeshModel, glam::Mat4)> =
+            meshes.iter().map(|&m| (models[&m].as_ref(), select::scene_transform(asset, m))).collect();
+        meshes.iter().copied().zip(Face::build_set(&parts).into_iter().map(Arc::new)).collect()
+    } else {
+        meshes.par_iter().map(|&m| (m, Arc::new(Face::build(&models[&m], select::scene_transform(asset, m))))).collect()
     };
     let jobs: Vec<(usize, usize)> =
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
@@ -284,13 +290,15 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
     let mut split_reports = Vec::new();
     for &m in &meshes {
         let Some(face) = faces.get(&m).filter(|_| !src.recipe.splits.is_empty()) else { continue };
-        let elsewhere = |name: &str| meshes.iter().any(|&o| o != m && !indices[&o].find(name, src.recipe.names.exact_only()).is_empty());
+        let elsewhere = |name: &str| {
+            meshes.iter().any(|&o| o != m && !indices[&o].find(name, src.recipe.names.exact_only()).is_empty())
+        };
         let (p, r, w) = splits::plan_splits(src.recipe, &models[&m], face, &elsewhere)?;
         planned_splits.extend(p);
         split_reports.extend(r);
         warnings.extend(w);
     }
-    let report = BuildReport { targets: reports, splits: split_reports, warnings };
+    let report = BuildReport { targets: reports, splits: split_reports, warnings, vrm: Vec::new() };
     let mut plan = Plan { targets, splits: planned_splits, report, models, faces };
     let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
     plan.report.warnings.extend(overlaps);
@@ -735,6 +743,7 @@ pub fn build_with_files(
     let applied = apply(asset, &plan, src, options)?;
     let mut report = plan.report;
     report.warnings.extend(applied.warnings);
+    report.vrm = applied.vrm_expressions;
     Ok((report, applied.files))
 }
 
@@ -793,6 +802,7 @@ fn build_parsed(
     let applied = apply(&mut asset, &plan, src, options).map_err(|e| e.in_file(input))?;
     let mut report = plan.report;
     report.warnings.extend(applied.warnings);
+    report.vrm = applied.vrm_expressions;
     report.warnings.splice(0..0, asset.load_warnings().iter().cloned());
     crate::gltf::save_with_files(&asset, output, &applied.files, save)?;
     Ok(report)

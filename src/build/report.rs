@@ -127,6 +127,10 @@ pub struct BuildReport {
     pub splits: Vec<super::SplitReport>,
     /// Warnings not tied to one region.
     pub warnings: Vec<Warning>,
+    /// The VRM expressions a build registered (none for `check`, or for an asset that
+    /// is not a VRM; then the field is left out of the JSON).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub vrm: Vec<crate::vrm::RegisteredExpression>,
 }
 
 impl BuildReport {
@@ -260,7 +264,7 @@ mod tests {
             regions: vec![region],
             warnings: vec![],
         };
-        let text = render_text(&BuildReport { targets: vec![target], splits: vec![], warnings: vec![] });
+        let text = render_text(&BuildReport { targets: vec![target], splits: vec![], warnings: vec![], vrm: vec![] });
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 4, "{text}");
         assert_eq!(lines[3], format!("legend: {LEGEND}"));

@@ -102,8 +102,23 @@ pub(super) fn plan_splits(
                         [one] => Some(face.target_index(*one)),
                         _ => None,
                     });
+                    let halves = face.targets_for(name);
                     match found {
                         Some(t) => wanted.push((name.value.clone(), t)),
+                        // The asset ships the target as halves already (ICT's
+                        // `browInnerUp_L`/`_R` for ARKit's `browInnerUp`): nothing to split,
+                        // and a recipe written for every character says so without failing.
+                        None if halves.len() == 2 => reports.push(SplitReport {
+                            mesh: model.mesh_index(),
+                            target: name.value.clone(),
+                            halves: Vec::new(),
+                            smaller_share: 0.0,
+                            skipped: Some(format!(
+                                "the mesh has it as halves already ({} and {})",
+                                model.target_name(face.target_index(halves[0])),
+                                model.target_name(face.target_index(halves[1]))
+                            )),
+                        }),
                         None if has_elsewhere(name) => warnings.push(Warning::new(
                             &place,
                             format!(

@@ -39,6 +39,8 @@ pub struct Face {
     /// own, or over every mesh of a character ([`Face::build_set`]), in this mesh's
     /// units.
     largest: Vec<f32>,
+    /// Part of a character of several meshes, where a region may lie on other meshes.
+    in_set: bool,
 }
 
 impl Face {
@@ -95,7 +97,8 @@ impl Face {
             moves.push((key.clone(), i, disp));
         }
         let largest = moves.iter().map(|(_, _, d)| d.iter().copied().fold(0.0f32, f32::max)).collect();
-        let mut all = Face { frame: FaceFrame::fallback(&neutral, Mat4::IDENTITY), neutral, moves, largest };
+        let mut all =
+            Face { frame: FaceFrame::fallback(&neutral, Mat4::IDENTITY), neutral, moves, largest, in_set: false };
         all.frame = frame::estimate(&all, &triangles, Mat4::IDENTITY);
         for ((face, (_, world)), &scale) in faces.iter_mut().zip(parts).zip(&scales) {
             for (i, (key, _, _)) in face.moves.iter().enumerate() {
@@ -104,6 +107,7 @@ impl Face {
                 }
             }
             face.frame = all.frame.in_space_of(*world, scale);
+            face.in_set = true;
         }
         faces
     }
@@ -120,7 +124,13 @@ impl Face {
             })
             .collect();
         let largest = moves.iter().map(|(_, _, d)| d.iter().copied().fold(0.0f32, f32::max)).collect();
-        Face { frame: FaceFrame::fallback(&neutral, Mat4::IDENTITY), neutral, moves, largest }
+        Face { frame: FaceFrame::fallback(&neutral, Mat4::IDENTITY), neutral, moves, largest, in_set: false }
+    }
+
+    /// Whether this mesh is one of a character's several ([`Face::build_set`]): a preset
+    /// may then select nothing here and lie on the other meshes.
+    pub fn in_set(&self) -> bool {
+        self.in_set
     }
 
     /// Neutral positions per node (mesh space).
@@ -160,7 +170,8 @@ impl Face {
     }
 
     /// The nodes that any of `names` moves by at least `fraction` of that target's own
-    /// largest displacement (none when no name is found or nothing moves).
+    /// largest displacement (none when no name is found or the target moves nothing, on
+    /// this mesh or, for a character, on any of its meshes).
     pub fn moved_by(&self, names: &[&str], fraction: f32) -> Option<Vec<bool>> {
         let found: Vec<usize> = names.iter().flat_map(|n| self.targets_for(n)).collect();
         let mut out = vec![false; self.neutral.len()];
@@ -171,10 +182,12 @@ impl Face {
             if largest <= 0.0 {
                 continue;
             }
+            // The target moves the face somewhere: on one mesh of a character (the eyes,
+            // for jawOpen) that may be no node of this mesh, which selects nothing here.
+            any = true;
             for (o, &d) in out.iter_mut().zip(disp) {
                 if d > 0.0 && d >= fraction * largest {
                     *o = true;
-                    any = true;
                 }
             }
         }

@@ -169,7 +169,7 @@ pub fn preset_nodes(face: &Face, name: &str) -> Result<Vec<bool>> {
             };
         *keep = side_ok && level_ok;
     }
-    if !nodes.iter().any(|&x| x) {
+    if !face.in_set() && !nodes.iter().any(|&x| x) {
         return Err(Error::new(ErrorKind::Recipe, format!("preset {name:?} selects no node of this mesh"))
             .hint("`morphmix inspect` prints the face frame the presets are cut by"));
     }

@@ -23,8 +23,8 @@ mod model;
 mod parse;
 mod selector;
 mod settings;
-mod templates;
 mod split;
+mod templates;
 mod validate;
 mod vrm;
 
@@ -45,8 +45,8 @@ pub use settings::{
     Blend, Curve, CurveMix, Falloff, FalloffOverride, MaxReach, Overlap, Preset, Refine, Rings, CURVE_NAMES,
     DEFAULT_GAMMA, DEFAULT_MAX_RINGS, PRESET_NAMES,
 };
-pub use templates::{MAX_EXPANDED_REGION_USES, PLACEHOLDER};
 pub use split::{Split, SplitTargets, ALL_SYMMETRIC};
+pub use templates::{MAX_EXPANDED_REGION_USES, PLACEHOLDER};
 pub use validate::MAX_TEXTURE_SIZE;
 pub use vrm::{VrmOptions, VrmOverride, VrmTarget};
 

@@ -174,7 +174,7 @@ fn transformed_copy(path: &Path) -> Asset {
         }
     }
     let mut text = serde_json::to_vec(&json).unwrap();
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let mut glb = Vec::new();
@@ -325,6 +325,8 @@ fn the_sample_recipe_builds_on_both_heads() {
                 "smirkLeft",
                 "smirkRight",
                 "chinDown",
+                "eyeBlinkLeftSoft",
+                "eyeBlinkRightSoft",
                 "mouthPuckerLeft",
                 "mouthPuckerRight",
                 "browInnerUpLeft",
@@ -366,6 +368,32 @@ mod shared {
         // One-sided targets (eyeBlink_L …) are reported, not split.
         assert!(plan.report.splits.iter().any(|s| s.target == "eyeBlink_L" && s.skipped.is_some()));
     }
+
+    #[test]
+    fn the_sample_recipe_builds_unchanged_on_the_ict_head() {
+        // ARKit names resolve to ICT's `_L`/`_R`, the presets and `space: face` find its
+        // face, and the splits of targets ICT already ships as halves are skipped.
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("ict.glb");
+        let input = shared("ict-facekit/ict_facekit.glb");
+        morphmix_ok([
+            "build".as_ref(),
+            root().join(SAMPLE).as_os_str(),
+            "-i".as_ref(),
+            input.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ]);
+        assert_valid(&[&out]);
+        let names = load(&out).json()["meshes"][0]["extras"]["targetNames"].to_string();
+        for name in ["smirkLeft", "chinDown", "eyeBlinkRightSoft", "mouthPuckerRight"] {
+            assert!(names.contains(name), "{name} missing: {names}");
+        }
+        assert!(!names.contains("browInnerUpLeft"), "{names}");
+        let report = plan(&load(&input), &root().join(SAMPLE)).report;
+        let skipped = report.splits.iter().find(|s| s.target == "browInnerUp").expect("browInnerUp reported");
+        assert!(skipped.skipped.as_deref().is_some_and(|why| why.contains("browInnerUp_L")), "{skipped:?}");
+    }
 }
 
 #[test]
@@ -379,10 +407,10 @@ fn the_preview_colours_regions_and_shows_each_split_against_its_original() {
     let sheet = preview::recipe_sheet(&plan, &options).unwrap();
     let layout = sheet_layout(size);
     let row = layout.header_height + layout.title_height + size;
-    // Three targets (base, regions' targets, result, weights, regions: 6 columns for the
+    // Five targets (base, regions' targets, result, weights, regions: 6 columns for the
     // two-region ones) and three split rows (original, left + right, left, right,
     // difference, left weight).
-    assert_eq!(sheet.dimensions(), (6 * size, 6 * row));
+    assert_eq!(sheet.dimensions(), (6 * size, 8 * row));
     // The regions column of smirkLeft shows its second region in the second colour.
     let orange = |p: &image::Rgba<u8>| p[0] > 150 && p[1] > 60 && p[1] < 140 && p[2] < 80;
     let x0 = 5 * size;

@@ -29,8 +29,13 @@ fn plan(asset: &Asset, text: &str) -> Plan {
 /// name, and the side as `.L`/`.R` or as an `L_`/`R_` prefix by turns.
 fn respelt(name: &str, i: usize) -> String {
     let sided = [("Left", 'L'), ("Right", 'R')].into_iter().find_map(|(word, letter)| {
-        name.strip_suffix(word)
-            .map(|stem| if i % 2 == 0 { format!("{stem}.{letter}") } else { format!("{letter}_{stem}") })
+        name.strip_suffix(word).map(|stem| {
+            if i.is_multiple_of(2) {
+                format!("{stem}.{letter}")
+            } else {
+                format!("{letter}_{stem}")
+            }
+        })
     });
     format!("blendShape1.{}", sided.unwrap_or_else(|| name.to_owned()))
 }
@@ -243,6 +248,30 @@ fn a_character_over_several_meshes_takes_one_mouth_region() {
     std::fs::write(&recipe, "version: 1\nmesh: [Head, Tongue]\ntargets:\n  - { name: t, regions: [ { region: { material: 0 }, target: jawOpen } ] }\n").unwrap();
     let err = assets::morphmix_fails(args!["check", recipe, "-i", character]);
     assert!(err.contains("mesh `Tongue` does not exist") && err.contains("2: Teeth"), "{err}");
+}
+
+#[test]
+fn presets_on_a_character_measure_its_meshes_together() {
+    // Measured mesh by mesh, the eyes (whose jawOpen is empty) would have no jaw at all;
+    // measured as one face, the teeth are part of the jaw and the eyes only get a note.
+    let dir = tempfile::tempdir().unwrap();
+    let character = write_character(dir.path());
+    let recipe = dir.path().join("jaw.yaml");
+    std::fs::write(
+        &recipe,
+        "version: 1\ntargets:\n  - { name: jawOnly, regions: [ { region: { preset: jaw }, target: jawOpen } ] }\n",
+    )
+    .unwrap();
+    let asset = load(&character);
+    let plan = plan(&asset, &std::fs::read_to_string(&recipe).unwrap());
+    let selected = |mesh: &str| -> usize {
+        let t = plan.report.targets.iter().find(|t| t.mesh_label().contains(mesh)).expect("a report per mesh");
+        t.regions[0].selected
+    };
+    assert_eq!(selected("EyeLeft"), 0);
+    assert!(selected("Teeth") > 0 && selected("Head") > 0);
+    let out = assets::morphmix(args!["-v", "check", recipe, "-i", character]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 #[test]
