@@ -199,6 +199,19 @@ fn plan(asset: &Asset, recipe_path: &Path) -> Plan {
 
 const SAMPLE: &str = "samples/face_portable.yaml";
 
+/// Builds the sample recipe on `input` and checks the output with the validator.
+fn build_sample(input: &Path, out: &Path) {
+    morphmix_ok([
+        "build".as_ref(),
+        root().join(SAMPLE).as_os_str(),
+        "-i".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_valid(&[out]);
+}
+
 #[test]
 fn a_moved_rotated_scaled_copy_selects_and_moves_the_same() {
     let original = load(&root().join("samples/head_10k.glb"));
@@ -308,15 +321,7 @@ fn the_sample_recipe_builds_on_both_heads() {
     for name in ["head_10k.glb", "head_100k.glb"] {
         let out = dir.join(name);
         let input = root().join("samples").join(name);
-        morphmix_ok([
-            "build".as_ref(),
-            root().join(SAMPLE).as_os_str(),
-            "-i".as_ref(),
-            input.as_os_str(),
-            "-o".as_ref(),
-            out.as_os_str(),
-        ]);
-        assert_valid(&[&out]);
+        build_sample(&input, &out);
         let names = load(&out).json()["meshes"][0]["extras"]["targetNames"].clone();
         let tail: Vec<&str> = names.as_array().unwrap()[14..].iter().filter_map(Value::as_str).collect();
         assert_eq!(
@@ -376,15 +381,7 @@ mod shared {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("ict.glb");
         let input = shared("ict-facekit/ict_facekit.glb");
-        morphmix_ok([
-            "build".as_ref(),
-            root().join(SAMPLE).as_os_str(),
-            "-i".as_ref(),
-            input.as_os_str(),
-            "-o".as_ref(),
-            out.as_os_str(),
-        ]);
-        assert_valid(&[&out]);
+        build_sample(&input, &out);
         let names = load(&out).json()["meshes"][0]["extras"]["targetNames"].to_string();
         for name in ["smirkLeft", "chinDown", "eyeBlinkRightSoft", "mouthPuckerRight"] {
             assert!(names.contains(name), "{name} missing: {names}");
