@@ -15,7 +15,9 @@
 //   7. the weight heat map and the hard-mask toggle change the picture;
 //   8. with --texture-recipe (a recipe that bakes a UV mask texture of a target), the
 //      engine-side blend from that texture matches the baked target too, within a
-//      looser tolerance (below).
+//      looser tolerance (below);
+//   9. nothing is drawn while the page is left alone; "play" runs the asset's morph
+//      weight animation and "pause" stops it (run before 8, which loads another page).
 //
 // Writes a screenshot of the page (base · target · result with the heat map) to
 // --screenshot. Prints one JSON line of figures; exits 1 with the failed checks.
@@ -230,6 +232,27 @@ try {
   await click('input[name=mode][value=compare]');
   await page.evaluate(() => window.morphmix.renderNow());
   await page.screenshot({ path: args.screenshot });
+
+  // 9. Still until asked: no frame is drawn while nobody touches the page; "play" runs
+  //    the asset's morph weight animation (the face moves) and "pause" stops it. The
+  //    result view is the one the sliders drive.
+  await click('input[name=mode][value=result]');
+  const idleFrames = await page.evaluate(() => window.morphmix.frames);
+  await new Promise((r) => setTimeout(r, 600));
+  check((await page.evaluate(() => window.morphmix.frames)) === idleFrames, 'the page drew frames while idle');
+  const animations = await page.evaluate(() => document.getElementById('animation').options.length);
+  check(animations > 0, 'the sample asset\'s animation is not offered');
+  const stillImage = await pixels();
+  await click('#play');
+  await page.waitForFunction((f) => window.morphmix.frames > f + 10, { timeout: 10000 }, idleFrames);
+  const playedImage = await pixels();
+  await click('#play');
+  const pausedFrames = await page.evaluate(() => window.morphmix.frames);
+  await new Promise((r) => setTimeout(r, 400));
+  figures.animation = { offered: animations, framesWhilePlaying: pausedFrames - idleFrames };
+  check(!playedImage.data.equals(stillImage.data), 'playing the animation changed no pixel');
+  check(!(await page.evaluate(() => window.morphmix.playing)), '"pause" did not stop the animation');
+  check((await page.evaluate(() => window.morphmix.frames)) <= pausedFrames + 1, 'frames kept coming after "pause"');
 
   // 8. The blend from a baked UV mask texture.
   if (args['texture-recipe']) {

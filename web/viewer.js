@@ -1,8 +1,9 @@
 // The morphmix viewer: polls /state.json, loads /asset.glb when the build number moves,
 // and draws it with WebGL2 in one to three panels. Nothing moves unless the user moves
-// it: frames are drawn on demand (a slider, the camera, a new build), and animations in
-// the asset are not played.
+// it: frames are drawn on demand (a slider, the camera, a new build), and the asset's
+// morph weight animations play only after a click on "play".
 
+import { sampleWeights, weightAnimations } from './animation.js';
 import { imageBytes, loadScene } from './glb.js';
 
 const POLL_MS = 250;
@@ -27,6 +28,7 @@ const view = {
   camera: { yaw: 0, pitch: 0, distance: 1, center: [0, 0, 0], radius: 1 },
   pending: false,
   frames: 0,
+  playing: null, // { name, start } while an animation plays
 };
 
 // ---- GL setup ----------------------------------------------------------------------
@@ -414,6 +416,44 @@ function buildControls() {
   fillSelect($('region'), regions, regions[view.region]);
 }
 
+// Sets a slider (and the weight it stands for) without an input event.
+function setWeight(name, weight) {
+  view.weights.set(name, weight);
+  const input = document.querySelector(`input[data-target="${CSS.escape(name)}"]`);
+  if (!input) return;
+  input.value = weight;
+  input.nextElementSibling.textContent = weight.toFixed(2);
+}
+
+function buildAnimationControls() {
+  const names = (view.scene?.animations || []).map((a) => a.name);
+  const chosen = $('animation').value;
+  fillSelect($('animation'), names, names.includes(chosen) ? chosen : names[0]);
+  $('play').disabled = names.length === 0;
+  if (view.playing && !names.includes(view.playing.name)) stopAnimation();
+}
+
+function stopAnimation() {
+  view.playing = null;
+  $('play').textContent = 'play';
+}
+
+// One frame of the playing animation: its weights onto the sliders, then a render.
+function animate(now) {
+  const playing = view.playing;
+  const animation = view.scene?.animations?.find((a) => a.name === playing?.name);
+  if (!playing || !animation) return;
+  const t = animation.duration > 0 ? ((now - playing.start) / 1000) % animation.duration : 0;
+  for (const channel of animation.channels) {
+    const names = meshTargets(channel.mesh);
+    sampleWeights(channel, t).forEach((w, j) => {
+      if (names[j] !== undefined) setWeight(names[j], Math.max(0, Math.min(1, w)));
+    });
+  }
+  requestRender();
+  requestAnimationFrame(animate);
+}
+
 function fillSelect(select, values, chosen) {
   select.replaceChildren(...values.map((v) => Object.assign(document.createElement('option'), { value: v, textContent: v })));
   if (chosen !== undefined && chosen !== null) select.value = chosen;
@@ -428,6 +468,19 @@ function bindControls() {
   $('heat').addEventListener('change', (e) => { view.heat = e.target.checked; requestRender(); });
   $('hard').addEventListener('change', (e) => { view.hard = e.target.checked; requestRender(); });
   $('uv-mask').addEventListener('change', (e) => { view.uvMask = e.target.checked; requestRender(); });
+  $('play').addEventListener('click', () => {
+    if (view.playing) {
+      stopAnimation();
+      return;
+    }
+    if (!$('animation').value) return;
+    view.playing = { name: $('animation').value, start: performance.now() };
+    $('play').textContent = 'pause';
+    requestAnimationFrame(animate);
+  });
+  $('animation').addEventListener('change', () => {
+    if (view.playing) view.playing = { name: $('animation').value, start: performance.now() };
+  });
   $('reset-camera').addEventListener('click', () => { view.camera.yaw = 0; view.camera.pitch = 0; if (view.scene) frame(view.scene); requestRender(); });
   let drag = null;
   canvas.addEventListener('pointerdown', (e) => { drag = { x: e.clientX, y: e.clientY }; canvas.setPointerCapture(e.pointerId); });
@@ -466,6 +519,7 @@ async function poll() {
       const bytes = await (await fetch(`asset.glb?build=${state.build}`, { cache: 'no-store' })).arrayBuffer();
       const scene = loadScene(bytes);
       scene.textures = await maskTextures(scene);
+      scene.animations = weightAnimations(scene);
       scene.draws.forEach(upload);
       const first = view.scene === null;
       release(view.scene);
@@ -474,6 +528,7 @@ async function poll() {
       view.shownBuild = state.build;
       if (first) frame(scene);
       buildControls();
+      buildAnimationControls();
       requestRender();
     }
     view.state = { ...state, scene: view.shownBuild === state.build ? state.scene : view.state?.scene };
@@ -488,6 +543,7 @@ async function poll() {
 window.morphmix = {
   get shownBuild() { return view.shownBuild; },
   get frames() { return view.frames; },
+  get playing() { return view.playing !== null; },
   get state() { return view.state; },
   renderNow() { render(); },
   pixels() {

@@ -21,6 +21,7 @@ const PAGE: &[(&str, &str, &[u8])] = &[
     ("/index.html", "text/html; charset=utf-8", include_bytes!("../../web/index.html")),
     ("/viewer.js", "text/javascript; charset=utf-8", include_bytes!("../../web/viewer.js")),
     ("/glb.js", "text/javascript; charset=utf-8", include_bytes!("../../web/glb.js")),
+    ("/animation.js", "text/javascript; charset=utf-8", include_bytes!("../../web/animation.js")),
     ("/mesh.vert", "text/plain; charset=utf-8", include_bytes!("../../web/mesh.vert")),
     ("/mesh.frag", "text/plain; charset=utf-8", include_bytes!("../../web/mesh.frag")),
     ("/style.css", "text/css; charset=utf-8", include_bytes!("../../web/style.css")),

@@ -4,7 +4,8 @@
 //! broken recipe shows its error and keeps the image, the engine-side masked blend at
 //! weight 1 matches the baked target (at most 0.2 % of a panel's pixels off by more than
 //! 8/255), so does the blend from the baked UV mask texture of `brows_and_mouth.yaml`
-//! (at most 1 %), and the heat map and hard mask change the picture. The script's
+//! (at most 1 %), the heat map and hard mask change the picture, and the page draws
+//! nothing while idle but plays the asset's weight animation on "play". The script's
 //! figures are printed. With `MORPHMIX_BLESS=1` its screenshot replaces `docs/images/serve.png`.
 
 use std::process::Command;
@@ -49,6 +50,7 @@ fn the_viewer_in_chromium() {
     assert_eq!(report["failures"], serde_json::json!([]), "{report}");
     assert_eq!(report["console"], serde_json::json!([]), "{report}");
     assert_eq!(report["figures"]["texture"]["target"], "browsUpSmile", "{report}");
+    assert_eq!(report["figures"]["animation"]["offered"], 1, "{report}");
     let png = std::fs::read(&screenshot).expect("the screenshot");
     assert_eq!(&png[1..4], b"PNG");
 }
