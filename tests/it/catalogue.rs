@@ -903,14 +903,7 @@ fn prim(positions: &[[f32; 3]], indices: Option<&[u16]>) -> Prim {
 }
 
 fn bounds(points: &[[f32; 3]]) -> (Value, Value) {
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    for p in points {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
+    let (lo, hi) = crate::common::fixtures::point_bounds(points);
     (json!(lo), json!(hi))
 }
 

@@ -126,20 +126,9 @@ pub fn add_grid_mesh(json: &mut Value, bin: &mut Vec<u8>, grid: &GridMesh<'_>, t
             indices.extend([a, b, d, a, d, c]);
         }
     }
-    let bounds = |points: &[[f32; 3]]| {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for p in points {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
-        (lo, hi)
-    };
     let accessor = |json: &mut Value, bin: &mut Vec<u8>, points: &[[f32; 3]]| -> usize {
         let view = append_view(json, bin, &f32_bytes(&points.concat()));
-        let (lo, hi) = bounds(points);
+        let (lo, hi) = point_bounds(points);
         let accessors = json["accessors"].as_array_mut().unwrap();
         accessors.push(json!({"bufferView": view, "componentType": 5126, "count": points.len(), "type": "VEC3", "min": lo, "max": hi}));
         accessors.len() - 1
@@ -236,4 +225,17 @@ pub fn skinned_glb() -> Vec<u8> {
     json["skins"] = json!([{"joints": [1], "inverseBindMatrices": first + 2}]);
     json["buffers"][0]["byteLength"] = json!(bin.len());
     morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).expect("small GLB")
+}
+
+/// The componentwise minimum and maximum of `points` (an accessor's `min` and `max`).
+pub fn point_bounds(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
 }
