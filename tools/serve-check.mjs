@@ -237,9 +237,20 @@ try {
   //    the asset's morph weight animation (the face moves) and "pause" stops it. The
   //    result view is the one the sliders drive.
   await click('input[name=mode][value=result]');
+  // A build still on its way from the edits above draws once when it lands; idleness is
+  //    measured over a window in which no build arrived (a few tries).
+  const snapshot = () => page.evaluate(() => ({ frames: window.morphmix.frames, build: window.morphmix.shownBuild }));
+  let idle = null;
+  for (let attempt = 0; attempt < 5 && idle === null; attempt++) {
+    await new Promise((r) => setTimeout(r, 300));
+    const before = await snapshot();
+    await new Promise((r) => setTimeout(r, 600));
+    const after = await snapshot();
+    if (after.build === before.build) idle = after.frames - before.frames;
+  }
+  figures.idleFrames = idle;
+  check(idle === 0, `the page drew ${idle} frames while idle`);
   const idleFrames = await page.evaluate(() => window.morphmix.frames);
-  await new Promise((r) => setTimeout(r, 600));
-  check((await page.evaluate(() => window.morphmix.frames)) === idleFrames, 'the page drew frames while idle');
   const animations = await page.evaluate(() => document.getElementById('animation').options.length);
   check(animations > 0, 'the sample asset\'s animation is not offered');
   const stillImage = await pixels();
