@@ -98,11 +98,11 @@ pub(super) fn plan_splits(
             }
             SplitTargets::List(list) => {
                 for name in list {
-                    let found = model.find_target(name).or_else(|| match face.targets_for(name).as_slice() {
+                    let halves = face.targets_for(name);
+                    let found = model.find_target(name).or_else(|| match halves.as_slice() {
                         [one] => Some(face.target_index(*one)),
                         _ => None,
                     });
-                    let halves = face.targets_for(name);
                     match found {
                         Some(t) => wanted.push((name.value.clone(), t)),
                         // The asset ships the target as halves already (ICT's
