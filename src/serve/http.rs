@@ -7,11 +7,9 @@
 //! nothing here ever opens a file, but a refusal is clearer than a 404 that could change
 //! meaning if a route were added.
 
-use std::io::Cursor;
 use std::sync::Arc;
 
 use serde_json::json;
-use tiny_http::{Header, Method, Request, Response, StatusCode};
 
 use super::{Shared, Snapshot};
 
@@ -72,39 +70,51 @@ pub(crate) fn route(method: &str, target: &str) -> Result<Route, Refusal> {
     }
 }
 
-/// Bytes shared with the snapshot, so a response copies nothing under the lock.
-struct SharedBytes(Arc<[u8]>);
+/// A whole response, its body shared with the snapshot so that answering copies nothing
+/// under the lock.
+#[derive(Debug, Clone)]
+pub(super) struct Response {
+    /// The status code.
+    pub status: u16,
+    /// The `Content-Type`.
+    pub content_type: &'static str,
+    /// The body.
+    pub body: Arc<[u8]>,
+}
 
-impl AsRef<[u8]> for SharedBytes {
-    fn as_ref(&self) -> &[u8] {
-        &self.0
+impl Response {
+    fn bytes(status: u16, content_type: &'static str, body: Arc<[u8]>) -> Response {
+        Response { status, content_type, body }
     }
-}
 
-/// A header from constant ASCII text (tiny_http refuses only non-ASCII).
-fn header(name: &str, value: &str) -> Option<Header> {
-    Header::from_bytes(name.as_bytes(), value.as_bytes()).ok()
-}
-
-fn bytes(status: u16, content_type: &str, data: Arc<[u8]>) -> Response<Cursor<SharedBytes>> {
-    let len = data.len();
-    Response::new(
-        StatusCode(status),
-        [header("Content-Type", content_type), header("Cache-Control", "no-store")].into_iter().flatten().collect(),
-        Cursor::new(SharedBytes(data)),
-        Some(len),
-        None,
-    )
-    // A Content-Length rather than chunks: every body is in memory already.
-    .with_chunked_threshold(usize::MAX)
-}
-
-fn text(status: u16, message: &str) -> Response<Cursor<SharedBytes>> {
-    let mut response = bytes(status, "text/plain; charset=utf-8", message.as_bytes().into());
-    if let Some(allow) = header("Allow", "GET").filter(|_| status == 405) {
-        response.add_header(allow);
+    /// A plain-text response (refusals and errors).
+    pub fn text(status: u16, message: &str) -> Response {
+        Response::bytes(status, "text/plain; charset=utf-8", message.as_bytes().into())
     }
-    response
+
+    /// The status line and headers; `keep_alive` says whether the connection stays open.
+    pub fn head(&self, keep_alive: bool) -> String {
+        let reason = match self.status {
+            200 => "OK",
+            400 => "Bad Request",
+            403 => "Forbidden",
+            404 => "Not Found",
+            405 => "Method Not Allowed",
+            408 => "Request Timeout",
+            431 => "Request Header Fields Too Large",
+            503 => "Service Unavailable",
+            _ => "Error",
+        };
+        let allow = if self.status == 405 { "Allow: GET\r\n" } else { "" };
+        format!(
+            "HTTP/1.1 {} {reason}\r\nContent-Type: {}\r\nContent-Length: {}\r\nCache-Control: no-store\r\n\
+             X-Content-Type-Options: nosniff\r\n{allow}Connection: {}\r\n\r\n",
+            self.status,
+            self.content_type,
+            self.body.len(),
+            if keep_alive { "keep-alive" } else { "close" },
+        )
+    }
 }
 
 /// The state the page polls: build numbers, the last error, the snapshot's description.
@@ -134,28 +144,23 @@ fn current(shared: &Shared) -> Option<Arc<Snapshot>> {
     shared.lock().unwrap_or_else(|p| p.into_inner()).snapshot.clone()
 }
 
-/// Answers one request. A client that hangs up mid-response only ends its own request.
-pub(super) fn respond(request: Request, shared: &Shared) {
-    let method = match request.method() {
-        Method::Get => "GET",
-        _ => "OTHER",
-    };
-    let response = match route(method, request.url()) {
-        Err((status, reason)) => text(status, reason),
-        Ok(Route::Page(i)) => bytes(200, PAGE[i].1, PAGE[i].2.into()),
-        Ok(Route::State) => bytes(200, "application/json", state_json(shared).into()),
+/// The response to one request line.
+pub(super) fn answer(method: &str, target: &str, shared: &Shared) -> Response {
+    match route(method, target) {
+        Err((status, reason)) => Response::text(status, reason),
+        Ok(Route::Page(i)) => Response::bytes(200, PAGE[i].1, PAGE[i].2.into()),
+        Ok(Route::State) => Response::bytes(200, "application/json", state_json(shared).into()),
         Ok(Route::Asset) => match current(shared) {
-            Some(s) => bytes(200, "model/gltf-binary", s.glb.clone()),
-            None => text(404, "no build has succeeded yet"),
+            Some(s) => Response::bytes(200, "model/gltf-binary", s.glb.clone()),
+            None => Response::text(404, "no build has succeeded yet"),
         },
         Ok(Route::File(name)) => {
             match current(shared).and_then(|s| s.files.iter().find(|(p, _)| *p == name).cloned()) {
-                Some((_, data)) => bytes(200, "image/png", data),
-                None => text(404, "no such file in this build"),
+                Some((_, data)) => Response::bytes(200, "image/png", data),
+                None => Response::text(404, "no such file in this build"),
             }
         }
-    };
-    let _ = request.respond(response);
+    }
 }
 
 #[cfg(test)]

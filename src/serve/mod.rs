@@ -12,10 +12,11 @@
 //! `--out` file is built with the user's own options and gets them only if the recipe
 //! (or `--emit-weights`) asks.
 //!
-//! Threads: one per request, which only clones an `Arc` of the latest snapshot under a
-//! short lock, so a slow client never holds up a build or another client, and a build
-//! never waits on a client.
+//! Threads: one per connection, with its own timeouts, which only clones an `Arc` of the
+//! latest snapshot under a short lock, so a slow or stalled client never holds up a
+//! build or another client, and a build never waits on a client.
 
+mod conn;
 mod http;
 mod snapshot;
 mod watch;
@@ -24,7 +25,6 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use crate::build::{BuildOptions, ModelCache};
@@ -143,7 +143,9 @@ impl Stopper {
 pub struct Server {
     source: Source,
     options: ServeOptions,
-    http: Arc<tiny_http::Server>,
+    /// Taken by [`Server::run`]'s acceptor.
+    listener: Option<std::net::TcpListener>,
+    addr: std::net::SocketAddr,
     url: String,
     state: Shared,
     asset: Asset,
@@ -164,11 +166,10 @@ impl Server {
             Source::View { file } => file,
         };
         let asset = Asset::load(asset_path, &options.load)?;
-        let http = tiny_http::Server::http(("127.0.0.1", options.port)).map_err(|e| {
+        let (listener, addr) = conn::bind(options.port).map_err(|e| {
             Error::new(ErrorKind::Io, format!("cannot listen on 127.0.0.1:{}: {e}", options.port))
                 .hint("pick another port with --port, or --port 0 for any free one")
         })?;
-        let port = http.server_addr().to_ip().map_or(options.port, |a| a.port());
         let (tx, rx) = mpsc::channel();
         let changed = tx.clone();
         // Watching starts before the first build, so that no save after it is missed.
@@ -178,8 +179,9 @@ impl Server {
         let mut server = Server {
             source,
             options,
-            http: Arc::new(http),
-            url: format!("http://127.0.0.1:{port}/"),
+            listener: Some(listener),
+            addr,
+            url: format!("http://127.0.0.1:{}/", addr.port()),
             state: Shared::default(),
             asset,
             cache: ModelCache::default(),
@@ -207,37 +209,21 @@ impl Server {
     }
 
     /// Serves, watches and rebuilds until stopped; `log` hears of every build (the
-    /// first one too). Returns once the HTTP workers have finished.
+    /// first one too). Returns once the accept loop has stopped; connections still open
+    /// end with the process (or their timeouts).
     pub fn run(mut self, mut log: impl FnMut(Event)) -> Result<()> {
         if let Some(first) = self.first.take() {
             log(first);
         }
         let stop = Arc::new(AtomicBool::new(false));
-        let workers = self.spawn_workers(&stop);
+        let acceptor = self.listener.take().map(|l| conn::spawn_acceptor(l, self.state.clone(), stop.clone()));
         let result = self.watch_loop(&mut log);
         stop.store(true, Ordering::SeqCst);
-        for w in workers {
-            let _ = w.join();
+        if let Some(acceptor) = acceptor {
+            conn::wake(self.addr);
+            let _ = acceptor.join();
         }
         result
-    }
-
-    /// The acceptor: each request is answered on a thread of its own, so a client that
-    /// reads slowly (or not at all) holds up nobody else.
-    fn spawn_workers(&self, stop: &Arc<AtomicBool>) -> Vec<JoinHandle<()>> {
-        let (http, state, stop) = (self.http.clone(), self.state.clone(), stop.clone());
-        vec![std::thread::spawn(move || {
-            while !stop.load(Ordering::SeqCst) {
-                match http.recv_timeout(Duration::from_millis(100)) {
-                    Ok(Some(request)) => {
-                        let state = state.clone();
-                        std::thread::spawn(move || http::respond(request, &state));
-                    }
-                    Ok(None) => {}
-                    Err(_) => break,
-                }
-            }
-        })]
     }
 
     fn watch_loop(&mut self, log: &mut impl FnMut(Event)) -> Result<()> {

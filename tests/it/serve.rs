@@ -195,3 +195,90 @@ fn view_reloads_the_asset_when_it_changes() {
     assert!(second["error"].is_null(), "{second}");
     assert!(String::from_utf8_lossy(&served.get("/asset.glb").body).contains("VRMC_vrm"), "the new file is shown");
 }
+
+#[test]
+fn clients_that_stall_hold_up_neither_builds_nor_other_clients() {
+    let (_dir, recipe) = recipe_copy("scream.yaml");
+    let served = Served::start(&args!["serve", recipe, "-i", root().join("samples/head_100k.glb")]);
+    served.wait_for("the first build", |s| s["build"] == 1);
+    let connect = || std::net::TcpStream::connect(&served.addr).expect("connect");
+    // Half ask for the 3.6 MB asset and never read a byte of it; half never finish a
+    // request.
+    let stalled: Vec<std::net::TcpStream> = (0..16)
+        .map(|i| {
+            let mut s = connect();
+            let request: &[u8] =
+                if i % 2 == 0 { b"GET /asset.glb HTTP/1.1\r\nHost: localhost\r\n\r\n" } else { b"GET /sta" };
+            std::io::Write::write_all(&mut s, request).expect("send");
+            s
+        })
+        .collect();
+    edit(&recipe, "radius: 0.035", "radius: 0.05");
+    let state = served.wait_for("a rebuild while clients stall", |s| s["build"] == 2);
+    assert!(state["error"].is_null(), "{state}");
+    // Each of these fails on its read timeout if it waits behind a stalled client.
+    for _ in 0..20 {
+        assert_eq!(served.get("/").status, 200);
+        assert_eq!(served.get("/asset.glb").body[..4], *b"glTF");
+    }
+    drop(stalled);
+}
+
+#[test]
+fn a_connection_carries_several_requests_until_it_asks_to_close() {
+    let (_dir, recipe) = recipe_copy("scream.yaml");
+    let served = Served::start(&args!["serve", recipe, "-i", head()]);
+    let host = &served.addr;
+    let bytes = served.raw_to_end(&format!(
+        "GET /state.json HTTP/1.1\r\nHost: {host}\r\n\r\nGET /style.css HTTP/1.1\r\nHost: {host}\r\n\r\n\
+         GET /nothing HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+    ));
+    let text = String::from_utf8_lossy(&bytes);
+    let statuses: Vec<&str> = text.match_indices("HTTP/1.1 ").map(|(i, _)| &text[i + 9..i + 12]).collect();
+    assert_eq!(statuses, ["200", "200", "404"], "{text}");
+    assert_eq!(text.matches("Connection: keep-alive").count(), 2, "{text}");
+    assert!(text.contains("Connection: close"), "{text}");
+}
+
+#[test]
+fn refuses_hosts_other_than_the_loopback_and_heads_that_are_not_http() {
+    let (_dir, recipe) = recipe_copy("scream.yaml");
+    let served = Served::start(&args!["serve", recipe, "-i", head()]);
+    // A page on another site whose name resolves to 127.0.0.1 sends its own Host.
+    let rebound = served.raw("GET /asset.glb HTTP/1.1\r\nHost: evil.example\r\n\r\n");
+    assert_eq!(rebound.status, 403);
+    assert_ne!(&rebound.body[..4.min(rebound.body.len())], b"glTF");
+    let port = served.addr.rsplit(':').next().expect("a port");
+    assert_eq!(
+        served.raw(&format!("GET /state.json HTTP/1.1\r\nHost: localhost:{port}\r\nConnection: close\r\n\r\n")).status,
+        200
+    );
+    assert_eq!(served.raw("HELLO\r\n\r\n").status, 400);
+    let huge = format!("GET / HTTP/1.1\r\nHost: localhost\r\nX-Padding: {}\r\n\r\n", "a".repeat(40_000));
+    assert_eq!(served.raw(&huge).status, 431);
+    // The body of a refused POST is not read as the next request.
+    let bytes = served.raw_to_end(
+        "POST / HTTP/1.1\r\nHost: localhost\r\nContent-Length: 39\r\n\r\nGET /asset.glb HTTP/1.1\r\nHost: x\r\n\r\n",
+    );
+    let text = String::from_utf8_lossy(&bytes);
+    assert_eq!(text.matches("HTTP/1.1 ").count(), 1, "{text}");
+    assert!(text.starts_with("HTTP/1.1 405"), "{text}");
+}
+
+#[test]
+fn too_many_connections_are_told_to_come_back_and_served_once_others_close() {
+    let (_dir, recipe) = recipe_copy("scream.yaml");
+    let served = Served::start(&args!["serve", recipe, "-i", head()]);
+    served.wait_for("the first build", |s| s["build"] == 1);
+    let silent: Vec<std::net::TcpStream> =
+        (0..64).map(|_| std::net::TcpStream::connect(&served.addr).expect("connect")).collect();
+    assert_eq!(served.get("/").status, 503, "the 65th connection is refused");
+    drop(silent);
+    let started = std::time::Instant::now();
+    // The server sees the closes in its own time; a minute bounds a hang.
+    while served.get("/").status == 503 {
+        assert!(started.elapsed() < std::time::Duration::from_secs(60), "still refused after the others closed");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert_eq!(served.get("/state.json").status, 200);
+}

@@ -66,8 +66,10 @@ impl Served {
     /// as a browser does.
     pub fn raw(&self, request: &str) -> Reply {
         let mut stream = TcpStream::connect(&self.addr).expect("connect");
-        // A bound on a hang (a server that stopped answering), not a speed requirement.
-        stream.set_read_timeout(Some(Duration::from_secs(30))).expect("set a read timeout");
+        // A bound on a hang (a server that stopped answering, or a request queued behind
+        // a stalled client), not a speed requirement; the server drops stalled clients
+        // after 30 s, so a request waiting on one fails here.
+        stream.set_read_timeout(Some(Duration::from_secs(10))).expect("set a read timeout");
         stream.write_all(request.as_bytes()).expect("send");
         let mut bytes = Vec::new();
         let mut chunk = [0u8; 65536];
@@ -85,6 +87,16 @@ impl Served {
                 n => bytes.extend_from_slice(&chunk[..n]),
             }
         }
+    }
+
+    /// Sends `request` and reads until the server closes the connection.
+    pub fn raw_to_end(&self, request: &str) -> Vec<u8> {
+        let mut stream = TcpStream::connect(&self.addr).expect("connect");
+        stream.set_read_timeout(Some(Duration::from_secs(10))).expect("set a read timeout");
+        stream.write_all(request.as_bytes()).expect("send");
+        let mut bytes = Vec::new();
+        stream.read_to_end(&mut bytes).expect("read to the end");
+        bytes
     }
 
     /// `METHOD TARGET` with `Connection: close`.
