@@ -17,14 +17,16 @@
 //      engine-side blend from that texture matches the baked target too, within a
 //      looser tolerance (below);
 //   9. nothing is drawn while the page is left alone; "play" runs the asset's morph
-//      weight animation and "pause" stops it (run before 8, which loads another page).
+//      weight animation and "pause" stops it (run before 8, which loads another page);
+//  10. with --many-recipe, the engine-side blend of its target with the most regions
+//      (more than four) matches the baked target within the tolerance of 6.
 //
 // Writes a screenshot of the page (base · target · result with the heat map) to
 // --screenshot. Prints one JSON line of figures; exits 1 with the failed checks.
 //
 //   node tools/serve-check.mjs --morphmix target/debug/morphmix --recipe R.yaml \
 //     --asset samples/head_10k.glb --screenshot out.png [--chromium /usr/bin/chromium]
-//     [--texture-recipe samples/brows_and_mouth.yaml]
+//     [--texture-recipe samples/brows_and_mouth.yaml] [--many-recipe R6.yaml]
 //
 // The recipe is edited in place: pass a copy.
 
@@ -287,6 +289,26 @@ try {
       const note = await page.evaluate(() => document.getElementById('note').hidden);
       check(note, 'the page says the texture masks are missing');
     }
+  }
+
+  // 10. The blend of a target of more regions than a vertex has spare attributes.
+  if (args['many-recipe']) {
+    const manyUrl = await serve(args['many-recipe']);
+    await page.goto(manyUrl, { waitUntil: 'load' });
+    await page.waitForFunction(() => window.morphmix && window.morphmix.shownBuild >= 1, { timeout: 60000 });
+    const most = await page.evaluate(() => {
+      const entries = window.morphmix.state.scene.new;
+      const e = entries.reduce((a, b) => (b.regions.length > a.regions.length ? b : a), entries[0]);
+      return { name: e.name, regions: e.regions.length };
+    });
+    check(most.regions > 4, `the many-region recipe's largest target has ${most.regions} regions`);
+    await page.select('#new-target', most.name);
+    await setSlider(most.name, 1);
+    await click('input[name=mode][value=engine]');
+    figures.manyRegions = compareHalves(await pixels(), MAX_DIFF_SHARE, `${most.name}: ${most.regions}-region blend vs baked`);
+    figures.manyRegions.target = most.name;
+    figures.manyRegions.regions = most.regions;
+    check(await page.evaluate(() => document.getElementById('note').hidden), `${most.name}: the page shows it unblended`);
   }
 
   check(consoleMessages.length === 0, `the page logged: ${consoleMessages.join(' | ')}`);

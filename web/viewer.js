@@ -33,10 +33,17 @@ const view = {
 
 // ---- GL setup ----------------------------------------------------------------------
 
-const ATTRIBUTES = ['a_position', 'a_from', 'a_step0', 'a_step1', 'a_step2', 'a_step3', 'a_masks', 'a_heat', 'a_uv'];
-const SIZES = { a_masks: 4, a_heat: 1, a_uv: 2 };
+const ATTRIBUTES = ['a_position', 'a_from', 'a_heat', 'a_uv'];
+const SIZES = { a_heat: 1, a_uv: 2 };
+// As in mesh.vert: the regions of one target the engine-side blend takes.
+const MAX_REGIONS = 32;
+// Texture units: u_mask0..3 on 0..3, then the blend's data textures.
+const STEPS_UNIT = 4;
+const WEIGHTS_UNIT = 5;
 let program = null;
 let blank = null;
+// The width of the blend's data textures.
+let dataWidth = 4096;
 
 function texture2d(width, height, pixels) {
   const t = gl.createTexture();
@@ -71,8 +78,9 @@ async function maskTextures(scene) {
 }
 
 // The UV mask of each region of `entry` on `draw` — {texture, channel, uv} — or null
-// when some region has none there.
+// when some region has none there (or there are more than the shader's four samplers).
 function textureMasks(draw, entry) {
+  if (entry.regions.length > 4) return null;
   const masks = view.scene.doc.meshes[draw.mesh]?.extras?.morphmixMasks || {};
   const out = [];
   for (const r of entry.regions) {
@@ -104,10 +112,14 @@ async function setupGl() {
   gl.linkProgram(program);
   if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(program));
   const names = ['u_model', 'u_view', 'u_projection', 'u_engine', 'u_weight', 'u_strength', 'u_regions', 'u_overlap', 'u_hard', 'u_heatOn', 'u_texMask'];
+  names.push('u_steps', 'u_weights', 'u_vertices', 'u_dataWidth');
   for (let k = 0; k < 4; k++) names.push(`u_mask${k}`, `u_channel${k}`);
   for (const u of names) uniforms[u] = gl.getUniformLocation(program, u);
   gl.useProgram(program);
   for (let k = 0; k < 4; k++) gl.uniform1i(uniforms[`u_mask${k}`], k);
+  gl.uniform1i(uniforms.u_steps, STEPS_UNIT);
+  gl.uniform1i(uniforms.u_weights, WEIGHTS_UNIT);
+  dataWidth = Math.min(4096, gl.getParameter(gl.MAX_TEXTURE_SIZE));
   // Every sampler always has a texture: a black texel where no mask is in use.
   blank = texture2d(1, 1, new Uint8Array(4));
   gl.enable(gl.DEPTH_TEST);
@@ -136,6 +148,7 @@ function upload(draw) {
 function release(scene) {
   for (const t of scene?.textures?.values() || []) gl.deleteTexture(t);
   for (const d of scene?.draws || []) {
+    releaseEngine(d);
     gl.deleteVertexArray(d.vao);
     Object.values(d.buffers).forEach((b) => gl.deleteBuffer(b));
     gl.deleteBuffer(d.indexBuffer);
@@ -213,20 +226,56 @@ function panels() {
   return [{ title: '', terms: (d) => sliderTerms(d.mesh) }];
 }
 
-// What the engine-side blend needs on a draw, or null when its masks are missing.
+// A float data texture of `texels` texels (`channels` floats each, 1 or 4), laid out in
+// rows of dataWidth, read with texelFetch.
+function dataTexture(channels, texels, fill) {
+  const height = Math.max(1, Math.ceil(texels / dataWidth));
+  if (height > gl.getParameter(gl.MAX_TEXTURE_SIZE)) return null;
+  const data = new Float32Array(dataWidth * height * channels);
+  fill(data);
+  const t = gl.createTexture();
+  gl.bindTexture(gl.TEXTURE_2D, t);
+  const [internal, format] = channels === 4 ? [gl.RGBA32F, gl.RGBA] : [gl.R32F, gl.RED];
+  gl.texImage2D(gl.TEXTURE_2D, 0, internal, dataWidth, height, 0, format, gl.FLOAT, data);
+  // Float textures are not filterable: nearest, which texelFetch ignores anyway.
+  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
+  gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+  return t;
+}
+
+function releaseEngine(draw) {
+  if (!draw.engine) return;
+  gl.deleteTexture(draw.engine.steps);
+  gl.deleteTexture(draw.engine.weights);
+  draw.engine = null;
+  draw.engineKey = null;
+}
+
+// What the engine-side blend needs on a draw — the base delta, and each region's step
+// and mask weight in data textures — or null when some region's mask is missing (or
+// the target has more than MAX_REGIONS regions).
 function engineInputs(draw, entry) {
-  if (!entry || entry.regions.length > 4 || entry.regions.some((r) => !r.mask || !draw.masks[r.mask])) return null;
+  if (!entry || entry.regions.length > MAX_REGIONS || entry.regions.some((r) => !r.mask || !draw.masks[r.mask])) return null;
   const key = `${view.shownBuild}/${entry.name}`;
   if (draw.engineKey !== key) {
+    releaseEngine(draw);
     const from = delta(draw, entry.base);
-    const steps = entry.regions.map((r) => {
-      const to = delta(draw, r.target);
-      if (r.blend === 'replace') for (let i = 0; i < to.length; i++) to[i] -= from[i];
-      return to;
-    });
-    const masks = new Float32Array(draw.count * 4);
-    entry.regions.forEach((r, k) => draw.masks[r.mask].forEach((w, i) => (masks[i * 4 + k] = w)));
-    draw.engine = { from, steps, masks };
+    const n = draw.count;
+    const texels = entry.regions.length * n;
+    const steps = dataTexture(4, texels, (data) =>
+      entry.regions.forEach((r, k) => {
+        const to = delta(draw, r.target);
+        for (let i = 0; i < n; i++)
+          for (let c = 0; c < 3; c++) data[(k * n + i) * 4 + c] = to[i * 3 + c] - (r.blend === 'replace' ? from[i * 3 + c] : 0);
+      }),
+    );
+    const weights = dataTexture(1, texels, (data) => entry.regions.forEach((r, k) => data.set(draw.masks[r.mask], k * n)));
+    if (!steps || !weights) {
+      gl.deleteTexture(steps);
+      gl.deleteTexture(weights);
+      return null;
+    }
+    draw.engine = { from, steps, weights };
     draw.engineKey = key;
   }
   return draw.engine;
@@ -320,10 +369,15 @@ function render() {
       if (engine) {
         setAttribute(draw, 'a_position', draw.positions, 'neutral');
         setAttribute(draw, 'a_from', engine.from, draw.engineKey);
-        for (let k = 0; k < 4; k++) setAttribute(draw, `a_step${k}`, engine.steps[k] || new Float32Array(draw.positions.length), `${draw.engineKey}/${k}`);
-        setAttribute(draw, 'a_masks', engine.masks, draw.engineKey);
-        const s = [0, 1, 2, 3].map((k) => entry.regions[k]?.strength || 0);
-        gl.uniform4f(uniforms.u_strength, ...s);
+        gl.activeTexture(gl.TEXTURE0 + STEPS_UNIT);
+        gl.bindTexture(gl.TEXTURE_2D, engine.steps);
+        gl.activeTexture(gl.TEXTURE0 + WEIGHTS_UNIT);
+        gl.bindTexture(gl.TEXTURE_2D, engine.weights);
+        gl.uniform1i(uniforms.u_vertices, draw.count);
+        gl.uniform1i(uniforms.u_dataWidth, dataWidth);
+        const strengths = new Float32Array(MAX_REGIONS);
+        entry.regions.forEach((r, k) => (strengths[k] = r.strength ?? 0));
+        gl.uniform1fv(uniforms.u_strength, strengths);
         gl.uniform1i(uniforms.u_regions, entry.regions.length);
         gl.uniform1i(uniforms.u_overlap, { normalize: 0, add: 1, max: 2 }[entry.overlap] ?? 0);
         gl.uniform1f(uniforms.u_weight, panel.weight);
@@ -361,9 +415,9 @@ function render() {
   const note = $('note');
   note.hidden = !missing && !missingTexture;
   note.textContent = missing
-    ? 'this target has no _MASK_ attribute for every region (or more than four regions): shown unblended'
+    ? `this target has no _MASK_ attribute for every region (or more than ${MAX_REGIONS} regions): shown unblended`
     : missingTexture
-      ? 'the recipe bakes no UV mask texture of every region of this target: the attributes are used'
+      ? 'the recipe bakes no UV mask texture of every region of this target (or it has more than four regions): the attributes are used'
       : '';
   view.frames++;
 }

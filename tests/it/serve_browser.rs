@@ -5,7 +5,8 @@
 //! weight 1 matches the baked target (at most 0.2 % of a panel's pixels off by more than
 //! 8/255), so does the blend from the baked UV mask texture of `brows_and_mouth.yaml`
 //! (at most 1 %), the heat map and hard mask change the picture, and the page draws
-//! nothing while idle but plays the asset's weight animation on "play". The script's
+//! nothing while idle but plays the asset's weight animation on "play", and a target of
+//! six regions blends on the GPU as baked (the 0.2 % bound again). The script's
 //! figures are printed. With `MORPHMIX_BLESS=1` its screenshot replaces `docs/images/serve.png`.
 
 use std::process::Command;
@@ -23,6 +24,10 @@ fn the_viewer_in_chromium() {
     std::fs::copy(root().join("samples/scream.yaml"), &recipe).expect("copy the recipe");
     let textured = dir.path().join("brows_and_mouth.yaml");
     std::fs::copy(root().join("samples/brows_and_mouth.yaml"), &textured).expect("copy the recipe");
+    // Six overlapping regions of one target, more than the vertex attributes an engine
+    // has to spare for masks and steps: the blend reads them from data textures.
+    let many = dir.path().join("six.yaml");
+    std::fs::write(&many, SIX_REGIONS).expect("write the recipe");
     let bless = std::env::var("MORPHMIX_BLESS").is_ok_and(|v| v == "1");
     let screenshot = if bless { root().join("docs/images/serve.png") } else { dir.path().join("serve.png") };
     let out = Command::new("node")
@@ -37,6 +42,8 @@ fn the_viewer_in_chromium() {
         .arg(&screenshot)
         .arg("--texture-recipe")
         .arg(&textured)
+        .arg("--many-recipe")
+        .arg(&many)
         .arg("--chromium")
         .arg(browser::chromium())
         .current_dir(root())
@@ -51,6 +58,28 @@ fn the_viewer_in_chromium() {
     assert_eq!(report["console"], serde_json::json!([]), "{report}");
     assert_eq!(report["figures"]["texture"]["target"], "browsUpSmile", "{report}");
     assert_eq!(report["figures"]["animation"]["offered"], 1, "{report}");
+    assert_eq!(report["figures"]["manyRegions"]["regions"], 6, "{report}");
     let png = std::fs::read(&screenshot).expect("the screenshot");
     assert_eq!(&png[1..4], b"PNG");
 }
+
+// Around the jaw, where the sources move most, so that each region's share of the
+// picture is large: a blend that dropped one would show.
+const SIX_REGIONS: &str = "version: 1
+regions:
+  chin: { sphere: { center: [0, -0.075, 0.09], radius: 0.03 } }
+  jawLeft: { sphere: { center: [0.04, -0.07, 0.06], radius: 0.03 } }
+  jawRight: { sphere: { center: [-0.04, -0.07, 0.06], radius: 0.03 } }
+  mouthLeft: { sphere: { center: [0.025, -0.045, 0.09], radius: 0.025 } }
+  mouthRight: { sphere: { center: [-0.025, -0.045, 0.09], radius: 0.025 } }
+  lips: { sphere: { center: [0, -0.05, 0.1], radius: 0.025 } }
+targets:
+  - name: sixWays
+    regions:
+      - { region: chin, target: yawn }
+      - { region: jawLeft, target: jawOpen }
+      - { region: jawRight, target: jawOpen, strength: 0.7 }
+      - { region: mouthLeft, target: surprise }
+      - { region: mouthRight, target: yawn, strength: 0.5 }
+      - { region: lips, target: surprise, strength: 0.8 }
+";
