@@ -121,6 +121,11 @@ try {
   await page.goto(url, { waitUntil: 'load' });
   await page.waitForFunction(() => window.morphmix && window.morphmix.shownBuild >= 1, { timeout: 30000 });
 
+  // Serves another recipe and shows its first build in the page.
+  const openServed = async (recipe) => {
+    await page.goto(await serve(recipe), { waitUntil: 'load' });
+    await page.waitForFunction(() => window.morphmix && window.morphmix.shownBuild >= 1, { timeout: 60000 });
+  };
   const pixels = async () => {
     const { width, height, data } = await page.evaluate(() => window.morphmix.pixels());
     return { width, height, data: Buffer.from(data, 'base64') };
@@ -269,9 +274,7 @@ try {
 
   // 8. The blend from a baked UV mask texture.
   if (args['texture-recipe']) {
-    const textureUrl = await serve(args['texture-recipe']);
-    await page.goto(textureUrl, { waitUntil: 'load' });
-    await page.waitForFunction(() => window.morphmix && window.morphmix.shownBuild >= 1, { timeout: 60000 });
+    await openServed(args['texture-recipe']);
     const withTexture = await page.evaluate(() => {
       const meshes = window.morphmix.state.scene.new;
       return meshes.find((e) => e.regions.every((r) => r.textureUv !== null))?.name;
@@ -293,9 +296,7 @@ try {
 
   // 10. The blend of a target of more regions than a vertex has spare attributes.
   if (args['many-recipe']) {
-    const manyUrl = await serve(args['many-recipe']);
-    await page.goto(manyUrl, { waitUntil: 'load' });
-    await page.waitForFunction(() => window.morphmix && window.morphmix.shownBuild >= 1, { timeout: 60000 });
+    await openServed(args['many-recipe']);
     const most = await page.evaluate(() => {
       const entries = window.morphmix.state.scene.new;
       const e = entries.reduce((a, b) => (b.regions.length > a.regions.length ? b : a), entries[0]);
