@@ -13,7 +13,7 @@ mod scene;
 
 use std::collections::HashMap;
 
-pub use scene::scene_positions;
+pub use scene::{scene_positions, Placement};
 
 use glam::{Mat4, Vec3};
 use serde_json::Value;

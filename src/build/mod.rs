@@ -30,7 +30,7 @@ use crate::falloff::{self, RegionFalloff, RingRule};
 use crate::gltf::Asset;
 use crate::mesh::{diameter, DecodeNeeds, Expression, MeshModel, TargetAttributes, TargetIndex};
 use crate::recipe::Recipe;
-use crate::select::{self, SelectContext, Textures};
+use crate::select::{self, Placement, SelectContext, Textures};
 use crate::timings::{self, Phase};
 use crate::vrm;
 use crate::write::{self, NewTarget, SparseMode, WriteOptions};
@@ -140,6 +140,7 @@ pub struct Plan {
     pub report: BuildReport,
     models: HashMap<usize, Arc<MeshModel>>,
     faces: HashMap<usize, Arc<Face>>,
+    placements: HashMap<usize, Placement>,
 }
 
 impl Plan {
@@ -151,6 +152,13 @@ impl Plan {
     /// The face of a mesh, when the recipe needed it (presets, `space: face`, splits).
     pub fn face(&self, mesh: usize) -> Option<&Face> {
         self.faces.get(&mesh).map(|f| f.as_ref())
+    }
+
+    /// Where the scene places a planned mesh: the world matrix of the first node that
+    /// shows it (depth-first through the default scene, as `space: scene` reads it), or
+    /// a skinned mesh's rest pose. A preview of several meshes draws them so.
+    pub fn placement(&self, mesh: usize) -> Option<&Placement> {
+        self.placements.get(&mesh)
     }
 }
 
@@ -299,7 +307,17 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         warnings.extend(w);
     }
     let report = BuildReport { targets: reports, splits: split_reports, warnings, vrm: Vec::new() };
-    let mut plan = Plan { targets, splits: planned_splits, report, models, faces };
+    // Malformed skin weights fail `space: scene`, which needs them; a build that does not
+    // select in scene space should not fail on them, so its preview shows the node's.
+    let placements = meshes
+        .iter()
+        .map(|&m| {
+            let placement = Placement::of(asset, &models[&m])
+                .unwrap_or_else(|_| Placement::Node(select::scene_transform(asset, m)));
+            (m, placement)
+        })
+        .collect();
+    let mut plan = Plan { targets, splits: planned_splits, report, models, faces, placements };
     let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
     plan.report.warnings.extend(overlaps);
     Ok(plan)

@@ -100,52 +100,84 @@ fn joint_matrices(asset: &Asset, skin: usize) -> Option<Vec<Mat4>> {
     joints.iter().zip(inverse_binds).map(|(&j, ib)| worlds.get(j).map(|w| *w * ib)).collect()
 }
 
+/// Where the scene places the nodes of a mesh (see the [module](self) docs): what
+/// `space: scene` selects in and what a preview of several meshes draws.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Placement {
+    /// Every node by one matrix: the world matrix of the node that shows the mesh
+    /// (identity when no node of the default scene shows it).
+    Node(Mat4),
+    /// A skinned mesh in its rest pose: per node, its first vertex's joint matrices
+    /// (world · inverse bind) blended by its weights; a node without weights has the
+    /// showing node's world matrix.
+    Skinned(Vec<Mat4>),
+}
+
+impl Placement {
+    /// The placement of `model`'s mesh in `asset`'s default scene. Fails only on
+    /// malformed `JOINTS_n`/`WEIGHTS_n` accessors of a skinned mesh.
+    pub fn of(asset: &Asset, model: &MeshModel) -> Result<Placement> {
+        let shown = showing_node(asset, model.mesh_index());
+        let world = shown.map_or(Mat4::IDENTITY, |(_, m)| m);
+        let skin = shown.and_then(|(n, _)| asset.array("nodes")[n].get("skin")).and_then(Value::as_u64);
+        let Some(joints) = skin.and_then(|s| joint_matrices(asset, s as usize)) else {
+            return Ok(Placement::Node(world));
+        };
+        let has = |name: &str| model.primitives().iter().any(|p| p.attributes.iter().any(|a| a == name));
+        let mut sets = Vec::new();
+        for set in 0.. {
+            let (j, w) = (format!("JOINTS_{set}"), format!("WEIGHTS_{set}"));
+            if !has(&j) || !has(&w) {
+                break;
+            }
+            sets.push((attribute_values(asset, model, &j)?, attribute_values(asset, model, &w)?));
+        }
+        Ok(Placement::Skinned(
+            model
+                .node_first_vertex()
+                .iter()
+                .map(|&(p, v)| {
+                    let (p, v) = (p as usize, v as usize);
+                    let mut sum = Mat4::ZERO;
+                    let mut total = 0.0f32;
+                    for (joint_sets, weight_sets) in &sets {
+                        if let (Some((jw, jd)), Some((ww, wd))) = (&joint_sets[p], &weight_sets[p]) {
+                            for k in 0..(*jw).min(*ww) {
+                                let (joint, weight) = (jd[v * jw + k], wd[v * ww + k]);
+                                if weight > 0.0 && joint >= 0.0 {
+                                    if let Some(m) = joints.get(joint as usize) {
+                                        sum += *m * weight;
+                                        total += weight;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    if total > 0.0 {
+                        sum * (1.0 / total)
+                    } else {
+                        world
+                    }
+                })
+                .collect(),
+        ))
+    }
+
+    /// Where `position`, a position of node `node` in mesh space (neutral or moved by
+    /// morph targets, which glTF applies before skinning), lands in the scene. A node
+    /// past the end of a skinned placement stays where it is.
+    pub fn place(&self, node: usize, position: Vec3) -> Vec3 {
+        match self {
+            Placement::Node(m) => m.transform_point3(position),
+            Placement::Skinned(per_node) => per_node.get(node).map_or(position, |m| m.transform_point3(position)),
+        }
+    }
+}
+
 /// The scene-space position of every node of `model`, whose mesh-space positions are
 /// `positions` (one per node): skinned rest pose for a skinned mesh, else the showing
 /// node's world matrix (identity when no node shows the mesh).
 pub fn scene_positions(asset: &Asset, model: &MeshModel, positions: &[Vec3]) -> Result<Vec<Vec3>> {
-    let shown = showing_node(asset, model.mesh_index());
-    let world = shown.map_or(Mat4::IDENTITY, |(_, m)| m);
-    let skin = shown.and_then(|(n, _)| asset.array("nodes")[n].get("skin")).and_then(Value::as_u64);
-    let placed = |p: &Vec3| world.transform_point3(*p);
-    let Some(joints) = skin.and_then(|s| joint_matrices(asset, s as usize)) else {
-        return Ok(positions.iter().map(placed).collect());
-    };
-    let has = |name: &str| model.primitives().iter().any(|p| p.attributes.iter().any(|a| a == name));
-    let mut sets = Vec::new();
-    for set in 0.. {
-        let (j, w) = (format!("JOINTS_{set}"), format!("WEIGHTS_{set}"));
-        if !has(&j) || !has(&w) {
-            break;
-        }
-        sets.push((attribute_values(asset, model, &j)?, attribute_values(asset, model, &w)?));
-    }
-    Ok(model
-        .node_first_vertex()
-        .iter()
-        .zip(positions)
-        .map(|(&(p, v), position)| {
-            let (p, v) = (p as usize, v as usize);
-            let mut sum = Mat4::ZERO;
-            let mut total = 0.0f32;
-            for (joint_sets, weight_sets) in &sets {
-                if let (Some((jw, jd)), Some((ww, wd))) = (&joint_sets[p], &weight_sets[p]) {
-                    for k in 0..(*jw).min(*ww) {
-                        let (joint, weight) = (jd[v * jw + k], wd[v * ww + k]);
-                        if weight > 0.0 && joint >= 0.0 {
-                            if let Some(m) = joints.get(joint as usize) {
-                                sum += *m * weight;
-                                total += weight;
-                            }
-                        }
-                    }
-                }
-            }
-            if total > 0.0 {
-                (sum * (1.0 / total)).transform_point3(*position)
-            } else {
-                placed(position)
-            }
-        })
-        .collect())
+    let placement = Placement::of(asset, model)?;
+    Ok(positions.iter().enumerate().map(|(n, &p)| placement.place(n, p)).collect())
 }

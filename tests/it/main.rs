@@ -35,6 +35,7 @@ mod masks;
 mod oracle;
 mod portable;
 mod preview;
+mod preview_character;
 mod preview_show;
 mod readme;
 mod recipe_schema;

@@ -205,11 +205,27 @@ pub fn skinned_glb() -> Vec<u8> {
     let grid = GridMesh { name: "Body", min: [-0.1, -0.1], max: [0.1, 0.1], z: 0.0, n: 5 };
     let jaw = |p: [f32; 3]| if p[1] < 0.0 { [0.0, -0.01, 0.0] } else { [0.0, 0.0, 0.0] };
     let mesh = add_grid_mesh(&mut json, &mut bin, &grid, &[("jawOpen", &jaw)]);
-    let n_vertices = grid.n * grid.n;
-    let joints = append_view(&mut json, &mut bin, &vec![0u8; 4 * n_vertices]);
-    let weights = append_view(&mut json, &mut bin, &f32_bytes(&[1.0, 0.0, 0.0, 0.0].repeat(n_vertices)));
+    skin_to_one_joint(&mut json, &mut bin, mesh, grid.n * grid.n, "Hips", [0.0, 1.0, 0.0]);
+    json["buffers"][0]["byteLength"] = json!(bin.len());
+    morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).expect("small GLB")
+}
+
+/// Skins mesh `mesh` (its `n_vertices` vertices in one primitive) to one new joint node at `translation` with
+/// an identity inverse bind matrix, and gives the showing node a scale of 0.5, which glTF
+/// ignores for a skinned mesh: in the rest pose every vertex sits `translation` from its
+/// mesh-space position.
+fn skin_to_one_joint(
+    json: &mut Value,
+    bin: &mut Vec<u8>,
+    mesh: usize,
+    n_vertices: usize,
+    joint: &str,
+    translation: [f32; 3],
+) {
+    let joints = append_view(json, bin, &vec![0u8; 4 * n_vertices]);
+    let weights = append_view(json, bin, &f32_bytes(&[1.0, 0.0, 0.0, 0.0].repeat(n_vertices)));
     let identity = f32_bytes(&[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
-    let inverse_bind = append_view(&mut json, &mut bin, &identity);
+    let inverse_bind = append_view(json, bin, &identity);
     let accessors = json["accessors"].as_array_mut().unwrap();
     let first = accessors.len();
     accessors.push(json!({"bufferView": joints, "componentType": 5121, "count": n_vertices, "type": "VEC4"}));
@@ -218,11 +234,43 @@ pub fn skinned_glb() -> Vec<u8> {
     let attributes = &mut json["meshes"][mesh]["primitives"][0]["attributes"];
     attributes["JOINTS_0"] = json!(first);
     attributes["WEIGHTS_0"] = json!(first + 1);
-    json["nodes"][0]["skin"] = json!(0);
-    json["nodes"][0]["scale"] = json!([0.5, 0.5, 0.5]);
-    json["nodes"].as_array_mut().unwrap().push(json!({"name": "Hips", "translation": [0.0, 1.0, 0.0]}));
-    json["scenes"][0]["nodes"].as_array_mut().unwrap().push(json!(1));
-    json["skins"] = json!([{"joints": [1], "inverseBindMatrices": first + 2}]);
+    let skins = json.as_object_mut().unwrap().entry("skins").or_insert_with(|| json!([]));
+    let skin = skins.as_array().unwrap().len();
+    let joint_node = json["nodes"].as_array().unwrap().len();
+    json["skins"].as_array_mut().unwrap().push(json!({"joints": [joint_node], "inverseBindMatrices": first + 2}));
+    let node = showing_node(json, mesh);
+    json["nodes"][node]["skin"] = json!(skin);
+    json["nodes"][node]["scale"] = json!([0.5, 0.5, 0.5]);
+    json["nodes"].as_array_mut().unwrap().push(json!({"name": joint, "translation": translation}));
+    json["scenes"][0]["nodes"].as_array_mut().unwrap().push(json!(joint_node));
+}
+
+/// The node [`add_grid_mesh`] added for `mesh`.
+fn showing_node(json: &Value, mesh: usize) -> usize {
+    json["nodes"].as_array().unwrap().iter().position(|n| n["mesh"] == json!(mesh)).expect("a node shows the mesh")
+}
+
+/// A character of two meshes authored around their own origins and assembled only by
+/// the scene, as exporters leave them: `Head` (mesh 0, a grid at z = 0) is skinned to a
+/// joint at (0, 1.5, 0.1), so it stands at y 1.4–1.6 (its node's scale of 0.5 does not
+/// apply); `Teeth` (mesh 1, a 0.06 × 0.03 grid about its origin) is placed by its node's
+/// translation at (0, 1.445, 0.105): in the head's mouth, 0.045–0.07 below its centre,
+/// just in front of its plane so that a front view sees them. Both carry `jawOpen`
+/// (lowering the head below its centre − 0.03 and the teeth's lower half) and
+/// `mouthSmileLeft`.
+pub fn placed_character_glb() -> Vec<u8> {
+    let (mut json, mut bin) = empty_document();
+    let head = GridMesh { name: "Head", min: [-0.1, -0.1], max: [0.1, 0.1], z: 0.0, n: 11 };
+    let jaw = |p: [f32; 3]| if p[1] < -0.03 { [0.0, -0.02, 0.0] } else { [0.0, 0.0, 0.0] };
+    let smile = |p: [f32; 3]| if p[0] > 0.01 && p[1] < 0.0 && p[1] > -0.07 { [0.005, 0.005, 0.0] } else { [0.0; 3] };
+    let mesh = add_grid_mesh(&mut json, &mut bin, &head, &[("jawOpen", &jaw), ("mouthSmileLeft", &smile)]);
+    skin_to_one_joint(&mut json, &mut bin, mesh, head.n * head.n, "HeadBone", [0.0, 1.5, 0.1]);
+    let teeth = GridMesh { name: "Teeth", min: [-0.03, -0.015], max: [0.03, 0.015], z: 0.0, n: 4 };
+    let lower = |p: [f32; 3]| if p[1] < 0.0 { [0.0, -0.02, 0.0] } else { [0.0, 0.0, 0.0] };
+    let zero = |_: [f32; 3]| [0.0, 0.0, 0.0];
+    let mesh = add_grid_mesh(&mut json, &mut bin, &teeth, &[("jawOpen", &lower), ("mouthSmileLeft", &zero)]);
+    let node = showing_node(&json, mesh);
+    json["nodes"][node]["translation"] = json!([0.0, 1.445, 0.105]);
     json["buffers"][0]["byteLength"] = json!(bin.len());
     morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).expect("small GLB")
 }
