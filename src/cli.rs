@@ -29,7 +29,7 @@ pub struct Args {
     /// Print errors only: no warnings, no progress.
     #[arg(short, long, global = true, conflicts_with = "verbose")]
     quiet: bool,
-    /// Also print what each command did (per-region reports after a build).
+    /// Also print what each command did (per-region reports after a build) and notes.
     #[arg(short, long, global = true)]
     verbose: bool,
 }
@@ -371,8 +371,13 @@ impl Reporter {
         Reporter { quiet, verbose, color: stderr_has_color() }
     }
 
+    /// Prints a warning unless `-q`, a note only with `-v`.
     fn warn(&self, warning: &Warning) {
-        if !self.quiet {
+        if warning.is_note() {
+            if self.verbose {
+                eprintln!("{} {warning}", paint(self.color, "36", "note:"));
+            }
+        } else if !self.quiet {
             eprintln!("{} {warning}", paint(self.color, "33", "warning:"));
         }
     }

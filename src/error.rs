@@ -193,12 +193,52 @@ pub struct Warning {
     pub place: String,
     /// What happened.
     pub message: String,
+    /// A warning, or only a note (in JSON only when it is a note: `"severity": "note"`).
+    #[serde(skip_serializing_if = "Severity::is_warning")]
+    pub severity: Severity,
+}
+
+/// How much a [`Warning`] asks of the user.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Severity {
+    /// Probably not what the user meant: worth a look.
+    #[default]
+    Warning,
+    /// What the input implies, said so that nothing happens silently (a region of a
+    /// character that selects nothing on its eyes, say). The command line prints notes
+    /// only with `-v`; `check` lists them in its report.
+    Note,
+}
+
+impl Severity {
+    fn is_warning(&self) -> bool {
+        *self == Severity::Warning
+    }
 }
 
 impl Warning {
     /// A new warning.
     pub fn new(place: impl Into<String>, message: impl Into<String>) -> Self {
-        Warning { place: place.into(), message: message.into() }
+        Warning { place: place.into(), message: message.into(), severity: Severity::Warning }
+    }
+
+    /// A new note.
+    pub fn note(place: impl Into<String>, message: impl Into<String>) -> Self {
+        Warning { severity: Severity::Note, ..Warning::new(place, message) }
+    }
+
+    /// Whether this is only a note.
+    pub fn is_note(&self) -> bool {
+        self.severity == Severity::Note
+    }
+
+    /// `warning` or `note`: the word reports print before it.
+    pub fn label(&self) -> &'static str {
+        match self.severity {
+            Severity::Warning => "warning",
+            Severity::Note => "note",
+        }
     }
 }
 

@@ -465,7 +465,7 @@ pub fn render_text(report: &AssetReport) -> String {
         }
     }
     for w in &report.warnings {
-        let _ = writeln!(s, "warning: {w}");
+        let _ = writeln!(s, "{}: {w}", w.label());
     }
     s
 }

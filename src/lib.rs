@@ -77,4 +77,4 @@ pub mod timings;
 pub mod vrm;
 pub mod write;
 
-pub use error::{Error, ErrorKind, Result, Warning};
+pub use error::{Error, ErrorKind, Result, Severity, Warning};

@@ -451,9 +451,9 @@ fn plan_target(
         let n_selected = selected.iter().filter(|&&s| s).count();
         let mut region_warnings = Vec::new();
         if n_selected == 0 && shared {
-            region_warnings.push(Warning::new(
+            region_warnings.push(Warning::note(
                 format!("{}/{}", entry.name.value, label),
-                format!("note: selects no vertex of mesh {}, so the target leaves that mesh as it is", model.label()),
+                format!("selects no vertex of mesh {}, so the target leaves that mesh as it is", model.label()),
             ));
         } else if n_selected == 0 {
             return Err(src.error(&region_use.region, format!("region {label:?} of target {:?} selects no vertex of mesh {}", entry.name.value, model.label()))

@@ -190,11 +190,11 @@ pub fn render_text(report: &BuildReport) -> String {
                 s.push_str(&format!("    selected by material: {}\n", parts.join(", ")));
             }
             for w in &r.warnings {
-                s.push_str(&format!("    warning: {w}\n"));
+                s.push_str(&format!("    {}: {w}\n", w.label()));
             }
         }
         for w in &t.warnings {
-            s.push_str(&format!("  warning: {w}\n"));
+            s.push_str(&format!("  {}: {w}\n", w.label()));
         }
     }
     for sp in &report.splits {
@@ -211,7 +211,7 @@ pub fn render_text(report: &BuildReport) -> String {
         }
     }
     for w in &report.warnings {
-        s.push_str(&format!("warning: {w}\n"));
+        s.push_str(&format!("{}: {w}\n", w.label()));
     }
     if !report.targets.is_empty() {
         s.push_str(&format!("legend: {LEGEND}\n"));

@@ -63,7 +63,8 @@ pub(super) fn build(
     let files =
         applied.files.iter().map(|(p, bytes)| (p.to_string_lossy().replace('\\', "/"), bytes.clone().into())).collect();
     let mut warnings: Vec<String> = asset.load_warnings().iter().map(ToString::to_string).collect();
-    warnings.extend(plan.report.all_warnings().map(ToString::to_string));
+    // The page and the terminal list what needs a look; notes stay in `check`'s report.
+    warnings.extend(plan.report.all_warnings().filter(|w| !w.is_note()).map(ToString::to_string));
     warnings.extend(applied.warnings.iter().map(ToString::to_string));
     let new: Vec<&str> = plan.targets.iter().map(|t| t.name.as_str()).collect();
     let summary = match new.len() {

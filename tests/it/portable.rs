@@ -224,7 +224,8 @@ fn a_character_over_several_meshes_takes_one_mouth_region() {
         let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
         assert!(out.status.success(), "{mesh}: {stderr}");
         assert_eq!(stdout.matches("target \"jawOnly\" on mesh").count(), 3, "{stdout}");
-        assert!(stdout.contains("note: selects no vertex of mesh 0 (\"EyeLeft\")"), "{stdout}");
+        assert!(stdout.contains("    note: jawOnly/mouth: selects no vertex of mesh 0 (\"EyeLeft\")"), "{stdout}");
+        assert!(!stdout.contains("warning"), "a note is no warning: {stdout}");
         assert!(!stdout.contains("no vertex of mesh 1") && !stdout.contains("no vertex of mesh 2"), "{stdout}");
         let built = dir.path().join("built.glb");
         assets::morphmix_ok(args!["build", recipe, "-i", character, "-o", built]);
@@ -235,6 +236,20 @@ fn a_character_over_several_meshes_takes_one_mouth_region() {
             assert!(names.contains("jawOnly"), "mesh {m}: {names}");
         }
     }
+    // A build says so only with -v, as a note; --json marks it.
+    let recipe = dir.path().join("mouth.yaml");
+    let built = dir.path().join("built.glb");
+    let quiet = assets::morphmix(args!["build", recipe, "-i", character, "-o", built]);
+    let stderr = String::from_utf8_lossy(&quiet.stderr);
+    assert!(quiet.status.success() && !stderr.contains("selects no vertex"), "{stderr}");
+    let verbose = assets::morphmix(args!["-v", "build", recipe, "-i", character, "-o", built]);
+    let stderr = String::from_utf8_lossy(&verbose.stderr);
+    assert!(stderr.contains("\nnote: jawOnly/mouth: selects no vertex of mesh 0"), "{stderr}");
+    assert!(!stderr.contains("warning"), "{stderr}");
+    let json = assets::morphmix_ok(args!["check", recipe, "-i", character, "--json"]);
+    let report: Value = serde_json::from_str(&json).unwrap();
+    let note = &report["targets"][0]["regions"][0]["warnings"][0];
+    assert_eq!(note["severity"], "note", "{note}");
     // A region that selects nothing on every mesh is an error that names them.
     let recipe = dir.path().join("nowhere.yaml");
     std::fs::write(
