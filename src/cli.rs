@@ -152,7 +152,9 @@ enum Command {
         /// Views, comma-separated: front, three-quarter, left, right, back, top.
         #[arg(long, value_delimiter = ',', default_value = "front,three-quarter")]
         views: Vec<morphmix::render::View>,
-        /// Only this recipe target, or (for an asset) the existing target to show.
+        /// Only this recipe target, or (for an asset) the existing target to show; names
+        /// match as in recipes (exact, else the same normalised name: `eyeBlink_L` for
+        /// `eyeBlinkLeft`).
         #[arg(long)]
         target: Option<String>,
         /// Add a column with the raw selection applied without falloff.

@@ -40,6 +40,7 @@ use crate::compose::{self, Blend};
 use crate::error::{Error, ErrorKind, Result};
 use crate::gltf::Asset;
 use crate::mesh::{Expression, MeshModel};
+use crate::names::TargetMatch;
 use crate::render::{self, Camera, Projection, RenderOptions, Scene, View};
 use crate::select::Placement;
 
@@ -72,7 +73,9 @@ pub struct SheetOptions {
     pub size: u32,
     /// The views, one sub-row of panels each (default front and three-quarter).
     pub views: Vec<View>,
-    /// Only the planned target of this name (default: all).
+    /// Only the planned target (or split half, which shows its pair) of this name,
+    /// matched as a recipe's target names are: exactly, else by the normalised name
+    /// (default: all).
     pub only_target: Option<String>,
     /// Add the "hard mask" column (default false).
     pub hard_mask: bool,
@@ -142,19 +145,13 @@ fn header_scale(font_scale: u32) -> u32 {
 /// `only_target`, or a sheet larger than [`MAX_SHEET_PIXELS`].
 pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
     check_options(options)?;
-    let planned: Vec<_> =
-        plan.targets.iter().filter(|t| options.only_target.as_ref().is_none_or(|n| *n == t.name)).collect();
-    let wanted_split = |name: &str| options.only_target.as_ref().is_none_or(|n| n == name);
+    let only = options.only_target.as_deref().map(|wanted| planned_name(plan, wanted)).transpose()?;
+    let wanted = |name: &str| only.as_ref().is_none_or(|n| n == name);
+    let planned: Vec<_> = plan.targets.iter().filter(|t| wanted(&t.name)).collect();
     let split_pairs: Vec<&[PlannedSplit]> =
-        plan.splits.chunks(2).filter(|pair| pair.len() == 2 && pair.iter().any(|s| wanted_split(&s.name))).collect();
+        plan.splits.chunks(2).filter(|pair| pair.len() == 2 && pair.iter().any(|s| wanted(&s.name))).collect();
     if planned.is_empty() && split_pairs.is_empty() {
-        let names: Vec<&str> = plan.targets.iter().map(|t| t.name.as_str()).collect();
-        let wanted = options.only_target.as_deref().unwrap_or_default();
-        return Err(match options.only_target {
-            Some(_) => Error::new(ErrorKind::Usage, format!("the recipe has no target named {wanted:?}"))
-                .hint(format!("targets: {}", names.join(", "))),
-            None => Error::new(ErrorKind::Usage, "the plan has no targets"),
-        });
+        return Err(Error::new(ErrorKind::Usage, "the plan has no targets"));
     }
     let mut rows = Vec::new();
     // A character's meshes carry one entry's target each, consecutively (recipe order,
@@ -173,6 +170,43 @@ pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
         rows.push(split_row(plan, &group)?);
     }
     draw_sheet(&rows, options)
+}
+
+/// The name of the planned target (or split half) that `wanted` means, matched as a
+/// recipe's target names are ([`crate::names::find_target`]): the exact name, else the
+/// one of the same normalised name (`jaw_open` for `jawOpen`); an error for none or
+/// several.
+fn planned_name(plan: &Plan, wanted: &str) -> Result<String> {
+    let mut names: Vec<&str> = Vec::new();
+    for name in plan.targets.iter().map(|t| t.name.as_str()).chain(plan.splits.iter().map(|s| s.name.as_str())) {
+        if !names.contains(&name) {
+            names.push(name);
+        }
+    }
+    let spelt: Vec<Option<String>> = names.iter().map(|n| Some((*n).to_owned())).collect();
+    match crate::names::find_target(&spelt, wanted, false) {
+        TargetMatch::Exact(found) => Ok(names[found[0]].to_owned()),
+        TargetMatch::Normalised(i) => Ok(names[i].to_owned()),
+        TargetMatch::Ambiguous(found) => {
+            let candidates: Vec<&str> = found.iter().map(|&i| names[i]).collect();
+            Err(Error::new(
+                ErrorKind::Usage,
+                format!(
+                    "{wanted:?} matches {} of the recipe's targets once normalised: {}",
+                    found.len(),
+                    candidates.join(", ")
+                ),
+            )
+            .hint("name one of them as the recipe spells it"))
+        }
+        TargetMatch::Missing => {
+            let hint = match crate::names::closest_target(wanted, names.iter().copied()) {
+                Some(c) => format!("did you mean `{c}`? targets: {}", names.join(", ")),
+                None => format!("targets: {}", names.join(", ")),
+            };
+            Err(Error::new(ErrorKind::Usage, format!("the recipe has no target named {wanted:?}")).hint(hint))
+        }
+    }
 }
 
 /// The model of a planned mesh, and where the scene places it when the row shows
@@ -472,19 +506,42 @@ fn split_row<'a>(plan: &'a Plan, group: &[&[PlannedSplit]]) -> Result<Row<'a>> {
 
 /// A sheet of one existing target of `asset`: the neutral mesh, the target, and
 /// |target − neutral| per vertex. `target` is a name or `#index`; the first mesh that
-/// has it is shown. Fails when no mesh has it (the error lists the targets).
+/// has it is shown. A name not spelt so anywhere matches as a recipe's names do: the
+/// first mesh with one target of the same normalised name (`eyeBlink_L` for
+/// `eyeBlinkLeft`). Fails when no mesh has it (the error lists the targets) or a mesh
+/// has several of that normalised name.
 pub fn target_sheet(asset: &Asset, target: &str, options: &SheetOptions) -> Result<RgbaImage> {
     check_options(options)?;
     let mut warnings = Vec::new();
-    let mut known = Vec::new();
+    let mut models = Vec::new();
     for m in crate::mesh::mesh_indices(asset) {
         let model = MeshModel::build(asset, m, &mut warnings)?;
         if let Some(t) = model.find_target(target) {
             return model_target_sheet(&model, t, options);
         }
-        known.extend((0..model.n_targets()).map(|t| model.target_name(t)));
+        models.push(model);
     }
-    let hint = match crate::names::closest(target, known.iter().map(String::as_str)) {
+    for model in &models {
+        match model.target_match(target, false) {
+            TargetMatch::Normalised(t) => return model_target_sheet(model, t, options),
+            TargetMatch::Ambiguous(found) => {
+                let candidates: Vec<String> = found.iter().map(|&t| format!("{:?}", model.target_name(t))).collect();
+                return Err(Error::new(
+                    ErrorKind::Usage,
+                    format!(
+                        "{target:?} matches {} targets of mesh {} once normalised: {}",
+                        found.len(),
+                        model.label(),
+                        candidates.join(", ")
+                    ),
+                )
+                .hint("name one of them as the asset spells it, or by its index (`#3`)"));
+            }
+            TargetMatch::Exact(_) | TargetMatch::Missing => {}
+        }
+    }
+    let known: Vec<String> = models.iter().flat_map(|m| (0..m.n_targets()).map(|t| m.target_name(t))).collect();
+    let hint = match crate::names::closest_target(target, known.iter().map(String::as_str)) {
         Some(c) => format!("did you mean `{c}`? targets: {}", known.join(", ")),
         None if known.is_empty() => "the asset has no morph targets".to_owned(),
         None => format!("targets: {}", known.join(", ")),

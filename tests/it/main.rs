@@ -36,6 +36,7 @@ mod oracle;
 mod portable;
 mod preview;
 mod preview_character;
+mod preview_names;
 mod preview_show;
 mod readme;
 mod recipe_schema;
