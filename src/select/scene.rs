@@ -100,8 +100,9 @@ fn joint_matrices(asset: &Asset, skin: usize) -> Option<Vec<Mat4>> {
     joints.iter().zip(inverse_binds).map(|(&j, ib)| worlds.get(j).map(|w| *w * ib)).collect()
 }
 
-/// Where the scene places the nodes of a mesh (see the [module](self) docs): what
-/// `space: scene` selects in and what a preview of several meshes draws.
+/// Where the default scene places the nodes of a mesh, with no animation applied: what
+/// `space: scene` selects in and what a preview of several meshes draws. The mesh is
+/// shown by the first node that shows it, depth-first through the default scene.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Placement {
     /// Every node by one matrix: the world matrix of the node that shows the mesh
