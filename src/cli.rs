@@ -29,7 +29,7 @@ pub struct Args {
     /// Print errors only: no warnings, no progress.
     #[arg(short, long, global = true, conflicts_with = "verbose")]
     quiet: bool,
-    /// Also print what each command did (per-region reports after a build).
+    /// Also print what each command did (per-region reports after a build) and notes.
     #[arg(short, long, global = true)]
     verbose: bool,
 }
@@ -152,7 +152,9 @@ enum Command {
         /// Views, comma-separated: front, three-quarter, left, right, back, top.
         #[arg(long, value_delimiter = ',', default_value = "front,three-quarter")]
         views: Vec<morphmix::render::View>,
-        /// Only this recipe target, or (for an asset) the existing target to show.
+        /// Only this recipe target, or (for an asset) the existing target to show; names
+        /// match as in recipes (exact, else the same normalised name: `eyeBlink_L` for
+        /// `eyeBlinkLeft`).
         #[arg(long)]
         target: Option<String>,
         /// Add a column with the raw selection applied without falloff.
@@ -371,8 +373,13 @@ impl Reporter {
         Reporter { quiet, verbose, color: stderr_has_color() }
     }
 
+    /// Prints a warning unless `-q`, a note only with `-v`.
     fn warn(&self, warning: &Warning) {
-        if !self.quiet {
+        if warning.is_note() {
+            if self.verbose {
+                eprintln!("{} {warning}", paint(self.color, "36", "note:"));
+            }
+        } else if !self.quiet {
             eprintln!("{} {warning}", paint(self.color, "33", "warning:"));
         }
     }

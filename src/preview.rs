@@ -1,7 +1,7 @@
 //! Contact sheets: what a recipe does, rendered (the paper's Figs. 5–6 as images).
 //!
 //! Contract: [`recipe_sheet`] takes a [`Plan`] and returns one
-//! image, with a row per planned target (recipe order, then mesh order) and in each
+//! image, with a row per recipe target (recipe order, then mesh order) and in each
 //! row one column per panel: the base expression, each region's target expression,
 //! the result (neutral positions + the planned deltas), the weights on the base (the
 //! selection in [`SELECTION_BLUE`] at w = 1 fading to [`BASE_GREY`] at w = 0, the
@@ -17,23 +17,31 @@
 //! A plan with `splits:` adds a row per split target: the original, left + right at 1,
 //! each half, |left + right − original| and the left weight. With
 //! [`SheetOptions::regions`] each target's row gets a column with every region in its
-//! own colour. Every triangle primitive of the mesh is drawn, in mesh space (node transforms are
-//! not applied), with smooth normals computed from the displayed positions across the
-//! welded nodes (so UV seams do not show, while a crease in the geometry does).
+//! own colour. Every triangle primitive of the mesh is drawn with smooth normals computed
+//! from the displayed positions across the welded nodes (so UV seams do not show, while a
+//! crease in the geometry does). A target planned on one mesh is drawn in mesh space
+//! (node transforms are not applied). A character of several meshes (a recipe's
+//! `mesh: [..]`) gets one row per target and one per split target, with every mesh that
+//! carries it in each panel, assembled as the scene places it
+//! ([`Plan::placement`]: the first showing node's world matrix, or a skinned mesh's rest
+//! pose), so the teeth show inside the mouth; one camera per view fits them all, the
+//! regions keep their colours on every mesh and a row's difference scales span its meshes.
 //!
 //! Everything is pure: nothing here reads or writes files. The output is deterministic
 //! (see [`crate::render`]), so a sheet is bit-identical across runs and thread counts.
 //! Labels use a built-in 5 × 8 pixel font for printable ASCII (plus ←, × and …),
 //! scaled up by whole pixels; other characters print as `?`.
 
+mod row;
+
 use glam::Vec3;
 use image::{Rgba, RgbaImage};
 
 use crate::build::{Plan, PlannedSplit};
-use crate::compose::{self, Blend};
 use crate::error::{Error, ErrorKind, Result};
 use crate::gltf::Asset;
 use crate::mesh::{Expression, MeshModel};
+use crate::names::TargetMatch;
 use crate::render::{self, Camera, Projection, RenderOptions, Scene, View};
 
 /// The mesh colour where nothing is selected (w = 0), as in the paper's figures.
@@ -65,7 +73,9 @@ pub struct SheetOptions {
     pub size: u32,
     /// The views, one sub-row of panels each (default front and three-quarter).
     pub views: Vec<View>,
-    /// Only the planned target of this name (default: all).
+    /// Only the planned target (or split half, which shows its pair) of this name,
+    /// matched as a recipe's target names are: exactly, else by the normalised name
+    /// (default: all).
     pub only_target: Option<String>,
     /// Add the "hard mask" column (default false).
     pub hard_mask: bool,
@@ -135,231 +145,108 @@ fn header_scale(font_scale: u32) -> u32 {
 /// `only_target`, or a sheet larger than [`MAX_SHEET_PIXELS`].
 pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
     check_options(options)?;
-    let planned: Vec<_> =
-        plan.targets.iter().filter(|t| options.only_target.as_ref().is_none_or(|n| *n == t.name)).collect();
-    let wanted_split = |name: &str| options.only_target.as_ref().is_none_or(|n| n == name);
+    let only = options.only_target.as_deref().map(|wanted| planned_name(plan, wanted)).transpose()?;
+    let wanted = |name: &str| only.as_ref().is_none_or(|n| n == name);
+    let planned: Vec<_> = plan.targets.iter().filter(|t| wanted(&t.name)).collect();
     let split_pairs: Vec<&[PlannedSplit]> =
-        plan.splits.chunks(2).filter(|pair| pair.len() == 2 && pair.iter().any(|s| wanted_split(&s.name))).collect();
+        plan.splits.chunks(2).filter(|pair| pair.len() == 2 && pair.iter().any(|s| wanted(&s.name))).collect();
     if planned.is_empty() && split_pairs.is_empty() {
-        let names: Vec<&str> = plan.targets.iter().map(|t| t.name.as_str()).collect();
-        let wanted = options.only_target.as_deref().unwrap_or_default();
-        return Err(match options.only_target {
-            Some(_) => Error::new(ErrorKind::Usage, format!("the recipe has no target named {wanted:?}"))
-                .hint(format!("targets: {}", names.join(", "))),
-            None => Error::new(ErrorKind::Usage, "the plan has no targets"),
-        });
+        return Err(Error::new(ErrorKind::Usage, "the plan has no targets"));
     }
     let mut rows = Vec::new();
-    for target in planned {
-        let model = plan.model(target.mesh).ok_or_else(|| {
-            Error::new(
-                ErrorKind::Usage,
-                format!("target {:?}: the plan has no model of mesh {}", target.name, target.mesh),
-            )
-        })?;
-        let base_positions = vertex_positions(model, &target.base);
-        let grey = |model: &MeshModel| -> Vec<Vec<[f32; 3]>> {
-            model.primitives().iter().map(|p| vec![BASE_GREY; p.n_vertices()]).collect()
-        };
-
-        let mut panels = vec![Panel {
-            title: Title::text(format!("base: {}", target.base_label)),
-            positions: base_positions.clone(),
-            colors: grey(model),
-        }];
-        for region in &target.regions {
-            // Under `add` the region moves toward base + its target, so that is shown.
-            let (shown, label) = match region.blend {
-                Blend::Replace => (region.target.clone(), region.target_label.clone()),
-                Blend::Add => {
-                    (target.base.plus(&region.target), format!("{} + {}", target.base_label, region.target_label))
-                }
-            };
-            let mut title = format!("{} \u{2190} {label}", region.label);
-            if region.strength != 1.0 {
-                title.push_str(&format!(" \u{d7}{}", region.strength));
-            }
-            panels.push(Panel {
-                title: Title::text(title),
-                positions: vertex_positions(model, &shown),
-                colors: grey(model),
-            });
-        }
-
-        let result: Vec<Vec<Vec3>> = model
-            .primitives()
-            .iter()
-            .enumerate()
-            .map(|(p, prim)| {
-                let deltas = target.deltas.get(p).map_or(&[][..], |d| d.position.as_slice());
-                prim.positions
-                    .iter()
-                    .enumerate()
-                    .map(|(v, &x)| x + deltas.get(v).copied().unwrap_or(Vec3::ZERO))
-                    .collect()
-            })
-            .collect();
-        panels.push(Panel { title: Title::text("result"), positions: result.clone(), colors: grey(model) });
-
-        let mut strongest = vec![0.0f32; model.n_nodes()];
-        for region in &target.regions {
-            for (s, &x) in strongest.iter_mut().zip(&region.weights) {
-                // `max` drops NaN, which then shows as unselected grey.
-                *s = s.max(x);
-            }
-        }
-        let weight_colors = (0..model.primitives().len())
-            .map(|p| model.to_vertices(p, &strongest).into_iter().map(weight_color).collect())
-            .collect();
-        panels.push(Panel {
-            title: Title::scale("weights", "0", "1", weight_color),
-            positions: base_positions.clone(),
-            colors: weight_colors,
-        });
-
-        if options.regions {
-            let mut best = vec![(0.0f32, 0usize); model.n_nodes()];
-            for (r, region) in target.regions.iter().enumerate() {
-                for (b, &x) in best.iter_mut().zip(&region.weights) {
-                    if x > b.0 {
-                        *b = (x, r);
-                    }
-                }
-            }
-            let node_colors: Vec<[f32; 3]> =
-                best.iter().map(|&(w, r)| lerp3(BASE_GREY, REGION_COLORS[r % REGION_COLORS.len()], w)).collect();
-            let colors = (0..model.primitives().len()).map(|p| model.to_vertices(p, &node_colors)).collect();
-            let names: Vec<&str> = target.regions.iter().map(|r| r.label.as_str()).collect();
-            panels.push(Panel {
-                title: Title::text(format!("regions: {}", names.join(", "))),
-                positions: base_positions.clone(),
-                colors,
-            });
-        }
-
-        if options.displacement {
-            // What actually moves: the result against the base, after the overlap rule,
-            // strengths and blends, on the base's shape like the weights.
-            let moved: Vec<Vec<f32>> = result
-                .iter()
-                .zip(&base_positions)
-                .map(|(r, b)| r.iter().zip(b).map(|(p, q)| p.distance(*q)).collect())
-                .collect();
-            let max = moved.iter().flatten().copied().filter(|d| d.is_finite()).fold(0.0f32, f32::max);
-            let colors = moved
-                .iter()
-                .map(|d| d.iter().map(|&x| difference_color(if max > 0.0 { x / max } else { 0.0 })).collect())
-                .collect();
-            panels.push(Panel {
-                title: Title::scale("moves |P - base|", "0", &significant(max), difference_color),
-                positions: base_positions.clone(),
-                colors,
-            });
-        }
-
-        if options.hard_mask {
-            // The raw selection: weight 1 where the falloff kept 1 (exactly the selected
-            // nodes), 0 elsewhere, mixed by the recipe's own rule and strengths.
-            let hard: Vec<Vec<f32>> = target
-                .regions
-                .iter()
-                .map(|r| r.weights.iter().map(|&x| if x >= 1.0 { 1.0 } else { 0.0 }).collect())
-                .collect();
-            let deltas = compose::compose(model, &target.base, &target.mixes(&hard), target.overlap);
-            let positions = model
-                .primitives()
-                .iter()
-                .zip(&deltas)
-                .map(|(prim, d)| prim.positions.iter().zip(&d.position).map(|(&x, &dx)| x + dx).collect())
-                .collect();
-            panels.push(Panel { title: Title::text("hard mask"), positions, colors: grey(model) });
-        }
-        let header = format!("{}  (mesh {})", target.name, heading(model));
-        rows.push(Row { header, model, panels });
+    // A character's meshes carry one entry's target each, consecutively (recipe order,
+    // then mesh order): one row per entry.
+    for group in planned.chunk_by(|a, b| a.entry == b.entry) {
+        rows.push(row::target_row(plan, group, options)?);
     }
+    let mut split_groups: Vec<Vec<&[PlannedSplit]>> = Vec::new();
     for pair in split_pairs {
-        rows.push(split_row(plan, pair)?);
+        match split_groups.iter_mut().find(|g| g[0][0].name == pair[0].name) {
+            Some(group) => group.push(pair),
+            None => split_groups.push(vec![pair]),
+        }
+    }
+    for group in split_groups {
+        rows.push(row::split_row(plan, &group)?);
     }
     draw_sheet(&rows, options)
 }
 
-/// A split's row: the original target, left + right at 1 (which should look the same),
-/// each half, and |left + right − original| on the difference scale (labelled in model
-/// units), each half's weight in the weight colours.
-fn split_row<'a>(plan: &'a Plan, pair: &[PlannedSplit]) -> Result<Row<'a>> {
-    let (left, right) = (&pair[0], &pair[1]);
-    let model = plan.model(left.mesh).ok_or_else(|| {
-        Error::new(ErrorKind::Usage, format!("split {:?}: the plan has no model of mesh {}", left.name, left.mesh))
-    })?;
-    let original = vertex_positions(model, &Expression::target(left.source));
-    let moved = |halves: &[&PlannedSplit]| -> Vec<Vec<Vec3>> {
-        model
-            .primitives()
-            .iter()
-            .enumerate()
-            .map(|(p, prim)| {
-                prim.positions
-                    .iter()
-                    .enumerate()
-                    .map(|(v, &x)| x + halves.iter().map(|h| h.deltas[p].position[v]).sum::<Vec3>())
-                    .collect()
-            })
-            .collect()
-    };
-    let both = moved(&[left, right]);
-    let grey: Vec<Vec<[f32; 3]>> = model.primitives().iter().map(|p| vec![BASE_GREY; p.n_vertices()]).collect();
-    let off: Vec<Vec<f32>> =
-        both.iter().zip(&original).map(|(b, o)| b.iter().zip(o).map(|(x, y)| x.distance(*y)).collect()).collect();
-    let worst = off.iter().flatten().copied().filter(|d| d.is_finite()).fold(0.0f32, f32::max);
-    // A scale of at least a millionth of the mesh's size, so rounding does not paint it red.
-    let size =
-        model.primitives().iter().flat_map(|p| p.positions.iter()).fold(0.0f32, |m, p| m.max(p.abs().max_element()));
-    let top = worst.max(1e-6 * size);
-    let neutral = vertex_positions(model, &Expression::neutral());
-    let weights = |half: &PlannedSplit| -> Vec<Vec<[f32; 3]>> {
-        (0..model.primitives().len())
-            .map(|p| model.to_vertices(p, &half.weights).into_iter().map(weight_color).collect())
-            .collect()
-    };
-    let panels = vec![
-        Panel {
-            title: Title::text(format!("original: {}", model.target_name(left.source))),
-            positions: original,
-            colors: grey.clone(),
-        },
-        Panel { title: Title::text(format!("{} + {}", left.name, right.name)), positions: both, colors: grey.clone() },
-        Panel { title: Title::text(left.name.clone()), positions: moved(&[left]), colors: grey.clone() },
-        Panel { title: Title::text(right.name.clone()), positions: moved(&[right]), colors: grey },
-        Panel {
-            title: Title::scale("|left + right - original|", "0", &significant(top), difference_color),
-            positions: neutral.clone(),
-            colors: off.iter().map(|d| d.iter().map(|&x| difference_color(x / top)).collect()).collect(),
-        },
-        Panel {
-            title: Title::scale(format!("{} weight", left.name), "0", "1", weight_color),
-            positions: neutral,
-            colors: weights(left),
-        },
-    ];
-    let header = format!("split of {}  (mesh {})", model.target_name(left.source), heading(model));
-    Ok(Row { header, model, panels })
+/// The name of the planned target (or split half) that `wanted` means, matched as a
+/// recipe's target names are ([`crate::names::find_target`]): the exact name, else the
+/// one of the same normalised name (`jaw_open` for `jawOpen`); an error for none or
+/// several.
+fn planned_name(plan: &Plan, wanted: &str) -> Result<String> {
+    let mut names: Vec<&str> = Vec::new();
+    for name in plan.targets.iter().map(|t| t.name.as_str()).chain(plan.splits.iter().map(|s| s.name.as_str())) {
+        if !names.contains(&name) {
+            names.push(name);
+        }
+    }
+    let spelt: Vec<Option<String>> = names.iter().map(|n| Some((*n).to_owned())).collect();
+    match crate::names::find_target(&spelt, wanted, false) {
+        TargetMatch::Exact(found) => Ok(names[found[0]].to_owned()),
+        TargetMatch::Normalised(i) => Ok(names[i].to_owned()),
+        TargetMatch::Ambiguous(found) => {
+            let candidates: Vec<&str> = found.iter().map(|&i| names[i]).collect();
+            Err(Error::new(
+                ErrorKind::Usage,
+                format!(
+                    "{wanted:?} matches {} of the recipe's targets once normalised: {}",
+                    found.len(),
+                    candidates.join(", ")
+                ),
+            )
+            .hint("name one of them as the recipe spells it"))
+        }
+        TargetMatch::Missing => {
+            let hint = match crate::names::closest_target(wanted, names.iter().copied()) {
+                Some(c) => format!("did you mean `{c}`? targets: {}", names.join(", ")),
+                None => format!("targets: {}", names.join(", ")),
+            };
+            Err(Error::new(ErrorKind::Usage, format!("the recipe has no target named {wanted:?}")).hint(hint))
+        }
+    }
 }
 
 /// A sheet of one existing target of `asset`: the neutral mesh, the target, and
 /// |target − neutral| per vertex. `target` is a name or `#index`; the first mesh that
-/// has it is shown. Fails when no mesh has it (the error lists the targets).
+/// has it is shown. A name not spelt so anywhere matches as a recipe's names do: the
+/// first mesh with one target of the same normalised name (`eyeBlink_L` for
+/// `eyeBlinkLeft`). Fails when no mesh has it (the error lists the targets) or a mesh
+/// has several of that normalised name.
 pub fn target_sheet(asset: &Asset, target: &str, options: &SheetOptions) -> Result<RgbaImage> {
     check_options(options)?;
     let mut warnings = Vec::new();
-    let mut known = Vec::new();
+    let mut models = Vec::new();
     for m in crate::mesh::mesh_indices(asset) {
         let model = MeshModel::build(asset, m, &mut warnings)?;
         if let Some(t) = model.find_target(target) {
             return model_target_sheet(&model, t, options);
         }
-        known.extend((0..model.n_targets()).map(|t| model.target_name(t)));
+        models.push(model);
     }
-    let hint = match crate::names::closest(target, known.iter().map(String::as_str)) {
+    for model in &models {
+        match model.target_match(target, false) {
+            TargetMatch::Normalised(t) => return model_target_sheet(model, t, options),
+            TargetMatch::Ambiguous(found) => {
+                let candidates: Vec<String> = found.iter().map(|&t| format!("{:?}", model.target_name(t))).collect();
+                return Err(Error::new(
+                    ErrorKind::Usage,
+                    format!(
+                        "{target:?} matches {} targets of mesh {} once normalised: {}",
+                        found.len(),
+                        model.label(),
+                        candidates.join(", ")
+                    ),
+                )
+                .hint("name one of them as the asset spells it, or by its index (`#3`)"));
+            }
+            TargetMatch::Exact(_) | TargetMatch::Missing => {}
+        }
+    }
+    let known: Vec<String> = models.iter().flat_map(|m| (0..m.n_targets()).map(|t| m.target_name(t))).collect();
+    let hint = match crate::names::closest_target(target, known.iter().map(String::as_str)) {
         Some(c) => format!("did you mean `{c}`? targets: {}", known.join(", ")),
         None if known.is_empty() => "the asset has no morph targets".to_owned(),
         None => format!("targets: {}", known.join(", ")),
@@ -401,7 +288,7 @@ pub fn model_target_sheet(model: &MeshModel, target: usize, options: &SheetOptio
         },
     ];
     let header = format!("{name}  (mesh {}; largest move {} model units)", heading(model), significant(max));
-    draw_sheet(&[Row { header, model, panels }], options)
+    draw_sheet(&[Row { header, models: vec![model], panels }], options)
 }
 
 fn check_options(options: &SheetOptions) -> Result<()> {
@@ -437,6 +324,17 @@ fn vertex_positions(model: &MeshModel, expression: &Expression) -> Vec<Vec<Vec3>
                 .collect()
         })
         .collect()
+}
+
+/// [`smooth_normals`] of each mesh of a row, whose primitives `positions` holds one
+/// mesh's after another.
+fn row_normals(models: &[&MeshModel], positions: &[Vec<Vec3>]) -> Vec<Vec<Vec3>> {
+    let mut out = Vec::with_capacity(positions.len());
+    for model in models {
+        let n = model.primitives().len();
+        out.extend(smooth_normals(model, positions.get(out.len()..out.len() + n).unwrap_or_default()));
+    }
+    out
 }
 
 /// Area-weighted vertex normals accumulated on welded nodes, so that vertices split at
@@ -513,14 +411,22 @@ impl Title {
 
 struct Panel {
     title: Title,
-    /// Per primitive, per vertex.
+    /// Per primitive of the row's meshes (one mesh's after another), per vertex.
     positions: Vec<Vec<Vec3>>,
     colors: Vec<Vec<[f32; 3]>>,
 }
 
+impl Panel {
+    /// A column whose meshes are added one by one.
+    fn empty(title: Title) -> Panel {
+        Panel { title, positions: Vec::new(), colors: Vec::new() }
+    }
+}
+
 struct Row<'a> {
     header: String,
-    model: &'a MeshModel,
+    /// The meshes every panel draws, in this order.
+    models: Vec<&'a MeshModel>,
     panels: Vec<Panel>,
 }
 
@@ -559,7 +465,7 @@ fn draw_sheet(rows: &[Row<'_>], options: &SheetOptions) -> Result<RgbaImage> {
                 TEXT,
             );
         }
-        let normals: Vec<Vec<Vec<Vec3>>> = row.panels.iter().map(|p| smooth_normals(row.model, &p.positions)).collect();
+        let normals: Vec<Vec<Vec<Vec3>>> = row.panels.iter().map(|p| row_normals(&row.models, &p.positions)).collect();
         for (c, panel) in row.panels.iter().enumerate() {
             let left = c as u32 * size;
             draw_title(&mut sheet, &panel.title, left, top + layout.header_height, size, font);
@@ -574,7 +480,7 @@ fn draw_sheet(rows: &[Row<'_>], options: &SheetOptions) -> Result<RgbaImage> {
             );
             let y = top + layout.header_height + layout.title_height + v as u32 * size;
             for (c, (panel, normals)) in row.panels.iter().zip(&normals).enumerate() {
-                let image = render_panel(row.model, panel, normals, &camera, size, &options.render);
+                let image = render_panel(&row.models, panel, normals, &camera, size, &options.render);
                 image::imageops::replace(&mut sheet, &image, i64::from(c as u32 * size), i64::from(y));
             }
             let label = fit(view.name(), size, |_| 1, font.div_ceil(2).max(1));
@@ -597,16 +503,16 @@ fn draw_sheet(rows: &[Row<'_>], options: &SheetOptions) -> Result<RgbaImage> {
 }
 
 fn render_panel(
-    model: &MeshModel,
+    models: &[&MeshModel],
     panel: &Panel,
     normals: &[Vec<Vec3>],
     camera: &Camera,
     size: u32,
     options: &RenderOptions,
 ) -> RgbaImage {
-    let scenes: Vec<Scene<'_>> = model
-        .primitives()
+    let scenes: Vec<Scene<'_>> = models
         .iter()
+        .flat_map(|m| m.primitives())
         .enumerate()
         .filter(|(_, prim)| prim.is_triangles())
         .map(|(p, prim)| Scene {
