@@ -231,13 +231,24 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         };
         models.insert(m, cache.model(asset, m, needs, &mut warnings)?);
     }
+    // Malformed skin weights fail `space: scene`, which needs them; a build that does not
+    // select in scene space should not fail on them, so its preview shows the node's.
+    let placements: HashMap<usize, Placement> = meshes
+        .iter()
+        .map(|&m| {
+            let placement = Placement::of(asset, &models[&m])
+                .unwrap_or_else(|_| Placement::Node(select::scene_transform(asset, m)));
+            (m, placement)
+        })
+        .collect();
     // A character of several meshes has one face: one frame and set-wide thresholds, so
-    // the teeth's share of `jawOpen` is part of the mouth and the eyes have none.
+    // the teeth's share of `jawOpen` is part of the mouth and the eyes have none. Its
+    // meshes meet where the scene puts them: a skinned one in its rest pose.
     let faces: HashMap<usize, Arc<Face>> = if !splits::uses_face(src.recipe) {
         HashMap::new()
     } else if meshes.len() > 1 {
         let parts: Vec<(&MeshModel, glam::Mat4)> =
-            meshes.iter().map(|&m| (models[&m].as_ref(), select::scene_transform(asset, m))).collect();
+            meshes.iter().map(|&m| (models[&m].as_ref(), placements[&m].representative())).collect();
         meshes.iter().copied().zip(Face::build_set(&parts).into_iter().map(Arc::new)).collect()
     } else {
         meshes.par_iter().map(|&m| (m, Arc::new(Face::build(&models[&m], select::scene_transform(asset, m))))).collect()
@@ -307,16 +318,6 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         warnings.extend(w);
     }
     let report = BuildReport { targets: reports, splits: split_reports, warnings, vrm: Vec::new() };
-    // Malformed skin weights fail `space: scene`, which needs them; a build that does not
-    // select in scene space should not fail on them, so its preview shows the node's.
-    let placements = meshes
-        .iter()
-        .map(|&m| {
-            let placement = Placement::of(asset, &models[&m])
-                .unwrap_or_else(|_| Placement::Node(select::scene_transform(asset, m)));
-            (m, placement)
-        })
-        .collect();
     let mut plan = Plan { targets, splits: planned_splits, report, models, faces, placements };
     let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
     plan.report.warnings.extend(overlaps);

@@ -164,6 +164,21 @@ impl Placement {
         ))
     }
 
+    /// One matrix for the whole mesh: the node's, or for a skinned mesh the mean of its
+    /// nodes' rest-pose matrices — exact when they agree, as they do for a mesh bound in
+    /// the pose it is modelled in (a head on its head and neck joints, teeth on the
+    /// jaw's), and a fair average where a rest pose bends the mesh.
+    pub fn representative(&self) -> Mat4 {
+        match self {
+            Placement::Node(m) => *m,
+            Placement::Skinned(per_node) if per_node.is_empty() => Mat4::IDENTITY,
+            Placement::Skinned(per_node) => {
+                let sum = per_node.iter().fold(Mat4::ZERO, |a, m| a + *m);
+                sum * (1.0 / per_node.len() as f32)
+            }
+        }
+    }
+
     /// Where `position`, a position of node `node` in mesh space (neutral or moved by
     /// morph targets, which glTF applies before skinning), lands in the scene. A node
     /// past the end of a skinned placement stays where it is.

@@ -32,9 +32,13 @@ fn plan_of(asset: &Asset, recipe: &str) -> Plan {
 }
 
 fn character() -> Asset {
+    load_glb(&fixtures::placed_character_glb())
+}
+
+fn load_glb(bytes: &[u8]) -> Asset {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("character.glb");
-    std::fs::write(&path, fixtures::placed_character_glb()).unwrap();
+    std::fs::write(&path, bytes).unwrap();
     Asset::load(&path, &LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -74,6 +78,29 @@ fn the_plan_places_a_skinned_head_by_its_joints_and_the_teeth_by_their_node() {
     let teeth = plan.placement(1).expect("the teeth are planned");
     let p = teeth.place(0, glam::Vec3::ZERO);
     assert!(p.distance(glam::Vec3::new(0.0, 1.445, 0.105)) < 1e-6, "{teeth:?}");
+}
+
+#[test]
+fn a_skinned_head_meets_its_teeth_in_the_characters_face_where_the_scene_puts_it() {
+    // The character's face (frame, unit, set-wide thresholds) is measured in scene
+    // space: skinned to its joint or placed by its node at the same place, the head
+    // must give the same regions on both meshes.
+    let recipe = "version: 1
+mesh: [Head, Teeth]
+regions:
+  chin: { sphere: { center: [0, -0.6, 0], radius: 0.5, space: face } }
+targets:
+  - { name: chinDown, regions: [ { region: chin, target: jawOpen } ] }
+  - { name: jawOnly, regions: [ { region: { preset: jaw }, target: jawOpen } ] }
+";
+    let skinned = plan_of(&character(), recipe);
+    let unskinned = plan_of(&load_glb(&fixtures::placed_character_unskinned_glb()), recipe);
+    let selected = |plan: &Plan| -> Vec<(String, usize)> {
+        plan.report.targets.iter().map(|t| (t.mesh_label(), t.regions[0].selected)).collect()
+    };
+    let (a, b) = (selected(&skinned), selected(&unskinned));
+    assert_eq!(a, b);
+    assert!(a.iter().all(|(_, n)| *n > 0), "every region selects on both meshes: {a:?}");
 }
 
 #[test]

@@ -259,12 +259,27 @@ fn showing_node(json: &Value, mesh: usize) -> usize {
 /// (lowering the head below its centre − 0.03 and the teeth's lower half) and
 /// `mouthSmileLeft`.
 pub fn placed_character_glb() -> Vec<u8> {
+    character_placed(true)
+}
+
+/// [`placed_character_glb`] with its head placed by its node at the joint's place
+/// instead of skinned there: the same scene, unskinned.
+pub fn placed_character_unskinned_glb() -> Vec<u8> {
+    character_placed(false)
+}
+
+fn character_placed(skinned: bool) -> Vec<u8> {
     let (mut json, mut bin) = empty_document();
     let head = GridMesh { name: "Head", min: [-0.1, -0.1], max: [0.1, 0.1], z: 0.0, n: 11 };
     let jaw = |p: [f32; 3]| if p[1] < -0.03 { [0.0, -0.02, 0.0] } else { [0.0, 0.0, 0.0] };
     let smile = |p: [f32; 3]| if p[0] > 0.01 && p[1] < 0.0 && p[1] > -0.07 { [0.005, 0.005, 0.0] } else { [0.0; 3] };
     let mesh = add_grid_mesh(&mut json, &mut bin, &head, &[("jawOpen", &jaw), ("mouthSmileLeft", &smile)]);
-    skin_to_one_joint(&mut json, &mut bin, mesh, head.n * head.n, "HeadBone", [0.0, 1.5, 0.1]);
+    if skinned {
+        skin_to_one_joint(&mut json, &mut bin, mesh, head.n * head.n, "HeadBone", [0.0, 1.5, 0.1]);
+    } else {
+        let node = showing_node(&json, mesh);
+        json["nodes"][node]["translation"] = json!([0.0, 1.5, 0.1]);
+    }
     let teeth = GridMesh { name: "Teeth", min: [-0.03, -0.015], max: [0.03, 0.015], z: 0.0, n: 4 };
     let lower = |p: [f32; 3]| if p[1] < 0.0 { [0.0, -0.02, 0.0] } else { [0.0, 0.0, 0.0] };
     let zero = |_: [f32; 3]| [0.0, 0.0, 0.0];
