@@ -325,21 +325,12 @@ fn assert_clients_load(output: &Path, names: &[&str]) {
     validator::assert_valid(&[output]);
 }
 
-/// `recipe` with the smooth refinement as its default falloff refinement. The default
-/// (eq. 9, `refine: hausdorff`) breaks ties between border nodes by node order, and
-/// gltfpack reorders vertices, so it can differ by up to ~0.4 % of D on a reordered
-/// copy of the same mesh; the rings and the smooth refinement do not depend on the order.
-fn order_independent(recipe: &str) -> String {
-    assert!(!recipe.contains("defaults:"), "the recipe has defaults already");
-    recipe.replacen("version: 1\n", "version: 1\ndefaults:\n  falloff: { refine: smooth }\n", 1)
-}
-
 /// The sample recipe for head_10k without its mesh name (gltfpack drops mesh names), with
 /// the region in scene space when `scene`.
 fn head_recipe(dir: &Path, scene: bool) -> PathBuf {
     let text = std::fs::read_to_string(assets::root().join("samples/blend.yaml")).unwrap();
     let text: String = text.lines().filter(|l| !l.starts_with("mesh:")).map(|l| format!("{l}\n")).collect();
-    let mut text = order_independent(&text);
+    let mut text = text;
     if scene {
         text = text.replace("radius: 0.02 }", "radius: 0.02, space: scene }");
         assert!(text.contains("space: scene"), "the sample recipe changed: {text}");
@@ -622,12 +613,9 @@ mod ict {
     const ICT_TARGETS: &[&str] = &["jawOpenMasked", "smileBlinkLeft"];
     const ICT_REFS: &[&str] = &["jawOpen", "eyeBlink_L", "eyeBlink_R", "mouthSmile_L"];
 
-    /// ICT-FaceKit and its interop recipe, made order independent, in `dir`.
-    fn ict(dir: &Path) -> (PathBuf, PathBuf) {
-        let text = std::fs::read_to_string(assets::root().join("tests/interop/recipes/ict_facekit.yaml")).unwrap();
-        let recipe = dir.join("ict.yaml");
-        std::fs::write(&recipe, order_independent(&text)).unwrap();
-        (assets::shared("ict-facekit/ict_facekit.glb"), recipe)
+    /// ICT-FaceKit and its interop recipe.
+    fn ict() -> (PathBuf, PathBuf) {
+        (assets::shared("ict-facekit/ict_facekit.glb"), assets::root().join("tests/interop/recipes/ict_facekit.yaml"))
     }
 
     /// The same targets selected by spheres in scene space. The interop recipe selects
@@ -637,7 +625,7 @@ mod ict {
         let recipe = dir.join("ict_spatial.yaml");
         std::fs::write(
             &recipe,
-            "version: 1\ndefaults:\n  falloff: { refine: smooth }\nregions:\n  \
+            "version: 1\nregions:\n  \
              mouth: { sphere: { center: [0.0, -0.06, 0.11], radius: 0.03, space: scene } }\n  \
              leftEye: { sphere: { center: [0.035, 0.03, 0.095], radius: 0.015, space: scene } }\ntargets:\n  \
              - { name: jawOpenMasked, regions: [ { region: mouth, target: jawOpen } ] }\n  \
@@ -649,8 +637,7 @@ mod ict {
 
     #[test]
     fn ict_compression_only_gives_the_uncompressed_targets() {
-        let dir = tempfile::tempdir().unwrap();
-        let (ict, recipe) = ict(dir.path());
+        let (ict, recipe) = ict();
         let Some((worst, d, step)) =
             compressed_vs_plain(&ict, &recipe, &["-cc", "-noq", "-kn", "-km"], ICT_TARGETS, ICT_REFS)
         else {

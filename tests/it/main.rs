@@ -43,4 +43,5 @@ mod serve;
 mod serve_browser;
 mod tidy;
 mod validator_selftest;
+mod vertex_order;
 mod vrm;
