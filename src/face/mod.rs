@@ -224,11 +224,24 @@ pub fn names_a_side(name: &str) -> bool {
     key.ends_with("left") || key.ends_with("right")
 }
 
-/// The triangles of every primitive as node triples.
+/// The triangles of every primitive as node triples, each rotated to start at its
+/// smallest node (winding kept) and all sorted: the frame sums over them in f64, and a
+/// sum in this order does not depend on how the file orders triangles or corners
+/// (nodes are numbered by position, docs/method.md §2).
 fn node_triangles(model: &MeshModel) -> Vec<[u32; 3]> {
     let mut out = Vec::with_capacity(model.triangle_count());
     for (prim, nodes) in model.primitives().iter().zip(model.node_of_vertex()) {
-        out.extend(prim.triangles.iter().map(|t| t.map(|v| nodes[v as usize])));
+        out.extend(prim.triangles.iter().map(|t| {
+            let [a, b, c] = t.map(|v| nodes[v as usize]);
+            if a <= b && a <= c {
+                [a, b, c]
+            } else if b <= c {
+                [b, c, a]
+            } else {
+                [c, a, b]
+            }
+        }));
     }
+    out.sort_unstable();
     out
 }

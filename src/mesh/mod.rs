@@ -5,7 +5,8 @@
 //! 1e-6 of the bounding-box diagonal **and** equal deltas in every target (lips that
 //! touch in the neutral pose but part in a target stay apart). Triangles (modes 4, 5, 6)
 //! give the node graph's edges; points and lines are skipped with a warning. Nodes are
-//! numbered in the order of their first glTF vertex. Weights computed on nodes are
+//! numbered by position (lexicographic, then by delta), not by the file's vertex order,
+//! so a reordered copy of a mesh gets the same nodes. Weights computed on nodes are
 //! copied back to every vertex of the node with [`MeshModel::node_of_vertex`].
 
 mod diameter;

@@ -67,42 +67,51 @@ fn bbox_diagonal(primitives: &[Primitive]) -> f32 {
     }
 }
 
-/// f32 with −0 read as +0, so that equal coordinates order equal.
-fn key(x: f32) -> f32 {
-    x + 0.0
+/// The bits of `x` as an integer that orders like `x` (−0 as +0): sign-flipped for
+/// negatives, top bit set for the rest. NaN, which decode refuses, sorts at an end.
+fn ordered_bits(x: f32) -> u32 {
+    let bits = (x + 0.0).to_bits();
+    if bits >> 31 == 1 {
+        !bits
+    } else {
+        bits | 1 << 31
+    }
 }
 
-/// Compares two vertices by base position, then by their delta in each target, then by
-/// (primitive, vertex). `total_cmp` keeps it a total order even for NaN, which decode
-/// refuses anyway.
-fn geometric_cmp(primitives: &[Primitive], n_targets: usize, a: (u32, u32), b: (u32, u32)) -> std::cmp::Ordering {
-    let (pa, pb) = (&primitives[a.0 as usize], &primitives[b.0 as usize]);
-    let (va, vb) = (a.1 as usize, b.1 as usize);
-    let cmp3 = |x: Vec3, y: Vec3| {
-        key(x.x)
-            .total_cmp(&key(y.x))
-            .then_with(|| key(x.y).total_cmp(&key(y.y)))
-            .then_with(|| key(x.z).total_cmp(&key(y.z)))
-    };
-    cmp3(pa.positions[va], pb.positions[vb])
-        .then_with(|| {
-            (0..n_targets)
-                .map(|t| cmp3(pa.position_delta(t, va), pb.position_delta(t, vb)))
-                .find(|o| o.is_ne())
-                .unwrap_or(std::cmp::Ordering::Equal)
-        })
-        .then(a.cmp(&b))
-}
-
-/// Every (primitive, vertex) of `primitives`, in geometric order ([`geometric_cmp`]).
+/// Every (primitive, vertex) of `primitives` in geometric order: base position
+/// (x, then y, then z), then the delta in each target in turn, then (primitive, vertex),
+/// a total order. Positions are compared as integer keys in one sort; only runs of equal
+/// positions (seam duplicates, a few per cent of a mesh) compare deltas.
 fn geometric_order(primitives: &[Primitive], n_targets: usize) -> Vec<(u32, u32)> {
-    let mut order: Vec<(u32, u32)> = primitives
+    let mut keyed: Vec<([u32; 3], (u32, u32))> = primitives
         .iter()
         .enumerate()
-        .flat_map(|(p, prim)| (0..prim.n_vertices() as u32).map(move |v| (p as u32, v)))
+        .flat_map(|(p, prim)| {
+            prim.positions.iter().enumerate().map(move |(v, pos)| {
+                ([ordered_bits(pos.x), ordered_bits(pos.y), ordered_bits(pos.z)], (p as u32, v as u32))
+            })
+        })
         .collect();
-    // A total order (the index breaks the last ties), so an unstable sort is deterministic.
-    order.sort_unstable_by(|&a, &b| geometric_cmp(primitives, n_targets, a, b));
+    keyed.sort_unstable();
+    let delta_key = |(p, v): (u32, u32), t: usize| {
+        let d = primitives[p as usize].position_delta(t, v as usize);
+        [ordered_bits(d.x), ordered_bits(d.y), ordered_bits(d.z)]
+    };
+    let mut order: Vec<(u32, u32)> = keyed.iter().map(|&(_, vertex)| vertex).collect();
+    let mut start = 0;
+    while start < keyed.len() {
+        let end = start + keyed[start..].iter().take_while(|(k, _)| *k == keyed[start].0).count();
+        if end - start > 1 {
+            order[start..end].sort_unstable_by(|&a, &b| {
+                (0..n_targets)
+                    .map(|t| delta_key(a, t).cmp(&delta_key(b, t)))
+                    .find(|o| o.is_ne())
+                    .unwrap_or(std::cmp::Ordering::Equal)
+                    .then(a.cmp(&b))
+            });
+        }
+        start = end;
+    }
     order
 }
 
@@ -159,4 +168,65 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
         };
     }
     Weld { node_of_vertex, node_first_vertex, tolerance }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::TargetAttributes;
+
+    fn prim(positions: &[[f32; 3]], deltas: &[[f32; 3]]) -> Primitive {
+        Primitive {
+            index: 0,
+            mode: 4,
+            positions: positions.iter().map(|&p| Vec3::from(p)).collect(),
+            normals: None,
+            has_tangents: false,
+            triangles: Vec::new(),
+            targets: vec![TargetAttributes {
+                position: Some(deltas.iter().map(|&d| Vec3::from(d)).collect()),
+                ..TargetAttributes::default()
+            }],
+            material: None,
+            attributes: vec!["POSITION".into()],
+        }
+    }
+
+    #[test]
+    fn ordered_bits_order_like_the_floats() {
+        let xs = [f32::NEG_INFINITY, -2.0, -1e-30, 0.0, 1e-30, 0.5, 3.0, f32::INFINITY];
+        for pair in xs.windows(2) {
+            assert!(ordered_bits(pair[0]) < ordered_bits(pair[1]), "{pair:?}");
+        }
+        assert_eq!(ordered_bits(-0.0), ordered_bits(0.0));
+    }
+
+    #[test]
+    fn nodes_are_numbered_by_position_then_delta() {
+        // Vertex 1 and 3 share a position and delta (one node); vertex 0 and 2 share a
+        // position but not the delta (two nodes, the smaller delta first).
+        let a = prim(
+            &[[1.0, 0.0, 0.0], [0.0, 5.0, 0.0], [1.0, 0.0, 0.0], [0.0, 5.0, 0.0], [0.0, -1.0, 2.0]],
+            &[[0.0, 1.0, 0.0], [0.0; 3], [0.0, -1.0, 0.0], [0.0; 3], [0.0; 3]],
+        );
+        let weld = weld(std::slice::from_ref(&a));
+        // Order: (0,-1,2) < (0,5,0) < (1,0,0) with delta −1 < (1,0,0) with delta +1.
+        assert_eq!(weld.node_of_vertex, [vec![3, 1, 2, 1, 0]]);
+        assert_eq!(weld.node_first_vertex, [(0, 4), (0, 1), (0, 2), (0, 0)]);
+    }
+
+    #[test]
+    fn a_reordered_copy_welds_to_the_same_nodes() {
+        let positions = [[0.5, 0.5, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.5, 0.5, 0.0]];
+        let deltas = [[0.0, 0.0, 1.0], [0.0; 3], [0.0; 3], [0.0; 3], [0.0, 0.0, 1.0]];
+        let plain = weld(&[prim(&positions, &deltas)]);
+        // Reversed, and split over two primitives.
+        let (pr, dr): (Vec<_>, Vec<_>) = positions.iter().zip(&deltas).rev().map(|(p, d)| (*p, *d)).unzip();
+        let split = weld(&[prim(&pr[..2], &dr[..2]), prim(&pr[2..], &dr[2..])]);
+        let nodes_of = |w: &Weld| -> Vec<u32> { w.node_of_vertex.concat() };
+        let mut back = nodes_of(&split);
+        back.reverse();
+        assert_eq!(back, nodes_of(&plain));
+        assert_eq!(split.node_first_vertex.len(), 3);
+    }
 }

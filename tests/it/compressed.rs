@@ -344,9 +344,44 @@ const HEAD_TARGETS: &[&str] = &["jawOpenSmileReplace", "jawOpenSmileAdd"];
 /// Targets of the input that tell apart vertices at one position.
 const HEAD_REFS: &[&str] = &["jawOpen", "eyeBlinkLeft", "eyeBlinkRight"];
 
+/// How finely gltfpack stored the positions of mesh 0, in scene units: the largest
+/// spacing between representable positions, which bounds how far it moved a vertex (by
+/// half of it) and a delta component (by half of it again).
+///
+/// Integer positions (plain `-cc`): one unit of the dequantization scale gltfpack moves
+/// into the node. Float positions: gltfpack keeps some mantissa bits (`-vpf`, 14 by
+/// default; all 23 with `-noq`), read back from the trailing zero bits of every stored
+/// coordinate, so the spacing at coordinate x is 2^(exponent(x) − kept bits), largest at
+/// the largest coordinate.
+fn position_step(packed: &Path) -> f32 {
+    let asset = load(packed);
+    let json = asset.json();
+    let scale = world_of_mesh(json, 0).x_axis.length();
+    let (mut kept_bits, mut largest_exponent, mut integer) = (0u32, i32::MIN, false);
+    for prim in json["meshes"][0]["primitives"].as_array().unwrap() {
+        let index = prim["attributes"]["POSITION"].as_u64().unwrap() as usize;
+        let (info, values) = accessor::read_f32(&asset, index, "/test").unwrap();
+        if info.component_type != accessor::ComponentType::F32 {
+            assert!(!info.normalized, "normalized positions: no test reads them yet");
+            integer = true;
+            continue;
+        }
+        for x in values.iter().filter(|x| x.is_normal()) {
+            let bits = x.to_bits();
+            let mantissa = bits & 0x7f_ffff;
+            kept_bits = kept_bits.max(23 - mantissa.trailing_zeros().min(23));
+            largest_exponent = largest_exponent.max(((bits >> 23) & 0xff) as i32 - 127);
+        }
+    }
+    if integer {
+        return scale;
+    }
+    scale * 2f32.powi(largest_exponent - kept_bits as i32)
+}
+
 /// gltfpack `flags` on `input`, then the recipe on the compressed and the plain input;
-/// returns the largest delta difference, D and the scale of the mesh's node in the
-/// compressed file (gltfpack's dequantization scale: the integer step in scene units).
+/// returns the largest delta difference, D and the step of the positions gltfpack wrote
+/// ([`position_step`]).
 fn compressed_vs_plain(
     input: &Path,
     recipe: &Path,
@@ -364,8 +399,22 @@ fn compressed_vs_plain(
     let worst = max_delta_difference(&out_c, &out_p, names, refs, d * 1e-3);
     assert_compressed_views_kept(&packed, &out_c);
     assert_clients_load(&out_c, names);
-    let step = world_of_mesh(load(&packed).json(), 0).x_axis.length();
+    let step = position_step(&packed);
+    eprintln!(
+        "{flags:?}: largest delta difference {worst:e} = {:e} D = {:.3} steps (step {step:e} = {:e} D; welded nodes {} packed, {} plain)",
+        worst / d,
+        worst / step,
+        step / d,
+        welded_nodes(&packed),
+        welded_nodes(input)
+    );
     Some((worst, d, step))
+}
+
+/// Welded nodes of mesh 0, as `inspect` reports them.
+fn welded_nodes(path: &Path) -> u64 {
+    let report: Value = serde_json::from_str(&assets::morphmix_ok(args!["inspect", "--json", path])).unwrap();
+    report["meshes"][0]["nodes"].as_u64().unwrap()
 }
 
 #[test]
@@ -378,8 +427,7 @@ fn compression_only_gives_the_uncompressed_targets() {
     else {
         return;
     };
-    eprintln!("-cc -noq: largest delta difference {worst:e} = {:e} D", worst / d);
-    assert_eq!(step, 1.0, "-noq keeps the node transform");
+    assert!(step <= d * 2f32.powi(-23), "-noq keeps every mantissa bit (step {step})");
     assert!(worst <= 1e-6 * d, "-cc -noq: deltas differ by {worst} (D = {d})");
 }
 
@@ -393,11 +441,9 @@ fn float_quantized_positions_give_the_targets_within_the_step() {
     else {
         return;
     };
-    eprintln!("-cc -vpf: largest delta difference {worst:e} = {:e} D", worst / d);
-    assert_eq!(step, 1.0, "-vpf keeps the node transform");
-    // -vpf keeps 14 mantissa bits of a float position (gltfpack's default -vp 14): a
-    // relative step of 2^-14 of the coordinate, at most D × 2^-14.
-    assert!(worst <= d / 16384.0, "-cc -vpf: deltas differ by {worst} (D = {d})");
+    assert!(step > d * 2f32.powi(-20), "-vpf rounds the positions (step {step})");
+    // Positions and deltas each rounded by at most half a step a component.
+    assert!(worst <= 3f32.sqrt() * step, "-cc -vpf: deltas differ by {worst} (step {step}, D = {d})");
 }
 
 #[test]
@@ -409,10 +455,8 @@ fn integer_positions_select_in_scene_space() {
     else {
         return;
     };
-    eprintln!("-cc: largest delta difference {worst:e} = {:e} D", worst / d);
     // Integer positions and deltas, each rounded to the step: a delta is off by at most
     // one step a component.
-    eprintln!("-cc: step {step:e} = {:e} D", step / d);
     assert!(worst <= 3f32.sqrt() * step, "-cc: deltas differ by {worst} (step {step}, D = {d})");
 }
 
@@ -638,12 +682,11 @@ mod ict {
     #[test]
     fn ict_compression_only_gives_the_uncompressed_targets() {
         let (ict, recipe) = ict();
-        let Some((worst, d, step)) =
+        let Some((worst, d, _)) =
             compressed_vs_plain(&ict, &recipe, &["-cc", "-noq", "-kn", "-km"], ICT_TARGETS, ICT_REFS)
         else {
             return;
         };
-        eprintln!("ICT -cc -noq: largest delta difference {worst:e} = {:e} D (step {step})", worst / d);
         assert!(worst <= 1e-6 * d, "ICT -cc -noq: deltas differ by {worst} (D = {d})");
     }
 
@@ -656,12 +699,14 @@ mod ict {
         else {
             return;
         };
-        eprintln!("ICT -cc -vpf: largest delta difference {worst:e} = {:e} D (step {step})", worst / d);
-        // Not within the step on ICT: the step moves a few nodes across the spheres'
-        // borders and changes ring counts there (the falloff is sensitive to where the
-        // border runs), so a few vertices near the borders differ by up to ~0.4 % of D
-        // (measured). A wrong dequantization is off by a good part of D.
-        assert!(worst <= 0.01 * d, "ICT -cc -vpf: deltas differ by {worst} (D = {d})");
+        // FIXME: not within the step on ICT (measured: 4.1e-3 D, 96 steps of 4.3e-5 D).
+        // The step is far coarser than the weld tolerance (1e-6 of the box diagonal,
+        // about 1.3e-6 D), and ICT has vertices at one place whose deltas agree only
+        // within the tolerance, and others whose deltas differ by little more: rounding
+        // splits some nodes and merges others, so the packed mesh has another node graph
+        // (26,870 nodes against 26,465) and the rings, which follow the graph, reach
+        // other nodes. A wrong dequantization is off by a good part of D.
+        assert!(worst <= 0.01 * d, "ICT -cc -vpf: deltas differ by {worst} (step {step}, D = {d})");
     }
 
     #[test]
@@ -674,9 +719,8 @@ mod ict {
         else {
             return;
         };
-        eprintln!("ICT -cc: largest delta difference {worst:e} = {:e} D", worst / d);
-        eprintln!("ICT -cc: step {step:e} = {:e} D", step / d);
-        // As with -vpf, borders move by a step: ~0.24 % of D measured, not within it.
+        // FIXME: as with -vpf, not within the step (measured: 2.5e-3 D, 36 steps of
+        // 7.0e-5 D): the packed mesh welds to 26,399 nodes against 26,465.
         assert!(worst <= 0.01 * d, "ICT -cc: deltas differ by {worst} (step {step}, D = {d})");
     }
 }

@@ -253,9 +253,12 @@ fn reordered_vertices_and_triangles_give_the_same_targets() {
 
 #[test]
 fn the_sample_recipes_do_not_depend_on_vertex_order() {
-    for (recipe, names) in
-        [("scream.yaml", &["scream"][..]), ("blend.yaml", &["jawOpenSmileReplace", "jawOpenSmileAdd"])]
-    {
+    // face_portable selects through the face frame (presets, `space: face`) and splits.
+    for (recipe, names) in [
+        ("scream.yaml", &["scream"][..]),
+        ("blend.yaml", &["jawOpenSmileReplace", "jawOpenSmileAdd"]),
+        ("face_portable.yaml", &["smirkLeft", "smirkRight", "chinDown", "eyeBlinkLeftSoft"]),
+    ] {
         assert_order_free(
             &assets::root().join("samples/head_10k.glb"),
             &assets::root().join("samples").join(recipe),
