@@ -218,14 +218,20 @@ fn a_moved_rotated_scaled_copy_selects_and_moves_the_same() {
     let copy = transformed_copy(&root().join("samples/head_10k.glb"));
     let turn = scene_transform(&copy, 0).to_scale_rotation_translation().1;
     assert!(turn.dot(Quat::from_rotation_y(std::f32::consts::PI)).abs() > 1.0 - 1e-6, "{turn}");
-    let (_, face_a) = face_of(&original, 0);
-    let (_, face_b) = face_of(&copy, 0);
+    let (model_a, face_a) = face_of(&original, 0);
+    let (model_b, face_b) = face_of(&copy, 0);
+    // Nodes are numbered by position, which the turn reorders: compare per vertex.
+    let per_vertex = |model: &MeshModel, nodes: &[bool]| -> Vec<Vec<bool>> {
+        (0..model.primitives().len()).map(|p| model.to_vertices(p, nodes)).collect()
+    };
     let r = data_rotation();
     assert!((r * face_a.frame.up).distance(face_b.frame.up) < 1e-4, "{} vs {}", face_a.frame.up, face_b.frame.up);
     assert!((face_b.frame.unit / face_a.frame.unit / SCALE - 1.0).abs() < 1e-4);
     for name in PRESET_NAMES {
         match (preset_nodes(&face_a, name), preset_nodes(&face_b, name)) {
-            (Ok(a), Ok(b)) => assert!(a == b, "preset {name} differs on the copy"),
+            (Ok(a), Ok(b)) => {
+                assert!(per_vertex(&model_a, &a) == per_vertex(&model_b, &b), "preset {name} differs on the copy")
+            }
             (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
             (a, b) => panic!("preset {name}: {:?} vs {:?}", a.map(|_| ()), b.map(|_| ())),
         }
@@ -246,8 +252,14 @@ fn a_moved_rotated_scaled_copy_selects_and_moves_the_same() {
     assert_eq!(a.targets.len(), b.targets.len());
     for (ta, tb) in a.targets.iter().zip(&b.targets) {
         for (ra, rb) in ta.regions.iter().zip(&tb.regions) {
-            let sel = |w: &[f32]| -> Vec<bool> { w.iter().map(|&x| x >= 1.0).collect() };
-            assert!(sel(&ra.weights) == sel(&rb.weights), "{}/{}: selections differ", ta.name, ra.label);
+            let sel =
+                |model: &MeshModel, w: &[f32]| per_vertex(model, &w.iter().map(|&x| x >= 1.0).collect::<Vec<_>>());
+            assert!(
+                sel(&model_a, &ra.weights) == sel(&model_b, &rb.weights),
+                "{}/{}: selections differ",
+                ta.name,
+                ra.label
+            );
         }
         compare(&ta.name, &ta.deltas, &tb.deltas);
     }
@@ -255,7 +267,11 @@ fn a_moved_rotated_scaled_copy_selects_and_moves_the_same() {
     assert!(!a.splits.is_empty());
     for (sa, sb) in a.splits.iter().zip(&b.splits) {
         assert_eq!(sa.name, sb.name);
-        let worst = sa.weights.iter().zip(&sb.weights).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
+        let (wa, wb) = (sa.weights.as_slice(), sb.weights.as_slice());
+        let worst = (0..model_a.primitives().len())
+            .flat_map(|p| model_a.to_vertices(p, wa).into_iter().zip(model_b.to_vertices(p, wb)))
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max);
         assert!(worst < 1e-4, "{}: weights differ by {worst}", sa.name);
         compare(&sa.name, &sa.deltas, &sb.deltas);
     }

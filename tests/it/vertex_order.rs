@@ -66,13 +66,14 @@ fn reordered_copy(input: &Path, out: &Path, seed: u64) -> Vec<Vec<Reordered>> {
             };
             // Duplicates first (old vertex → its copies), then the permutation.
             let mut source: Vec<usize> = (0..n).collect();
-            let mut copy_of = vec![None; n];
-            for v in 0..n {
-                if rng.below(20) == 0 {
-                    copy_of[v] = Some(source.len());
-                    source.push(v);
-                }
-            }
+            let copy_of: Vec<Option<usize>> = (0..n)
+                .map(|v| {
+                    (rng.below(20) == 0).then(|| {
+                        source.push(v);
+                        source.len() - 1
+                    })
+                })
+                .collect();
             let mut corners: Vec<[u32; 3]> = indices
                 .chunks_exact(3)
                 .map(|t| {
