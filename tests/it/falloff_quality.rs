@@ -75,9 +75,12 @@ targets:
         let falloff = "{ rings: paper, curve: sine, refine: hausdorff }";
         let recipe = write_recipe(dir.path(), &ICT_CASES.replace("FALLOFF", falloff));
         let got = numbers(&check_json(&recipe, &assets::shared("ict-facekit/ict_facekit.glb")));
-        // (seam, E_T) as the reference printed them; each must round to the printed digits.
+        // (seam, E_T) as docs/method.md §10 prints them; each must round to the printed
+        // digits. Owner ties go by position (§2, §3); the independent computation that
+        // broke them by file order gave 0.0085 / 107.7, 0.044 / 6.10, 0.015 / 0.73 and
+        // 0.0077 / 0.64.
         let want =
-            [((0.0085, 4), (107.7, 1)), ((0.044, 3), (6.10, 2)), ((0.015, 3), (0.73, 2)), ((0.0077, 4), (0.64, 2))];
+            [((0.0084, 4), (107.6, 1)), ((0.045, 3), (6.10, 2)), ((0.018, 3), (0.73, 2)), ((0.0076, 4), (0.65, 2))];
         for (i, (g, ((seam, seam_places), (energy, energy_places)))) in got.iter().zip(want).enumerate() {
             let half_unit = |places: i32| 0.5 * 10f64.powi(-places);
             assert!((g[0] - seam).abs() <= half_unit(seam_places), "case {i}: seam {} vs {seam}", g[0]);
