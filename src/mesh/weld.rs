@@ -2,8 +2,13 @@
 //!
 //! Two vertices are one node when their base positions agree within the tolerance
 //! (1e-6 of the neutral bounding-box diagonal, per coordinate) and so does their delta
-//! in every target. Vertices are taken in order (primitives in order, vertices in
-//! order) and join the smallest-numbered matching node, so numbering is deterministic.
+//! in every target. Vertices are taken in the order of their geometry — base position,
+//! then the deltas target by target, lexicographically — and join the smallest-numbered
+//! matching node, so nodes are numbered by where they are, not by where the file lists
+//! them: a copy with its vertices reordered or its duplicates merged (gltfpack) welds to
+//! the same nodes with the same numbers, and every "smaller node" tie rule downstream is a
+//! rule about positions. The vertex index only orders vertices with equal position and
+//! deltas, which weld into one node whatever their order.
 //! Candidates are found through a hash grid with cells 64 tolerances wide: a vertex
 //! looks up every cell its tolerance box touches, which is nearly always just its own,
 //! so matches across a cell boundary are not missed and most vertices cost one lookup.
@@ -19,7 +24,7 @@ use super::Primitive;
 pub struct Weld {
     /// Node of each vertex, per primitive.
     pub node_of_vertex: Vec<Vec<u32>>,
-    /// (primitive, vertex) that created each node.
+    /// (primitive, vertex) that created each node: its first vertex in geometric order.
     pub node_first_vertex: Vec<(u32, u32)>,
     /// The tolerance used.
     pub tolerance: f32,
@@ -62,6 +67,54 @@ fn bbox_diagonal(primitives: &[Primitive]) -> f32 {
     }
 }
 
+/// The bits of `x` as an integer that orders like `x` (−0 as +0): sign-flipped for
+/// negatives, top bit set for the rest. NaN, which decode refuses, sorts at an end.
+fn ordered_bits(x: f32) -> u32 {
+    let bits = (x + 0.0).to_bits();
+    if bits >> 31 == 1 {
+        !bits
+    } else {
+        bits | 1 << 31
+    }
+}
+
+/// Every (primitive, vertex) of `primitives` in geometric order: base position
+/// (x, then y, then z), then the delta in each target in turn, then (primitive, vertex),
+/// a total order. Positions are compared as integer keys in one sort; only runs of equal
+/// positions (seam duplicates, a few per cent of a mesh) compare deltas.
+fn geometric_order(primitives: &[Primitive], n_targets: usize) -> Vec<(u32, u32)> {
+    let mut keyed: Vec<([u32; 3], (u32, u32))> = primitives
+        .iter()
+        .enumerate()
+        .flat_map(|(p, prim)| {
+            prim.positions.iter().enumerate().map(move |(v, pos)| {
+                ([ordered_bits(pos.x), ordered_bits(pos.y), ordered_bits(pos.z)], (p as u32, v as u32))
+            })
+        })
+        .collect();
+    keyed.sort_unstable();
+    let delta_key = |(p, v): (u32, u32), t: usize| {
+        let d = primitives[p as usize].position_delta(t, v as usize);
+        [ordered_bits(d.x), ordered_bits(d.y), ordered_bits(d.z)]
+    };
+    let mut order: Vec<(u32, u32)> = keyed.iter().map(|&(_, vertex)| vertex).collect();
+    let mut start = 0;
+    while start < keyed.len() {
+        let end = start + keyed[start..].iter().take_while(|(k, _)| *k == keyed[start].0).count();
+        if end - start > 1 {
+            order[start..end].sort_unstable_by(|&a, &b| {
+                (0..n_targets)
+                    .map(|t| delta_key(a, t).cmp(&delta_key(b, t)))
+                    .find(|o| o.is_ne())
+                    .unwrap_or(std::cmp::Ordering::Equal)
+                    .then(a.cmp(&b))
+            });
+        }
+        start = end;
+    }
+    order
+}
+
 /// Welds the vertices of `primitives`.
 pub fn weld(primitives: &[Primitive]) -> Weld {
     let tolerance = 1e-6 * bbox_diagonal(primitives);
@@ -74,47 +127,106 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
     // Nodes in one cell form a linked list through `next`, newest first.
     let mut next: Vec<u32> = Vec::with_capacity(total);
     let mut node_first_vertex: Vec<(u32, u32)> = Vec::with_capacity(total);
-    let mut node_of_vertex = Vec::with_capacity(primitives.len());
+    let mut node_of_vertex: Vec<Vec<u32>> = primitives.iter().map(|p| vec![0; p.n_vertices()]).collect();
     let key_of = |p: Vec3| -> [i64; 3] {
         [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64]
     };
     let close = |a: Vec3, b: Vec3| (a - b).abs().max_element() <= tolerance;
-    for (pi, prim) in primitives.iter().enumerate() {
-        let mut nodes = Vec::with_capacity(prim.n_vertices());
-        for (vi, &pos) in prim.positions.iter().enumerate() {
-            let key = key_of(pos);
-            let (lo, hi) = (key_of(pos - Vec3::splat(tolerance)), key_of(pos + Vec3::splat(tolerance)));
-            let mut found: Option<u32> = None;
-            for kx in lo[0]..=hi[0] {
-                for ky in lo[1]..=hi[1] {
-                    for kz in lo[2]..=hi[2] {
-                        let mut cursor = heads.get(&[kx, ky, kz]).copied();
-                        while let Some(node) = cursor {
-                            let (fp, fv) = node_first_vertex[node as usize];
-                            let other = &primitives[fp as usize];
-                            let same = close(pos, other.positions[fv as usize])
-                                && (0..n_targets)
-                                    .all(|t| close(prim.position_delta(t, vi), other.position_delta(t, fv as usize)));
-                            if same && found.is_none_or(|f| node < f) {
-                                found = Some(node);
-                            }
-                            cursor = next.get(node as usize).copied().filter(|&n| n != u32::MAX);
+    for (pi, vi) in geometric_order(primitives, n_targets) {
+        let prim = &primitives[pi as usize];
+        let vi = vi as usize;
+        let pos = prim.positions[vi];
+        let key = key_of(pos);
+        let (lo, hi) = (key_of(pos - Vec3::splat(tolerance)), key_of(pos + Vec3::splat(tolerance)));
+        let mut found: Option<u32> = None;
+        for kx in lo[0]..=hi[0] {
+            for ky in lo[1]..=hi[1] {
+                for kz in lo[2]..=hi[2] {
+                    let mut cursor = heads.get(&[kx, ky, kz]).copied();
+                    while let Some(node) = cursor {
+                        let (fp, fv) = node_first_vertex[node as usize];
+                        let other = &primitives[fp as usize];
+                        let same = close(pos, other.positions[fv as usize])
+                            && (0..n_targets)
+                                .all(|t| close(prim.position_delta(t, vi), other.position_delta(t, fv as usize)));
+                        if same && found.is_none_or(|f| node < f) {
+                            found = Some(node);
                         }
+                        cursor = next.get(node as usize).copied().filter(|&n| n != u32::MAX);
                     }
                 }
             }
-            let node = match found {
-                Some(node) => node,
-                None => {
-                    let node = node_first_vertex.len() as u32;
-                    node_first_vertex.push((pi as u32, vi as u32));
-                    next.push(heads.insert(key, node).unwrap_or(u32::MAX));
-                    node
-                }
-            };
-            nodes.push(node);
         }
-        node_of_vertex.push(nodes);
+        node_of_vertex[pi as usize][vi] = match found {
+            Some(node) => node,
+            None => {
+                let node = node_first_vertex.len() as u32;
+                node_first_vertex.push((pi, vi as u32));
+                next.push(heads.insert(key, node).unwrap_or(u32::MAX));
+                node
+            }
+        };
     }
     Weld { node_of_vertex, node_first_vertex, tolerance }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::TargetAttributes;
+
+    fn prim(positions: &[[f32; 3]], deltas: &[[f32; 3]]) -> Primitive {
+        Primitive {
+            index: 0,
+            mode: 4,
+            positions: positions.iter().map(|&p| Vec3::from(p)).collect(),
+            normals: None,
+            has_tangents: false,
+            triangles: Vec::new(),
+            targets: vec![TargetAttributes {
+                position: Some(deltas.iter().map(|&d| Vec3::from(d)).collect()),
+                ..TargetAttributes::default()
+            }],
+            material: None,
+            attributes: vec!["POSITION".into()],
+        }
+    }
+
+    #[test]
+    fn ordered_bits_order_like_the_floats() {
+        let xs = [f32::NEG_INFINITY, -2.0, -1e-30, 0.0, 1e-30, 0.5, 3.0, f32::INFINITY];
+        for pair in xs.windows(2) {
+            assert!(ordered_bits(pair[0]) < ordered_bits(pair[1]), "{pair:?}");
+        }
+        assert_eq!(ordered_bits(-0.0), ordered_bits(0.0));
+    }
+
+    #[test]
+    fn nodes_are_numbered_by_position_then_delta() {
+        // Vertex 1 and 3 share a position and delta (one node); vertex 0 and 2 share a
+        // position but not the delta (two nodes, the smaller delta first).
+        let a = prim(
+            &[[1.0, 0.0, 0.0], [0.0, 5.0, 0.0], [1.0, 0.0, 0.0], [0.0, 5.0, 0.0], [0.0, -1.0, 2.0]],
+            &[[0.0, 1.0, 0.0], [0.0; 3], [0.0, -1.0, 0.0], [0.0; 3], [0.0; 3]],
+        );
+        let weld = weld(std::slice::from_ref(&a));
+        // Order: (0,-1,2) < (0,5,0) < (1,0,0) with delta −1 < (1,0,0) with delta +1.
+        assert_eq!(weld.node_of_vertex, [vec![3, 1, 2, 1, 0]]);
+        assert_eq!(weld.node_first_vertex, [(0, 4), (0, 1), (0, 2), (0, 0)]);
+    }
+
+    #[test]
+    fn a_reordered_copy_welds_to_the_same_nodes() {
+        let positions = [[0.5, 0.5, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.5, 0.5, 0.0]];
+        let deltas = [[0.0, 0.0, 1.0], [0.0; 3], [0.0; 3], [0.0; 3], [0.0, 0.0, 1.0]];
+        let plain = weld(&[prim(&positions, &deltas)]);
+        // Reversed, and split over two primitives.
+        let (pr, dr): (Vec<_>, Vec<_>) = positions.iter().zip(&deltas).rev().map(|(p, d)| (*p, *d)).unzip();
+        let split = weld(&[prim(&pr[..2], &dr[..2]), prim(&pr[2..], &dr[2..])]);
+        let nodes_of = |w: &Weld| -> Vec<u32> { w.node_of_vertex.concat() };
+        let mut back = nodes_of(&split);
+        back.reverse();
+        assert_eq!(back, nodes_of(&plain));
+        assert_eq!(split.node_first_vertex.len(), 3);
+    }
 }
