@@ -481,7 +481,7 @@ pub fn find_f32(asset: &Asset, index: usize, referenced_from: &str, matches: imp
         // Decoded a block at a time, so the scan runs at the speed of the fast decoder
         // without holding the whole accessor.
         const BLOCK: usize = 4096;
-        let mut block = vec![0.0f32; BLOCK * n];
+        let mut block = vec![0.0f32; BLOCK.min(info.count) * n];
         for first in (0..info.count).step_by(BLOCK) {
             let len = BLOCK.min(info.count - first);
             let out = &mut block[..len * n];
@@ -509,6 +509,47 @@ pub fn find_f32(asset: &Asset, index: usize, referenced_from: &str, matches: imp
         }
     }
     Ok((info, None))
+}
+
+/// [`find_f32`] of the first element with a component that is not finite (NaN or
+/// infinite), with the same checks. On plain floats the exponent bits are tested where
+/// they lie, without decoding a value: this is how the target normals that no build
+/// keeps are still checked, at the speed of reading them.
+pub fn find_non_finite(asset: &Asset, index: usize, referenced_from: &str) -> Result<Found> {
+    let not_finite = |c: &[f32]| !c.iter().all(|x| x.is_finite());
+    let info = info(asset, index, referenced_from)?;
+    let (Some(view), Some(n), false) = (info.buffer_view, plain_f32(&info), info.sparse) else {
+        return find_f32(asset, index, referenced_from, not_finite);
+    };
+    let p = place(index);
+    info.count.checked_mul(n).ok_or_else(|| Error::invalid(&p, "count overflows"))?;
+    let (bytes, stride, elem) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
+    // No element, no bytes to look at (the offset of an empty accessor is not checked).
+    if info.count == 0 {
+        return Ok((info, None));
+    }
+    let word = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    // All exponent bits set: an infinity or a NaN, exactly what `is_finite` refuses.
+    let bad = |b: &[u8]| word(b) & 0x7f80_0000 == 0x7f80_0000;
+    let data = &bytes[info.byte_offset..];
+    let found = if stride == elem {
+        data[..info.count * elem].chunks_exact(4).position(bad).map(|w| w / n)
+    } else if n == 3 {
+        // Interleaved VEC3 (a position beside its normal): the three words of an element
+        // tested together, without a branch between them.
+        (0..info.count).position(|i| {
+            let e = &data[i * stride..i * stride + 12];
+            bad(&e[0..4]) | bad(&e[4..8]) | bad(&e[8..12])
+        })
+    } else {
+        data.chunks(stride).take(info.count).position(|e| e[..elem].chunks_exact(4).any(bad))
+    };
+    Ok((
+        info,
+        found.map(|i| {
+            (i, data[i * stride..i * stride + elem].chunks_exact(4).map(|b| f32::from_bits(word(b))).collect())
+        }),
+    ))
 }
 
 /// The sparse indices (checked in range and strictly increasing) and where the values are.
@@ -614,6 +655,10 @@ pub fn read_indices(asset: &Asset, index: usize, referenced_from: &str) -> Resul
 
 /// Decodes a VEC3 float accessor into points.
 pub fn read_vec3(asset: &Asset, index: usize, referenced_from: &str) -> Result<Vec<glam::Vec3>> {
+    let info = info(asset, index, referenced_from)?;
+    if let (Some(view), Some(3), false) = (info.buffer_view, plain_f32(&info), info.sparse) {
+        return read_plain_vec3(asset, &info, view);
+    }
     let (info, flat) = read_f32(asset, index, referenced_from)?;
     if info.element_type != ElementType::Vec3 {
         return Err(Error::invalid(
@@ -622,6 +667,31 @@ pub fn read_vec3(asset: &Asset, index: usize, referenced_from: &str) -> Result<V
         ));
     }
     Ok(flat.chunks_exact(3).map(|c| glam::Vec3::new(c[0], c[1], c[2])).collect())
+}
+
+/// [`read_vec3`] of a dense accessor of plain floats (nearly every position and delta),
+/// straight into points: one allocation, written once, where [`read_f32`] would
+/// zero-fill a flat array and then copy it. The same checks, in the same order.
+fn read_plain_vec3(asset: &Asset, info: &AccessorInfo, view: usize) -> Result<Vec<glam::Vec3>> {
+    let p = place(info.index);
+    info.count.checked_mul(3).ok_or_else(|| Error::invalid(&p, "count overflows"))?;
+    check_bounded(asset, info, &p)?;
+    let mut out = Vec::new();
+    out.try_reserve_exact(info.count)
+        .map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;
+    let (bytes, stride, _) = dense_range(asset, info, view, info.byte_offset, info.count, &p)?;
+    // No element, no bytes to look at (the offset of an empty accessor is not checked).
+    if info.count == 0 {
+        return Ok(out);
+    }
+    let float = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    // `dense_range` checked that every element's 12 bytes lie inside `bytes`.
+    let data = &bytes[info.byte_offset..];
+    out.extend((0..info.count).map(|i| {
+        let e = &data[i * stride..i * stride + 12];
+        glam::Vec3::new(float(&e[0..4]), float(&e[4..8]), float(&e[8..12]))
+    }));
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -638,6 +708,38 @@ mod tests {
         });
         let options = LoadOptions { allow_invalid: true, ..LoadOptions::default() };
         Asset::from_bytes(doc.to_string().as_bytes(), None, std::path::Path::new("."), &options).unwrap()
+    }
+
+    #[test]
+    fn the_bit_scan_finds_the_first_element_that_is_not_finite() {
+        let bits =
+            |c: Option<(usize, Vec<f32>)>| c.map(|(i, v)| (i, v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()));
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::from_bits(0xffc0_0001)] {
+            for at in [0usize, 5, 13, 23] {
+                let mut floats: Vec<f32> = (0..24).map(|i| i as f32 - 7.5).collect();
+                floats[at] = bad;
+                // The largest finite value shares all but the lowest exponent bit.
+                floats[(at + 1) % 24] = f32::MAX;
+                let bytes: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
+                let a = asset(
+                    &bytes,
+                    serde_json::json!([{"buffer": 0, "byteLength": 96}, {"buffer": 0, "byteLength": 96, "byteStride": 16}]),
+                    serde_json::json!([
+                        {"bufferView": 0, "componentType": 5126, "count": 8, "type": "VEC3"},
+                        {"bufferView": 1, "componentType": 5126, "count": 6, "type": "VEC3"},
+                        {"bufferView": 1, "componentType": 5126, "count": 5, "type": "VEC3", "byteOffset": 8},
+                    ]),
+                );
+                for i in 0..3 {
+                    let general = find_f32(&a, i, "t", |c| !c.iter().all(|x| x.is_finite())).unwrap().1;
+                    assert_eq!(
+                        bits(find_non_finite(&a, i, "t").unwrap().1),
+                        bits(general),
+                        "{bad} at {at}, accessor {i}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
@@ -665,5 +767,16 @@ mod tests {
         // An empty accessor reads nothing, whatever its offset says.
         assert_eq!(read_f32(&a, 2, "t").unwrap().1, Vec::<f32>::new());
         assert_eq!(find_f32(&a, 2, "t", |_| true).unwrap().1, None);
+        // find_non_finite finds what find_f32 finds, packed and strided.
+        for i in 0..3 {
+            let general = find_f32(&a, i, "t", |c| !c.iter().all(|x| x.is_finite())).unwrap().1;
+            assert_eq!(find_non_finite(&a, i, "t").unwrap().1, general, "accessor {i}");
+        }
+        // read_vec3's direct path reads what read_f32 decodes, packed and strided.
+        for i in 0..3 {
+            let flat = read_f32(&a, i, "t").unwrap().1;
+            let points: Vec<f32> = read_vec3(&a, i, "t").unwrap().iter().flat_map(|v| v.to_array()).collect();
+            assert_eq!(points, flat, "accessor {i}");
+        }
     }
 }

@@ -565,7 +565,7 @@ fn attribute_index(attrs: &Value, name: &str, place: &str) -> Result<Option<usiz
 /// Checks a VEC3 attribute as [`read_checked_vec3`] does, without keeping its values;
 /// returns its count.
 fn check_vec3(asset: &Asset, index: usize, place: &str, count: Option<usize>, what: &str) -> Result<usize> {
-    let (info, non_finite) = accessor::find_f32(asset, index, place, |c| !c.iter().all(|x| x.is_finite()))?;
+    let (info, non_finite) = accessor::find_non_finite(asset, index, place)?;
     if info.element_type != accessor::ElementType::Vec3 {
         return Err(Error::invalid(
             format!("/accessors/{index}"),
