@@ -81,6 +81,10 @@ pub struct SelectContext<'a> {
     /// The mesh's face, for `preset` and `space: face` (`None` when the recipe uses
     /// neither).
     pub face: Option<&'a Face>,
+    /// D of the neutral mesh when the caller has already measured it (a build does, for
+    /// a neutral base), so that `min_relative` and `mirror` do not measure it again;
+    /// `None` measures it on first use.
+    pub neutral_diameter: Option<f32>,
 }
 
 fn face_of<'a>(ctx: &SelectContext<'a>) -> Result<&'a Face> {
@@ -100,6 +104,17 @@ struct Cache {
     neutral: Option<Vec<Vec3>>,
     scene: Option<Vec<Vec3>>,
     face: Option<Vec<Vec3>>,
+    neutral_diameter: Option<f32>,
+}
+
+/// D of the neutral mesh: the caller's, else measured once per selection.
+fn neutral_diameter(ctx: &SelectContext<'_>, cache: &mut Cache) -> Result<f32> {
+    if let Some(d) = ctx.neutral_diameter.or(cache.neutral_diameter) {
+        return Ok(d);
+    }
+    let d = diameter(positions(ctx, cache, Space::Mesh)?);
+    cache.neutral_diameter = Some(d);
+    Ok(d)
 }
 
 fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) -> Result<&'c [Vec3]> {
@@ -222,14 +237,14 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
         Selector::Moving(m) => {
             let expression = (ctx.resolve)(&m.target.value)?;
             let moved = model.expression_positions(&expression);
-            let neutral = positions(ctx, cache, Space::Mesh)?;
             let bound = match m.bound() {
                 Some(MovingBound::Absolute(b)) => b as f32,
-                Some(MovingBound::RelativeToDiameter(f)) => f as f32 * diameter(neutral),
+                Some(MovingBound::RelativeToDiameter(f)) => f as f32 * neutral_diameter(ctx, cache)?,
                 None => {
                     return Err(Error::new(ErrorKind::Recipe, "moving: give exactly one of `min` and `min_relative`"))
                 }
             };
+            let neutral = positions(ctx, cache, Space::Mesh)?;
             moved.iter().zip(neutral).map(|(a, b)| a.distance(*b) >= bound && a != b).collect()
         }
         Selector::AllOf(list) => {
@@ -270,8 +285,12 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
         Selector::Mirror(m) => {
             let base = eval(ctx, &m.of, cache, depth + 1)?;
             let (q, nrm) = (v3(m.plane.point.value), v3(m.plane.normal.value).normalize_or_zero());
+            // D does not depend on placement, but scene space may scale the mesh.
+            let d = match m.space {
+                Space::Mesh => neutral_diameter(ctx, cache)?,
+                _ => diameter(positions(ctx, cache, m.space)?),
+            };
             let pts = positions(ctx, cache, m.space)?.to_vec();
-            let d = diameter(&pts);
             mirror(&pts, &base, q, nrm, 0.01 * d)
         }
     })

@@ -413,7 +413,12 @@ fn plan_target(
     let mesh = falloff::MeshScale { diameter: d, triangles: model.triangle_count() };
     let resolver =
         |x: &crate::recipe::Expression| resolve::expression(src, model, vrm, &crate::recipe::Located::new(x.clone()));
-    let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver, face };
+    let neutral_diameter = if base.terms.is_empty() {
+        Some(d)
+    } else {
+        diameters.get(&base_key(model.mesh_index(), &Expression::neutral())).copied()
+    };
+    let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver, face, neutral_diameter };
     let mut regions = Vec::new();
     let mut reports = Vec::new();
     // How far each region's nodes travel at full weight, for the overlap warning.
