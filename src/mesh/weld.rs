@@ -31,10 +31,19 @@ struct CellHasher(u64);
 
 impl Hasher for CellHasher {
     fn finish(&self) -> u64 {
-        self.0
+        // The multiply leaves the low bits, which pick the bucket, the least mixed;
+        // rotating the well-mixed high bits down keeps probe sequences short.
+        self.0.rotate_left(26)
     }
     fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
+        // A key `[i64; 3]` arrives here as its 24 bytes: one word at a time.
+        let mut words = bytes.chunks_exact(8);
+        for word in &mut words {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(word);
+            self.write_u64(u64::from_le_bytes(w));
+        }
+        for &b in words.remainder() {
             self.write_u64(b as u64);
         }
     }
