@@ -195,7 +195,10 @@ pub fn inspect(asset: &Asset) -> Result<AssetReport> {
                 None
             }
         };
-        let face = crate::face::Face::build(&model, crate::select::scene_transform(asset, m));
+        let face = crate::face::Face::build(
+            &model,
+            crate::select::facing_turn(asset) * crate::select::scene_transform(asset, m),
+        );
         meshes.push(mesh_report(&model, &neutral, d, scene.as_deref(), FaceReport::of(&face.frame)));
     }
     let expressions = vrm::Expressions::read(asset);

@@ -169,7 +169,7 @@ pub fn recipe_sheet(plan: &Plan, options: &SheetOptions) -> Result<RgbaImage> {
     for group in split_groups {
         rows.push(row::split_row(plan, &group)?);
     }
-    draw_sheet(&rows, options)
+    draw_sheet(&rows, options, plan.facing())
 }
 
 /// The name of the planned target (or split half) that `wanted` means, matched as a
@@ -222,13 +222,15 @@ pub fn target_sheet(asset: &Asset, target: &str, options: &SheetOptions) -> Resu
     for m in crate::mesh::mesh_indices(asset) {
         let model = MeshModel::build(asset, m, &mut warnings)?;
         if let Some(t) = model.find_target(target) {
-            return model_target_sheet(&model, t, options);
+            return turned_target_sheet(&model, t, options, crate::select::facing_turn(asset));
         }
         models.push(model);
     }
     for model in &models {
         match model.target_match(target, false) {
-            TargetMatch::Normalised(t) => return model_target_sheet(model, t, options),
+            TargetMatch::Normalised(t) => {
+                return turned_target_sheet(model, t, options, crate::select::facing_turn(asset))
+            }
             TargetMatch::Ambiguous(found) => {
                 let candidates: Vec<String> = found.iter().map(|&t| format!("{:?}", model.target_name(t))).collect();
                 return Err(Error::new(
@@ -256,6 +258,16 @@ pub fn target_sheet(asset: &Asset, target: &str, options: &SheetOptions) -> Resu
 
 /// [`target_sheet`] for target index `target` of a mesh model.
 pub fn model_target_sheet(model: &MeshModel, target: usize, options: &SheetOptions) -> Result<RgbaImage> {
+    turned_target_sheet(model, target, options, glam::Mat4::IDENTITY)
+}
+
+/// [`model_target_sheet`] with the views turned by `facing` ([`crate::select::facing_turn`]).
+fn turned_target_sheet(
+    model: &MeshModel,
+    target: usize,
+    options: &SheetOptions,
+    facing: glam::Mat4,
+) -> Result<RgbaImage> {
     check_options(options)?;
     if target >= model.n_targets() {
         return Err(Error::new(
@@ -288,7 +300,7 @@ pub fn model_target_sheet(model: &MeshModel, target: usize, options: &SheetOptio
         },
     ];
     let header = format!("{name}  (mesh {}; largest move {} model units)", heading(model), significant(max));
-    draw_sheet(&[Row { header, models: vec![model], panels }], options)
+    draw_sheet(&[Row { header, models: vec![model], panels }], options, facing)
 }
 
 fn check_options(options: &SheetOptions) -> Result<()> {
@@ -435,7 +447,9 @@ const TEXT: Rgba<u8> = Rgba([30, 30, 30, 255]);
 const SUBTLE_TEXT: Rgba<u8> = Rgba([120, 120, 120, 255]);
 const RULE: Rgba<u8> = Rgba([215, 215, 215, 255]);
 
-fn draw_sheet(rows: &[Row<'_>], options: &SheetOptions) -> Result<RgbaImage> {
+/// `facing` turns the asset's front to +Z: the views are turned with it, so that
+/// "front" looks at the character's face.
+fn draw_sheet(rows: &[Row<'_>], options: &SheetOptions, facing: glam::Mat4) -> Result<RgbaImage> {
     let size = options.size;
     let layout = sheet_layout(size);
     let n_views = options.views.len() as u32;
@@ -473,7 +487,7 @@ fn draw_sheet(rows: &[Row<'_>], options: &SheetOptions) -> Result<RgbaImage> {
         for (v, &view) in options.views.iter().enumerate() {
             let camera = render::frame_points(
                 row.panels.iter().flat_map(|p| p.positions.iter().flatten().copied()),
-                view,
+                view.turned(facing),
                 options.projection,
                 1.0,
                 render::DEFAULT_MARGIN,

@@ -112,6 +112,20 @@ impl View {
         (right, back.cross(right), back)
     }
 
+    /// This view of a subject turned by `turn` (from its own axes into the scene's):
+    /// the same view when `turn` is the identity, else the [`View::Custom`] that sees
+    /// the turned subject as this view sees it unturned.
+    pub fn turned(self, turn: glam::Mat4) -> View {
+        if turn == glam::Mat4::IDENTITY {
+            return self;
+        }
+        let (toward, up) = self.directions();
+        // The facing turn maps the scene to the subject's own axes; its inverse brings
+        // the view's directions into the scene.
+        let inverse = turn.inverse();
+        View::Custom { toward_camera: inverse.transform_vector3(toward), up: inverse.transform_vector3(up) }
+    }
+
     /// The name [`FromStr`] reads (`custom` for [`View::Custom`]).
     pub fn name(self) -> &'static str {
         match self {
@@ -904,5 +918,9 @@ mod tests {
         assert_eq!("three-quarter".parse::<View>().unwrap().to_string(), "three-quarter");
         assert!("sideways".parse::<View>().is_err());
         assert_eq!(View::Front.basis(), (Vec3::X, Vec3::Y, Vec3::Z));
+        let half_turn = glam::Mat4::from_scale(Vec3::new(-1.0, 1.0, -1.0));
+        assert_eq!(View::Front.turned(half_turn).basis(), View::Back.basis());
+        assert_eq!(View::Left.turned(half_turn).basis(), View::Right.basis());
+        assert_eq!(View::Top.turned(glam::Mat4::IDENTITY), View::Top);
     }
 }

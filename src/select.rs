@@ -463,6 +463,19 @@ fn mirror(points: &[Vec3], selected: &[bool], plane_point: Vec3, normal: Vec3, t
     out
 }
 
+/// The turn that puts an asset's front where glTF's convention has it (+Z): a half
+/// turn about +Y for a VRM 0.x avatar, whose specification has it face −Z (VRM 1.0
+/// follows glTF), else none. The face frame's fallback and the preview's views read the
+/// scene through it, so that "left" is the character's left and "front" its face.
+pub fn facing_turn(asset: &Asset) -> Mat4 {
+    let vrm0 = asset.json().get("extensions").and_then(|e| e.get("VRM")).is_some_and(Value::is_object);
+    if vrm0 {
+        Mat4::from_scale(glam::Vec3::new(-1.0, 1.0, -1.0))
+    } else {
+        Mat4::IDENTITY
+    }
+}
+
 /// The world matrix of the first node (depth-first through the default scene) that
 /// shows `mesh`; identity when none does. A skinned mesh is placed by its joints
 /// instead ([`scene_positions`]).

@@ -141,6 +141,7 @@ pub struct Plan {
     models: HashMap<usize, Arc<MeshModel>>,
     faces: HashMap<usize, Arc<Face>>,
     placements: HashMap<usize, Placement>,
+    facing: glam::Mat4,
 }
 
 impl Plan {
@@ -159,6 +160,12 @@ impl Plan {
     /// a skinned mesh's rest pose. A preview of several meshes draws them so.
     pub fn placement(&self, mesh: usize) -> Option<&Placement> {
         self.placements.get(&mesh)
+    }
+
+    /// The turn that brings the asset's front to +Z ([`select::facing_turn`]): a preview
+    /// looks at the character's face from "front" whichever way its format faces.
+    pub fn facing(&self) -> glam::Mat4 {
+        self.facing
     }
 }
 
@@ -244,14 +251,18 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
     // A character of several meshes has one face: one frame and set-wide thresholds, so
     // the teeth's share of `jawOpen` is part of the mouth and the eyes have none. Its
     // meshes meet where the scene puts them: a skinned one in its rest pose.
+    let turn = select::facing_turn(asset);
     let faces: HashMap<usize, Arc<Face>> = if !splits::uses_face(src.recipe) {
         HashMap::new()
     } else if meshes.len() > 1 {
         let parts: Vec<(&MeshModel, glam::Mat4)> =
-            meshes.iter().map(|&m| (models[&m].as_ref(), placements[&m].representative())).collect();
+            meshes.iter().map(|&m| (models[&m].as_ref(), turn * placements[&m].representative())).collect();
         meshes.iter().copied().zip(Face::build_set(&parts).into_iter().map(Arc::new)).collect()
     } else {
-        meshes.par_iter().map(|&m| (m, Arc::new(Face::build(&models[&m], select::scene_transform(asset, m))))).collect()
+        meshes
+            .par_iter()
+            .map(|&m| (m, Arc::new(Face::build(&models[&m], turn * select::scene_transform(asset, m)))))
+            .collect()
     };
     let jobs: Vec<(usize, usize)> =
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
@@ -318,7 +329,7 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
         warnings.extend(w);
     }
     let report = BuildReport { targets: reports, splits: split_reports, warnings, vrm: Vec::new() };
-    let mut plan = Plan { targets, splits: planned_splits, report, models, faces, placements };
+    let mut plan = Plan { targets, splits: planned_splits, report, models, faces, placements, facing: turn };
     let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
     plan.report.warnings.extend(overlaps);
     Ok(plan)

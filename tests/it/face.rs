@@ -391,6 +391,34 @@ mod shared {
     }
 
     #[test]
+    fn a_vrm_0_avatar_faces_minus_z_so_its_left_is_minus_x() {
+        // cool_loops has no ARKit targets: its frame is the convention's, which for VRM
+        // 0.x puts the front at −Z (its mouth target moves at z < 0) and the left at −X.
+        let path = shared("vrm/cool_loops.vrm");
+        let asset = load(&path);
+        let dir = tempfile::tempdir().unwrap();
+        let recipe = dir.path().join("left.yaml");
+        std::fs::write(
+            &recipe,
+            "version: 1\ntargets:\n  - { name: leftAa, regions: [ { region: { preset: left }, target: vrc_v_aa } ] }\n",
+        )
+        .unwrap();
+        let plan = plan(&asset, &recipe);
+        let face = plan.face(0).expect("presets build the face");
+        assert!(face.frame.left.distance(Vec3::NEG_X) < 1e-3, "{}", face.frame.left);
+        assert!(face.frame.forward.distance(Vec3::NEG_Z) < 1e-3, "{}", face.frame.forward);
+        let model = plan.model(0).expect("the mesh");
+        let left = preset_nodes(face, "left").unwrap();
+        let neutral = model.neutral_positions();
+        assert!(left.iter().zip(&neutral).all(|(&l, p)| !l || p.x <= 1e-3), "the left half is at x ≤ 0");
+        assert!(left.iter().filter(|&&l| l).count() * 3 > neutral.len(), "about half the nodes");
+        let mouth = model.find_target("blendShape1.vrc_v_aa").expect("the mouth target");
+        let moved = model.expression_positions(&morphmix::mesh::Expression::target(mouth));
+        let front: f32 = moved.iter().zip(&neutral).filter(|(a, b)| a.distance(**b) > 1e-4).map(|(_, b)| b.z).sum();
+        assert!(front < 0.0, "the mouth is on the −Z side");
+    }
+
+    #[test]
     fn the_sample_recipe_builds_unchanged_on_the_ict_head() {
         // ARKit names resolve to ICT's `_L`/`_R`, the presets and `space: face` find its
         // face, and the splits of targets ICT already ships as halves are skipped.

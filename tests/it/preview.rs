@@ -237,3 +237,32 @@ fn framing_the_head_keeps_it_inside_the_margin() {
         }
     }
 }
+
+#[test]
+fn the_front_of_a_vrm_0_avatar_is_its_face() {
+    // VRM 0.x avatars face −Z: tagged as one, the head's "front" is what the untagged
+    // head's "back" shows, pixel for pixel.
+    let plain = head();
+    let mut tagged = head();
+    tagged.json_mut()["extensions"] = serde_json::json!({"VRM": {"specVersion": "0.0"}});
+    let views = |v: View| SheetOptions { size: 96, views: vec![v], ..SheetOptions::default() };
+    let front = preview::target_sheet(&tagged, "jawOpen", &views(View::Front)).unwrap_or_else(|e| panic!("{e}"));
+    let back = preview::target_sheet(&plain, "jawOpen", &views(View::Back)).unwrap_or_else(|e| panic!("{e}"));
+    let plain_front = preview::target_sheet(&plain, "jawOpen", &views(View::Front)).unwrap_or_else(|e| panic!("{e}"));
+    let panels = |img: &image::RgbaImage| {
+        let top = sheet_layout(96).header_height + sheet_layout(96).title_height;
+        // The panels without the view's label in their corner.
+        image::imageops::crop_imm(img, 0, top + 16, img.width(), 80).to_image()
+    };
+    assert!(panels(&front) == panels(&back), "the tagged head's front is the plain head's back");
+    assert!(panels(&front) != panels(&plain_front), "the front view turned");
+    // The same through a recipe's plan.
+    let mut recipe_views = views(View::Front);
+    recipe_views.only_target = Some("scream".into());
+    let sheet = |asset: &Asset, options: &SheetOptions| {
+        preview::recipe_sheet(&plan_sample(asset, "scream.yaml"), options).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let mut back_views = views(View::Back);
+    back_views.only_target = Some("scream".into());
+    assert!(panels(&sheet(&tagged, &recipe_views)) == panels(&sheet(&plain, &back_views)));
+}
