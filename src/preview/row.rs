@@ -86,13 +86,7 @@ pub(super) fn target_row<'a>(plan: &'a Plan, group: &[&PlannedTarget], options: 
             }
         }
     }
-    let name = &group[0].name;
-    let header = if assembled {
-        let meshes: Vec<String> = models.iter().map(|m| heading(m)).collect();
-        format!("{name}  (meshes {}; scene space)", meshes.join(", "))
-    } else {
-        format!("{name}  (mesh {})", heading(models[0]))
-    };
+    let header = row_header(&group[0].name, &models, assembled);
     Ok(Row { header, models, panels: columns })
 }
 
@@ -301,11 +295,17 @@ pub(super) fn split_row<'a>(plan: &'a Plan, group: &[&[PlannedSplit]]) -> Result
         }
     }
     let source = models[0].target_name(left.source);
-    let header = if assembled {
-        let meshes: Vec<String> = models.iter().map(|m| heading(m)).collect();
-        format!("split of {source}  (meshes {}; scene space)", meshes.join(", "))
-    } else {
-        format!("split of {source}  (mesh {})", heading(models[0]))
-    };
+    let header = row_header(&format!("split of {source}"), &models, assembled);
     Ok(Row { header, models, panels: columns })
+}
+
+/// A row's heading: its title and the mesh it shows, or the meshes of a character drawn
+/// assembled in scene space.
+fn row_header(title: &str, models: &[&MeshModel], assembled: bool) -> String {
+    if assembled {
+        let meshes: Vec<String> = models.iter().map(|m| heading(m)).collect();
+        format!("{title}  (meshes {}; scene space)", meshes.join(", "))
+    } else {
+        format!("{title}  (mesh {})", heading(models[0]))
+    }
 }

@@ -61,16 +61,22 @@ impl Served {
         Served { child, url, addr, stderr }
     }
 
-    /// Sends `request` (a whole HTTP request) as raw bytes and reads the response: its
-    /// head, then as many bytes as its Content-Length says (or to the end without one),
-    /// as a browser does.
-    pub fn raw(&self, request: &str) -> Reply {
+    /// A new connection that has sent `request`.
+    fn send(&self, request: &str) -> TcpStream {
         let mut stream = TcpStream::connect(&self.addr).expect("connect");
         // A bound on a hang (a server that stopped answering, or a request queued behind
         // a stalled client), not a speed requirement; the server drops stalled clients
         // after 30 s, so a request waiting on one fails here.
         stream.set_read_timeout(Some(Duration::from_secs(10))).expect("set a read timeout");
         stream.write_all(request.as_bytes()).expect("send");
+        stream
+    }
+
+    /// Sends `request` (a whole HTTP request) as raw bytes and reads the response: its
+    /// head, then as many bytes as its Content-Length says (or to the end without one),
+    /// as a browser does.
+    pub fn raw(&self, request: &str) -> Reply {
+        let mut stream = self.send(request);
         let mut bytes = Vec::new();
         let mut chunk = [0u8; 65536];
         loop {
@@ -91,9 +97,7 @@ impl Served {
 
     /// Sends `request` and reads until the server closes the connection.
     pub fn raw_to_end(&self, request: &str) -> Vec<u8> {
-        let mut stream = TcpStream::connect(&self.addr).expect("connect");
-        stream.set_read_timeout(Some(Duration::from_secs(10))).expect("set a read timeout");
-        stream.write_all(request.as_bytes()).expect("send");
+        let mut stream = self.send(request);
         let mut bytes = Vec::new();
         stream.read_to_end(&mut bytes).expect("read to the end");
         bytes
