@@ -289,6 +289,11 @@ struct LoadFlags {
     /// bytes.
     #[arg(long, value_name = "BYTES", default_value_t = gltf::uri::DEFAULT_MAX_IMAGE_BYTES)]
     max_image_bytes: u64,
+    /// Read large input files into memory instead of mapping them. Mapping is faster, but
+    /// if another program shrinks an input while morphmix runs, the run stops with an
+    /// error; `serve`, whose inputs are rewritten by exporters, always reads.
+    #[arg(long)]
+    no_mmap: bool,
 }
 
 impl LoadFlags {
@@ -298,6 +303,7 @@ impl LoadFlags {
             allow_invalid: self.allow_invalid,
             allow_unknown_extensions: self.allow_unknown_extensions,
             max_image_bytes: self.max_image_bytes,
+            map_files: !self.no_mmap,
         }
     }
 }

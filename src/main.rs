@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use clap::Parser as _;
 
 fn main() -> ExitCode {
+    report_sigbus();
     let args = cli::Args::parse();
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
@@ -20,3 +21,30 @@ fn main() -> ExitCode {
         }
     }
 }
+
+/// Turns `SIGBUS` into exit 1 with a message. morphmix maps large inputs into memory; if
+/// another program shrinks one meanwhile, the next read of a lost page raises `SIGBUS`,
+/// which would otherwise end the run with no word of why.
+#[cfg(unix)]
+fn report_sigbus() {
+    extern "C" fn on_sigbus(_: libc::c_int) {
+        const MESSAGE: &[u8] = b"error: an input file shrank while morphmix was reading it (was it being \
+            rewritten?)\n  hint: run again once it is complete, or pass --no-mmap to read inputs into memory\n";
+        // SAFETY: write(2) and _exit(2) are async-signal-safe; nothing else runs here.
+        unsafe {
+            libc::write(2, MESSAGE.as_ptr().cast(), MESSAGE.len());
+            libc::_exit(1);
+        }
+    }
+    // SAFETY: the handler only calls async-signal-safe functions; the sigaction struct is
+    // zeroed (no flags, empty mask) before the handler is set.
+    unsafe {
+        let mut action: libc::sigaction = std::mem::zeroed();
+        action.sa_sigaction = on_sigbus as extern "C" fn(libc::c_int) as libc::sighandler_t;
+        libc::sigemptyset(&mut action.sa_mask);
+        libc::sigaction(libc::SIGBUS, &action, std::ptr::null_mut());
+    }
+}
+
+#[cfg(not(unix))]
+fn report_sigbus() {}

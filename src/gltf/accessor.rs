@@ -284,17 +284,17 @@ fn view_bytes<'a>(asset: &'a Asset, view_index: usize, referenced_from: &str) ->
         .buffers()
         .get(buffer_index)
         .ok_or_else(|| Error::invalid(format!("{p}/buffer"), format!("buffer {buffer_index} does not exist")))?;
-    let end = offset.checked_add(length).filter(|&e| e <= buffer.data.len()).ok_or_else(|| {
+    let bytes = offset.checked_add(length).and_then(|end| buffer.get(offset..end)).ok_or_else(|| {
         Error::invalid(
             &p,
             format!(
                 "bytes {offset}..{} run past the end of buffer {buffer_index} ({} bytes)",
                 offset.saturating_add(length),
-                buffer.data.len()
+                buffer.len()
             ),
         )
     })?;
-    Ok((&buffer.data[offset..end], stride))
+    Ok((bytes, stride))
 }
 
 /// Calls `f(element, component_bytes)` for every element of a dense (non-sparse) range.
@@ -354,7 +354,7 @@ pub(crate) fn check_bounded(asset: &Asset, info: &AccessorInfo, p: &str) -> Resu
     match info.buffer_view {
         Some(view) => dense_range(asset, info, view, info.byte_offset, info.count, p).map(|_| ()),
         None => {
-            let data: usize = asset.buffers().iter().map(|b| b.data.len()).sum();
+            let data: usize = asset.buffers().iter().map(|b| b.len()).sum();
             let cap = (data / 4).max(1 << 16);
             if info.count > cap {
                 Err(Error::invalid(p, format!(

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Map, Value};
 
 use crate::error::{Error, ErrorKind, Result, Warning};
+use crate::gltf::bytes::{self, Bytes};
 use crate::gltf::{glb, meshopt, uri, validate};
 use crate::timings::{self, Phase};
 
@@ -54,12 +55,69 @@ pub enum BufferOrigin {
 /// One buffer's bytes.
 #[derive(Debug, Clone)]
 pub struct Buffer {
-    /// The bytes, exactly `byteLength` long as loaded, grown by appends.
-    pub data: Vec<u8>,
+    /// The bytes as loaded, exactly `byteLength` long: never changed, so they can be a
+    /// map of the file and be written out from where they lie.
+    loaded: Bytes,
+    /// What edits appended after them (alignment padding included).
+    appended: Vec<u8>,
     /// Where the bytes came from.
     pub origin: BufferOrigin,
     /// True when appends changed the bytes.
     pub modified: bool,
+}
+
+impl Buffer {
+    /// A buffer holding `bytes`, unmodified.
+    pub fn new(bytes: impl Into<Bytes>, origin: BufferOrigin) -> Buffer {
+        Buffer { loaded: bytes.into(), appended: Vec::new(), origin, modified: false }
+    }
+
+    /// The length in bytes, appends included.
+    pub fn len(&self) -> usize {
+        self.loaded.len() + self.appended.len()
+    }
+
+    /// True when the buffer has no bytes.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The bytes in `range`, or `None` when it runs past the end. (A range never spans
+    /// loaded and appended bytes: appends start new bufferViews.)
+    pub fn get(&self, range: std::ops::Range<usize>) -> Option<&[u8]> {
+        let split = self.loaded.len();
+        if range.end <= split {
+            self.loaded.get(range)
+        } else if range.start >= split {
+            self.appended.get(range.start - split..range.end - split)
+        } else {
+            None
+        }
+    }
+
+    /// The bytes in order, as the loaded part and the appended part.
+    pub fn parts(&self) -> [&[u8]; 2] {
+        [&self.loaded, &self.appended]
+    }
+
+    /// True when the loaded bytes are a map of the file (see [`LoadOptions::map_files`]).
+    pub fn is_mapped(&self) -> bool {
+        self.loaded.is_mapped()
+    }
+
+    /// All the bytes in one vector.
+    pub fn to_vec(&self) -> Vec<u8> {
+        [&self.loaded[..], &self.appended[..]].concat()
+    }
+
+    /// Appends `bytes` at the next multiple of 4 and returns their offset.
+    fn append(&mut self, bytes: &[u8]) -> usize {
+        let offset = self.len().next_multiple_of(4);
+        self.appended.resize(offset - self.loaded.len(), 0);
+        self.appended.extend_from_slice(bytes);
+        self.modified = true;
+        offset
+    }
 }
 
 /// Options for [`Asset::load`] (and for the painted mask textures a recipe names).
@@ -80,6 +138,12 @@ pub struct LoadOptions {
     /// The largest image file read from beside the asset, and the largest painted mask
     /// texture, in bytes ([`uri::DEFAULT_MAX_IMAGE_BYTES`] by default).
     pub max_image_bytes: u64,
+    /// Map the asset and its external buffers into memory instead of reading them, when
+    /// they are at least [`bytes::MAP_THRESHOLD`] long: much faster for large files, but a
+    /// file that another process shrinks while it is mapped stops this process with
+    /// `SIGBUS` on the next read of a lost page. Off by default; the `morphmix` binary
+    /// turns it on (except for `serve`) and reports that signal as an error.
+    pub map_files: bool,
 }
 
 impl Default for LoadOptions {
@@ -89,6 +153,7 @@ impl Default for LoadOptions {
             allow_invalid: false,
             allow_unknown_extensions: false,
             max_image_bytes: uri::DEFAULT_MAX_IMAGE_BYTES,
+            map_files: false,
         }
     }
 }
@@ -114,6 +179,11 @@ impl Asset {
         let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let read = timings::span(Phase::Read);
         let (file, len) = uri::open_regular(path, "the asset")?;
+        if options.map_files && len >= bytes::MAP_THRESHOLD {
+            let whole = Bytes::map(&file, len, path, "the asset")?;
+            drop(read);
+            return Asset::from_mapped(whole, path, &base_dir, options).map_err(|e| e.in_file(path));
+        }
         let mut head = uri::read_from(&file, path, 20.min(len), "the asset")?;
         if !glb::is_glb(&head) || head.len() < 20 {
             head.extend(uri::read_from(&file, path, len - head.len() as u64, "the asset")?);
@@ -145,7 +215,23 @@ impl Asset {
             None => None,
         };
         let json = head.get(layout.json).unwrap_or_default();
-        Asset::from_parts(json, bin, Container::Glb, Some(path), &base_dir, options).map_err(|e| e.in_file(path))
+        Asset::from_parts(json, bin.map(Bytes::from), Container::Glb, Some(path), &base_dir, options)
+            .map_err(|e| e.in_file(path))
+    }
+
+    /// The asset from a map of its whole file: a GLB's BIN chunk stays in the map.
+    fn from_mapped(whole: Bytes, path: &Path, base_dir: &Path, options: &LoadOptions) -> Result<Asset> {
+        if !glb::is_glb(&whole) {
+            return Asset::from_vec(whole.to_vec(), Some(path), base_dir, options);
+        }
+        let chunks = glb::parse(&whole)?;
+        let range_of = |part: &[u8]| {
+            let start = part.as_ptr() as usize - whole.as_ptr() as usize;
+            start..start + part.len()
+        };
+        let json_range = range_of(chunks.json);
+        let bin = chunks.bin.map(range_of).and_then(|r| whole.slice(r));
+        Asset::from_parts(&whole[json_range], bin, Container::Glb, Some(path), base_dir, options)
     }
 
     /// Parses an asset from bytes (GLB when they start with the GLB magic, else JSON).
@@ -182,14 +268,14 @@ impl Asset {
         let mut bin = bytes;
         bin.truncate(r.end);
         bin.drain(..r.start);
-        Asset::from_parts(&json, Some(bin), container, source, base_dir, options)
+        Asset::from_parts(&json, Some(bin.into()), container, source, base_dir, options)
     }
 
     /// The asset from its JSON text and, for a GLB, its BIN chunk's data (which becomes
     /// buffer 0 as it is).
     fn from_parts(
         json_bytes: &[u8],
-        bin: Option<Vec<u8>>,
+        bin: Option<Bytes>,
         container: Container,
         source: Option<&Path>,
         base_dir: &Path,
@@ -301,7 +387,7 @@ impl Asset {
         Ok(())
     }
 
-    fn read_buffers(&self, mut bin: Option<Vec<u8>>) -> Result<Vec<Buffer>> {
+    fn read_buffers(&self, mut bin: Option<Bytes>) -> Result<Vec<Buffer>> {
         let mut buffers = Vec::new();
         for (i, buffer) in self.array("buffers").iter().enumerate() {
             let place = format!("/buffers/{i}");
@@ -317,7 +403,7 @@ impl Asset {
                         .ok_or_else(|| Error::invalid(&place, "buffer 0 has no uri but the GLB has no BIN chunk"))?;
                     (bin, BufferOrigin::GlbBin)
                 }
-                None if meshopt::is_fallback(buffer) => (Vec::new(), BufferOrigin::Fallback),
+                None if meshopt::is_fallback(buffer) => (Bytes::default(), BufferOrigin::Fallback),
                 None => {
                     return Err(Error::invalid(&place, "buffer without uri (only a GLB's first buffer may omit it)"))
                 }
@@ -325,7 +411,7 @@ impl Asset {
                     let uri_place = format!("{place}/uri");
                     match uri::parse(u, &uri_place, self.jail.allows_outside())? {
                         uri::Uri::Data { payload, .. } => {
-                            (uri::decode_data(payload, &uri_place)?, BufferOrigin::DataUri)
+                            (uri::decode_data(payload, &uri_place)?.into(), BufferOrigin::DataUri)
                         }
                         uri::Uri::Relative(rel) => {
                             let _read = timings::span(Phase::Read);
@@ -333,7 +419,7 @@ impl Asset {
                             // Never more than the declared length: a longer file is read
                             // only that far, a shorter one is an error.
                             let limit = uri::ReadLimit::Exact(byte_length as u64);
-                            let bytes = uri::read_regular(&full, limit, "the external buffer")
+                            let bytes = uri::load_regular(&full, limit, self.options.map_files, "the external buffer")
                                 .map_err(|e| e.at(uri_place.clone()))?;
                             (bytes, BufferOrigin::External(rel))
                         }
@@ -349,7 +435,7 @@ impl Asset {
             }
             // A GLB BIN chunk may carry up to 3 padding bytes; the buffer is byteLength long.
             data.truncate(byte_length);
-            buffers.push(Buffer { data, origin, modified: false });
+            buffers.push(Buffer::new(data, origin));
         }
         Ok(buffers)
     }
@@ -471,11 +557,8 @@ impl Asset {
     pub fn append_buffer_view(&mut self, bytes: &[u8], byte_stride: Option<usize>, target: Option<u32>) -> usize {
         let index = self.append_target();
         let buffer = &mut self.buffers[index];
-        let offset = buffer.data.len().next_multiple_of(4);
-        buffer.data.resize(offset, 0);
-        buffer.data.extend_from_slice(bytes);
-        buffer.modified = true;
-        let new_len = buffer.data.len();
+        let offset = buffer.append(bytes);
+        let new_len = buffer.len();
         if let Some(b) = self.json.get_mut("buffers").and_then(|b| b.get_mut(index)) {
             b["byteLength"] = json!(new_len);
         }
@@ -505,7 +588,7 @@ impl Asset {
         if let Some(i) = self.buffers.iter().position(|b| b.origin == BufferOrigin::New) {
             return i;
         }
-        self.buffers.push(Buffer { data: Vec::new(), origin: BufferOrigin::New, modified: true });
+        self.buffers.push(Buffer { modified: true, ..Buffer::new(Vec::new(), BufferOrigin::New) });
         self.push("buffers", json!({ "byteLength": 0 }))
     }
 

@@ -303,7 +303,6 @@ fn decode_view(i: usize, view: &Value, ext: &Value, buffers: &[Buffer]) -> Resul
     let length = field("byteLength", None)?;
     let data = buffers
         .get(buffer)
-        .map(|b| b.data.as_slice())
         .ok_or_else(|| Error::invalid(format!("{place}/buffer"), format!("buffer {buffer} does not exist")))?;
     let encoded = offset.checked_add(length).and_then(|end| data.get(offset..end)).ok_or_else(|| {
         Error::invalid(

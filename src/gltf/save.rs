@@ -54,6 +54,11 @@ impl<'a> PendingFile<'a> {
         PendingFile { path, parts: vec![Cow::Borrowed(bytes)] }
     }
 
+    /// A file of one buffer's bytes, written from where they lie.
+    fn of_buffer(path: PathBuf, buffer: &'a Buffer) -> Self {
+        PendingFile { path, parts: buffer.parts().into_iter().filter(|p| !p.is_empty()).map(Cow::Borrowed).collect() }
+    }
+
     fn concat(&self) -> Vec<u8> {
         self.parts.concat()
     }
@@ -135,12 +140,12 @@ fn render_glb<'a>(asset: &'a Asset, path: &Path) -> Result<PendingFile<'a>> {
         // The common case (GLB in, GLB out): the BIN chunk is written from the asset's own
         // buffer, not copied.
         let json = serialise(asset.json())?;
-        let bin = &asset.buffers()[0].data;
+        let bin = &asset.buffers()[0];
         let (head, tail) = glb::write_around(&json, bin.len())?;
-        return Ok(PendingFile {
-            path: path.to_path_buf(),
-            parts: vec![Cow::Owned(head), Cow::Borrowed(bin), Cow::Owned(tail)],
-        });
+        let mut parts = vec![Cow::Owned(head)];
+        parts.extend(bin.parts().into_iter().filter(|p| !p.is_empty()).map(Cow::Borrowed));
+        parts.push(Cow::Owned(tail));
+        return Ok(PendingFile { path: path.to_path_buf(), parts });
     }
     let mut doc = asset.clone();
     if !single_bin && !doc.buffers().is_empty() {
@@ -151,8 +156,8 @@ fn render_glb<'a>(asset: &'a Asset, path: &Path) -> Result<PendingFile<'a>> {
         b0.remove("uri");
     }
     let json = serialise(doc.json())?;
-    let bin = doc.buffers().first().map(|b| b.data.as_slice());
-    Ok(PendingFile::new(path.to_path_buf(), glb::write(&json, bin)?))
+    let bin = doc.buffers().first().map(Buffer::to_vec);
+    Ok(PendingFile::new(path.to_path_buf(), glb::write(&json, bin.as_deref())?))
 }
 
 fn serialise(json: &Value) -> Result<Vec<u8>> {
@@ -176,7 +181,9 @@ fn merge_buffers(doc: &mut Asset) -> Result<()> {
         }
         let base = merged.len().next_multiple_of(8);
         merged.resize(base, 0);
-        merged.extend_from_slice(&buffer.data);
+        for part in buffer.parts() {
+            merged.extend_from_slice(part);
+        }
         moves.push((0, base));
     }
     let total = merged.len();
@@ -218,12 +225,10 @@ fn merge_buffers(doc: &mut Asset) -> Result<()> {
         }
         buffers.extend(fallbacks);
     }
-    let mut new_buffers = vec![Buffer { data: merged, origin: BufferOrigin::GlbBin, modified: true }];
-    new_buffers.extend(kept.iter().map(|_| Buffer {
-        data: Vec::new(),
-        origin: BufferOrigin::Fallback,
-        modified: false,
-    }));
+    let mut merged = Buffer::new(merged, BufferOrigin::GlbBin);
+    merged.modified = true;
+    let mut new_buffers = vec![merged];
+    new_buffers.extend(kept.iter().map(|_| Buffer::new(Vec::new(), BufferOrigin::Fallback)));
     doc.set_buffers(new_buffers);
     Ok(())
 }
@@ -281,17 +286,17 @@ fn render_gltf<'a>(asset: &'a Asset, path: &Path) -> Result<Vec<PendingFile<'a>>
             BufferOrigin::DataUri => {
                 if buffer.modified {
                     doc.json_mut()["buffers"][i]["uri"] =
-                        json!(uri::encode_data("application/octet-stream", &buffer.data));
+                        json!(uri::encode_data("application/octet-stream", &buffer.to_vec()));
                 }
             }
             BufferOrigin::External(rel) if !buffer.modified => {
-                files.push(PendingFile::borrowed(beside(&out_dir, rel, &place)?, &buffer.data));
+                files.push(PendingFile::of_buffer(beside(&out_dir, rel, &place)?, buffer));
             }
             // No bytes, no file: the document keeps it as it was.
             BufferOrigin::Fallback => {}
             BufferOrigin::External(_) | BufferOrigin::GlbBin | BufferOrigin::New => {
                 let name = fresh_names.next(i);
-                files.push(PendingFile::borrowed(out_dir.join(&name), &buffer.data));
+                files.push(PendingFile::of_buffer(out_dir.join(&name), buffer));
                 doc.json_mut()["buffers"][i]["uri"] = json!(name);
             }
         }
@@ -475,11 +480,49 @@ mod tempfile_path {
         }
 
         pub fn persist(mut self, target: &Path) -> Result<()> {
+            if exchange(&self.path, target) {
+                // The temporary name now holds the replaced output.
+                self.armed = false;
+                return std::fs::remove_file(&self.path)
+                    .map_err(|e| Error::io(&self.path, "remove the replaced output", e));
+            }
             std::fs::rename(&self.path, target)
                 .map_err(|e| Error::io(target, "move the finished output into place", e))?;
             self.armed = false;
             Ok(())
         }
+    }
+
+    /// Atomically swaps `temp` with an existing `target`; false when there is nothing to
+    /// swap with or the file system cannot (then a plain rename follows).
+    ///
+    /// Why not rename: renaming over an existing file makes ext4 start writing the new
+    /// file's data to disk first (its `auto_da_alloc` guard against empty files after a
+    /// crash), which costs about as much as writing the file in the first place; swapping
+    /// is just as atomic for readers and leaves the data to the page cache, as `cp` does.
+    /// Outputs that must survive a power cut are flushed before this (`--fsync`).
+    #[cfg(target_os = "linux")]
+    fn exchange(temp: &Path, target: &Path) -> bool {
+        use std::ffi::CString;
+        use std::os::unix::ffi::OsStrExt;
+        if !std::fs::symlink_metadata(target).is_ok_and(|m| m.file_type().is_file()) {
+            return false;
+        }
+        let (Ok(from), Ok(to)) =
+            (CString::new(temp.as_os_str().as_bytes()), CString::new(target.as_os_str().as_bytes()))
+        else {
+            return false;
+        };
+        // SAFETY: both paths are NUL-terminated strings that outlive the call.
+        let rc = unsafe {
+            libc::renameat2(libc::AT_FDCWD, from.as_ptr(), libc::AT_FDCWD, to.as_ptr(), libc::RENAME_EXCHANGE)
+        };
+        rc == 0
+    }
+
+    #[cfg(not(target_os = "linux"))]
+    fn exchange(_temp: &Path, _target: &Path) -> bool {
+        false
     }
 
     impl Drop for TempPath {

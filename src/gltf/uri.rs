@@ -17,6 +17,7 @@ use std::path::{Component, Path, PathBuf};
 use base64::Engine as _;
 
 use crate::error::{Error, ErrorKind, Result};
+use crate::gltf::bytes::{Bytes, MAP_THRESHOLD};
 
 /// A URI as a glTF document may hold it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -230,6 +231,24 @@ pub fn read_regular(path: &Path, limit: ReadLimit, what: &str) -> Result<Vec<u8>
         ));
     }
     Ok(data)
+}
+
+/// Like [`read_regular`], mapping the file instead when `map` is set and the bytes to
+/// load are at least [`MAP_THRESHOLD`] long (see [`Bytes`] for what mapping risks).
+pub fn load_regular(path: &Path, limit: ReadLimit, map: bool, what: &str) -> Result<Bytes> {
+    if map {
+        let (file, len) = open_regular(path, what)?;
+        let want = match limit {
+            ReadLimit::Exact(n) if len >= n => Some(n),
+            ReadLimit::Whole => Some(len),
+            // Too short, or capped: `read_regular` explains.
+            _ => None,
+        };
+        if let Some(want) = want.filter(|&n| n >= MAP_THRESHOLD) {
+            return Bytes::map(&file, want, path, what);
+        }
+    }
+    read_regular(path, limit, what).map(Bytes::from)
 }
 
 /// Opens a regular file for reading, without blocking, and returns it with its length

@@ -455,7 +455,7 @@ fn decode_mesh(
 /// about their own size (the ICT head: 40 MB from 41 MB); the budget is 8× the data plus
 /// 256 MiB.
 fn check_decode_budget(asset: &Asset, mp: &str, prims_json: &[Value]) -> Result<()> {
-    let data: u64 = asset.buffers().iter().map(|b| b.data.len() as u64).sum();
+    let data: u64 = asset.buffers().iter().map(|b| b.len() as u64).sum();
     let budget = data.saturating_mul(8).saturating_add(256 << 20);
     let accessors = asset.array("accessors");
     let bytes_of = |index: &Value| -> u64 {

@@ -55,7 +55,8 @@ pub enum Source {
 pub struct ServeOptions {
     /// The port on 127.0.0.1 (0: any free one).
     pub port: u16,
-    /// How the asset (and painted masks) are read.
+    /// How the asset (and painted masks) are read. (Never mapped: see
+    /// [`LoadOptions::map_files`].)
     pub load: LoadOptions,
     /// How new targets are written into `out`.
     pub build: BuildOptions,
@@ -160,7 +161,10 @@ impl Server {
     /// Loads the asset, binds 127.0.0.1:`options.port` and makes the first build. A
     /// recipe that fails to build is not an error here (the page shows it); an asset
     /// that fails to load, or a port that cannot be bound, is.
-    pub fn start(source: Source, options: ServeOptions) -> Result<Server> {
+    pub fn start(source: Source, mut options: ServeOptions) -> Result<Server> {
+        // Exporters rewrite the watched asset in place; a mapped file that shrinks under
+        // a read would stop the server, so it is always read.
+        options.load.map_files = false;
         let asset_path = match &source {
             Source::Recipe { input, .. } => input,
             Source::View { file } => file,

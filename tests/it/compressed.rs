@@ -282,7 +282,7 @@ fn assert_compressed_views_kept(input: &Path, output: &Path) {
         let Some(ext) = view["extensions"].get(EXT) else { continue };
         compressed += 1;
         let bytes = |asset: &Asset| {
-            let data = &asset.buffers()[ext["buffer"].as_u64().unwrap() as usize].data;
+            let data = asset.buffers()[ext["buffer"].as_u64().unwrap() as usize].to_vec();
             let start = ext["byteOffset"].as_u64().unwrap_or(0) as usize;
             data[start..start + ext["byteLength"].as_u64().unwrap() as usize].to_vec()
         };
@@ -756,7 +756,7 @@ fn appends_skip_a_fallback_buffer_in_first_place() {
     assert_eq!(accessor::read_vec3(&asset, 0, "/test").unwrap()[1], Vec3::new(1.0, 0.0, 0.0));
     let view = asset.append_buffer_view(&[1, 2, 3, 4], None, None);
     assert_eq!(asset.json()["bufferViews"][view]["buffer"], json!(2), "a new buffer, not the fallback");
-    assert!(asset.buffers()[0].data.is_empty(), "nothing is written into the fallback buffer");
+    assert!(asset.buffers()[0].is_empty(), "nothing is written into the fallback buffer");
     assert_eq!(asset.json()["buffers"][0], json["buffers"][0]);
     for out in ["out.gltf", "out.glb"] {
         let files = morphmix::gltf::render_files(&asset, &dir.path().join(out)).unwrap();

@@ -343,7 +343,7 @@ fn a_buffer_file_longer_than_byte_length_is_read_only_that_far() {
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     setup.assert_secret_absent("copy of a long .bin");
     let asset = morphmix::gltf::Asset::load(&out, &Default::default()).unwrap();
-    assert_eq!(asset.buffers()[0].data, bin);
+    assert_eq!(asset.buffers()[0].to_vec(), bin);
 }
 
 #[test]

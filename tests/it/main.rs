@@ -30,6 +30,7 @@ mod interop_hashes;
 mod io_security;
 mod load_checks;
 mod lossless;
+mod mapped_input;
 mod mask_materials;
 mod masks;
 mod oracle;

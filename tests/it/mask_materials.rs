@@ -88,7 +88,7 @@ mod ict {
         let view = &json["bufferViews"][json["images"][source]["bufferView"].as_u64().unwrap() as usize];
         let offset = view.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
         let len = view["byteLength"].as_u64().unwrap() as usize;
-        let bytes = &asset.buffers()[0].data[offset..offset + len];
+        let bytes = asset.buffers()[0].get(offset..offset + len).expect("the view lies in the buffer");
         image::load_from_memory(bytes).unwrap().to_luma16()
     }
 

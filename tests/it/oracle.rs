@@ -28,7 +28,7 @@ fn decoder_matches_the_gltf_crate_on_every_float_accessor() {
         let bytes = std::fs::read(&path).unwrap();
         let doc =
             gltf::Gltf::from_slice_without_validation(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let buffers: Vec<Vec<u8>> = asset.buffers().iter().map(|b| b.data.clone()).collect();
+        let buffers: Vec<Vec<u8>> = asset.buffers().iter().map(|b| b.to_vec()).collect();
         for acc in doc.accessors() {
             if acc.data_type() != gltf::accessor::DataType::F32 || acc.view().is_none() {
                 continue;
