@@ -81,9 +81,8 @@ pub struct SelectContext<'a> {
     /// The mesh's face, for `preset` and `space: face` (`None` when the recipe uses
     /// neither).
     pub face: Option<&'a Face>,
-    /// D of the neutral mesh when the caller has already measured it (a build does, for
-    /// a neutral base), so that `min_relative` and `mirror` do not measure it again;
-    /// `None` measures it on first use.
+    /// D of the neutral mesh for `min_relative` and `mirror`; `None` takes the one the
+    /// mesh model measured ([`MeshModel::neutral_diameter`]).
     pub neutral_diameter: Option<f32>,
 }
 
@@ -104,17 +103,11 @@ struct Cache {
     neutral: Option<Vec<Vec3>>,
     scene: Option<Vec<Vec3>>,
     face: Option<Vec<Vec3>>,
-    neutral_diameter: Option<f32>,
 }
 
-/// D of the neutral mesh: the caller's, else measured once per selection.
-fn neutral_diameter(ctx: &SelectContext<'_>, cache: &mut Cache) -> Result<f32> {
-    if let Some(d) = ctx.neutral_diameter.or(cache.neutral_diameter) {
-        return Ok(d);
-    }
-    let d = diameter(positions(ctx, cache, Space::Mesh)?);
-    cache.neutral_diameter = Some(d);
-    Ok(d)
+/// D of the neutral mesh: the caller's, else the one the mesh model measured.
+fn neutral_diameter(ctx: &SelectContext<'_>) -> Result<f32> {
+    Ok(ctx.neutral_diameter.unwrap_or_else(|| ctx.model.neutral_diameter()))
 }
 
 fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) -> Result<&'c [Vec3]> {
@@ -239,7 +232,7 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
             let moved = model.expression_positions(&expression);
             let bound = match m.bound() {
                 Some(MovingBound::Absolute(b)) => b as f32,
-                Some(MovingBound::RelativeToDiameter(f)) => f as f32 * neutral_diameter(ctx, cache)?,
+                Some(MovingBound::RelativeToDiameter(f)) => f as f32 * neutral_diameter(ctx)?,
                 None => {
                     return Err(Error::new(ErrorKind::Recipe, "moving: give exactly one of `min` and `min_relative`"))
                 }
@@ -287,7 +280,7 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
             let (q, nrm) = (v3(m.plane.point.value), v3(m.plane.normal.value).normalize_or_zero());
             // D does not depend on placement, but scene space may scale the mesh.
             let d = match m.space {
-                Space::Mesh => neutral_diameter(ctx, cache)?,
+                Space::Mesh => neutral_diameter(ctx)?,
                 _ => diameter(positions(ctx, cache, m.space)?),
             };
             let pts = positions(ctx, cache, m.space)?.to_vec();

@@ -372,7 +372,10 @@ fn diameters(
     for &(e, m) in jobs {
         if let Ok(base) = resolve::expression(src, &models[&m], vrm, &src.recipe.targets.value[e].base) {
             let key = base_key(m, &base);
-            if let Some(&d) = known.get(&key) {
+            if base.terms.is_empty() {
+                // Measured with the mesh model.
+                found.insert(key, models[&m].neutral_diameter());
+            } else if let Some(&d) = known.get(&key) {
                 found.insert(key, d);
             } else if !bases.iter().any(|(k, _, _)| *k == key) {
                 bases.push((key, m, base));
@@ -443,11 +446,7 @@ fn plan_target(
     let mesh = falloff::MeshScale { diameter: d, triangles: model.triangle_count() };
     let resolver =
         |x: &crate::recipe::Expression| resolve::expression(src, model, vrm, &crate::recipe::Located::new(x.clone()));
-    let neutral_diameter = if base.terms.is_empty() {
-        Some(d)
-    } else {
-        diameters.get(&base_key(model.mesh_index(), &Expression::neutral())).copied()
-    };
+    let neutral_diameter = Some(model.neutral_diameter());
     let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver, face, neutral_diameter };
     let mut regions = Vec::new();
     let mut reports = Vec::new();

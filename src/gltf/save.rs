@@ -463,7 +463,11 @@ mod tempfile_path {
 
         pub fn write_all(&self, parts: &[Cow<'_, [u8]>], fsync: bool) -> Result<()> {
             let write = || -> std::io::Result<()> {
-                let mut f = std::fs::OpenOptions::new().write(true).truncate(true).open(&self.path)?;
+                // The file is new and empty (`create` made it). Not `truncate`: on ext4,
+                // truncating a file to zero makes closing it start writing its data to
+                // disk (`auto_da_alloc`), which costs about as much as the write and
+                // makes replacing the output later wait for that I/O.
+                let mut f = std::fs::OpenOptions::new().write(true).open(&self.path)?;
                 let mut w = std::io::BufWriter::with_capacity(1 << 20, &mut f);
                 for part in parts {
                     w.write_all(part)?;

@@ -194,6 +194,7 @@ pub struct MeshModel {
     graph: NodeGraph,
     triangle_count: usize,
     weld_tolerance: f32,
+    neutral_diameter: f32,
 }
 
 impl MeshModel {
@@ -220,17 +221,27 @@ impl MeshModel {
         warnings.extend(names_warning);
         let _weld = timings::span(Phase::Weld);
         let weld = weld::weld(&primitives);
-        let mut edges = Vec::new();
-        let mut triangle_count = 0;
-        for (p, prim) in primitives.iter().enumerate() {
-            triangle_count += prim.triangles.len();
-            let nodes = &weld.node_of_vertex[p];
-            for t in &prim.triangles {
-                let [a, b, c] = t.map(|v| nodes[v as usize]);
-                edges.extend([(a, b), (b, c), (c, a)]);
+        let graph_of_triangles = || {
+            let mut edges = Vec::new();
+            let mut triangle_count = 0;
+            for (p, prim) in primitives.iter().enumerate() {
+                triangle_count += prim.triangles.len();
+                let nodes = &weld.node_of_vertex[p];
+                for t in &prim.triangles {
+                    let [a, b, c] = t.map(|v| nodes[v as usize]);
+                    edges.extend([(a, b), (b, c), (c, a)]);
+                }
             }
-        }
-        let graph = NodeGraph::from_edges(weld.node_first_vertex.len(), edges);
+            (NodeGraph::from_edges(weld.node_first_vertex.len(), edges), triangle_count)
+        };
+        // Every build needs the neutral mesh's D; it takes as long as the graph, so the
+        // two are made side by side.
+        let neutral_of_weld = || {
+            let points: Vec<Vec3> =
+                weld.node_first_vertex.iter().map(|&(p, v)| primitives[p as usize].positions[v as usize]).collect();
+            diameter(&points)
+        };
+        let ((graph, triangle_count), neutral_diameter) = rayon::join(graph_of_triangles, neutral_of_weld);
         Ok(MeshModel {
             mesh_index,
             name: mesh.get("name").and_then(Value::as_str).map(str::to_owned),
@@ -242,6 +253,7 @@ impl MeshModel {
             graph,
             triangle_count,
             weld_tolerance: weld.tolerance,
+            neutral_diameter,
         })
     }
 
@@ -371,6 +383,11 @@ impl MeshModel {
                 expression.terms.iter().fold(base, |acc, &(t, w)| acc + w * prim.position_delta(t, v as usize))
             })
             .collect()
+    }
+
+    /// D of the neutral mesh: [`diameter`] of [`MeshModel::neutral_positions`].
+    pub fn neutral_diameter(&self) -> f32 {
+        self.neutral_diameter
     }
 
     /// Node positions of the neutral mesh.

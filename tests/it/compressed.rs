@@ -706,6 +706,11 @@ mod ict {
         // splits some nodes and merges others, so the packed mesh has another node graph
         // (26,870 nodes against 26,465) and the rings, which follow the graph, reach
         // other nodes. A wrong dequantization is off by a good part of D.
+        // Measured alternative: a weld tolerance of 1e-4 of the diagonal (on the plain
+        // and the packed copy alike) welds both to 26,274 nodes and brings this case to
+        // 0.41 steps, but leaves plain -cc at 4.4 steps (and 3e-4 makes this one 4.4
+        // too), and it changes ICT's falloff enough that the per-material mask test's
+        // p99 goes from within 2/255 to 5.5/255.
         assert!(worst <= 0.01 * d, "ICT -cc -vpf: deltas differ by {worst} (step {step}, D = {d})");
     }
 
