@@ -81,9 +81,6 @@ pub struct SelectContext<'a> {
     /// The mesh's face, for `preset` and `space: face` (`None` when the recipe uses
     /// neither).
     pub face: Option<&'a Face>,
-    /// D of the neutral mesh for `min_relative` and `mirror`; `None` takes the one the
-    /// mesh model measured ([`MeshModel::neutral_diameter`]).
-    pub neutral_diameter: Option<f32>,
 }
 
 fn face_of<'a>(ctx: &SelectContext<'a>) -> Result<&'a Face> {
@@ -103,11 +100,6 @@ struct Cache {
     neutral: Option<Vec<Vec3>>,
     scene: Option<Vec<Vec3>>,
     face: Option<Vec<Vec3>>,
-}
-
-/// D of the neutral mesh: the caller's, else the one the mesh model measured.
-fn neutral_diameter(ctx: &SelectContext<'_>) -> Result<f32> {
-    Ok(ctx.neutral_diameter.unwrap_or_else(|| ctx.model.neutral_diameter()))
 }
 
 fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) -> Result<&'c [Vec3]> {
@@ -232,7 +224,7 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
             let moved = model.expression_positions(&expression);
             let bound = match m.bound() {
                 Some(MovingBound::Absolute(b)) => b as f32,
-                Some(MovingBound::RelativeToDiameter(f)) => f as f32 * neutral_diameter(ctx)?,
+                Some(MovingBound::RelativeToDiameter(f)) => f as f32 * ctx.model.neutral_diameter(),
                 None => {
                     return Err(Error::new(ErrorKind::Recipe, "moving: give exactly one of `min` and `min_relative`"))
                 }
@@ -280,7 +272,7 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
             let (q, nrm) = (v3(m.plane.point.value), v3(m.plane.normal.value).normalize_or_zero());
             // D does not depend on placement, but scene space may scale the mesh.
             let d = match m.space {
-                Space::Mesh => neutral_diameter(ctx)?,
+                Space::Mesh => ctx.model.neutral_diameter(),
                 _ => diameter(positions(ctx, cache, m.space)?),
             };
             let pts = positions(ctx, cache, m.space)?.to_vec();

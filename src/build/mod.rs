@@ -446,8 +446,7 @@ fn plan_target(
     let mesh = falloff::MeshScale { diameter: d, triangles: model.triangle_count() };
     let resolver =
         |x: &crate::recipe::Expression| resolve::expression(src, model, vrm, &crate::recipe::Located::new(x.clone()));
-    let neutral_diameter = Some(model.neutral_diameter());
-    let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver, face, neutral_diameter };
+    let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver, face };
     let mut regions = Vec::new();
     let mut reports = Vec::new();
     // How far each region's nodes travel at full weight, for the overlap warning.

@@ -224,14 +224,9 @@ impl Asset {
         if !glb::is_glb(&whole) {
             return Asset::from_vec(whole.to_vec(), Some(path), base_dir, options);
         }
-        let chunks = glb::parse(&whole)?;
-        let range_of = |part: &[u8]| {
-            let start = part.as_ptr() as usize - whole.as_ptr() as usize;
-            start..start + part.len()
-        };
-        let json_range = range_of(chunks.json);
-        let bin = chunks.bin.map(range_of).and_then(|r| whole.slice(r));
-        Asset::from_parts(&whole[json_range], bin, Container::Glb, Some(path), base_dir, options)
+        let layout = glb::layout_of(&whole)?;
+        let bin = layout.bin.and_then(|r| whole.slice(r));
+        Asset::from_parts(&whole[layout.json], bin, Container::Glb, Some(path), base_dir, options)
     }
 
     /// Parses an asset from bytes (GLB when they start with the GLB magic, else JSON).
@@ -244,13 +239,9 @@ impl Asset {
     /// Like [`Asset::from_bytes`], taking the bytes by value: a GLB's BIN chunk then
     /// becomes buffer 0 in place, without a second copy of the file in memory.
     pub fn from_vec(bytes: Vec<u8>, source: Option<&Path>, base_dir: &Path, options: &LoadOptions) -> Result<Asset> {
-        let range_of = |part: &[u8]| {
-            let start = part.as_ptr() as usize - bytes.as_ptr() as usize;
-            start..start + part.len()
-        };
         let (json_range, bin_range, container) = if glb::is_glb(&bytes) {
-            let chunks = glb::parse(&bytes)?;
-            (range_of(chunks.json), chunks.bin.map(range_of), Container::Glb)
+            let layout = glb::layout_of(&bytes)?;
+            (layout.json, layout.bin, Container::Glb)
         } else if !bytes.trim_ascii_start().starts_with(b"{")
             && source.is_some_and(|s| Container::for_path(s) == Container::Glb)
         {

@@ -54,8 +54,13 @@ pub fn bin_data_offset(json_len: u32) -> usize {
 
 /// Splits a GLB file into its chunks.
 pub fn parse(bytes: &[u8]) -> Result<GlbChunks<'_>> {
-    let layout = layout(bytes.len(), |at| read_u32(bytes, at))?;
+    let layout = layout_of(bytes)?;
     Ok(GlbChunks { json: &bytes[layout.json], bin: layout.bin.map(|r| &bytes[r]) })
+}
+
+/// The chunk layout of a GLB file held in one buffer (see [`layout`]).
+pub fn layout_of(bytes: &[u8]) -> Result<GlbLayout> {
+    layout(bytes.len(), |at| read_u32(bytes, at))
 }
 
 /// The chunk layout of a GLB file of `len` bytes, reading its little-endian `u32`s

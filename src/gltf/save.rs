@@ -56,7 +56,7 @@ impl<'a> PendingFile<'a> {
 
     /// A file of one buffer's bytes, written from where they lie.
     fn of_buffer(path: PathBuf, buffer: &'a Buffer) -> Self {
-        PendingFile { path, parts: buffer.parts().into_iter().filter(|p| !p.is_empty()).map(Cow::Borrowed).collect() }
+        PendingFile { path, parts: borrowed_parts(buffer).collect() }
     }
 
     fn concat(&self) -> Vec<u8> {
@@ -73,6 +73,11 @@ impl<'a> PendingFile<'a> {
         }
         rest.is_empty()
     }
+}
+
+/// A buffer's non-empty parts, borrowed for writing.
+fn borrowed_parts(buffer: &Buffer) -> impl Iterator<Item = Cow<'_, [u8]>> {
+    buffer.parts().into_iter().filter(|p| !p.is_empty()).map(Cow::Borrowed)
 }
 
 /// Writes `asset` to `path`; the container follows the extension (`.gltf` → JSON,
@@ -143,7 +148,7 @@ fn render_glb<'a>(asset: &'a Asset, path: &Path) -> Result<PendingFile<'a>> {
         let bin = &asset.buffers()[0];
         let (head, tail) = glb::write_around(&json, bin.len())?;
         let mut parts = vec![Cow::Owned(head)];
-        parts.extend(bin.parts().into_iter().filter(|p| !p.is_empty()).map(Cow::Borrowed));
+        parts.extend(borrowed_parts(bin));
         parts.push(Cow::Owned(tail));
         return Ok(PendingFile { path: path.to_path_buf(), parts });
     }
