@@ -100,7 +100,7 @@ pub fn overlap_weights(regions: &[&[f32]], n_nodes: usize, overlap: Overlap) -> 
     out
 }
 
-type Channel = fn(&TargetAttributes) -> Option<&Vec<Vec3>>;
+type Channel = fn(&TargetAttributes) -> Option<&[Vec3]>;
 
 fn expression_delta(prim: &Primitive, expression: &Expression, channel: Channel, v: usize) -> Vec3 {
     expression.terms.iter().fold(Vec3::ZERO, |acc, &(t, w)| match prim.targets.get(t).and_then(channel) {
@@ -126,9 +126,9 @@ pub fn compose(
     let effective = overlap_weights(&weights, model.n_nodes(), overlap);
     let mut expressions: Vec<&Expression> = vec![base];
     expressions.extend(regions.iter().map(|r| r.target));
-    let position: Channel = |a| a.position.as_ref();
-    let normal: Channel = |a| a.normal.as_ref();
-    let tangent: Channel = |a| a.tangent.as_ref();
+    let position: Channel = |a| a.position.as_deref();
+    let normal: Channel = |a| a.normal.as_deref();
+    let tangent: Channel = |a| a.tangent.as_deref();
     model
         .primitives()
         .iter()

@@ -340,9 +340,9 @@ fn built_target(deltas: &[PrimitiveDeltas]) -> Vec<TargetAttributes> {
     deltas
         .iter()
         .map(|d| TargetAttributes {
-            position: Some(d.position.clone()),
-            normal: d.normal.clone(),
-            tangent: d.tangent.clone(),
+            position: Some(d.position.clone().into()),
+            normal: d.normal.clone().map(Into::into),
+            tangent: d.tangent.clone().map(Into::into),
         })
         .collect()
 }

@@ -9,7 +9,7 @@
 use serde_json::Value;
 
 use crate::error::{Error, Result};
-use crate::gltf::{gl, Asset};
+use crate::gltf::{gl, Asset, Bytes, Vec3Array};
 
 /// A component type (`componentType`) of an accessor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -667,6 +667,40 @@ pub fn read_vec3(asset: &Asset, index: usize, referenced_from: &str) -> Result<V
         ));
     }
     Ok(flat.chunks_exact(3).map(|c| glam::Vec3::new(c[0], c[1], c[2])).collect())
+}
+
+/// [`read_vec3`], with the same checks, except that a float accessor in a mapped buffer
+/// is left undecoded until used ([`Vec3Array::lazy`]): its values are not checked here,
+/// which [`Vec3Array::find_non_finite`] does without decoding them.
+pub fn read_vec3_array(asset: &Asset, index: usize, referenced_from: &str) -> Result<Vec3Array> {
+    let info = info(asset, index, referenced_from)?;
+    let (Some(view), Some(3), false) = (info.buffer_view, plain_f32(&info), info.sparse) else {
+        return read_vec3(asset, index, referenced_from).map(Vec3Array::from);
+    };
+    let p = place(index);
+    info.count.checked_mul(3).ok_or_else(|| Error::invalid(&p, "count overflows"))?;
+    let (bytes, stride, _) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
+    let lazy = (info.count > 0)
+        .then(|| mapped_view_range(asset, view, info.byte_offset..bytes.len()))
+        .flatten()
+        .and_then(|mapped| Vec3Array::lazy(mapped, stride, info.count));
+    match lazy {
+        Some(vectors) => Ok(vectors),
+        None => read_plain_vec3(asset, &info, view).map(Vec3Array::from),
+    }
+}
+
+/// Bytes `range` of bufferView `view_index`, shared with the file's map; `None` for a
+/// view that is compressed, not in a mapped buffer, or malformed (the callers have
+/// checked the range against the view with [`dense_range`] already).
+fn mapped_view_range(asset: &Asset, view_index: usize, range: std::ops::Range<usize>) -> Option<Bytes> {
+    if asset.decoded_view(view_index).is_some() {
+        return None;
+    }
+    let view = asset.array("bufferViews").get(view_index)?;
+    let buffer = asset.buffers().get(view.get("buffer")?.as_u64()? as usize)?;
+    let offset = view.get("byteOffset").map_or(Some(0), Value::as_u64)? as usize;
+    buffer.shared(offset.checked_add(range.start)?..offset.checked_add(range.end)?)
 }
 
 /// [`read_vec3`] of a dense accessor of plain floats (nearly every position and delta),

@@ -100,6 +100,16 @@ impl Buffer {
         [&self.loaded, &self.appended]
     }
 
+    /// The loaded bytes in `range`, sharing the file's map instead of copying; `None`
+    /// when they are not mapped or the range is not inside them.
+    pub fn shared(&self, range: std::ops::Range<usize>) -> Option<Bytes> {
+        if self.loaded.is_mapped() {
+            self.loaded.slice(range)
+        } else {
+            None
+        }
+    }
+
     /// True when the loaded bytes are a map of the file (see [`LoadOptions::map_files`]).
     pub fn is_mapped(&self) -> bool {
         self.loaded.is_mapped()

@@ -107,10 +107,163 @@ impl std::fmt::Debug for Bytes {
     }
 }
 
+/// 3-vectors of an accessor: decoded, or decoded from a mapped file on first use;
+/// derefs to the slice either way.
+///
+/// A mesh's morph targets are most of an asset's bytes (the ICT head: 57 targets of
+/// 26k vertices), and a build reads few of them whole: welding compares the deltas of
+/// the few vertices that share a position, which [`Vec3Array::get`] reads one at a time.
+/// So a float accessor in a mapped buffer is checked at load (every value finite, by a
+/// scan of its bytes) and decoded only when something needs the whole slice; the values
+/// are the same either way. A clone shares the decoded vectors.
+#[derive(Clone)]
+pub struct Vec3Array(Vec3Repr);
+
+#[derive(Clone)]
+enum Vec3Repr {
+    Owned(Vec<glam::Vec3>),
+    Lazy(Arc<LazyVec3s>),
+}
+
+/// `count` vectors of three little-endian floats, `stride` bytes apart from the start of
+/// `bytes` (which [`Vec3Array::lazy`] checked holds them all).
+struct LazyVec3s {
+    bytes: Bytes,
+    stride: usize,
+    count: usize,
+    decoded: std::sync::OnceLock<Vec<glam::Vec3>>,
+}
+
+impl LazyVec3s {
+    fn get(&self, i: usize) -> glam::Vec3 {
+        let float = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        let e = &self.bytes[i * self.stride..i * self.stride + 12];
+        glam::Vec3::new(float(&e[0..4]), float(&e[4..8]), float(&e[8..12]))
+    }
+
+    fn decoded(&self) -> &[glam::Vec3] {
+        self.decoded.get_or_init(|| (0..self.count).map(|i| self.get(i)).collect())
+    }
+}
+
+impl Vec3Array {
+    /// `count` vectors of three floats `stride` bytes apart in mapped `bytes`, decoded on
+    /// first use; `None` when the bytes are not mapped (then decoding them now costs no
+    /// more) or do not hold `count` vectors.
+    pub fn lazy(bytes: Bytes, stride: usize, count: usize) -> Option<Vec3Array> {
+        let needed = count.checked_sub(1)?.checked_mul(stride)?.checked_add(12)?;
+        (bytes.is_mapped() && stride >= 12 && needed <= bytes.len()).then(|| {
+            Vec3Array(Vec3Repr::Lazy(Arc::new(LazyVec3s { bytes, stride, count, decoded: Default::default() })))
+        })
+    }
+
+    /// Vector `i`, without decoding the others. Panics when `i` is out of bounds, as
+    /// indexing does.
+    pub fn get(&self, i: usize) -> glam::Vec3 {
+        match &self.0 {
+            Vec3Repr::Owned(v) => v[i],
+            Vec3Repr::Lazy(lazy) => match lazy.decoded.get() {
+                Some(v) => v[i],
+                None => {
+                    assert!(i < lazy.count, "index {i} out of bounds for {} vectors", lazy.count);
+                    lazy.get(i)
+                }
+            },
+        }
+    }
+
+    /// Number of vectors, without decoding them.
+    pub fn count(&self) -> usize {
+        match &self.0 {
+            Vec3Repr::Owned(v) => v.len(),
+            Vec3Repr::Lazy(lazy) => lazy.count,
+        }
+    }
+
+    /// The first vector with a component that is not finite (NaN or infinite), without
+    /// decoding: on undecoded floats the exponent bits are tested where they lie.
+    pub fn find_non_finite(&self) -> Option<usize> {
+        match &self.0 {
+            Vec3Repr::Owned(v) => v.iter().position(|p| !p.is_finite()),
+            Vec3Repr::Lazy(lazy) => {
+                // All exponent bits set: an infinity or a NaN, exactly what `is_finite` refuses.
+                let bad = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) & 0x7f80_0000 == 0x7f80_0000;
+                (0..lazy.count).position(|i| {
+                    let e = &lazy.bytes[i * lazy.stride..i * lazy.stride + 12];
+                    bad(&e[0..4]) | bad(&e[4..8]) | bad(&e[8..12])
+                })
+            }
+        }
+    }
+
+    /// The vectors as an owned vector (decoded, or copied from the decoded ones).
+    pub fn into_vec(self) -> Vec<glam::Vec3> {
+        match self.0 {
+            Vec3Repr::Owned(v) => v,
+            Vec3Repr::Lazy(lazy) => lazy.decoded().to_vec(),
+        }
+    }
+
+    /// True when the vectors have not been decoded yet.
+    pub fn is_undecoded(&self) -> bool {
+        matches!(&self.0, Vec3Repr::Lazy(lazy) if lazy.decoded.get().is_none())
+    }
+}
+
+impl From<Vec<glam::Vec3>> for Vec3Array {
+    fn from(v: Vec<glam::Vec3>) -> Vec3Array {
+        Vec3Array(Vec3Repr::Owned(v))
+    }
+}
+
+impl FromIterator<glam::Vec3> for Vec3Array {
+    fn from_iter<I: IntoIterator<Item = glam::Vec3>>(iter: I) -> Vec3Array {
+        Vec3Array(Vec3Repr::Owned(iter.into_iter().collect()))
+    }
+}
+
+impl Default for Vec3Array {
+    fn default() -> Vec3Array {
+        Vec3Array(Vec3Repr::Owned(Vec::new()))
+    }
+}
+
+impl Deref for Vec3Array {
+    type Target = [glam::Vec3];
+    fn deref(&self) -> &[glam::Vec3] {
+        match &self.0 {
+            Vec3Repr::Owned(v) => v,
+            Vec3Repr::Lazy(lazy) => lazy.decoded(),
+        }
+    }
+}
+
+impl<'a> IntoIterator for &'a Vec3Array {
+    type Item = &'a glam::Vec3;
+    type IntoIter = std::slice::Iter<'a, glam::Vec3>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl std::fmt::Debug for Vec3Array {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let how = if self.is_undecoded() { "undecoded" } else { "decoded" };
+        write!(f, "Vec3Array({} vectors, {how})", self.count())
+    }
+}
+
+impl PartialEq for Vec3Array {
+    fn eq(&self, other: &Vec3Array) -> bool {
+        **self == **other
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::io::Write;
+    use std::path::Path;
 
     #[test]
     fn a_mapped_slice_reads_the_file_bytes_and_truncates_within_itself() {
@@ -131,5 +284,65 @@ mod tests {
         assert!(whole.slice(10..5001).is_none());
         let owned = Bytes::from(content.clone()).slice(4990..5000).unwrap();
         assert_eq!(&owned[..], &content[4990..]);
+    }
+
+    /// Interleaved vectors (a delta beside a normal, 24 bytes apart) in a mapped file.
+    fn mapped_vectors(dir: &Path, vectors: &[[f32; 3]]) -> Bytes {
+        let path = dir.join("v.bin");
+        let mut content = Vec::new();
+        for v in vectors {
+            content.extend(v.iter().flat_map(|c| c.to_le_bytes()));
+            content.extend([0xAB; 12]);
+        }
+        std::fs::write(&path, &content).unwrap();
+        Bytes::map(&File::open(&path).unwrap(), content.len() as u64, &path, "the test file").unwrap()
+    }
+
+    #[test]
+    fn lazy_vectors_read_one_at_a_time_and_decode_on_first_use() {
+        let dir = tempfile::tempdir().unwrap();
+        let values = [[1.0, -2.0, 3.5], [0.0, 1e-30, -0.0], [7.0, 8.0, 9.0]];
+        let array = Vec3Array::lazy(mapped_vectors(dir.path(), &values), 24, 3).expect("mapped and long enough");
+        assert!(array.is_undecoded());
+        assert_eq!(array.count(), 3);
+        assert_eq!(array.get(2), glam::Vec3::from(values[2]));
+        assert_eq!(array.find_non_finite(), None);
+        let clone = array.clone();
+        assert!(array.is_undecoded(), "get, count and the finite check decode nothing");
+        let expected: Vec<glam::Vec3> = values.iter().map(|&v| v.into()).collect();
+        assert_eq!(&array[..], &expected[..]);
+        assert!(!array.is_undecoded() && !clone.is_undecoded(), "clones share the decoded vectors");
+        assert_eq!(array.get(1), expected[1]);
+        assert_eq!(array, Vec3Array::from(expected.clone()));
+        assert_eq!(clone.into_vec(), expected);
+    }
+
+    #[test]
+    fn lazy_vectors_find_the_first_value_that_is_not_finite_without_decoding() {
+        let dir = tempfile::tempdir().unwrap();
+        for (bad, at) in [(f32::NAN, 0), (f32::INFINITY, 1), (f32::NEG_INFINITY, 2)] {
+            let mut values = [[1.0f32; 3]; 4];
+            values[at + 1][at] = bad;
+            values[3][0] = f32::NAN;
+            let array = Vec3Array::lazy(mapped_vectors(dir.path(), &values), 24, 4).unwrap();
+            assert_eq!(array.find_non_finite(), Some(at + 1), "{bad}");
+            assert!(array.is_undecoded());
+            let decoded = Vec3Array::from(array.to_vec());
+            assert_eq!(decoded.find_non_finite(), Some(at + 1), "the decoded check agrees");
+        }
+    }
+
+    #[test]
+    fn only_mapped_bytes_that_hold_every_vector_are_left_undecoded() {
+        let dir = tempfile::tempdir().unwrap();
+        let mapped = mapped_vectors(dir.path(), &[[1.0; 3], [2.0; 3]]);
+        assert!(Vec3Array::lazy(mapped.clone(), 24, 2).is_some());
+        // 2 × 24 − 12 bytes suffice for two vectors; a third would run past the end.
+        assert!(Vec3Array::lazy(mapped.slice(0..36).unwrap(), 24, 2).is_some());
+        assert!(Vec3Array::lazy(mapped.slice(0..35).unwrap(), 24, 2).is_none());
+        assert!(Vec3Array::lazy(mapped.clone(), 24, 3).is_none());
+        assert!(Vec3Array::lazy(mapped.clone(), 8, 2).is_none(), "vectors may not overlap");
+        assert!(Vec3Array::lazy(mapped.clone(), 24, 0).is_none(), "nothing to leave undecoded");
+        assert!(Vec3Array::lazy(Bytes::from(mapped.to_vec()), 24, 2).is_none(), "owned bytes decode now");
     }
 }

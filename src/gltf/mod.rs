@@ -13,5 +13,5 @@ pub mod uri;
 pub mod validate;
 
 pub use asset::{Asset, Buffer, BufferOrigin, Container, LoadOptions};
-pub use bytes::{Bytes, MAP_THRESHOLD};
+pub use bytes::{Bytes, Vec3Array, MAP_THRESHOLD};
 pub use save::{glb_bytes, render_files, save, save_with_files, write_file_atomically, SaveOptions};

@@ -21,18 +21,18 @@ pub use diameter::diameter;
 pub use graph::NodeGraph;
 
 use crate::error::{Error, Result, Warning};
-use crate::gltf::{accessor, Asset};
+use crate::gltf::{accessor, Asset, Vec3Array};
 use crate::timings::{self, Phase};
 
 /// Morph target attributes of one primitive. Absent attributes mean zero deltas.
 #[derive(Debug, Clone, Default)]
 pub struct TargetAttributes {
     /// POSITION deltas.
-    pub position: Option<Vec<Vec3>>,
+    pub position: Option<Vec3Array>,
     /// NORMAL deltas.
-    pub normal: Option<Vec<Vec3>>,
+    pub normal: Option<Vec3Array>,
     /// TANGENT deltas (xyz; targets carry no handedness).
-    pub tangent: Option<Vec<Vec3>>,
+    pub tangent: Option<Vec3Array>,
 }
 
 /// One primitive's decoded geometry.
@@ -72,7 +72,7 @@ impl Primitive {
 
     /// The POSITION delta of vertex `v` in target `t` (zero where the target has none).
     pub fn position_delta(&self, t: usize, v: usize) -> Vec3 {
-        self.targets.get(t).and_then(|a| a.position.as_ref()).map_or(Vec3::ZERO, |p| p[v])
+        self.targets.get(t).and_then(|a| a.position.as_ref()).map_or(Vec3::ZERO, |p| p.get(v))
     }
 }
 
@@ -214,13 +214,16 @@ impl MeshModel {
     ) -> Result<MeshModel> {
         let mesh = asset.element("meshes", mesh_index, "/meshes")?;
         let decode = timings::span(Phase::Decode);
-        let primitives = decode_mesh(asset, mesh_index, needs, warnings)?;
+        let DecodedMesh { primitives, order } = decode_mesh(asset, mesh_index, needs, warnings)?;
         drop(decode);
         let n_targets = primitives[0].targets.len();
         let (target_names, name_source, names_warning) = document_target_names(mesh, mesh_index, n_targets);
         warnings.extend(names_warning);
         let _weld = timings::span(Phase::Weld);
-        let weld = weld::weld(&primitives);
+        let weld = match order {
+            Some((order, shared_deltas)) => weld::weld_ordered(&primitives, order, &shared_deltas),
+            None => weld::weld(&primitives),
+        };
         let graph_of_triangles = || {
             let mut edges = Vec::new();
             let mut triangle_count = 0;
@@ -436,7 +439,7 @@ fn decode_mesh(
     mesh_index: usize,
     needs: &DecodeNeeds,
     warnings: &mut Vec<Warning>,
-) -> Result<Vec<Primitive>> {
+) -> Result<DecodedMesh> {
     let mesh = asset.element("meshes", mesh_index, "/meshes")?;
     let mp = format!("/meshes/{mesh_index}");
     let prims_json = mesh
@@ -448,22 +451,65 @@ fn decode_mesh(
     }
     let n_targets = prims_json[0].get("targets").and_then(Value::as_array).map_or(0, Vec::len);
     check_decode_budget(asset, &mp, prims_json)?;
-    // Primitives decode in parallel; results and warnings are gathered in primitive
-    // order, and the first error in that order wins, so the outcome is deterministic.
-    let decoded: Vec<(Result<Primitive>, Vec<Warning>)> = prims_json
+    // Primitives decode in parallel, geometry first: the weld compares the deltas of
+    // vertices that share a position, which are gathered while each target is decoded.
+    // Results and warnings are taken in primitive order, geometry before targets, and
+    // the first error in that order wins, so the outcome is deterministic.
+    let place = |p: usize| format!("{mp}/primitives/{p}");
+    let geometry: Vec<(Result<Geometry>, Vec<Warning>)> = prims_json
         .par_iter()
         .enumerate()
         .map(|(p, prim)| {
             let mut local = Vec::new();
-            (decode_primitive(asset, &format!("{mp}/primitives/{p}"), p, prim, n_targets, needs, &mut local), local)
+            (decode_geometry(asset, &place(p), p, prim, n_targets, needs, &mut local), local)
         })
         .collect();
-    let mut primitives = Vec::with_capacity(decoded.len());
-    for (primitive, local) in decoded {
+    // Targets of the primitives before the first with bad geometry (their errors come
+    // first), and of all when none is bad.
+    let good = geometry.iter().take_while(|(g, _)| g.is_ok()).count();
+    let decoded: Vec<&Geometry> = geometry[..good].iter().filter_map(|(g, _)| g.as_ref().ok()).collect();
+    let order = (good == geometry.len() && needs.geometry).then(|| {
+        let primitives: Vec<&Primitive> = decoded.iter().map(|(prim, _)| prim).collect();
+        weld::position_order_of(&primitives)
+    });
+    let no_shared = Vec::new();
+    let targets: Vec<Result<DecodedTargets>> = decoded
+        .par_iter()
+        .enumerate()
+        .map(|(p, (_, n))| {
+            let shared = order.as_ref().map_or(&no_shared, |o| &o.shared[p]);
+            decode_targets(asset, &place(p), &prims_json[p], *n, needs, shared)
+        })
+        .collect();
+    let mut primitives = Vec::with_capacity(geometry.len());
+    let mut shared_deltas = Vec::with_capacity(geometry.len());
+    let mut targets = targets.into_iter();
+    for (decoded, local) in geometry {
         warnings.extend(local);
-        primitives.push(primitive?);
+        let (mut primitive, _) = decoded?;
+        // Present: one result per primitive before the first bad one.
+        let decoded = targets.next().expect("targets decoded for every good primitive")?;
+        primitive.targets = decoded.attributes;
+        primitives.push(primitive);
+        shared_deltas.push(decoded.gathered);
     }
-    Ok(primitives)
+    Ok(DecodedMesh { primitives, order: order.map(|o| (o, shared_deltas)) })
+}
+
+/// A primitive's geometry (targets still empty) and its vertex count.
+type Geometry = (Primitive, usize);
+
+/// A primitive's targets, and the POSITION deltas of its shared vertices in each.
+struct DecodedTargets {
+    attributes: Vec<TargetAttributes>,
+    gathered: Vec<Vec<Vec3>>,
+}
+
+/// A decoded mesh: its primitives and, when geometry was decoded, the vertices' order by
+/// position with the deltas of the vertices that share one.
+struct DecodedMesh {
+    primitives: Vec<Primitive>,
+    order: Option<(weld::PositionOrder, weld::SharedDeltas)>,
 }
 
 /// Refuses, before decoding, a mesh whose attributes and targets would decode to far more
@@ -605,22 +651,24 @@ fn check_vec3(asset: &Asset, index: usize, place: &str, count: Option<usize>, wh
 
 /// Reads a VEC3 attribute, checking its count against POSITION's (when given) and that
 /// every value is finite.
-fn read_checked_vec3(asset: &Asset, index: usize, place: &str, count: Option<usize>, what: &str) -> Result<Vec<Vec3>> {
-    let values = accessor::read_vec3(asset, index, place)?;
-    if let Some(count) = count.filter(|&c| c != values.len()) {
-        return Err(Error::invalid(place, format!("{what} has {} elements but POSITION has {count}", values.len())));
+fn read_checked_vec3(asset: &Asset, index: usize, place: &str, count: Option<usize>, what: &str) -> Result<Vec3Array> {
+    let values = accessor::read_vec3_array(asset, index, place)?;
+    if let Some(count) = count.filter(|&c| c != values.count()) {
+        return Err(Error::invalid(place, format!("{what} has {} elements but POSITION has {count}", values.count())));
     }
-    if let Some(v) = values.iter().position(|p| !p.is_finite()) {
+    if let Some(v) = values.find_non_finite() {
         return Err(Error::invalid(
             format!("/accessors/{index}"),
-            format!("{what} of vertex {v} is not finite ({})", values[v]),
+            format!("{what} of vertex {v} is not finite ({})", values.get(v)),
         )
         .hint("re-export the asset: positions and deltas must be finite numbers"));
     }
     Ok(values)
 }
 
-fn decode_primitive(
+/// Decodes (or checks) one primitive's geometry; its targets are left empty for
+/// [`decode_targets`]. Returns it with its vertex count.
+fn decode_geometry(
     asset: &Asset,
     pp: &str,
     index: usize,
@@ -628,7 +676,7 @@ fn decode_primitive(
     n_targets: usize,
     needs: &DecodeNeeds,
     warnings: &mut Vec<Warning>,
-) -> Result<Primitive> {
+) -> Result<Geometry> {
     if prim.get("extensions").and_then(|e| e.get("KHR_draco_mesh_compression")).is_some() {
         // Draco with uncompressed fallback attributes: read the fallback.
         warnings.push(Warning::new(pp, "KHR_draco_mesh_compression present; reading the uncompressed attributes"));
@@ -642,23 +690,15 @@ fn decode_primitive(
         Error::invalid(&ap, "primitive without POSITION")
             .hint("every primitive of a morphable mesh needs vertex positions")
     })?;
-    // Reads (or, when not needed, only checks) a VEC3 attribute.
-    let vec3 = |keep: bool, i: usize, place: &str, count: Option<usize>, what: &str| -> Result<Option<Vec<Vec3>>> {
-        if keep {
-            read_checked_vec3(asset, i, place, count, what).map(Some)
-        } else {
-            check_vec3(asset, i, place, count, what).map(|_| None)
-        }
-    };
     let (positions, n) = if needs.geometry {
-        let positions = read_checked_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?;
+        let positions = read_checked_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?.into_vec();
         let n = positions.len();
         (positions, n)
     } else {
         (Vec::new(), check_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?)
     };
     let normals = match attribute_index(attrs, "NORMAL", &ap)? {
-        Some(i) => vec3(needs.geometry, i, &format!("{ap}/NORMAL"), Some(n), "NORMAL")?,
+        Some(i) => vec3(asset, needs.geometry, i, &format!("{ap}/NORMAL"), Some(n), "NORMAL")?.map(Vec3Array::into_vec),
         None => None,
     };
     let has_tangents = attrs.get("TANGENT").is_some();
@@ -704,30 +744,65 @@ fn decode_primitive(
     if targets_json.len() != n_targets {
         return Err(Error::invalid(format!("{pp}/targets"), format!("{} morph targets, but the mesh's first primitive has {n_targets}; glTF requires the same count on every primitive", targets_json.len())));
     }
-    // Targets decode in parallel too (one primitive often holds most of a mesh), gathered
+    let attributes = attrs.as_object().map(|o| o.keys().cloned().collect()).unwrap_or_default();
+    let material = prim.get("material").and_then(Value::as_u64).map(|m| m as usize);
+    let targets = Vec::new();
+    Ok((Primitive { index, mode, positions, normals, has_tangents, triangles, targets, material, attributes }, n))
+}
+
+/// Decodes (or checks) the morph targets of one primitive of `n_vertices` vertices, and
+/// gathers the POSITION deltas of its `shared` vertices in each.
+fn decode_targets(
+    asset: &Asset,
+    pp: &str,
+    prim: &Value,
+    n_vertices: usize,
+    needs: &DecodeNeeds,
+    shared: &[u32],
+) -> Result<DecodedTargets> {
+    let n = Some(n_vertices);
+    let targets_json = prim.get("targets").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+    // Targets decode in parallel (one primitive often holds most of a mesh), gathered
     // in target order; the first error in that order wins.
-    let decoded: Vec<Result<TargetAttributes>> = targets_json
+    let decoded: Vec<Result<(TargetAttributes, Vec<Vec3>)>> = targets_json
         .par_iter()
         .enumerate()
         .map(|(t, target)| {
             let tp = format!("{pp}/targets/{t}");
-            let read = |name: &str| -> Result<Option<Vec<Vec3>>> {
+            let read = |name: &str| -> Result<Option<Vec3Array>> {
                 let keep = match name {
                     "POSITION" => needs.geometry,
                     _ => needs.wants_normals_of(t),
                 };
                 match attribute_index(target, name, &tp)? {
-                    Some(i) => vec3(keep, i, &format!("{tp}/{name}"), Some(n), &format!("target {t} {name}")),
+                    Some(i) => vec3(asset, keep, i, &format!("{tp}/{name}"), n, &format!("target {t} {name}")),
                     None => Ok(None),
                 }
             };
-            Ok(TargetAttributes { position: read("POSITION")?, normal: read("NORMAL")?, tangent: read("TANGENT")? })
+            let position = read("POSITION")?;
+            // Right after its check, while the target's bytes are in the cache.
+            let gathered = weld::gather_shared(position.as_ref(), shared);
+            Ok((TargetAttributes { position, normal: read("NORMAL")?, tangent: read("TANGENT")? }, gathered))
         })
         .collect();
-    let targets = decoded.into_iter().collect::<Result<Vec<_>>>()?;
-    let attributes = attrs.as_object().map(|o| o.keys().cloned().collect()).unwrap_or_default();
-    let material = prim.get("material").and_then(Value::as_u64).map(|m| m as usize);
-    Ok(Primitive { index, mode, positions, normals, has_tangents, triangles, targets, material, attributes })
+    let (attributes, gathered) = decoded.into_iter().collect::<Result<Vec<_>>>()?.into_iter().unzip();
+    Ok(DecodedTargets { attributes, gathered })
+}
+
+/// Reads (or, when not `keep`, only checks) a VEC3 attribute.
+fn vec3(
+    asset: &Asset,
+    keep: bool,
+    i: usize,
+    place: &str,
+    count: Option<usize>,
+    what: &str,
+) -> Result<Option<Vec3Array>> {
+    if keep {
+        read_checked_vec3(asset, i, place, count, what).map(Some)
+    } else {
+        check_vec3(asset, i, place, count, what).map(|_| None)
+    }
 }
 
 /// Triangles of mode 4 (list), 5 (strip) or 6 (fan), as glTF 2.0 §3.7.2.1 orders them.

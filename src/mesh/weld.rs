@@ -87,11 +87,24 @@ fn ordered_bits(x: f32) -> u32 {
     }
 }
 
-/// Every (primitive, vertex) of `primitives` in geometric order: base position
-/// (x, then y, then z), then the delta in each target in turn, then (primitive, vertex),
-/// a total order. Positions are compared as integer keys in one sort; only runs of equal
-/// positions (seam duplicates, a few per cent of a mesh) compare deltas.
-fn geometric_order(primitives: &[Primitive], n_targets: usize) -> Vec<(u32, u32)> {
+/// Every (primitive, vertex) in order of base position (x, then y, then z, then
+/// (primitive, vertex)), and the runs of vertices at one position: seam duplicates, a few
+/// per cent of a mesh, the only vertices whose deltas the weld compares.
+pub struct PositionOrder {
+    order: Vec<(u32, u32)>,
+    runs: Vec<std::ops::Range<usize>>,
+    /// Per primitive, its vertices in runs, in increasing order: the vertices whose
+    /// deltas [`SharedDeltas`] holds.
+    pub shared: Vec<Vec<u32>>,
+}
+
+/// Sorts the vertices of `primitives` by base position (their targets are not read).
+pub fn position_order(primitives: &[Primitive]) -> PositionOrder {
+    position_order_of(&primitives.iter().collect::<Vec<_>>())
+}
+
+/// [`position_order`] of primitives held apart.
+pub fn position_order_of(primitives: &[&Primitive]) -> PositionOrder {
     let mut keyed: Vec<([u32; 3], (u32, u32))> = primitives
         .iter()
         .enumerate()
@@ -102,30 +115,128 @@ fn geometric_order(primitives: &[Primitive], n_targets: usize) -> Vec<(u32, u32)
         })
         .collect();
     keyed.sort_unstable();
-    let delta_key = |(p, v): (u32, u32), t: usize| {
-        let d = primitives[p as usize].position_delta(t, v as usize);
-        [ordered_bits(d.x), ordered_bits(d.y), ordered_bits(d.z)]
-    };
-    let mut order: Vec<(u32, u32)> = keyed.iter().map(|&(_, vertex)| vertex).collect();
+    let order: Vec<(u32, u32)> = keyed.iter().map(|&(_, vertex)| vertex).collect();
+    let mut runs = Vec::new();
+    let mut shared = vec![Vec::new(); primitives.len()];
     let mut start = 0;
     while start < keyed.len() {
         let end = start + keyed[start..].iter().take_while(|(k, _)| *k == keyed[start].0).count();
         if end - start > 1 {
-            order[start..end].sort_unstable_by(|&a, &b| {
-                (0..n_targets)
-                    .map(|t| delta_key(a, t).cmp(&delta_key(b, t)))
-                    .find(|o| o.is_ne())
-                    .unwrap_or(std::cmp::Ordering::Equal)
-                    .then(a.cmp(&b))
-            });
+            for &(p, v) in &order[start..end] {
+                shared[p as usize].push(v);
+            }
+            runs.push(start..end);
         }
         start = end;
+    }
+    for vertices in &mut shared {
+        vertices.sort_unstable();
+    }
+    PositionOrder { order, runs, shared }
+}
+
+/// The POSITION deltas of the vertices in [`PositionOrder::shared`]: `[primitive][target]`
+/// holds one delta per shared vertex of that primitive, in its order. Decoding gathers
+/// them from each target while its bytes are in the cache: read afterwards, vertex by
+/// vertex across 57 undecoded targets, they would miss it on nearly every read.
+pub type SharedDeltas = Vec<Vec<Vec<Vec3>>>;
+
+/// The deltas of `shared` vertices in `target` (zero where it has none).
+pub fn gather_shared(target: Option<&crate::gltf::Vec3Array>, shared: &[u32]) -> Vec<Vec3> {
+    match target {
+        Some(deltas) => shared.iter().map(|&v| deltas.get(v as usize)).collect(),
+        None => vec![Vec3::ZERO; shared.len()],
+    }
+}
+
+/// [`SharedDeltas`] read from decoded primitives.
+fn shared_deltas(primitives: &[Primitive], order: &PositionOrder) -> SharedDeltas {
+    primitives
+        .iter()
+        .zip(&order.shared)
+        .map(|(prim, shared)| prim.targets.iter().map(|t| gather_shared(t.position.as_ref(), shared)).collect())
+        .collect()
+}
+
+/// The deltas of the shared vertices in every target, one row of `n_targets` vectors
+/// per vertex, which the ordering and the weld compare again and again.
+struct DeltaRows {
+    /// Row of each vertex, per primitive (`u32::MAX`: none).
+    row_of: Vec<Vec<u32>>,
+    rows: Vec<Vec3>,
+    n_targets: usize,
+}
+
+impl DeltaRows {
+    fn new(primitives: &[Primitive], order: &PositionOrder, deltas: &SharedDeltas, n_targets: usize) -> DeltaRows {
+        let mut row_of: Vec<Vec<u32>> = primitives.iter().map(|p| vec![u32::MAX; p.n_vertices()]).collect();
+        let total: usize = order.shared.iter().map(Vec::len).sum();
+        let mut rows = vec![Vec3::ZERO; total * n_targets];
+        let mut first = 0;
+        for (p, shared) in order.shared.iter().enumerate() {
+            for (k, &v) in shared.iter().enumerate() {
+                row_of[p][v as usize] = (first + k) as u32;
+            }
+            for (t, column) in deltas[p].iter().enumerate().take(n_targets) {
+                for (k, &d) in column.iter().enumerate() {
+                    rows[(first + k) * n_targets + t] = d;
+                }
+            }
+            first += shared.len();
+        }
+        DeltaRows { row_of, rows, n_targets }
+    }
+
+    /// The row of `vertex`: stored, or read into `scratch`.
+    fn row<'a>(&'a self, primitives: &[Primitive], (p, v): (u32, u32), scratch: &'a mut Vec<Vec3>) -> &'a [Vec3] {
+        match self.row_of[p as usize][v as usize] {
+            u32::MAX => {
+                let prim = &primitives[p as usize];
+                scratch.clear();
+                scratch.extend((0..self.n_targets).map(|t| prim.position_delta(t, v as usize)));
+                scratch
+            }
+            r => &self.rows[r as usize * self.n_targets..(r as usize + 1) * self.n_targets],
+        }
+    }
+
+    /// The row of a shared vertex.
+    fn stored(&self, (p, v): (u32, u32)) -> &[Vec3] {
+        let r = self.row_of[p as usize][v as usize] as usize;
+        &self.rows[r * self.n_targets..(r + 1) * self.n_targets]
+    }
+}
+
+/// Every (primitive, vertex) of `primitives` in geometric order: base position
+/// (x, then y, then z), then the delta in each target in turn, then (primitive, vertex),
+/// a total order. Only runs of equal positions compare deltas.
+fn geometric_order(order: PositionOrder, rows: &DeltaRows) -> Vec<(u32, u32)> {
+    let PositionOrder { mut order, runs, .. } = order;
+    let key = |d: &Vec3| [ordered_bits(d.x), ordered_bits(d.y), ordered_bits(d.z)];
+    for run in runs {
+        order[run].sort_unstable_by(|&a, &b| {
+            rows.stored(a)
+                .iter()
+                .zip(rows.stored(b))
+                .map(|(da, db)| key(da).cmp(&key(db)))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+                .then(a.cmp(&b))
+        });
     }
     order
 }
 
 /// Welds the vertices of `primitives`.
 pub fn weld(primitives: &[Primitive]) -> Weld {
+    let order = position_order(primitives);
+    let deltas = shared_deltas(primitives, &order);
+    weld_ordered(primitives, order, &deltas)
+}
+
+/// [`weld`], given the vertices' [`position_order`] and the deltas of those that share a
+/// position (as decoding gathered them).
+pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &SharedDeltas) -> Weld {
     let tolerance = 1e-6 * bbox_diagonal(primitives);
     // Wide cells keep lookups to about one per vertex; welded meshes have few vertices
     // within 64 tolerances (6.4e-5 of the diagonal) of each other beyond true duplicates.
@@ -141,23 +252,32 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
         [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64]
     };
     let close = |a: Vec3, b: Vec3| (a - b).abs().max_element() <= tolerance;
-    for (pi, vi) in geometric_order(primitives, n_targets) {
-        let prim = &primitives[pi as usize];
-        let vi = vi as usize;
-        let pos = prim.positions[vi];
+    let rows = DeltaRows::new(primitives, &order, deltas, n_targets);
+    let order = geometric_order(order, &rows);
+    let (mut mine, mut theirs) = (Vec::new(), Vec::new());
+    for (pi, vi) in order {
+        let pos = primitives[pi as usize].positions[vi as usize];
         let key = key_of(pos);
         let (lo, hi) = (key_of(pos - Vec3::splat(tolerance)), key_of(pos + Vec3::splat(tolerance)));
         let mut found: Option<u32> = None;
+        let mut my_row_read = false;
         for kx in lo[0]..=hi[0] {
             for ky in lo[1]..=hi[1] {
                 for kz in lo[2]..=hi[2] {
                     let mut cursor = heads.get(&[kx, ky, kz]).copied();
                     while let Some(node) = cursor {
-                        let (fp, fv) = node_first_vertex[node as usize];
-                        let other = &primitives[fp as usize];
-                        let same = close(pos, other.positions[fv as usize])
-                            && (0..n_targets)
-                                .all(|t| close(prim.position_delta(t, vi), other.position_delta(t, fv as usize)));
+                        let first = node_first_vertex[node as usize];
+                        let other = primitives[first.0 as usize].positions[first.1 as usize];
+                        let same = close(pos, other) && {
+                            if !my_row_read {
+                                let row = rows.row(primitives, (pi, vi), &mut theirs);
+                                mine.clear();
+                                mine.extend_from_slice(row);
+                                my_row_read = true;
+                            }
+                            let theirs = rows.row(primitives, first, &mut theirs);
+                            mine.iter().zip(theirs).all(|(&a, &b)| close(a, b))
+                        };
                         if same && found.is_none_or(|f| node < f) {
                             found = Some(node);
                         }
@@ -166,11 +286,11 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
                 }
             }
         }
-        node_of_vertex[pi as usize][vi] = match found {
+        node_of_vertex[pi as usize][vi as usize] = match found {
             Some(node) => node,
             None => {
                 let node = node_first_vertex.len() as u32;
-                node_first_vertex.push((pi, vi as u32));
+                node_first_vertex.push((pi, vi));
                 next.push(heads.insert(key, node).unwrap_or(u32::MAX));
                 node
             }

@@ -299,7 +299,8 @@ fn assert_splits_add_up(plan: &Plan, what: &str) -> usize {
         for (p, prim) in model.primitives().iter().enumerate() {
             let original = &prim.targets[left.source];
             let (l, r) = (&left.deltas[p], &right.deltas[p]);
-            let position = original.position.clone().unwrap_or_else(|| vec![Vec3::ZERO; prim.n_vertices()]);
+            let position =
+                original.position.as_deref().map_or_else(|| vec![Vec3::ZERO; prim.n_vertices()], <[Vec3]>::to_vec);
             for v in 0..prim.n_vertices() {
                 let err = (l.position[v] + r.position[v] - position[v]).length();
                 assert!(err <= 1e-6 * d, "{what} {}: POSITION at {p}/{v} off by {err}", left.name);

@@ -7,7 +7,8 @@ use std::io::{BufRead as _, BufReader, Read as _};
 use std::path::Path;
 use std::process::Stdio;
 
-use morphmix::gltf::{self, Asset, LoadOptions, MAP_THRESHOLD};
+use morphmix::gltf::{self, Asset, LoadOptions, Vec3Array, MAP_THRESHOLD};
+use morphmix::mesh::{DecodeNeeds, MeshModel};
 
 use crate::common::assets::{args, morphmix_cmd, morphmix_ok, root};
 
@@ -114,4 +115,82 @@ fn sigbus_ends_the_run_with_an_error_that_names_the_cause() {
     child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
     assert_eq!(status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("shrank while morphmix was reading it") && stderr.contains("--no-mmap"), "{stderr}");
+}
+
+/// A build's output of head_100k whose new targets are dense floats, large enough to map.
+fn dense_targets_asset(dir: &Path) -> std::path::PathBuf {
+    let out = dir.join("dense.glb");
+    let recipe = root().join("samples/brows_and_mouth.yaml");
+    morphmix_ok(args![
+        "build",
+        "-q",
+        recipe,
+        "-i",
+        root().join("samples/head_100k.glb"),
+        "-o",
+        out,
+        "--sparse",
+        "never"
+    ]);
+    assert!(std::fs::metadata(&out).unwrap().len() >= MAP_THRESHOLD);
+    out
+}
+
+fn model(asset: &Asset) -> MeshModel {
+    MeshModel::build_with(asset, 0, &DecodeNeeds::normals_of([]), &mut Vec::new()).expect("model")
+}
+
+#[test]
+fn mapped_targets_are_welded_without_being_decoded() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dense_targets_asset(dir.path());
+    let (mapped, read) = (load(&path, true), load(&path, false));
+    let (m, r) = (model(&mapped), model(&read));
+    let undecoded = |model: &MeshModel| -> usize {
+        let targets = model.primitives().iter().flat_map(|p| &p.targets);
+        targets.filter(|t| t.position.as_ref().is_some_and(Vec3Array::is_undecoded)).count()
+    };
+    assert!(undecoded(&m) >= 2, "the new dense targets stay in the map through the weld");
+    assert_eq!(undecoded(&r), 0, "read targets are decoded");
+    assert_eq!(m.node_of_vertex(), r.node_of_vertex(), "deltas gathered while decoding weld alike");
+    assert_eq!(m.node_first_vertex(), r.node_first_vertex());
+    for (pm, pr) in m.primitives().iter().zip(r.primitives()) {
+        for (tm, tr) in pm.targets.iter().zip(&pr.targets) {
+            assert_eq!(tm.position, tr.position, "decoded on use, the same values");
+        }
+    }
+    assert_eq!(undecoded(&m), 0, "comparing them decoded them");
+}
+
+#[test]
+fn a_non_finite_delta_in_a_mapped_target_is_refused_as_when_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dense_targets_asset(dir.path());
+    // The last target is one of the build's dense ones: its second delta's y becomes NaN.
+    let asset = load(&path, false);
+    let targets = asset.json()["meshes"][0]["primitives"][0]["targets"].as_array().unwrap().clone();
+    let accessor = targets.last().unwrap()["POSITION"].as_u64().unwrap() as usize;
+    let acc = &asset.json()["accessors"][accessor];
+    assert!(acc.get("sparse").is_none(), "a dense target");
+    let view = &asset.json()["bufferViews"][acc["bufferView"].as_u64().unwrap() as usize];
+    let stride = view.get("byteStride").and_then(serde_json::Value::as_u64).unwrap_or(12) as usize;
+    let at = view["byteOffset"].as_u64().unwrap_or(0) as usize + acc["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let bin_start = gltf::glb::layout_of(&std::fs::read(&path).unwrap()).unwrap().bin.unwrap().start;
+    let mut bytes = std::fs::read(&path).unwrap();
+    let y = bin_start + at + stride + 4;
+    bytes[y..y + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let bad = dir.path().join("nan.glb");
+    std::fs::write(&bad, &bytes).unwrap();
+    let message = |map_files: bool| {
+        let asset = load(&bad, map_files);
+        let err = MeshModel::build_with(&asset, 0, &DecodeNeeds::normals_of([]), &mut Vec::new())
+            .expect_err("a NaN delta is refused");
+        err.to_string()
+    };
+    let mapped = message(true);
+    assert!(
+        mapped.contains(&format!("/accessors/{accessor}")) && mapped.contains("of vertex 1 is not finite"),
+        "{mapped}"
+    );
+    assert_eq!(mapped, message(false));
 }
