@@ -14,15 +14,19 @@ pub struct NodeGraph {
 impl NodeGraph {
     /// Builds the graph of `n_nodes` nodes from undirected edges. Edges may repeat and
     /// come in any order; self-loops are ignored. Nodes out of range are a caller bug
-    /// and are skipped rather than trusted.
-    pub fn from_edges(n_nodes: usize, edges: impl IntoIterator<Item = (u32, u32)>) -> Self {
-        let pairs: Vec<(u32, u32)> =
-            edges.into_iter().filter(|&(a, b)| a != b && (a as usize) < n_nodes && (b as usize) < n_nodes).collect();
+    /// and are skipped rather than trusted. The edges are walked twice (to count, then
+    /// to fill), so a mesh's edges need not be collected first.
+    pub fn from_edges<I>(n_nodes: usize, edges: I) -> Self
+    where
+        I: IntoIterator<Item = (u32, u32)>,
+        I::IntoIter: Clone,
+    {
+        let pairs = edges.into_iter().filter(move |&(a, b)| a != b && (a as usize) < n_nodes && (b as usize) < n_nodes);
         // Bucket both directions of every edge by node (a counting sort, linear in the
         // edges), then sort and deduplicate each node's short list: the same CSR as
         // sorting all pairs, without the global sort.
         let mut start = vec![0u32; n_nodes + 1];
-        for &(a, b) in &pairs {
+        for (a, b) in pairs.clone() {
             start[a as usize + 1] += 1;
             start[b as usize + 1] += 1;
         }
@@ -31,7 +35,7 @@ impl NodeGraph {
         }
         let mut fill = start.clone();
         let mut buckets = vec![0u32; start[n_nodes] as usize];
-        for &(a, b) in &pairs {
+        for (a, b) in pairs {
             for (from, to) in [(a, b), (b, a)] {
                 let slot = &mut fill[from as usize];
                 buckets[*slot as usize] = to;

@@ -225,16 +225,13 @@ impl MeshModel {
             None => weld::weld(&primitives),
         };
         let graph_of_triangles = || {
-            let mut edges = Vec::new();
-            let mut triangle_count = 0;
-            for (p, prim) in primitives.iter().enumerate() {
-                triangle_count += prim.triangles.len();
-                let nodes = &weld.node_of_vertex[p];
-                for t in &prim.triangles {
+            let edges = primitives.iter().zip(&weld.node_of_vertex).flat_map(|(prim, nodes)| {
+                prim.triangles.iter().flat_map(move |t| {
                     let [a, b, c] = t.map(|v| nodes[v as usize]);
-                    edges.extend([(a, b), (b, c), (c, a)]);
-                }
-            }
+                    [(a, b), (b, c), (c, a)]
+                })
+            });
+            let triangle_count = primitives.iter().map(|p| p.triangles.len()).sum();
             (NodeGraph::from_edges(weld.node_first_vertex.len(), edges), triangle_count)
         };
         // Every build needs the neutral mesh's D; it takes as long as the graph, so the
