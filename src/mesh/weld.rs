@@ -9,6 +9,9 @@
 //! the same nodes with the same numbers, and every "smaller node" tie rule downstream is a
 //! rule about positions. The vertex index only orders vertices with equal position and
 //! deltas, which weld into one node whatever their order.
+//! Deltas are compared only between vertices at one position (seam duplicates, a few per
+//! cent of a mesh); decoding gathers theirs from each target as it goes
+//! ([`SharedDeltas`]), so welding reads no target whole.
 //! Candidates are found through a hash grid with cells 64 tolerances wide: a vertex
 //! looks up every cell its tolerance box touches, which is nearly always just its own,
 //! so matches across a cell boundary are not missed and most vertices cost one lookup.
