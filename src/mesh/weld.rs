@@ -2,7 +2,11 @@
 //!
 //! Two vertices are one node when their base positions agree within the tolerance
 //! (1e-6 of the neutral bounding-box diagonal, per coordinate) and so does their delta
-//! in every target. Vertices are taken in the order of their geometry — base position,
+//! in every target. Where two primitives store a coordinate on different quantization
+//! grids (gltfpack's float positions share one exponent per primitive and axis), the
+//! same point is stored up to half of each grid's spacing apart, and that much more is
+//! allowed between them (docs/method.md §2); data at full f32 precision has no grid and
+//! welds as before. Vertices are taken in the order of their geometry — base position,
 //! then the deltas target by target, lexicographically — and join the smallest-numbered
 //! matching node, so nodes are numbered by where they are, not by where the file lists
 //! them: a copy with its vertices reordered or its duplicates merged (gltfpack) welds to
@@ -16,6 +20,7 @@
 //! looks up every cell its tolerance box touches, which is nearly always just its own,
 //! so matches across a cell boundary are not missed and most vertices cost one lookup.
 
+use std::cell::OnceCell;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
@@ -230,6 +235,107 @@ fn geometric_order(order: PositionOrder, rows: &DeltaRows) -> Vec<(u32, u32)> {
     order
 }
 
+/// The storage grid of each coordinate (x, y, z) of one attribute of one primitive: the
+/// coarsest power of two that every stored value is a multiple of, or 0 when that is no
+/// coarser than `tolerance`. Quantized copies (gltfpack's integer positions, float
+/// mantissas cut to a few bits with one exponent per attribute and axis) lie on such a
+/// grid; values rounded from one original onto two different grids can differ by half
+/// of each spacing, far more than the weld tolerance.
+///
+/// A grid at most the tolerance is rounding the tolerance already absorbs: f32's own
+/// (values at full precision, deltas that are differences of such positions). A grid
+/// must also span at least [`GRID_MIN_STEPS`] steps between the smallest and largest
+/// value, else a few round numbers (a cube's ±1) would pass for a coarse grid.
+fn storage_grids(n: usize, value: impl Fn(usize) -> Vec3, tolerance: f32) -> [f32; 3] {
+    let mut finest = [i32::MAX; 3];
+    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    // Grids only get finer, so a coordinate is done once its grid is at most 2^fine.
+    let fine = if tolerance > 0.0 { tolerance.log2().floor() as i32 } else { i32::MIN };
+    for i in 0..n {
+        let v = value(i);
+        // Full-precision data stops here after a few values (a coordinate that is all
+        // zeros reads on).
+        if i % 64 == 63 && finest.iter().all(|&f| f <= fine) {
+            return [0.0; 3];
+        }
+        for c in 0..3 {
+            let x = v[c];
+            if !x.is_finite() {
+                continue;
+            }
+            lo[c] = lo[c].min(x);
+            hi[c] = hi[c].max(x);
+            if x != 0.0 {
+                finest[c] = finest[c].min(lowest_bit_exponent(x));
+            }
+        }
+    }
+    std::array::from_fn(|c| {
+        let grid = if finest[c] == i32::MAX { 0.0 } else { 2f32.powi(finest[c]) };
+        if grid > tolerance && hi[c] - lo[c] >= GRID_MIN_STEPS * grid {
+            grid
+        } else {
+            0.0
+        }
+    })
+}
+
+/// The exponent of the lowest set bit of finite, non-zero `x`: x is an odd multiple of
+/// 2 to that power.
+fn lowest_bit_exponent(x: f32) -> i32 {
+    let bits = x.to_bits();
+    let exponent = ((bits >> 23) & 0xff) as i32;
+    let mantissa = bits & 0x7f_ffff;
+    // Subnormals (exponent field 0) scale like exponent field 1, without the implicit bit.
+    let (exponent, mantissa) = if exponent == 0 { (1, mantissa) } else { (exponent, mantissa | 0x80_0000) };
+    exponent - 150 + mantissa.trailing_zeros() as i32
+}
+
+/// How many steps a set of values must span before its grid counts as quantization:
+/// 8 bits, fewer than any quantized mesh keeps (gltfpack's default is 14), more than
+/// the few round coordinates of a box or a test fixture span.
+const GRID_MIN_STEPS: f32 = 256.0;
+
+/// The [`storage_grids`] of each primitive's positions, and of each target's POSITION
+/// deltas when a comparison first needs them: only vertices at one place compare
+/// deltas, so most targets of most primitives are never read.
+struct Grids<'a> {
+    primitives: &'a [Primitive],
+    tolerance: f32,
+    positions: Vec<[f32; 3]>,
+    deltas: Vec<Vec<OnceCell<[f32; 3]>>>,
+}
+
+impl<'a> Grids<'a> {
+    fn new(primitives: &'a [Primitive], n_targets: usize, tolerance: f32) -> Self {
+        Grids {
+            primitives,
+            tolerance,
+            positions: primitives
+                .iter()
+                .map(|p| storage_grids(p.n_vertices(), |v| p.positions[v], tolerance))
+                .collect(),
+            deltas: primitives.iter().map(|_| (0..n_targets).map(|_| OnceCell::new()).collect()).collect(),
+        }
+    }
+
+    fn delta(&self, p: usize, t: usize) -> [f32; 3] {
+        // Read vector by vector: full-precision deltas are told after a few, and an
+        // undecoded target stays undecoded.
+        *self.deltas[p][t].get_or_init(|| {
+            let deltas = self.primitives[p].targets.get(t).and_then(|a| a.position.as_ref());
+            deltas.map_or([0.0; 3], |d| storage_grids(d.count(), |v| d.get(v), self.tolerance))
+        })
+    }
+}
+
+/// What rounding onto the grids `a` and `b` can add to the distance of one point, per
+/// coordinate: nothing when both store it alike (one grid, or none: the same value
+/// rounds to the same place), else half of each spacing.
+fn rounding_allowance(a: [f32; 3], b: [f32; 3]) -> Vec3 {
+    Vec3::from(std::array::from_fn(|c| if a[c] == b[c] { 0.0 } else { 0.5 * (a[c] + b[c]) }))
+}
+
 /// Welds the vertices of `primitives`.
 pub fn weld(primitives: &[Primitive]) -> Weld {
     let order = position_order(primitives);
@@ -241,10 +347,20 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
 /// position (as decoding gathered them).
 pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &SharedDeltas) -> Weld {
     let tolerance = 1e-6 * bbox_diagonal(primitives);
-    // Wide cells keep lookups to about one per vertex; welded meshes have few vertices
-    // within 64 tolerances (6.4e-5 of the diagonal) of each other beyond true duplicates.
-    let cell = if tolerance > 0.0 { 64.0 * tolerance } else { f32::MIN_POSITIVE };
     let n_targets = primitives.first().map_or(0, |p| p.targets.len());
+    let grids = Grids::new(primitives, n_targets, tolerance);
+    // How far apart two vertices that weld can lie: the tolerance plus the widest
+    // rounding allowance between any two primitives' positions.
+    let widest = grids
+        .positions
+        .iter()
+        .flat_map(|&a| grids.positions.iter().map(move |&b| rounding_allowance(a, b).max_element()))
+        .fold(0.0f32, f32::max);
+    let reach = tolerance + widest;
+    // Wide cells keep lookups to about one per vertex; welded meshes have few vertices
+    // within 64 reaches (6.4e-5 of the diagonal when nothing is quantized) of each other
+    // beyond true duplicates.
+    let cell = if reach > 0.0 { 64.0 * reach } else { f32::MIN_POSITIVE };
     let total: usize = primitives.iter().map(Primitive::n_vertices).sum();
     let mut heads: CellMap = HashMap::with_capacity_and_hasher(total, Default::default());
     // Nodes in one cell form a linked list through `next`, newest first.
@@ -254,14 +370,14 @@ pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &Sha
     let key_of = |p: Vec3| -> [i64; 3] {
         [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64]
     };
-    let close = |a: Vec3, b: Vec3| (a - b).abs().max_element() <= tolerance;
+    let close = |a: Vec3, b: Vec3, allow: Vec3| ((a - b).abs() - allow).max_element() <= tolerance;
     let rows = DeltaRows::new(primitives, &order, deltas, n_targets);
     let order = geometric_order(order, &rows);
     let (mut mine, mut theirs) = (Vec::new(), Vec::new());
     for (pi, vi) in order {
         let pos = primitives[pi as usize].positions[vi as usize];
         let key = key_of(pos);
-        let (lo, hi) = (key_of(pos - Vec3::splat(tolerance)), key_of(pos + Vec3::splat(tolerance)));
+        let (lo, hi) = (key_of(pos - Vec3::splat(reach)), key_of(pos + Vec3::splat(reach)));
         let mut found: Option<u32> = None;
         let mut my_row_read = false;
         for kx in lo[0]..=hi[0] {
@@ -271,7 +387,16 @@ pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &Sha
                     while let Some(node) = cursor {
                         let first = node_first_vertex[node as usize];
                         let other = primitives[first.0 as usize].positions[first.1 as usize];
-                        let same = close(pos, other) && {
+                        let (pa, pb) = (pi as usize, first.0 as usize);
+                        // One primitive stores a coordinate on one grid: no allowance.
+                        let allowance = |a: [f32; 3], b: [f32; 3]| {
+                            if pa == pb {
+                                Vec3::ZERO
+                            } else {
+                                rounding_allowance(a, b)
+                            }
+                        };
+                        let same = close(pos, other, allowance(grids.positions[pa], grids.positions[pb])) && {
                             if !my_row_read {
                                 let row = rows.row(primitives, (pi, vi), &mut theirs);
                                 mine.clear();
@@ -279,7 +404,10 @@ pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &Sha
                                 my_row_read = true;
                             }
                             let theirs = rows.row(primitives, first, &mut theirs);
-                            mine.iter().zip(theirs).all(|(&a, &b)| close(a, b))
+                            mine.iter()
+                                .zip(theirs)
+                                .enumerate()
+                                .all(|(t, (&a, &b))| close(a, b, allowance(grids.delta(pa, t), grids.delta(pb, t))))
                         };
                         if same && found.is_none_or(|f| node < f) {
                             found = Some(node);
@@ -345,6 +473,51 @@ mod tests {
         // Order: (0,-1,2) < (0,5,0) < (1,0,0) with delta −1 < (1,0,0) with delta +1.
         assert_eq!(weld.node_of_vertex, [vec![3, 1, 2, 1, 0]]);
         assert_eq!(weld.node_first_vertex, [(0, 4), (0, 1), (0, 2), (0, 0)]);
+    }
+
+    fn along_x(xs: impl Iterator<Item = f32>) -> Vec<Vec3> {
+        xs.map(|x| Vec3::new(x, 0.0, 0.0)).collect()
+    }
+
+    fn grids_of(values: &[Vec3], tolerance: f32) -> [f32; 3] {
+        storage_grids(values.len(), |i| values[i], tolerance)
+    }
+
+    #[test]
+    fn storage_grids_are_found_only_in_quantized_values() {
+        // Integers spanning thousands of units (gltfpack's integer positions).
+        assert_eq!(grids_of(&along_x((0..3000).map(|i| i as f32 * 3.0)), 1e-3)[0], 1.0);
+        // Floats with 10 mantissa bits kept.
+        let cut = |x: f32| f32::from_bits(x.to_bits() & !0x1fff);
+        let g = grids_of(&along_x((1..2000).map(|i| cut(0.1 + i as f32 * 1e-4))), 1e-7)[0];
+        assert!(g > 0.0 && g <= 2f32.powi(-4 - 10), "{g}");
+        // Full-precision floats, a few round numbers and nothing have none.
+        assert_eq!(grids_of(&along_x((1..2000).map(|i| (i as f32 * 0.37).sin())), 1e-7), [0.0; 3]);
+        assert_eq!(grids_of(&along_x([-1.0, 1.0, 1.0, -1.0].into_iter()), 1e-7), [0.0; 3]);
+        assert_eq!(grids_of(&[], 1e-7), [0.0; 3]);
+        // Nor does a grid no coarser than the tolerance.
+        assert_eq!(grids_of(&along_x((0..3000).map(|i| i as f32 * 3.0)), 1.0), [0.0; 3]);
+    }
+
+    #[test]
+    fn a_seam_stored_on_two_grids_welds() {
+        // Two rows of 512 vertices along x that share the vertex at x = 0.30625, stored
+        // by two primitives on grids 1/64 and 1/128: the shared vertex rounds to 20/64
+        // and to 39/128, 1/128 apart and far beyond the tolerance, and still welds; no
+        // other vertices merge.
+        let seam = 0.30625;
+        let row = |grid: f32, start: f32| -> Vec<[f32; 3]> {
+            (0..512).map(|i| [((start + i as f32 * 0.37) / grid).round() * grid, 0.0, 0.0]).collect()
+        };
+        let (a, b) = (row(1.0 / 64.0, seam), row(1.0 / 128.0, seam - 511.0 * 0.37));
+        assert_eq!((a[0][0], b[511][0]), (20.0 / 64.0, 39.0 / 128.0));
+        let zeros = vec![[0.0; 3]; 512];
+        let welded = weld(&[prim(&a, &zeros), prim(&b, &zeros)]);
+        assert_eq!(welded.node_of_vertex[0][0], welded.node_of_vertex[1][511]);
+        assert_eq!(welded.node_first_vertex.len(), 1023);
+        // On one grid the same point is stored alike, so one step apart is apart.
+        let c = row(1.0 / 64.0, seam + 1.0 / 64.0);
+        assert_eq!(weld(&[prim(&a, &zeros), prim(&c, &zeros)]).node_first_vertex.len(), 1024);
     }
 
     #[test]

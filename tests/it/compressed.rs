@@ -699,19 +699,13 @@ mod ict {
         else {
             return;
         };
-        // FIXME: not within the step on ICT (measured: 4.1e-3 D, 96 steps of 4.3e-5 D).
-        // The step is far coarser than the weld tolerance (1e-6 of the box diagonal,
-        // about 1.3e-6 D), and ICT has vertices at one place whose deltas agree only
-        // within the tolerance, and others whose deltas differ by little more: rounding
-        // splits some nodes and merges others, so the packed mesh has another node graph
-        // (26,870 nodes against 26,465) and the rings, which follow the graph, reach
-        // other nodes. A wrong dequantization is off by a good part of D.
-        // Measured alternative: a weld tolerance of 1e-4 of the diagonal (on the plain
-        // and the packed copy alike) welds both to 26,274 nodes and brings this case to
-        // 0.41 steps, but leaves plain -cc at 4.4 steps (and 3e-4 makes this one 4.4
-        // too), and it changes ICT's falloff enough that the per-material mask test's
-        // p99 goes from within 2/255 to 5.5/255.
-        assert!(worst <= 0.01 * d, "ICT -cc -vpf: deltas differ by {worst} (step {step}, D = {d})");
+        // gltfpack keeps one exponent per primitive and axis, so the face and the back
+        // of the head store the jaw line on grids of spacing 1.5e-5 and 7.6e-6, 32 and
+        // 16 times the weld tolerance; the weld allows for that (docs/method.md §2).
+        // Without it the seam came apart (26,870 nodes against 26,465) and the mouth's
+        // rings stopped at it: 96 steps. A wrong dequantization is off by a good part
+        // of D. Positions and deltas each rounded by at most half a step a component.
+        assert!(worst <= 3f32.sqrt() * step, "ICT -cc -vpf: deltas differ by {worst} (step {step}, D = {d})");
     }
 
     #[test]
@@ -724,8 +718,21 @@ mod ict {
         else {
             return;
         };
-        // FIXME: as with -vpf, not within the step (measured: 2.5e-3 D, 36 steps of
-        // 7.0e-5 D): the packed mesh welds to 26,399 nodes against 26,465.
+        // FIXME: not within the step (measured: 2.5e-3 D, 36 steps of 7.0e-5 D; 26,399
+        // nodes against 26,465). ICT has vertices at one place whose deltas differ by
+        // noise, 1e-6 to 1e-4 (mouthUpperUp_L/R, mouthStretch_R, mouthShrugUpper;
+        // between the face and the eye occlusion, lacrimal fluid and lashes), above the
+        // weld tolerance (4.8e-7): the plain build keeps them apart. This copy has one
+        // grid for the whole mesh (2.5e-5, coarser than the noise), rounds their deltas
+        // to one value and welds them, and the left eye's rings reach the eye occlusion
+        // and lacrimal meshes on the copy only (ring 25 of 30 where the plain build
+        // reaches nothing). No weld of the copy can part them again. A delta tolerance
+        // of 1e-3 of the diagonal on both welds the noise in the plain build too and
+        // takes this to 4.4 steps (the rest: distinct vertices 1e-6 to 4e-5 apart at
+        // the eye corners that the grid puts on one point), but changes the plain ICT
+        // build: the falloff then reaches those meshes, whose UV islands overlap, the
+        // per-material mask test's p99 goes from 1.4/255 to 6.6/255 and the
+        // texture-selector round trip disagrees on 5.1 % of nodes.
         assert!(worst <= 0.01 * d, "ICT -cc: deltas differ by {worst} (step {step}, D = {d})");
     }
 }
