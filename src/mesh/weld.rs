@@ -396,6 +396,17 @@ pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &Sha
                                 rounding_allowance(a, b)
                             }
                         };
+                        // Quantizers round deltas with the positions: where neither
+                        // primitive's positions lie on a grid, neither's deltas do, and
+                        // their grids are not looked for (that would read every target).
+                        let quantized = grids.positions[pa] != [0.0; 3] || grids.positions[pb] != [0.0; 3];
+                        let delta_allowance = |t: usize| {
+                            if quantized {
+                                allowance(grids.delta(pa, t), grids.delta(pb, t))
+                            } else {
+                                Vec3::ZERO
+                            }
+                        };
                         let same = close(pos, other, allowance(grids.positions[pa], grids.positions[pb])) && {
                             if !my_row_read {
                                 let row = rows.row(primitives, (pi, vi), &mut theirs);
@@ -404,10 +415,7 @@ pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &Sha
                                 my_row_read = true;
                             }
                             let theirs = rows.row(primitives, first, &mut theirs);
-                            mine.iter()
-                                .zip(theirs)
-                                .enumerate()
-                                .all(|(t, (&a, &b))| close(a, b, allowance(grids.delta(pa, t), grids.delta(pb, t))))
+                            mine.iter().zip(theirs).enumerate().all(|(t, (&a, &b))| close(a, b, delta_allowance(t)))
                         };
                         if same && found.is_none_or(|f| node < f) {
                             found = Some(node);
