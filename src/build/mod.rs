@@ -220,6 +220,19 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
 /// Like [`plan`], taking mesh models and diameters from `cache` (and adding those it
 /// builds), for many recipes on one asset.
 pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cache: &ModelCache) -> Result<Plan> {
+    let (mut plan, pending) = plan_pending(asset, src, textures, cache)?;
+    let measured = measure_quality(&pending, &plan.targets);
+    fill_quality(&mut plan.report, &pending, measured);
+    Ok(plan)
+}
+
+/// [`plan_with`] with the report's quality figures not yet measured.
+fn plan_pending(
+    asset: &Asset,
+    src: RecipeSource<'_>,
+    textures: &Textures,
+    cache: &ModelCache,
+) -> Result<(Plan, Vec<PendingQuality>)> {
     let mut warnings = Vec::new();
     let indices: HashMap<usize, TargetIndex> =
         (0..asset.array("meshes").len()).map(|m| (m, TargetIndex::of(asset, m))).collect();
@@ -272,11 +285,11 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
     // level runs in parallel on models that carry the levels before it.
     let levels = resolve::entry_levels(src.recipe);
     let used = resolve::used_entries(src.recipe);
-    let mut planned: Vec<Option<Result<(PlannedTarget, TargetReport)>>> = (0..jobs.len()).map(|_| None).collect();
+    let mut planned: Vec<Option<Result<Planned>>> = (0..jobs.len()).map(|_| None).collect();
     let n_levels = levels.iter().max().map_or(0, |l| l + 1);
     for level in 0..n_levels {
         let here: Vec<usize> = (0..jobs.len()).filter(|&j| levels[jobs[j].0] == level).collect();
-        let results: Vec<(usize, Result<(PlannedTarget, TargetReport)>)> = here
+        let results: Vec<(usize, Result<Planned>)> = here
             .par_iter()
             .map(|&j| {
                 let (e, m) = jobs[j];
@@ -294,7 +307,7 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
                 if job_mesh != m || levels[e] != level || !used[e] {
                     continue;
                 }
-                if let Some(Ok((t, _))) = &planned[j] {
+                if let Some(Ok((t, _, _))) = &planned[j] {
                     let base = model.as_ref().unwrap_or(&models[&m]);
                     model = Some(base.with_target(&t.name, built_target(&t.deltas)));
                 }
@@ -304,12 +317,14 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
             }
         }
     }
-    let planned: Vec<Result<(PlannedTarget, TargetReport)>> = planned.into_iter().flatten().collect();
+    let planned: Vec<Result<Planned>> = planned.into_iter().flatten().collect();
     drop(plan_span);
     let mut targets = Vec::new();
     let mut reports = Vec::new();
+    let mut pending = Vec::new();
     for p in planned {
-        let (t, r) = p?;
+        let (t, r, regions) = p?;
+        pending.extend(regions.into_iter().map(|q| PendingQuality { target: targets.len(), ..q }));
         targets.push(t);
         reports.push(r);
     }
@@ -332,8 +347,11 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
     let mut plan = Plan { targets, splits: planned_splits, report, models, faces, placements, facing: turn };
     let overlaps = masks::uv_overlap_warnings(asset, &plan, src);
     plan.report.warnings.extend(overlaps);
-    Ok(plan)
+    Ok((plan, pending))
 }
+
+/// A planned target, its report, and the quality figures left to measure.
+type Planned = (PlannedTarget, TargetReport, Vec<PendingQuality>);
 
 /// A planned target's deltas as a morph target of the mesh model.
 fn built_target(deltas: &[PrimitiveDeltas]) -> Vec<TargetAttributes> {
@@ -427,18 +445,18 @@ fn selects_somewhere(src: &RecipeSource<'_>, reports: &[TargetReport]) -> Result
 fn plan_target(
     asset: &Asset,
     src: &RecipeSource<'_>,
-    model: &MeshModel,
+    model: &Arc<MeshModel>,
     face: Option<&Face>,
     vrm: &vrm::Expressions,
     e: usize,
     textures: &Textures,
     diameters: &HashMap<BaseKey, f32>,
     shared: bool,
-) -> Result<(PlannedTarget, TargetReport)> {
+) -> Result<(PlannedTarget, TargetReport, Vec<PendingQuality>)> {
     let recipe = src.recipe;
     let entry = &recipe.targets.value[e];
     let base = resolve::expression(src, model, vrm, &entry.base)?;
-    let p_in = model.expression_positions(&base);
+    let p_in = Arc::new(model.expression_positions(&base));
     let d = match diameters.get(&base_key(model.mesh_index(), &base)) {
         Some(&d) => d,
         None => diameter(&p_in),
@@ -449,6 +467,7 @@ fn plan_target(
     let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver, face };
     let mut regions = Vec::new();
     let mut reports = Vec::new();
+    let mut pending = Vec::new();
     // How far each region's nodes travel at full weight, for the overlap warning.
     let mut travel: Vec<Vec<f32>> = Vec::new();
     // Every name first, so that a misspelt target is reported before a selection that
@@ -486,7 +505,6 @@ fn plan_target(
         let result = falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, mesh, &params);
         let place = format!("{}/{}", entry.name.value, label);
         region_warnings.extend(region_warnings_of(&place, &result, &params, n_selected == model.n_nodes(), d));
-        let quality = falloff::region_quality(model.graph(), &p_in, &p_t, &selected, result.weights());
         let by_material = selected_by_material(asset, model, &selected);
         reports.push(region_report(
             by_material,
@@ -494,12 +512,19 @@ fn plan_target(
             region_use.target.value.to_string(),
             &selected,
             &result,
-            quality,
             region_warnings,
         ));
         if entry.regions.value.len() > 1 {
             travel.push(p_in.iter().zip(&p_t).map(|(a, b)| a.distance(*b)).collect());
         }
+        pending.push(PendingQuality {
+            target: 0,
+            region: r,
+            model: Arc::clone(model),
+            p_in: Arc::clone(&p_in),
+            p_t,
+            selected,
+        });
         regions.push(PlannedRegion {
             label,
             target,
@@ -558,7 +583,44 @@ fn plan_target(
         deltas,
         vrm: resolve::registration(entry),
     };
-    Ok((planned, report))
+    Ok((planned, report, pending))
+}
+
+/// What one region's quality figures (seam, reach, affected nodes: the report's, which
+/// nothing written depends on) are measured from. Planning leaves them to
+/// [`measure_quality`]; a build measures them while its output is being written.
+struct PendingQuality {
+    /// Index of the planned target.
+    target: usize,
+    /// Index of the region in the target.
+    region: usize,
+    model: Arc<MeshModel>,
+    p_in: Arc<Vec<glam::Vec3>>,
+    p_t: Vec<glam::Vec3>,
+    selected: Vec<bool>,
+}
+
+/// Each pending region's quality, in the order given.
+fn measure_quality(pending: &[PendingQuality], targets: &[PlannedTarget]) -> Vec<falloff::Quality> {
+    pending
+        .iter()
+        .map(|q| {
+            let weights = &targets[q.target].regions[q.region].weights;
+            falloff::region_quality(q.model.graph(), &q.p_in, &q.p_t, &q.selected, weights)
+        })
+        .collect()
+}
+
+/// Writes measured qualities into the report's regions.
+fn fill_quality(report: &mut BuildReport, pending: &[PendingQuality], measured: Vec<falloff::Quality>) {
+    for (q, quality) in pending.iter().zip(measured) {
+        if let Some(r) = report.targets.get_mut(q.target).and_then(|t| t.regions.get_mut(q.region)) {
+            r.affected = quality.touched;
+            r.seam = quality.seam;
+            r.reach_half = quality.reach_half;
+            r.reach_any = quality.reach_any;
+        }
+    }
 }
 
 /// The regions as [`compose`] takes them, with their own weights.
@@ -644,7 +706,6 @@ fn region_report(
     target: String,
     selected: &[bool],
     result: &RegionFalloff,
-    quality: falloff::Quality,
     warnings: Vec<Warning>,
 ) -> RegionReport {
     let stats = result.ring_count_stats();
@@ -657,13 +718,14 @@ fn region_report(
         rings_min: stats.map_or(0, |s| s.min),
         rings_median: stats.map_or(0, |s| s.median),
         rings_max: stats.map_or(0, |s| s.max),
-        affected: quality.touched,
+        // Measured later, with the rest of the quality figures (`fill_quality`).
+        affected: 0,
         lowered: result.n_lowered(),
         energy: result.energy(),
         energy_unrefined: result.energy_unrefined(),
-        seam: quality.seam,
-        reach_half: quality.reach_half,
-        reach_any: quality.reach_any,
+        seam: 0.0,
+        reach_half: 0.0,
+        reach_any: 0.0,
         warnings,
     }
 }
@@ -831,12 +893,19 @@ fn build_parsed(
 ) -> Result<BuildReport> {
     let name = recipe_path.to_string_lossy();
     let src = RecipeSource { recipe, name: &name };
-    let plan = plan_with(&asset, src, textures, cache).map_err(|e| e.in_file(input))?;
+    let (plan, pending) = plan_pending(&asset, src, textures, cache).map_err(|e| e.in_file(input))?;
     let applied = apply(&mut asset, &plan, src, options).map_err(|e| e.in_file(input))?;
-    let mut report = plan.report;
+    let Plan { targets, mut report, .. } = plan;
     report.warnings.extend(applied.warnings);
     report.vrm = applied.vrm_expressions;
     report.warnings.splice(0..0, asset.load_warnings().iter().cloned());
-    crate::gltf::save_with_files(&asset, output, &applied.files, save)?;
+    // Writing is mostly the kernel's copying on one core: the report's figures are
+    // measured on another meanwhile.
+    let (saved, measured) = rayon::join(
+        || crate::gltf::save_with_files(&asset, output, &applied.files, save),
+        || measure_quality(&pending, &targets),
+    );
+    saved?;
+    fill_quality(&mut report, &pending, measured);
     Ok(report)
 }

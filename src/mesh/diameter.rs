@@ -52,12 +52,16 @@ pub fn diameter(points: &[Vec3]) -> f32 {
     if pts.len() < 2 {
         return 0.0;
     }
+    let mut best = initial_bound(&pts);
+    let pts = candidates(pts, best);
+    if pts.len() < 2 {
+        return best.sqrt() as f32;
+    }
     let mut order: Vec<usize> = (0..pts.len()).collect();
     let mut nodes = Vec::new();
     build(&pts, &mut order, 0, pts.len(), &mut nodes);
     let sorted: Vec<DVec3> = order.iter().map(|&i| pts[i]).collect();
 
-    let mut best = initial_bound(&pts);
     let mut heap = BinaryHeap::new();
     heap.push(Pair { bound: box_bound(&nodes[0], &nodes[0]), a: 0, b: 0 });
     while let Some(Pair { bound, a, b }) = heap.pop() {
@@ -141,6 +145,24 @@ fn build(pts: &[DVec3], order: &mut [usize], start: usize, end: usize, nodes: &m
     id
 }
 
+/// The points that can be an end of a pair longer than √`best`: p is one only if
+/// |p − c| + r > √best, with c the centre of the bounding box and r the largest |q − c|
+/// (the triangle inequality bounds |p − q| by |p − c| + |q − c|). On a closed surface
+/// that leaves a thin shell of the farthest points. The bound is loosened by a relative
+/// 1e-9, far above f64 rounding, so no point that could win is dropped.
+fn candidates(pts: Vec<DVec3>, best: f64) -> Vec<DVec3> {
+    let (min, max) = pts
+        .iter()
+        .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let centre = (min + max) * 0.5;
+    let radius = pts.iter().map(|p| p.distance(centre)).fold(0.0f64, f64::max);
+    let needed = best.sqrt() * (1.0 - 1e-9) - radius;
+    if !needed.is_finite() || needed <= 0.0 {
+        return pts;
+    }
+    pts.into_iter().filter(|p| p.distance(centre) >= needed).collect()
+}
+
 /// A lower bound on D²: the longest distance among the extreme points of 13 directions.
 fn initial_bound(pts: &[DVec3]) -> f64 {
     let mut dirs = Vec::new();
@@ -191,6 +213,24 @@ mod tests {
             }
         }
         best.sqrt() as f32
+    }
+
+    #[test]
+    fn the_shell_filter_keeps_every_point_that_can_win() {
+        // A filled ball with a far point the 13 directions miss: the longest pair runs
+        // from it, so the filter must keep it and its partner and may drop the interior.
+        let mut state = 12345u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
+        };
+        let mut cloud: Vec<Vec3> = (0..3000).map(|_| Vec3::new(next(), next(), next())).collect();
+        cloud.retain(|p| p.length() <= 1.0);
+        cloud.push(Vec3::new(0.9, 0.8, 0.75));
+        let pts: Vec<DVec3> = cloud.iter().map(|p| p.as_dvec3()).collect();
+        let kept = candidates(pts.clone(), initial_bound(&pts));
+        assert!(kept.len() < pts.len() / 2, "{} of {} kept", kept.len(), pts.len());
+        assert_eq!(diameter(&cloud), brute(&cloud));
     }
 
     #[test]

@@ -4,6 +4,11 @@
 //! corners weld into one node) are dropped, and each node's neighbours are sorted, so
 //! every traversal over the graph visits nodes in one fixed order.
 
+use rayon::prelude::*;
+
+/// Nodes whose neighbour lists one task sorts.
+const SORT_RUN: usize = 4096;
+
 /// Undirected adjacency of welded nodes, stored as offsets into one neighbour array.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct NodeGraph {
@@ -42,21 +47,40 @@ impl NodeGraph {
                 *slot += 1;
             }
         }
+        // Each node's list sorted in place, in parallel over runs of nodes (the lists
+        // are disjoint), then deduplicated and packed to the front of the same buffer.
+        let mut runs: Vec<(usize, &mut [u32])> = Vec::new();
+        let mut rest = buckets.as_mut_slice();
+        for first in (0..n_nodes).step_by(SORT_RUN) {
+            let last = (first + SORT_RUN).min(n_nodes);
+            let (run, tail) = rest.split_at_mut((start[last] - start[first]) as usize);
+            runs.push((first, run));
+            rest = tail;
+        }
+        runs.par_iter_mut().for_each(|(first, run)| {
+            let base = start[*first] as usize;
+            for node in *first..(*first + SORT_RUN).min(n_nodes) {
+                run[start[node] as usize - base..start[node + 1] as usize - base].sort_unstable();
+            }
+        });
         let mut offsets = Vec::with_capacity(n_nodes + 1);
         offsets.push(0u32);
-        let mut neighbors = Vec::with_capacity(buckets.len());
+        let mut packed = 0;
         for node in 0..n_nodes {
-            let list = &mut buckets[start[node] as usize..start[node + 1] as usize];
-            list.sort_unstable();
             let mut last = None;
-            for &b in list.iter() {
+            for i in start[node] as usize..start[node + 1] as usize {
+                let b = buckets[i];
                 if last != Some(b) {
-                    neighbors.push(b);
+                    // packed ≤ i: the write never overtakes the read.
+                    buckets[packed] = b;
+                    packed += 1;
                     last = Some(b);
                 }
             }
-            offsets.push(neighbors.len() as u32);
+            offsets.push(packed as u32);
         }
+        buckets.truncate(packed);
+        let neighbors = buckets;
         NodeGraph { offsets, neighbors }
     }
 

@@ -52,6 +52,28 @@ fn check_reports_seam_energy_and_reach() {
     assert!(quality_lines[1].contains("reach") && quality_lines[1].contains("% of D"), "{text}");
 }
 
+#[test]
+fn build_reports_the_quality_that_check_reports() {
+    // A build measures the report's figures while it writes the output; they must be
+    // the ones `check` gives, on every region of every target.
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = assets::root().join("samples/face_portable.yaml");
+    let head = assets::root().join("samples/head_10k.glb");
+    let checked = check_json(&recipe, &head);
+    let out = dir.path().join("out.glb");
+    let built: Value =
+        serde_json::from_str(&assets::morphmix_ok(args!["build", recipe, "-i", head, "-o", out, "--json"])).unwrap();
+    let affected = |report: &Value| -> Vec<u64> {
+        let regions = report["targets"].as_array().unwrap().iter().flat_map(|t| t["regions"].as_array().unwrap());
+        regions.map(|r| r["affected"].as_u64().unwrap()).collect()
+    };
+    let numbers_built = numbers(&built);
+    assert!(numbers_built.len() > 1 && numbers_built.iter().any(|n| n[0] > 0.0 && n[3] > 0.0), "{numbers_built:?}");
+    assert_eq!(numbers_built, numbers(&checked));
+    assert!(affected(&built).iter().any(|&a| a > 0));
+    assert_eq!(affected(&built), affected(&checked));
+}
+
 #[cfg(feature = "shared-assets")]
 mod shared {
     use super::*;
