@@ -603,7 +603,7 @@ struct PendingQuality {
 /// Each pending region's quality, in the order given.
 fn measure_quality(pending: &[PendingQuality], targets: &[PlannedTarget]) -> Vec<falloff::Quality> {
     pending
-        .iter()
+        .par_iter()
         .map(|q| {
             let weights = &targets[q.target].regions[q.region].weights;
             falloff::region_quality(q.model.graph(), &q.p_in, &q.p_t, &q.selected, weights)
