@@ -196,11 +196,18 @@ impl Vec3Array {
         }
     }
 
-    /// The vectors as an owned vector (decoded, or copied from the decoded ones).
+    /// The vectors as an owned vector: decoded straight into it when no clone shares
+    /// them, else copied from the shared decoded ones.
     pub fn into_vec(self) -> Vec<glam::Vec3> {
         match self.0 {
             Vec3Repr::Owned(v) => v,
-            Vec3Repr::Lazy(lazy) => lazy.decoded().to_vec(),
+            Vec3Repr::Lazy(lazy) => match Arc::try_unwrap(lazy) {
+                Ok(mut lazy) => match lazy.decoded.take() {
+                    Some(decoded) => decoded,
+                    None => (0..lazy.count).map(|i| lazy.get(i)).collect(),
+                },
+                Err(shared) => shared.decoded().to_vec(),
+            },
         }
     }
 
@@ -315,6 +322,25 @@ mod tests {
         assert_eq!(array.get(1), expected[1]);
         assert_eq!(array, Vec3Array::from(expected.clone()));
         assert_eq!(clone.into_vec(), expected);
+    }
+
+    #[test]
+    fn into_vec_gives_the_vectors_whether_decoded_shared_or_neither() {
+        let dir = tempfile::tempdir().unwrap();
+        let values = [[1.0, 2.0, 3.0], [-4.0, 5.5, 0.25]];
+        let expected: Vec<glam::Vec3> = values.iter().map(|&v| v.into()).collect();
+        let lazy = || Vec3Array::lazy(mapped_vectors(dir.path(), &values), 24, 2).unwrap();
+        // Undecoded and unshared: decoded straight into the result.
+        assert_eq!(lazy().into_vec(), expected);
+        // Decoded and unshared: the decoded vectors themselves.
+        let decoded = lazy();
+        assert_eq!(decoded.len(), 2);
+        assert_eq!(decoded.into_vec(), expected);
+        // Shared with a clone: copied, and the clone keeps its vectors.
+        let shared = lazy();
+        let clone = shared.clone();
+        assert_eq!(shared.into_vec(), expected);
+        assert_eq!(&clone[..], &expected[..]);
     }
 
     #[test]

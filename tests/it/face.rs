@@ -320,7 +320,8 @@ fn assert_splits_add_up(plan: &Plan, what: &str) -> usize {
 
 #[test]
 fn split_halves_add_up_to_the_target_on_the_samples() {
-    let all = root().join("target/face_all_symmetric.yaml");
+    let dir = tempfile::tempdir().unwrap();
+    let all = dir.path().join("face_all_symmetric.yaml");
     std::fs::write(&all, "version: 1\ntargets: []\nsplits:\n  - { targets: all_symmetric, width: 0.2 }\n").unwrap();
     for name in ["head_10k.glb", "head_100k.glb"] {
         let asset = load(&root().join("samples").join(name));
@@ -333,8 +334,8 @@ fn split_halves_add_up_to_the_target_on_the_samples() {
 
 #[test]
 fn the_sample_recipe_builds_on_both_heads() {
-    let dir = root().join("target/face-sample");
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let dir = dir.path();
     for name in ["head_10k.glb", "head_100k.glb"] {
         let out = dir.join(name);
         let input = root().join("samples").join(name);
@@ -379,7 +380,8 @@ mod shared {
         let (model, face) = face_of(&asset, 0);
         assert_symmetric_frame(&face, "ICT");
         assert_presets_in_place(&model, &face, &["mouthSmile_L", "mouthSmile_R"], "ICT");
-        let all = root().join("target/face_all_symmetric_ict.yaml");
+        let dir = tempfile::tempdir().unwrap();
+        let all = dir.path().join("face_all_symmetric_ict.yaml");
         std::fs::write(&all, "version: 1\ntargets: []\nsplits:\n  - { targets: all_symmetric, width: 0.2 }\n").unwrap();
         let plan = plan(&asset, &all);
         let n = assert_splits_add_up(&plan, "ICT");
