@@ -222,7 +222,7 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
 pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cache: &ModelCache) -> Result<Plan> {
     let (mut plan, pending) = plan_pending(asset, src, textures, cache)?;
     let measured = measure_quality(&pending, &plan.targets);
-    fill_quality(&mut plan.report, &pending, measured);
+    fill_quality(&mut plan.report, measured);
     Ok(plan)
 }
 
@@ -232,7 +232,7 @@ fn plan_pending(
     src: RecipeSource<'_>,
     textures: &Textures,
     cache: &ModelCache,
-) -> Result<(Plan, Vec<PendingQuality>)> {
+) -> Result<(Plan, Vec<Vec<QualityInputs>>)> {
     let mut warnings = Vec::new();
     let indices: HashMap<usize, TargetIndex> =
         (0..asset.array("meshes").len()).map(|m| (m, TargetIndex::of(asset, m))).collect();
@@ -324,7 +324,7 @@ fn plan_pending(
     let mut pending = Vec::new();
     for p in planned {
         let (t, r, regions) = p?;
-        pending.extend(regions.into_iter().map(|q| PendingQuality { target: targets.len(), ..q }));
+        pending.push(regions);
         targets.push(t);
         reports.push(r);
     }
@@ -351,7 +351,7 @@ fn plan_pending(
 }
 
 /// A planned target, its report, and the quality figures left to measure.
-type Planned = (PlannedTarget, TargetReport, Vec<PendingQuality>);
+type Planned = (PlannedTarget, TargetReport, Vec<QualityInputs>);
 
 /// A planned target's deltas as a morph target of the mesh model.
 fn built_target(deltas: &[PrimitiveDeltas]) -> Vec<TargetAttributes> {
@@ -452,7 +452,7 @@ fn plan_target(
     textures: &Textures,
     diameters: &HashMap<BaseKey, f32>,
     shared: bool,
-) -> Result<(PlannedTarget, TargetReport, Vec<PendingQuality>)> {
+) -> Result<Planned> {
     let recipe = src.recipe;
     let entry = &recipe.targets.value[e];
     let base = resolve::expression(src, model, vrm, &entry.base)?;
@@ -517,14 +517,7 @@ fn plan_target(
         if entry.regions.value.len() > 1 {
             travel.push(p_in.iter().zip(&p_t).map(|(a, b)| a.distance(*b)).collect());
         }
-        pending.push(PendingQuality {
-            target: 0,
-            region: r,
-            model: Arc::clone(model),
-            p_in: Arc::clone(&p_in),
-            p_t,
-            selected,
-        });
+        pending.push(QualityInputs { model: Arc::clone(model), p_in: Arc::clone(&p_in), p_t, selected });
         regions.push(PlannedRegion {
             label,
             target,
@@ -587,34 +580,34 @@ fn plan_target(
 }
 
 /// What one region's quality figures (seam, reach, affected nodes: the report's, which
-/// nothing written depends on) are measured from. Planning leaves them to
-/// [`measure_quality`]; a build measures them while its output is being written.
-struct PendingQuality {
-    /// Index of the planned target.
-    target: usize,
-    /// Index of the region in the target.
-    region: usize,
+/// nothing written depends on) are measured from. Planning leaves them, per target and
+/// region, to [`measure_quality`]; a build measures them while its output is written.
+struct QualityInputs {
     model: Arc<MeshModel>,
     p_in: Arc<Vec<glam::Vec3>>,
     p_t: Vec<glam::Vec3>,
     selected: Vec<bool>,
 }
 
-/// Each pending region's quality, in the order given.
-fn measure_quality(pending: &[PendingQuality], targets: &[PlannedTarget]) -> Vec<falloff::Quality> {
+/// The quality of every region of every target (targets in parallel, as planned).
+fn measure_quality(pending: &[Vec<QualityInputs>], targets: &[PlannedTarget]) -> Vec<Vec<falloff::Quality>> {
     pending
         .par_iter()
-        .map(|q| {
-            let weights = &targets[q.target].regions[q.region].weights;
-            falloff::region_quality(q.model.graph(), &q.p_in, &q.p_t, &q.selected, weights)
+        .zip(targets)
+        .map(|(regions, target)| {
+            regions
+                .iter()
+                .zip(&target.regions)
+                .map(|(q, r)| falloff::region_quality(q.model.graph(), &q.p_in, &q.p_t, &q.selected, &r.weights))
+                .collect()
         })
         .collect()
 }
 
 /// Writes measured qualities into the report's regions.
-fn fill_quality(report: &mut BuildReport, pending: &[PendingQuality], measured: Vec<falloff::Quality>) {
-    for (q, quality) in pending.iter().zip(measured) {
-        if let Some(r) = report.targets.get_mut(q.target).and_then(|t| t.regions.get_mut(q.region)) {
+fn fill_quality(report: &mut BuildReport, measured: Vec<Vec<falloff::Quality>>) {
+    for (target, qualities) in report.targets.iter_mut().zip(measured) {
+        for (r, quality) in target.regions.iter_mut().zip(qualities) {
             r.affected = quality.touched;
             r.seam = quality.seam;
             r.reach_half = quality.reach_half;
@@ -906,6 +899,6 @@ fn build_parsed(
         || measure_quality(&pending, &targets),
     );
     saved?;
-    fill_quality(&mut report, &pending, measured);
+    fill_quality(&mut report, measured);
     Ok(report)
 }

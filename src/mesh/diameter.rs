@@ -217,8 +217,9 @@ mod tests {
 
     #[test]
     fn the_shell_filter_keeps_every_point_that_can_win() {
-        // A filled ball with a far point the 13 directions miss: the longest pair runs
-        // from it, so the filter must keep it and its partner and may drop the interior.
+        // A filled ball and one far point off every one of the 13 directions: the longest
+        // pair runs from it to a point of the ball's far side that no direction picks, so
+        // the search over the filtered points, not the bound, must find it.
         let mut state = 12345u32;
         let mut next = || {
             state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
@@ -226,11 +227,13 @@ mod tests {
         };
         let mut cloud: Vec<Vec3> = (0..3000).map(|_| Vec3::new(next(), next(), next())).collect();
         cloud.retain(|p| p.length() <= 1.0);
-        cloud.push(Vec3::new(0.9, 0.8, 0.75));
+        cloud.push(Vec3::new(2.0, 1.0, 0.3).normalize() * 1.6);
         let pts: Vec<DVec3> = cloud.iter().map(|p| p.as_dvec3()).collect();
+        let exact = brute(&cloud);
+        assert!(initial_bound(&pts).sqrt() < f64::from(exact) - 1e-4, "the bound alone must fall short");
         let kept = candidates(pts.clone(), initial_bound(&pts));
         assert!(kept.len() < pts.len() / 2, "{} of {} kept", kept.len(), pts.len());
-        assert_eq!(diameter(&cloud), brute(&cloud));
+        assert_eq!(diameter(&cloud), exact);
     }
 
     #[test]

@@ -49,17 +49,17 @@ impl NodeGraph {
         }
         // Each node's list sorted in place, in parallel over runs of nodes (the lists
         // are disjoint), then deduplicated and packed to the front of the same buffer.
-        let mut runs: Vec<(usize, &mut [u32])> = Vec::new();
+        let mut runs: Vec<(std::ops::Range<usize>, &mut [u32])> = Vec::new();
         let mut rest = buckets.as_mut_slice();
         for first in (0..n_nodes).step_by(SORT_RUN) {
-            let last = (first + SORT_RUN).min(n_nodes);
-            let (run, tail) = rest.split_at_mut((start[last] - start[first]) as usize);
-            runs.push((first, run));
+            let nodes = first..(first + SORT_RUN).min(n_nodes);
+            let (run, tail) = rest.split_at_mut((start[nodes.end] - start[first]) as usize);
+            runs.push((nodes, run));
             rest = tail;
         }
-        runs.par_iter_mut().for_each(|(first, run)| {
-            let base = start[*first] as usize;
-            for node in *first..(*first + SORT_RUN).min(n_nodes) {
+        runs.par_iter_mut().for_each(|(nodes, run)| {
+            let base = start[nodes.start] as usize;
+            for node in nodes.clone() {
                 run[start[node] as usize - base..start[node + 1] as usize - base].sort_unstable();
             }
         });

@@ -16,8 +16,9 @@
 //! Deltas are compared only between vertices at one position (seam duplicates, a few per
 //! cent of a mesh); decoding gathers theirs from each target as it goes
 //! ([`SharedDeltas`]), so welding reads no target whole.
-//! Candidates are found through a hash grid with cells 64 tolerances wide: a vertex
-//! looks up every cell its tolerance box touches, which is nearly always just its own,
+//! Candidates are found through a hash grid with cells 64 reaches wide (the reach is
+//! the tolerance plus the widest rounding allowance): a vertex looks up every cell its
+//! reach box touches, which is nearly always just its own,
 //! so matches across a cell boundary are not missed and most vertices cost one lookup.
 
 use std::cell::OnceCell;
