@@ -528,22 +528,9 @@ pub fn find_non_finite(asset: &Asset, index: usize, referenced_from: &str) -> Re
     if info.count == 0 {
         return Ok((info, None));
     }
-    let word = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-    // All exponent bits set: an infinity or a NaN, exactly what `is_finite` refuses.
-    let bad = |b: &[u8]| word(b) & 0x7f80_0000 == 0x7f80_0000;
     let data = &bytes[info.byte_offset..];
-    let found = if stride == elem {
-        data[..info.count * elem].chunks_exact(4).position(bad).map(|w| w / n)
-    } else if n == 3 {
-        // Interleaved VEC3 (a position beside its normal): the three words of an element
-        // tested together, without a branch between them.
-        (0..info.count).position(|i| {
-            let e = &data[i * stride..i * stride + 12];
-            bad(&e[0..4]) | bad(&e[4..8]) | bad(&e[8..12])
-        })
-    } else {
-        data.chunks(stride).take(info.count).position(|e| e[..elem].chunks_exact(4).any(bad))
-    };
+    let found = crate::gltf::bytes::first_non_finite(data, info.count, stride, elem);
+    let word = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
     Ok((
         info,
         found.map(|i| {

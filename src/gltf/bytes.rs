@@ -107,6 +107,29 @@ impl std::fmt::Debug for Bytes {
     }
 }
 
+/// The first of `count` elements of `elem / 4` little-endian floats, `stride` bytes apart
+/// from the start of `data` (which holds them all), with a component that is not finite
+/// (NaN or infinite). The exponent bits are tested where they lie, without decoding a
+/// value, so a check runs at the speed of reading the bytes.
+pub(crate) fn first_non_finite(data: &[u8], count: usize, stride: usize, elem: usize) -> Option<usize> {
+    let word = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    // All exponent bits set: an infinity or a NaN, exactly what `is_finite` refuses.
+    let bad = |b: &[u8]| word(b) & 0x7f80_0000 == 0x7f80_0000;
+    if count == 0 {
+        return None;
+    }
+    if stride == elem {
+        let n = elem / 4;
+        data[..count * elem].chunks_exact(4).position(bad).map(|w| w / n)
+    } else if elem == 12 {
+        // Interleaved VEC3 (a position beside its normal): the three words of an element
+        // tested together, without a branch between them.
+        data.chunks(stride).take(count).position(|e| bad(&e[0..4]) | bad(&e[4..8]) | bad(&e[8..12]))
+    } else {
+        data.chunks(stride).take(count).position(|e| e[..elem].chunks_exact(4).any(bad))
+    }
+}
+
 /// 3-vectors of an accessor: decoded, or decoded from a mapped file on first use;
 /// derefs to the slice either way.
 ///
@@ -185,14 +208,7 @@ impl Vec3Array {
     pub fn find_non_finite(&self) -> Option<usize> {
         match &self.0 {
             Vec3Repr::Owned(v) => v.iter().position(|p| !p.is_finite()),
-            Vec3Repr::Lazy(lazy) => {
-                // All exponent bits set: an infinity or a NaN, exactly what `is_finite` refuses.
-                let bad = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) & 0x7f80_0000 == 0x7f80_0000;
-                (0..lazy.count).position(|i| {
-                    let e = &lazy.bytes[i * lazy.stride..i * lazy.stride + 12];
-                    bad(&e[0..4]) | bad(&e[4..8]) | bad(&e[8..12])
-                })
-            }
+            Vec3Repr::Lazy(lazy) => first_non_finite(&lazy.bytes, lazy.count, lazy.stride, 12),
         }
     }
 

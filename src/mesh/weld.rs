@@ -16,10 +16,14 @@
 //! Deltas are compared only between vertices at one position (seam duplicates, a few per
 //! cent of a mesh); decoding gathers theirs from each target as it goes
 //! ([`SharedDeltas`]), so welding reads no target whole.
-//! Candidates are found through a hash grid with cells 64 reaches wide (the reach is
-//! the tolerance plus the widest rounding allowance): a vertex looks up every cell its
-//! reach box touches, which is nearly always just its own,
-//! so matches across a cell boundary are not missed and most vertices cost one lookup.
+//! Runs of vertices at one position are sorted by their deltas one target at a time,
+//! reading each target's gathered deltas in order; a vertex whose primitive, position and
+//! deltas repeat the one before it welds where that one did.
+//! A position with no other within twice the reach (the tolerance plus the widest
+//! rounding allowance) in every coordinate, which its neighbours in x order tell, welds
+//! only with the vertices at it. The rest find candidates through a hash grid with cells
+//! 64 reaches wide: a vertex looks up every cell its reach box touches, which is nearly
+//! always just its own, so matches across a cell boundary are not missed.
 
 use std::cell::OnceCell;
 use std::collections::HashMap;
@@ -167,73 +171,116 @@ fn shared_deltas(primitives: &[Primitive], order: &PositionOrder) -> SharedDelta
         .collect()
 }
 
-/// The deltas of the shared vertices in every target, one row of `n_targets` vectors
-/// per vertex, which the ordering and the weld compare again and again.
-struct DeltaRows {
-    /// Row of each vertex, per primitive (`u32::MAX`: none).
-    row_of: Vec<Vec<u32>>,
-    rows: Vec<Vec3>,
-    n_targets: usize,
+/// The bits of a delta as a key that orders like its components, x first.
+fn delta_key(d: Vec3) -> [u32; 3] {
+    [ordered_bits(d.x), ordered_bits(d.y), ordered_bits(d.z)]
 }
 
-impl DeltaRows {
-    fn new(primitives: &[Primitive], order: &PositionOrder, deltas: &SharedDeltas, n_targets: usize) -> DeltaRows {
-        let mut row_of: Vec<Vec<u32>> = primitives.iter().map(|p| vec![u32::MAX; p.n_vertices()]).collect();
-        let total: usize = order.shared.iter().map(Vec::len).sum();
-        let mut rows = vec![Vec3::ZERO; total * n_targets];
-        let mut first = 0;
-        for (p, shared) in order.shared.iter().enumerate() {
-            for (k, &v) in shared.iter().enumerate() {
-                row_of[p][v as usize] = (first + k) as u32;
+/// The deltas of the vertices that share a position, as decoding gathered them, indexed
+/// by a flat number per shared vertex: primitive by primitive, in each its
+/// [`PositionOrder::shared`] order.
+struct SharedIndex<'a> {
+    deltas: &'a SharedDeltas,
+    /// The flat number of each primitive's first shared vertex.
+    first: Vec<u32>,
+}
+
+impl SharedIndex<'_> {
+    /// Flat number of shared vertex `v` of primitive `p`, when it is one.
+    fn number(&self, shared: &[Vec<u32>], (p, v): (u32, u32)) -> Option<u32> {
+        let k = shared[p as usize].binary_search(&v).ok()?;
+        Some(self.first[p as usize] + k as u32)
+    }
+
+    /// The delta in target `t` of shared vertex `number` of primitive `p` (zero where the
+    /// primitive has no such target).
+    fn delta(&self, p: u32, number: u32, t: usize) -> Vec3 {
+        let k = (number - self.first[p as usize]) as usize;
+        self.deltas[p as usize].get(t).map_or(Vec3::ZERO, |column| column[k])
+    }
+}
+
+/// The vertices in geometric order, and which of them repeat the one before.
+struct GeometricOrder {
+    /// Every (primitive, vertex): base position (x, then y, then z), then the delta in
+    /// each target in turn, then (primitive, vertex), a total order.
+    order: Vec<(u32, u32)>,
+    /// Runs of equal positions, as ranges of `order`.
+    runs: Vec<std::ops::Range<usize>>,
+    /// Per entry of `order`: its flat shared number ([`SharedIndex`]), or `u32::MAX`.
+    number: Vec<u32>,
+    /// Per entry of `order`: the same primitive, position and delta bits in every target
+    /// as the entry before it, so it welds wherever that one did.
+    repeats: Vec<bool>,
+}
+
+/// Sorts each run of equal positions by the deltas, target by target: every pass reads
+/// one target's deltas of all shared vertices, in the order decoding stored them, and
+/// splits the groups that still tie on every earlier target. Groups left at the end tie
+/// on every target. Sorts are stable and start in (primitive, vertex) order, which is
+/// how the last tie is broken.
+fn geometric_order(order: PositionOrder, index: &SharedIndex<'_>, n_targets: usize) -> GeometricOrder {
+    let PositionOrder { mut order, runs, shared } = order;
+    let total = index.first.last().map_or(0, |&f| f as usize + shared.last().map_or(0, Vec::len));
+    let mut number = vec![u32::MAX; order.len()];
+    let mut vertex_of_number = vec![(0u32, 0u32); total];
+    for run in &runs {
+        for slot in run.clone() {
+            // Every vertex in a run is shared: `position_order_of` listed them together.
+            let n = index.number(&shared, order[slot]).expect("a vertex in a run is listed as shared");
+            number[slot] = n;
+            vertex_of_number[n as usize] = order[slot];
+        }
+    }
+    let mut key = vec![[0u32; 3]; total];
+    let mut tied: Vec<std::ops::Range<usize>> = runs.clone();
+    for t in 0..n_targets {
+        if tied.is_empty() {
+            break;
+        }
+        for (p, columns) in index.deltas.iter().enumerate() {
+            let first = index.first[p] as usize;
+            let keys = &mut key[first..first + shared[p].len()];
+            match columns.get(t) {
+                Some(column) => keys.iter_mut().zip(column).for_each(|(k, &d)| *k = delta_key(d)),
+                None => keys.fill(delta_key(Vec3::ZERO)),
             }
-            for (t, column) in deltas[p].iter().enumerate().take(n_targets) {
-                for (k, &d) in column.iter().enumerate() {
-                    rows[(first + k) * n_targets + t] = d;
+        }
+        let mut still_tied = Vec::with_capacity(tied.len());
+        for group in tied {
+            let slots = &mut number[group.clone()];
+            let first_key = key[slots[0] as usize];
+            if slots.iter().all(|&n| key[n as usize] == first_key) {
+                still_tied.push(group);
+                continue;
+            }
+            slots.sort_by_key(|&n| key[n as usize]);
+            let mut start = group.start;
+            while start < group.end {
+                let k = key[number[start] as usize];
+                let end = start + number[start..group.end].iter().take_while(|&&n| key[n as usize] == k).count();
+                if end - start > 1 {
+                    still_tied.push(start..end);
                 }
+                start = end;
             }
-            first += shared.len();
         }
-        DeltaRows { row_of, rows, n_targets }
+        tied = still_tied;
     }
-
-    /// The row of `vertex`: stored, or read into `scratch`.
-    fn row<'a>(&'a self, primitives: &[Primitive], (p, v): (u32, u32), scratch: &'a mut Vec<Vec3>) -> &'a [Vec3] {
-        match self.row_of[p as usize][v as usize] {
-            u32::MAX => {
-                let prim = &primitives[p as usize];
-                scratch.clear();
-                scratch.extend((0..self.n_targets).map(|t| prim.position_delta(t, v as usize)));
-                scratch
-            }
-            r => &self.rows[r as usize * self.n_targets..(r as usize + 1) * self.n_targets],
+    for run in &runs {
+        for slot in run.clone() {
+            order[slot] = vertex_of_number[number[slot] as usize];
         }
     }
-
-    /// The row of a shared vertex.
-    fn stored(&self, (p, v): (u32, u32)) -> &[Vec3] {
-        let r = self.row_of[p as usize][v as usize] as usize;
-        &self.rows[r * self.n_targets..(r + 1) * self.n_targets]
+    // Within one primitive only: what two primitives' grids allow between them depends
+    // on the pair, so a vertex of another primitive may match nodes this one does not.
+    let mut repeats = vec![false; order.len()];
+    for group in tied {
+        for slot in group.start + 1..group.end {
+            repeats[slot] = order[slot].0 == order[slot - 1].0;
+        }
     }
-}
-
-/// Every (primitive, vertex) of `primitives` in geometric order: base position
-/// (x, then y, then z), then the delta in each target in turn, then (primitive, vertex),
-/// a total order. Only runs of equal positions compare deltas.
-fn geometric_order(order: PositionOrder, rows: &DeltaRows) -> Vec<(u32, u32)> {
-    let PositionOrder { mut order, runs, .. } = order;
-    let key = |d: &Vec3| [ordered_bits(d.x), ordered_bits(d.y), ordered_bits(d.z)];
-    for run in runs {
-        order[run].sort_unstable_by(|&a, &b| {
-            rows.stored(a)
-                .iter()
-                .zip(rows.stored(b))
-                .map(|(da, db)| key(da).cmp(&key(db)))
-                .find(|o| o.is_ne())
-                .unwrap_or(std::cmp::Ordering::Equal)
-                .then(a.cmp(&b))
-        });
-    }
-    order
+    GeometricOrder { order, runs, number, repeats }
 }
 
 /// The storage grid of each coordinate (x, y, z) of one attribute of one primitive: the
@@ -337,6 +384,27 @@ fn rounding_allowance(a: [f32; 3], b: [f32; 3]) -> Vec3 {
     Vec3::from(std::array::from_fn(|c| if a[c] == b[c] { 0.0 } else { 0.5 * (a[c] + b[c]) }))
 }
 
+/// How many positions on each side along x [`clear_side`] looks at before leaving a
+/// crowd (a mesh flat in x, a column of a quantized grid) to the hash grid.
+const ALONE_LOOKS: usize = 8;
+
+/// Whether every position of `slots` (in x order, nearest first) that could be within
+/// `within` of `here` in every coordinate is not: they are walked until one lies farther
+/// than `within` along x, and false is the answer when [`ALONE_LOOKS`] of them are near
+/// along x only.
+fn clear_side(slots: impl Iterator<Item = usize>, here: Vec3, within: f32, position: impl Fn(usize) -> Vec3) -> bool {
+    for (looked, slot) in slots.enumerate() {
+        let d = (position(slot) - here).abs();
+        if d.x > within {
+            return true;
+        }
+        if d.max_element() <= within || looked + 1 == ALONE_LOOKS {
+            return false;
+        }
+    }
+    true
+}
+
 /// Welds the vertices of `primitives`.
 pub fn weld(primitives: &[Primitive]) -> Weld {
     let order = position_order(primitives);
@@ -346,6 +414,12 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
 
 /// [`weld`], given the vertices' [`position_order`] and the deltas of those that share a
 /// position (as decoding gathered them).
+///
+/// Most vertices lie farther along x from both neighbours in position order than a weld
+/// can reach: nothing else is near them, so they start a node without the hash grid, and
+/// so do their seam duplicates, which compare only with each other. A vertex that repeats
+/// the one before it welds where that one did: every node it could match, that one
+/// matched too.
 pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &SharedDeltas) -> Weld {
     let tolerance = 1e-6 * bbox_diagonal(primitives);
     let n_targets = primitives.first().map_or(0, |p| p.targets.len());
@@ -362,79 +436,115 @@ pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &Sha
     // within 64 reaches (6.4e-5 of the diagonal when nothing is quantized) of each other
     // beyond true duplicates.
     let cell = if reach > 0.0 { 64.0 * reach } else { f32::MIN_POSITIVE };
-    let total: usize = primitives.iter().map(Primitive::n_vertices).sum();
-    let mut heads: CellMap = HashMap::with_capacity_and_hasher(total, Default::default());
-    // Nodes in one cell form a linked list through `next`, newest first.
+    let mut first = Vec::with_capacity(order.shared.len());
+    let mut total = 0u32;
+    for shared in &order.shared {
+        first.push(total);
+        total += shared.len() as u32;
+    }
+    let index = SharedIndex { deltas, first };
+    let GeometricOrder { order, runs, number, repeats } = geometric_order(order, &index, n_targets);
+    let total: usize = order.len();
+    let position = |(p, v): (u32, u32)| primitives[p as usize].positions[v as usize];
+    let delta = |(p, v): (u32, u32), number: u32, t: usize| {
+        if number == u32::MAX {
+            primitives[p as usize].position_delta(t, v as usize)
+        } else {
+            index.delta(p, number, t)
+        }
+    };
+    let close = |a: Vec3, b: Vec3, allow: Vec3| ((a - b).abs() - allow).max_element() <= tolerance;
+    let mut heads: CellMap = HashMap::default();
+    // Nodes in one cell form a linked list through `next`, newest first; nodes kept out
+    // of the grid have `u32::MAX`.
     let mut next: Vec<u32> = Vec::with_capacity(total);
     let mut node_first_vertex: Vec<(u32, u32)> = Vec::with_capacity(total);
+    let mut node_first_number: Vec<u32> = Vec::with_capacity(total);
     let mut node_of_vertex: Vec<Vec<u32>> = primitives.iter().map(|p| vec![0; p.n_vertices()]).collect();
     let key_of = |p: Vec3| -> [i64; 3] {
         [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64]
     };
-    let close = |a: Vec3, b: Vec3, allow: Vec3| ((a - b).abs() - allow).max_element() <= tolerance;
-    let rows = DeltaRows::new(primitives, &order, deltas, n_targets);
-    let order = geometric_order(order, &rows);
-    let (mut mine, mut theirs) = (Vec::new(), Vec::new());
-    for (pi, vi) in order {
-        let pos = primitives[pi as usize].positions[vi as usize];
-        let key = key_of(pos);
-        let (lo, hi) = (key_of(pos - Vec3::splat(reach)), key_of(pos + Vec3::splat(reach)));
-        let mut found: Option<u32> = None;
-        let mut my_row_read = false;
-        for kx in lo[0]..=hi[0] {
-            for ky in lo[1]..=hi[1] {
-                for kz in lo[2]..=hi[2] {
-                    let mut cursor = heads.get(&[kx, ky, kz]).copied();
-                    while let Some(node) = cursor {
-                        let first = node_first_vertex[node as usize];
-                        let other = primitives[first.0 as usize].positions[first.1 as usize];
-                        let (pa, pb) = (pi as usize, first.0 as usize);
-                        // One primitive stores a coordinate on one grid: no allowance.
-                        let allowance = |a: [f32; 3], b: [f32; 3]| {
-                            if pa == pb {
-                                Vec3::ZERO
-                            } else {
-                                rounding_allowance(a, b)
+    // Whether vertex `slot` matches the first vertex of `node`: positions, then deltas.
+    let matches = |slot: usize, node: u32, node_first_vertex: &[(u32, u32)], node_first_number: &[u32]| {
+        let (mine, theirs) = (order[slot], node_first_vertex[node as usize]);
+        let (pa, pb) = (mine.0 as usize, theirs.0 as usize);
+        // One primitive stores a coordinate on one grid: no allowance.
+        let allowance = |a: [f32; 3], b: [f32; 3]| if pa == pb { Vec3::ZERO } else { rounding_allowance(a, b) };
+        if !close(position(mine), position(theirs), allowance(grids.positions[pa], grids.positions[pb])) {
+            return false;
+        }
+        // Quantizers round deltas with the positions: where neither primitive's
+        // positions lie on a grid, neither's deltas do, and their grids are not looked
+        // for (that would read every target).
+        let quantized = grids.positions[pa] != [0.0; 3] || grids.positions[pb] != [0.0; 3];
+        let their_number = node_first_number[node as usize];
+        (0..n_targets).all(|t| {
+            let allow = if quantized { allowance(grids.delta(pa, t), grids.delta(pb, t)) } else { Vec3::ZERO };
+            close(delta(mine, number[slot], t), delta(theirs, their_number, t), allow)
+        })
+    };
+    // No other position within twice the reach in every coordinate (room for rounding):
+    // no vertex elsewhere can weld with the vertices of `run`.
+    let alone = |run: std::ops::Range<usize>| {
+        let (here, within) = (position(order[run.start]), 2.0 * reach);
+        let at = |slot: usize| position(order[slot]);
+        clear_side((0..run.start).rev(), here, within, at) && clear_side(run.end..total, here, within, at)
+    };
+    let mut runs = runs.into_iter().peekable();
+    let mut start = 0;
+    while start < total {
+        let end = match runs.next_if(|r| r.start == start) {
+            Some(run) => run.end,
+            None => start + 1,
+        };
+        let alone = alone(start..end);
+        let nodes_here = node_first_vertex.len() as u32;
+        for slot in start..end {
+            let (pi, vi) = order[slot];
+            let found = if repeats[slot] {
+                let (pp, vp) = order[slot - 1];
+                Some(node_of_vertex[pp as usize][vp as usize])
+            } else if alone {
+                // Only the nodes this position started can match.
+                (nodes_here..node_first_vertex.len() as u32)
+                    .find(|&node| matches(slot, node, &node_first_vertex, &node_first_number))
+            } else {
+                let pos = position((pi, vi));
+                let (lo, hi) = (key_of(pos - Vec3::splat(reach)), key_of(pos + Vec3::splat(reach)));
+                let mut found: Option<u32> = None;
+                for kx in lo[0]..=hi[0] {
+                    for ky in lo[1]..=hi[1] {
+                        for kz in lo[2]..=hi[2] {
+                            let mut cursor = heads.get(&[kx, ky, kz]).copied();
+                            while let Some(node) = cursor {
+                                if found.is_none_or(|f| node < f)
+                                    && matches(slot, node, &node_first_vertex, &node_first_number)
+                                {
+                                    found = Some(node);
+                                }
+                                cursor = next.get(node as usize).copied().filter(|&n| n != u32::MAX);
                             }
-                        };
-                        // Quantizers round deltas with the positions: where neither
-                        // primitive's positions lie on a grid, neither's deltas do, and
-                        // their grids are not looked for (that would read every target).
-                        let quantized = grids.positions[pa] != [0.0; 3] || grids.positions[pb] != [0.0; 3];
-                        let delta_allowance = |t: usize| {
-                            if quantized {
-                                allowance(grids.delta(pa, t), grids.delta(pb, t))
-                            } else {
-                                Vec3::ZERO
-                            }
-                        };
-                        let same = close(pos, other, allowance(grids.positions[pa], grids.positions[pb])) && {
-                            if !my_row_read {
-                                let row = rows.row(primitives, (pi, vi), &mut theirs);
-                                mine.clear();
-                                mine.extend_from_slice(row);
-                                my_row_read = true;
-                            }
-                            let theirs = rows.row(primitives, first, &mut theirs);
-                            mine.iter().zip(theirs).enumerate().all(|(t, (&a, &b))| close(a, b, delta_allowance(t)))
-                        };
-                        if same && found.is_none_or(|f| node < f) {
-                            found = Some(node);
                         }
-                        cursor = next.get(node as usize).copied().filter(|&n| n != u32::MAX);
                     }
                 }
-            }
+                found
+            };
+            node_of_vertex[pi as usize][vi as usize] = match found {
+                Some(node) => node,
+                None => {
+                    let node = node_first_vertex.len() as u32;
+                    node_first_vertex.push((pi, vi));
+                    node_first_number.push(number[slot]);
+                    next.push(if alone {
+                        u32::MAX
+                    } else {
+                        heads.insert(key_of(position((pi, vi))), node).unwrap_or(u32::MAX)
+                    });
+                    node
+                }
+            };
         }
-        node_of_vertex[pi as usize][vi as usize] = match found {
-            Some(node) => node,
-            None => {
-                let node = node_first_vertex.len() as u32;
-                node_first_vertex.push((pi, vi));
-                next.push(heads.insert(key, node).unwrap_or(u32::MAX));
-                node
-            }
-        };
+        start = end;
     }
     Weld { node_of_vertex, node_first_vertex, tolerance }
 }
@@ -458,6 +568,123 @@ mod tests {
             }],
             material: None,
             attributes: vec!["POSITION".into()],
+        }
+    }
+
+    fn prim_with_targets(positions: Vec<Vec3>, targets: Vec<Vec<Vec3>>) -> Primitive {
+        let mut p = prim(&[], &[]);
+        p.positions = positions;
+        p.targets = targets
+            .into_iter()
+            .map(|deltas| TargetAttributes { position: Some(deltas.into()), ..TargetAttributes::default() })
+            .collect();
+        p
+    }
+
+    /// The weld as documented, by exhaustive search: vertices in geometric order, each
+    /// joining the smallest-numbered node whose first vertex it matches.
+    fn weld_by_search(primitives: &[Primitive]) -> Vec<Vec<u32>> {
+        let tolerance = 1e-6 * bbox_diagonal(primitives);
+        let n_targets = primitives[0].targets.len();
+        let grids = Grids::new(primitives, n_targets, tolerance);
+        let key = |&(p, v): &(u32, u32)| {
+            let prim = &primitives[p as usize];
+            let mut key = vec![delta_key(prim.positions[v as usize])];
+            key.extend((0..n_targets).map(|t| delta_key(prim.position_delta(t, v as usize))));
+            (key, (p, v))
+        };
+        let mut order: Vec<(u32, u32)> = primitives
+            .iter()
+            .enumerate()
+            .flat_map(|(p, prim)| (0..prim.n_vertices()).map(move |v| (p as u32, v as u32)))
+            .collect();
+        order.sort_by_key(key);
+        let close = |a: Vec3, b: Vec3, allow: Vec3| ((a - b).abs() - allow).max_element() <= tolerance;
+        let mut firsts: Vec<(u32, u32)> = Vec::new();
+        let mut node_of: Vec<Vec<u32>> = primitives.iter().map(|p| vec![u32::MAX; p.n_vertices()]).collect();
+        for (p, v) in order {
+            let found = firsts.iter().position(|&(q, w)| {
+                let (a, b) = (&primitives[p as usize], &primitives[q as usize]);
+                let allow = |ga: [f32; 3], gb: [f32; 3]| if p == q { Vec3::ZERO } else { rounding_allowance(ga, gb) };
+                let quantized = grids.positions[p as usize] != [0.0; 3] || grids.positions[q as usize] != [0.0; 3];
+                close(
+                    a.positions[v as usize],
+                    b.positions[w as usize],
+                    allow(grids.positions[p as usize], grids.positions[q as usize]),
+                ) && (0..n_targets).all(|t| {
+                    let d = if quantized {
+                        allow(grids.delta(p as usize, t), grids.delta(q as usize, t))
+                    } else {
+                        Vec3::ZERO
+                    };
+                    close(a.position_delta(t, v as usize), b.position_delta(t, w as usize), d)
+                })
+            });
+            node_of[p as usize][v as usize] = found.unwrap_or_else(|| {
+                firsts.push((p, v));
+                firsts.len() - 1
+            }) as u32;
+        }
+        node_of
+    }
+
+    /// A deterministic stream of numbers in [0, 1).
+    fn uniform(seed: &mut u64) -> f32 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*seed >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// Two primitives of points on a lattice, with every case the weld tells apart:
+    /// seam duplicates, duplicates whose deltas part in one target or differ by noise
+    /// within the tolerance, near duplicates inside and just outside the tolerance, and
+    /// a crowd that shares one x (a flat side). `grids` puts each primitive's positions
+    /// on a grid of its own (a quantized copy).
+    fn awkward_primitives(mut seed: u64, grids: Option<[f32; 2]>) -> Vec<Primitive> {
+        let tol = 1e-4; // 1e-6 of the diagonal, which the two corners make about 100.
+        let mut made: Vec<(usize, Vec3)> = Vec::new();
+        for _ in 0..1200 {
+            let p = (uniform(&mut seed) * 2.0) as usize;
+            let r = uniform(&mut seed);
+            let base = if !made.is_empty() && r > 0.55 {
+                let near = made[((uniform(&mut seed) * made.len() as f32) as usize).min(made.len() - 1)].1;
+                let offset = [0.0, 0.5 * tol, 3.0 * tol][((uniform(&mut seed) * 3.0) as usize).min(2)];
+                near + Vec3::new(offset, 0.0, 0.0)
+            } else {
+                let mut lattice = || (uniform(&mut seed) * 2000.0).floor() * 0.01;
+                let x = if r < 0.15 { 0.0 } else { lattice() };
+                Vec3::new(x, lattice(), lattice())
+            };
+            made.push((p, grids.map_or(base, |g| (base / g[p]).round() * g[p])));
+        }
+        let mut primitives: Vec<(Vec<Vec3>, Vec<Vec<Vec3>>)> =
+            (0..2).map(|p| (vec![Vec3::splat([-30.0, 30.0][p])], vec![vec![Vec3::ZERO]; 3])).collect();
+        for (p, position) in made {
+            primitives[p].0.push(position);
+            for (t, deltas) in primitives[p].1.iter_mut().enumerate() {
+                let c = uniform(&mut seed);
+                deltas.push(match t {
+                    0 => Vec3::Y,
+                    _ if c < 0.6 => Vec3::ZERO,
+                    _ if c < 0.8 => Vec3::new(0.3 * tol, 0.0, 0.0),
+                    _ => Vec3::Z,
+                });
+            }
+        }
+        primitives.into_iter().map(|(positions, targets)| prim_with_targets(positions, targets)).collect()
+    }
+
+    #[test]
+    fn the_weld_finds_what_exhaustive_search_finds() {
+        for seed in 0..12 {
+            for grids in [None, Some([1.0 / 1024.0, 1.0 / 2048.0])] {
+                let primitives = awkward_primitives(seed, grids);
+                let welded = weld(&primitives);
+                assert_eq!(welded.node_of_vertex, weld_by_search(&primitives), "seed {seed}, grids {grids:?}");
+                let nodes = welded.node_first_vertex.len();
+                let vertices: usize = primitives.iter().map(Primitive::n_vertices).sum();
+                // The cases are there: vertices merge, and not all that share a position.
+                assert!(nodes < vertices * 9 / 10, "seed {seed}: {nodes} nodes of {vertices} vertices");
+            }
         }
     }
 
