@@ -195,6 +195,32 @@ impl Vec3Array {
         }
     }
 
+    /// Vectors `indices`, in that order, without decoding the others: how welding reads
+    /// the few vertices that share a position from each target. Panics when an index is
+    /// out of bounds, as indexing does.
+    pub fn gather(&self, indices: &[u32]) -> Vec<glam::Vec3> {
+        match &self.0 {
+            Vec3Repr::Owned(v) => indices.iter().map(|&i| v[i as usize]).collect(),
+            Vec3Repr::Lazy(lazy) => match lazy.decoded.get() {
+                Some(v) => indices.iter().map(|&i| v[i as usize]).collect(),
+                None => {
+                    // The bytes once, not once a vector: a mapped buffer is a few steps away.
+                    let bytes: &[u8] = &lazy.bytes;
+                    let float = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                    indices
+                        .iter()
+                        .map(|&i| {
+                            let i = i as usize;
+                            assert!(i < lazy.count, "index {i} out of bounds for {} vectors", lazy.count);
+                            let e = &bytes[i * lazy.stride..i * lazy.stride + 12];
+                            glam::Vec3::new(float(&e[0..4]), float(&e[4..8]), float(&e[8..12]))
+                        })
+                        .collect()
+                }
+            },
+        }
+    }
+
     /// Number of vectors, without decoding them.
     pub fn count(&self) -> usize {
         match &self.0 {
@@ -330,12 +356,15 @@ mod tests {
         assert_eq!(array.count(), 3);
         assert_eq!(array.get(2), glam::Vec3::from(values[2]));
         assert_eq!(array.find_non_finite(), None);
+        let picked: Vec<glam::Vec3> = [values[2], values[0], values[2]].iter().map(|&v| v.into()).collect();
+        assert_eq!(array.gather(&[2, 0, 2]), picked);
         let clone = array.clone();
-        assert!(array.is_undecoded(), "get, count and the finite check decode nothing");
+        assert!(array.is_undecoded(), "get, gather, count and the finite check decode nothing");
         let expected: Vec<glam::Vec3> = values.iter().map(|&v| v.into()).collect();
         assert_eq!(&array[..], &expected[..]);
         assert!(!array.is_undecoded() && !clone.is_undecoded(), "clones share the decoded vectors");
         assert_eq!(array.get(1), expected[1]);
+        assert_eq!(array.gather(&[2, 0, 2]), picked, "decoded, the same vectors");
         assert_eq!(array, Vec3Array::from(expected.clone()));
         assert_eq!(clone.into_vec(), expected);
     }
@@ -371,6 +400,11 @@ mod tests {
             assert!(array.is_undecoded());
             let decoded = Vec3Array::from(array.to_vec());
             assert_eq!(decoded.find_non_finite(), Some(at + 1), "the decoded check agrees");
+            // Packed (12 bytes apart), scanned word by word.
+            let path = dir.path().join("packed.bin");
+            std::fs::write(&path, values.iter().flatten().flat_map(|c| c.to_le_bytes()).collect::<Vec<u8>>()).unwrap();
+            let packed = Bytes::map(&File::open(&path).unwrap(), 48, &path, "the test file").unwrap();
+            assert_eq!(Vec3Array::lazy(packed, 12, 4).unwrap().find_non_finite(), Some(at + 1), "packed {bad}");
         }
     }
 

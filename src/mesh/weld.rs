@@ -157,7 +157,7 @@ pub type SharedDeltas = Vec<Vec<Vec<Vec3>>>;
 /// The deltas of `shared` vertices in `target` (zero where it has none).
 pub fn gather_shared(target: Option<&crate::gltf::Vec3Array>, shared: &[u32]) -> Vec<Vec3> {
     match target {
-        Some(deltas) => shared.iter().map(|&v| deltas.get(v as usize)).collect(),
+        Some(deltas) => deltas.gather(shared),
         None => vec![Vec3::ZERO; shared.len()],
     }
 }
