@@ -18,6 +18,7 @@
 //! with the same weights.
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use crate::mesh::{Expression, MeshModel, Primitive, TargetAttributes};
 
@@ -129,9 +130,10 @@ pub fn compose(
     let position: Channel = |a| a.position.as_deref();
     let normal: Channel = |a| a.normal.as_deref();
     let tangent: Channel = |a| a.tangent.as_deref();
+    // Primitives in parallel: a one-region build has little else to run meanwhile.
     model
         .primitives()
-        .iter()
+        .par_iter()
         .zip(model.node_of_vertex())
         .map(|(prim, nodes)| {
             let blend = |channel: Channel| -> Vec<Vec3> {

@@ -119,8 +119,21 @@ pub(crate) fn first_non_finite(data: &[u8], count: usize, stride: usize, elem: u
         return None;
     }
     if stride == elem {
+        // Blocks of words folded without a branch (adding one to an all-ones exponent
+        // carries into the sign bit), which compiles to vector code; only a block that
+        // holds a bad word is searched word by word.
+        const BLOCK: usize = 256;
         let n = elem / 4;
-        data[..count * elem].chunks_exact(4).position(bad).map(|w| w / n)
+        let flagged = |block: &[u8]| {
+            let carry =
+                block.chunks_exact(4).fold(0u32, |acc, w| acc | (word(w) & 0x7f80_0000).wrapping_add(0x0080_0000));
+            carry & 0x8000_0000 != 0
+        };
+        data[..count * elem]
+            .chunks(4 * BLOCK)
+            .enumerate()
+            .find(|(_, block)| flagged(block))
+            .and_then(|(i, block)| block.chunks_exact(4).position(bad).map(|w| (i * BLOCK + w) / n))
     } else if elem == 12 {
         // Interleaved VEC3 (a position beside its normal): the three words of an element
         // tested together, without a branch between them.
@@ -406,6 +419,33 @@ mod tests {
             let packed = Bytes::map(&File::open(&path).unwrap(), 48, &path, "the test file").unwrap();
             assert_eq!(Vec3Array::lazy(packed, 12, 4).unwrap().find_non_finite(), Some(at + 1), "packed {bad}");
         }
+    }
+
+    #[test]
+    fn the_first_non_finite_element_is_found_in_any_block() {
+        // 1000 packed VEC3 (3000 words: 11 blocks and a part): bad words on both sides
+        // of block boundaries, in the last element, and none.
+        let words = |bad: Option<(usize, f32)>| -> Vec<u8> {
+            (0..3000)
+                .flat_map(|w| match bad {
+                    Some((at, x)) if at == w => x.to_le_bytes(),
+                    _ => (w as f32 * -0.37).to_le_bytes(),
+                })
+                .collect()
+        };
+        assert_eq!(first_non_finite(&words(None), 1000, 12, 12), None);
+        for (word, x) in
+            [(0, f32::NAN), (255, f32::INFINITY), (256, f32::NEG_INFINITY), (2047, f32::NAN), (2999, f32::NAN)]
+        {
+            let data = words(Some((word, x)));
+            assert_eq!(first_non_finite(&data, 1000, 12, 12), Some(word / 3), "word {word}");
+            // A scalar accessor over the same words.
+            assert_eq!(first_non_finite(&data, 3000, 4, 4), Some(word), "scalar word {word}");
+        }
+        // Two bad words in different blocks: the first wins.
+        let mut data = words(Some((1500, f32::NAN)));
+        data[2900 * 4..2901 * 4].copy_from_slice(&f32::NAN.to_le_bytes());
+        assert_eq!(first_non_finite(&data, 1000, 12, 12), Some(500));
     }
 
     #[test]

@@ -376,7 +376,7 @@ impl MeshModel {
     /// Node positions of an expression: base plus the weighted target deltas.
     pub fn expression_positions(&self, expression: &Expression) -> Vec<Vec3> {
         self.node_first_vertex
-            .iter()
+            .par_iter()
             .map(|&(p, v)| {
                 let prim = &self.primitives[p as usize];
                 let base = prim.positions[v as usize];

@@ -30,6 +30,7 @@ use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use glam::Vec3;
+use rayon::slice::ParallelSliceMut;
 
 use super::Primitive;
 
@@ -127,7 +128,8 @@ pub fn position_order_of(primitives: &[&Primitive]) -> PositionOrder {
             })
         })
         .collect();
-    keyed.sort_unstable();
+    // Keys end in (primitive, vertex), so they are distinct and any sort gives one order.
+    keyed.par_sort_unstable();
     let order: Vec<(u32, u32)> = keyed.iter().map(|&(_, vertex)| vertex).collect();
     let mut runs = Vec::new();
     let mut shared = vec![Vec::new(); primitives.len()];
