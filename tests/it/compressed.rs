@@ -718,7 +718,7 @@ mod ict {
         else {
             return;
         };
-        // FIXME: not within the step (measured: 2.5e-3 D, 36 steps of 7.0e-5 D; 26,399
+        // A known limit, not within the step (measured: 2.5e-3 D, 36 steps of 7.0e-5 D; 26,399
         // nodes against 26,465). ICT has vertices at one place whose deltas differ by
         // noise, 1e-6 to 1e-4 (mouthUpperUp_L/R, mouthStretch_R, mouthShrugUpper;
         // between the face and the eye occlusion, lacrimal fluid and lashes), above the
