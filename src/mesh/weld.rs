@@ -16,21 +16,25 @@
 //! Deltas are compared only between vertices at one position (seam duplicates, a few per
 //! cent of a mesh); decoding gathers theirs from each target as it goes
 //! ([`SharedDeltas`]), so welding reads no target whole.
-//! Runs of vertices at one position are sorted by their deltas one target at a time,
-//! reading each target's gathered deltas in order; a vertex whose primitive, position and
-//! deltas repeat the one before it welds where that one did.
+//! Runs of vertices at one position are sorted by their deltas: the runs that differ in
+//! some target are found a target per task, reading each target's gathered deltas in
+//! order, and only those are refined. A vertex whose primitive, position and deltas
+//! repeat the one before it welds where that one did. The sweep is cut into chunks where
+//! consecutive positions lie farther apart along x than twice the reach; no vertex welds
+//! across such a cut, so the chunks weld in parallel and their nodes are numbered one
+//! chunk after another, exactly as one sweep numbers them.
 //! A position with no other within twice the reach (the tolerance plus the widest
 //! rounding allowance) in every coordinate, which its neighbours in x order tell, welds
 //! only with the vertices at it. The rest find candidates through a hash grid with cells
 //! 64 reaches wide: a vertex looks up every cell its reach box touches, which is nearly
 //! always just its own, so matches across a cell boundary are not missed.
 
-use std::cell::OnceCell;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
+use std::sync::OnceLock;
 
 use glam::Vec3;
-use rayon::slice::ParallelSliceMut;
+use rayon::prelude::*;
 
 use super::Primitive;
 
@@ -216,11 +220,12 @@ struct GeometricOrder {
     repeats: Vec<bool>,
 }
 
-/// Sorts each run of equal positions by the deltas, target by target: every pass reads
-/// one target's deltas of all shared vertices, in the order decoding stored them, and
-/// splits the groups that still tie on every earlier target. Groups left at the end tie
-/// on every target. Sorts are stable and start in (primitive, vertex) order, which is
-/// how the last tie is broken.
+/// Sorts each run of equal positions by the deltas, target by target. Most runs are seam
+/// duplicates, equal in every target: those are found first, a target per task, and
+/// stay as they are. The rest are refined a target at a time: each pass splits the groups
+/// that still tie on every earlier target. Groups left at the end tie on every target.
+/// Sorts are stable and start in (primitive, vertex) order, which is how the last tie is
+/// broken.
 fn geometric_order(order: PositionOrder, index: &SharedIndex<'_>, n_targets: usize) -> GeometricOrder {
     let PositionOrder { mut order, runs, shared } = order;
     let total = index.first.last().map_or(0, |&f| f as usize + shared.last().map_or(0, Vec::len));
@@ -234,33 +239,51 @@ fn geometric_order(order: PositionOrder, index: &SharedIndex<'_>, n_targets: usi
             vertex_of_number[n as usize] = order[slot];
         }
     }
-    let mut key = vec![[0u32; 3]; total];
-    let mut tied: Vec<std::ops::Range<usize>> = runs.clone();
+    let key_of = |n: u32, t: usize| delta_key(index.delta(vertex_of_number[n as usize].0, n, t));
+    // Each task reads one target's deltas in the order decoding stored them into a key
+    // per shared vertex, then looks at the runs through those keys.
+    let mixed_in: Vec<Vec<usize>> = (0..n_targets)
+        .into_par_iter()
+        .map_init(
+            || vec![[0u32; 3]; total],
+            |key, t| {
+                for (p, columns) in index.deltas.iter().enumerate() {
+                    let first = index.first[p] as usize;
+                    let keys = &mut key[first..first + shared[p].len()];
+                    match columns.get(t) {
+                        Some(column) => keys.iter_mut().zip(column).for_each(|(k, &d)| *k = delta_key(d)),
+                        None => keys.fill(delta_key(Vec3::ZERO)),
+                    }
+                }
+                let differs = |run: &std::ops::Range<usize>| {
+                    let first = key[number[run.start] as usize];
+                    number[run.start + 1..run.end].iter().any(|&n| key[n as usize] != first)
+                };
+                runs.iter().enumerate().filter(|(_, run)| differs(run)).map(|(r, _)| r).collect()
+            },
+        )
+        .collect();
+    let mut mixed: Vec<usize> = mixed_in.concat();
+    mixed.sort_unstable();
+    mixed.dedup();
+    let mut tied: Vec<std::ops::Range<usize>> = mixed.iter().map(|&r| runs[r].clone()).collect();
     for t in 0..n_targets {
         if tied.is_empty() {
             break;
         }
-        for (p, columns) in index.deltas.iter().enumerate() {
-            let first = index.first[p] as usize;
-            let keys = &mut key[first..first + shared[p].len()];
-            match columns.get(t) {
-                Some(column) => keys.iter_mut().zip(column).for_each(|(k, &d)| *k = delta_key(d)),
-                None => keys.fill(delta_key(Vec3::ZERO)),
-            }
-        }
         let mut still_tied = Vec::with_capacity(tied.len());
         for group in tied {
             let slots = &mut number[group.clone()];
-            let first_key = key[slots[0] as usize];
-            if slots.iter().all(|&n| key[n as usize] == first_key) {
+            let first_key = key_of(slots[0], t);
+            if slots.iter().all(|&n| key_of(n, t) == first_key) {
                 still_tied.push(group);
                 continue;
             }
-            slots.sort_by_key(|&n| key[n as usize]);
+            slots.sort_by_cached_key(|&n| key_of(n, t));
             let mut start = group.start;
             while start < group.end {
-                let k = key[number[start] as usize];
-                let end = start + number[start..group.end].iter().take_while(|&&n| key[n as usize] == k).count();
+                let k = key_of(number[start], t);
+                let end = start + number[start..group.end].iter().take_while(|&&n| key_of(n, t) == k).count();
                 if end - start > 1 {
                     still_tied.push(start..end);
                 }
@@ -277,7 +300,8 @@ fn geometric_order(order: PositionOrder, index: &SharedIndex<'_>, n_targets: usi
     // Within one primitive only: what two primitives' grids allow between them depends
     // on the pair, so a vertex of another primitive may match nodes this one does not.
     let mut repeats = vec![false; order.len()];
-    for group in tied {
+    let uniform = runs.iter().enumerate().filter(|(r, _)| mixed.binary_search(r).is_err()).map(|(_, run)| run);
+    for group in uniform.cloned().chain(tied) {
         for slot in group.start + 1..group.end {
             repeats[slot] = order[slot].0 == order[slot - 1].0;
         }
@@ -353,7 +377,7 @@ struct Grids<'a> {
     primitives: &'a [Primitive],
     tolerance: f32,
     positions: Vec<[f32; 3]>,
-    deltas: Vec<Vec<OnceCell<[f32; 3]>>>,
+    deltas: Vec<Vec<OnceLock<[f32; 3]>>>,
 }
 
 impl<'a> Grids<'a> {
@@ -365,7 +389,7 @@ impl<'a> Grids<'a> {
                 .iter()
                 .map(|p| storage_grids(p.n_vertices(), |v| p.positions[v], tolerance))
                 .collect(),
-            deltas: primitives.iter().map(|_| (0..n_targets).map(|_| OnceCell::new()).collect()).collect(),
+            deltas: primitives.iter().map(|_| (0..n_targets).map(|_| OnceLock::new()).collect()).collect(),
         }
     }
 
@@ -423,6 +447,17 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
 /// the one before it welds where that one did: every node it could match, that one
 /// matched too.
 pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &SharedDeltas) -> Weld {
+    weld_in_chunks(primitives, order, deltas, WELD_CHUNK)
+}
+
+/// Slots one task welds, at least: enough to outweigh a task's cost, few enough that
+/// a large mesh keeps every thread busy.
+const WELD_CHUNK: usize = 8192;
+
+/// [`weld_ordered`], the sweep cut into chunks of at least `chunk` slots where it can
+/// be (the result does not depend on where).
+fn weld_in_chunks(primitives: &[Primitive], order: PositionOrder, deltas: &SharedDeltas, chunk: usize) -> Weld {
+    let chunk = chunk.max(1);
     let tolerance = 1e-6 * bbox_diagonal(primitives);
     let n_targets = primitives.first().map_or(0, |p| p.targets.len());
     let grids = Grids::new(primitives, n_targets, tolerance);
@@ -456,19 +491,12 @@ pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &Sha
         }
     };
     let close = |a: Vec3, b: Vec3, allow: Vec3| ((a - b).abs() - allow).max_element() <= tolerance;
-    let mut heads: CellMap = HashMap::default();
-    // Nodes in one cell form a linked list through `next`, newest first; nodes kept out
-    // of the grid have `u32::MAX`.
-    let mut next: Vec<u32> = Vec::with_capacity(total);
-    let mut node_first_vertex: Vec<(u32, u32)> = Vec::with_capacity(total);
-    let mut node_first_number: Vec<u32> = Vec::with_capacity(total);
-    let mut node_of_vertex: Vec<Vec<u32>> = primitives.iter().map(|p| vec![0; p.n_vertices()]).collect();
     let key_of = |p: Vec3| -> [i64; 3] {
         [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64]
     };
     // Whether vertex `slot` matches the first vertex of `node`: positions, then deltas.
-    let matches = |slot: usize, node: u32, node_first_vertex: &[(u32, u32)], node_first_number: &[u32]| {
-        let (mine, theirs) = (order[slot], node_first_vertex[node as usize]);
+    let matches = |slot: usize, node: u32, nodes: &ChunkNodes| {
+        let (mine, theirs) = (order[slot], nodes.first_vertex[node as usize]);
         let (pa, pb) = (mine.0 as usize, theirs.0 as usize);
         // One primitive stores a coordinate on one grid: no allowance.
         let allowance = |a: [f32; 3], b: [f32; 3]| if pa == pb { Vec3::ZERO } else { rounding_allowance(a, b) };
@@ -479,7 +507,7 @@ pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &Sha
         // positions lie on a grid, neither's deltas do, and their grids are not looked
         // for (that would read every target).
         let quantized = grids.positions[pa] != [0.0; 3] || grids.positions[pb] != [0.0; 3];
-        let their_number = node_first_number[node as usize];
+        let their_number = nodes.first_number[node as usize];
         (0..n_targets).all(|t| {
             let allow = if quantized { allowance(grids.delta(pa, t), grids.delta(pb, t)) } else { Vec3::ZERO };
             close(delta(mine, number[slot], t), delta(theirs, their_number, t), allow)
@@ -492,63 +520,114 @@ pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &Sha
         let at = |slot: usize| position(order[slot]);
         clear_side((0..run.start).rev(), here, within, at) && clear_side(run.end..total, here, within, at)
     };
-    let mut runs = runs.into_iter().peekable();
-    let mut start = 0;
-    while start < total {
-        let end = match runs.next_if(|r| r.start == start) {
-            Some(run) => run.end,
-            None => start + 1,
+    // One sweep over the slots of `chunk`, numbering its nodes from 0.
+    let weld_chunk = |chunk: std::ops::Range<usize>, runs: &[std::ops::Range<usize>]| -> ChunkNodes {
+        let mut nodes = ChunkNodes {
+            of_slot: Vec::with_capacity(chunk.len()),
+            first_vertex: Vec::with_capacity(chunk.len()),
+            first_number: Vec::with_capacity(chunk.len()),
         };
-        let alone = alone(start..end);
-        let nodes_here = node_first_vertex.len() as u32;
-        for slot in start..end {
-            let (pi, vi) = order[slot];
-            let found = if repeats[slot] {
-                let (pp, vp) = order[slot - 1];
-                Some(node_of_vertex[pp as usize][vp as usize])
-            } else if alone {
-                // Only the nodes this position started can match.
-                (nodes_here..node_first_vertex.len() as u32)
-                    .find(|&node| matches(slot, node, &node_first_vertex, &node_first_number))
-            } else {
-                let pos = position((pi, vi));
-                let (lo, hi) = (key_of(pos - Vec3::splat(reach)), key_of(pos + Vec3::splat(reach)));
-                let mut found: Option<u32> = None;
-                for kx in lo[0]..=hi[0] {
-                    for ky in lo[1]..=hi[1] {
-                        for kz in lo[2]..=hi[2] {
-                            let mut cursor = heads.get(&[kx, ky, kz]).copied();
-                            while let Some(node) = cursor {
-                                if found.is_none_or(|f| node < f)
-                                    && matches(slot, node, &node_first_vertex, &node_first_number)
-                                {
-                                    found = Some(node);
+        let mut heads: CellMap = HashMap::default();
+        // Nodes in one cell form a linked list through `next`, newest first; nodes kept
+        // out of the grid have `u32::MAX`.
+        let mut next: Vec<u32> = Vec::with_capacity(chunk.len());
+        let mut runs = runs.iter().peekable();
+        let mut start = chunk.start;
+        while start < chunk.end {
+            let end = match runs.next_if(|r| r.start == start) {
+                Some(run) => run.end,
+                None => start + 1,
+            };
+            let alone = alone(start..end);
+            let nodes_here = nodes.first_vertex.len() as u32;
+            for slot in start..end {
+                let found = if repeats[slot] {
+                    // A run never spans two chunks, so the slot before is in this one.
+                    Some(nodes.of_slot[slot - 1 - chunk.start])
+                } else if alone {
+                    // Only the nodes this position started can match.
+                    (nodes_here..nodes.first_vertex.len() as u32).find(|&node| matches(slot, node, &nodes))
+                } else {
+                    let pos = position(order[slot]);
+                    let (lo, hi) = (key_of(pos - Vec3::splat(reach)), key_of(pos + Vec3::splat(reach)));
+                    let mut found: Option<u32> = None;
+                    for kx in lo[0]..=hi[0] {
+                        for ky in lo[1]..=hi[1] {
+                            for kz in lo[2]..=hi[2] {
+                                let mut cursor = heads.get(&[kx, ky, kz]).copied();
+                                while let Some(node) = cursor {
+                                    if found.is_none_or(|f| node < f) && matches(slot, node, &nodes) {
+                                        found = Some(node);
+                                    }
+                                    cursor = next.get(node as usize).copied().filter(|&n| n != u32::MAX);
                                 }
-                                cursor = next.get(node as usize).copied().filter(|&n| n != u32::MAX);
                             }
                         }
                     }
-                }
-                found
-            };
-            node_of_vertex[pi as usize][vi as usize] = match found {
-                Some(node) => node,
-                None => {
-                    let node = node_first_vertex.len() as u32;
-                    node_first_vertex.push((pi, vi));
-                    node_first_number.push(number[slot]);
+                    found
+                };
+                let node = found.unwrap_or_else(|| {
+                    let node = nodes.first_vertex.len() as u32;
+                    nodes.first_vertex.push(order[slot]);
+                    nodes.first_number.push(number[slot]);
                     next.push(if alone {
                         u32::MAX
                     } else {
-                        heads.insert(key_of(position((pi, vi))), node).unwrap_or(u32::MAX)
+                        heads.insert(key_of(position(order[slot])), node).unwrap_or(u32::MAX)
                     });
                     node
-                }
-            };
+                });
+                nodes.of_slot.push(node);
+            }
+            start = end;
         }
-        start = end;
+        nodes
+    };
+    // Cut where consecutive positions lie farther apart along x than twice the reach: no
+    // vertex on one side can weld with one on the other, so the chunks weld in parallel,
+    // and numbering each chunk's nodes after the last chunk's gives a single sweep's.
+    let mut cuts = vec![0];
+    let mut slot = chunk;
+    while slot < total {
+        if (position(order[slot]).x - position(order[slot - 1]).x).abs() > 2.0 * reach {
+            cuts.push(slot);
+            slot += chunk;
+        } else {
+            slot += 1;
+        }
+    }
+    cuts.push(total);
+    let chunks: Vec<(std::ops::Range<usize>, &[std::ops::Range<usize>])> = cuts
+        .windows(2)
+        .map(|w| {
+            let (from, to) = (runs.partition_point(|r| r.start < w[0]), runs.partition_point(|r| r.start < w[1]));
+            (w[0]..w[1], &runs[from..to])
+        })
+        .collect();
+    let welded: Vec<ChunkNodes> = chunks.into_par_iter().map(|(range, runs)| weld_chunk(range, runs)).collect();
+    let mut node_of_vertex: Vec<Vec<u32>> = primitives.iter().map(|p| vec![0; p.n_vertices()]).collect();
+    let mut node_first_vertex = Vec::with_capacity(welded.iter().map(|c| c.first_vertex.len()).sum());
+    let mut slots = order.iter();
+    for nodes in welded {
+        let offset = node_first_vertex.len() as u32;
+        // The chunk's own slots first: zipped the other way round, the slot after the
+        // chunk would be taken and lost.
+        for (&node, &(p, v)) in nodes.of_slot.iter().zip(slots.by_ref()) {
+            node_of_vertex[p as usize][v as usize] = offset + node;
+        }
+        node_first_vertex.extend(nodes.first_vertex);
     }
     Weld { node_of_vertex, node_first_vertex, tolerance }
+}
+
+/// The nodes one chunk of a weld made, numbered from 0.
+struct ChunkNodes {
+    /// Node of each slot of the chunk.
+    of_slot: Vec<u32>,
+    /// (primitive, vertex) that created each node.
+    first_vertex: Vec<(u32, u32)>,
+    /// Its flat shared number, or `u32::MAX`.
+    first_number: Vec<u32>,
 }
 
 #[cfg(test)]
@@ -681,7 +760,16 @@ mod tests {
             for grids in [None, Some([1.0 / 1024.0, 1.0 / 2048.0])] {
                 let primitives = awkward_primitives(seed, grids);
                 let welded = weld(&primitives);
-                assert_eq!(welded.node_of_vertex, weld_by_search(&primitives), "seed {seed}, grids {grids:?}");
+                let searched = weld_by_search(&primitives);
+                assert_eq!(welded.node_of_vertex, searched, "seed {seed}, grids {grids:?}");
+                // Cut into chunks of a few slots: the same nodes, whichever cuts it finds.
+                for chunk in [1, 7, 64] {
+                    let order = position_order(&primitives);
+                    let deltas = shared_deltas(&primitives, &order);
+                    let chunked = weld_in_chunks(&primitives, order, &deltas, chunk);
+                    assert_eq!(chunked.node_of_vertex, searched, "seed {seed}, grids {grids:?}, chunks of {chunk}");
+                    assert_eq!(chunked.node_first_vertex, welded.node_first_vertex);
+                }
                 let nodes = welded.node_first_vertex.len();
                 let vertices: usize = primitives.iter().map(Primitive::n_vertices).sum();
                 // The cases are there: vertices merge, and not all that share a position.
