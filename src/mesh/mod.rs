@@ -195,6 +195,9 @@ pub struct MeshModel {
     triangle_count: usize,
     weld_tolerance: f32,
     neutral_diameter: f32,
+    /// Node positions of the neutral mesh, which D was measured on and most builds
+    /// select and plan from.
+    neutral: Vec<Vec3>,
 }
 
 impl MeshModel {
@@ -239,9 +242,10 @@ impl MeshModel {
         let neutral_of_weld = || {
             let points: Vec<Vec3> =
                 weld.node_first_vertex.iter().map(|&(p, v)| primitives[p as usize].positions[v as usize]).collect();
-            diameter(&points)
+            let d = diameter(&points);
+            (points, d)
         };
-        let ((graph, triangle_count), neutral_diameter) = rayon::join(graph_of_triangles, neutral_of_weld);
+        let ((graph, triangle_count), (neutral, neutral_diameter)) = rayon::join(graph_of_triangles, neutral_of_weld);
         Ok(MeshModel {
             mesh_index,
             name: mesh.get("name").and_then(Value::as_str).map(str::to_owned),
@@ -254,6 +258,7 @@ impl MeshModel {
             triangle_count,
             weld_tolerance: weld.tolerance,
             neutral_diameter,
+            neutral,
         })
     }
 
@@ -375,6 +380,9 @@ impl MeshModel {
 
     /// Node positions of an expression: base plus the weighted target deltas.
     pub fn expression_positions(&self, expression: &Expression) -> Vec<Vec3> {
+        if expression.terms.is_empty() {
+            return self.neutral.clone();
+        }
         self.node_first_vertex
             .par_iter()
             .map(|&(p, v)| {
