@@ -135,9 +135,12 @@ pub(crate) fn first_non_finite(data: &[u8], count: usize, stride: usize, elem: u
             .find(|(_, block)| flagged(block))
             .and_then(|(i, block)| block.chunks_exact(4).position(bad).map(|w| (i * BLOCK + w) / n))
     } else if elem == 12 {
-        // Interleaved VEC3 (a position beside its normal): the three words of an element
-        // tested together, without a branch between them.
-        data.chunks(stride).take(count).position(|e| bad(&e[0..4]) | bad(&e[4..8]) | bad(&e[8..12]))
+        // Interleaved VEC3 (a position beside its normal, as glTF-Transform writes them):
+        // the three words of an element tested together, without a branch between them.
+        (0..count).position(|i| {
+            let e = &data[i * stride..i * stride + 12];
+            bad(&e[0..4]) | bad(&e[4..8]) | bad(&e[8..12])
+        })
     } else {
         data.chunks(stride).take(count).position(|e| e[..elem].chunks_exact(4).any(bad))
     }
