@@ -175,14 +175,31 @@ struct LazyVec3s {
 
 impl LazyVec3s {
     fn get(&self, i: usize) -> glam::Vec3 {
-        let float = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-        let e = &self.bytes[i * self.stride..i * self.stride + 12];
-        glam::Vec3::new(float(&e[0..4]), float(&e[4..8]), float(&e[8..12]))
+        vec3_at(&self.bytes, i * self.stride)
+    }
+
+    /// Vectors `indices`, the bytes looked up once rather than once a vector (a mapped
+    /// buffer is a few steps away). Panics when an index is out of bounds.
+    fn gather(&self, indices: impl Iterator<Item = usize>) -> Vec<glam::Vec3> {
+        let bytes: &[u8] = &self.bytes;
+        indices
+            .map(|i| {
+                assert!(i < self.count, "index {i} out of bounds for {} vectors", self.count);
+                vec3_at(bytes, i * self.stride)
+            })
+            .collect()
     }
 
     fn decoded(&self) -> &[glam::Vec3] {
-        self.decoded.get_or_init(|| (0..self.count).map(|i| self.get(i)).collect())
+        self.decoded.get_or_init(|| self.gather(0..self.count))
     }
+}
+
+/// The three little-endian floats at `offset` of `bytes`.
+fn vec3_at(bytes: &[u8], offset: usize) -> glam::Vec3 {
+    let float = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    let e = &bytes[offset..offset + 12];
+    glam::Vec3::new(float(&e[0..4]), float(&e[4..8]), float(&e[8..12]))
 }
 
 impl Vec3Array {
@@ -219,20 +236,7 @@ impl Vec3Array {
             Vec3Repr::Owned(v) => indices.iter().map(|&i| v[i as usize]).collect(),
             Vec3Repr::Lazy(lazy) => match lazy.decoded.get() {
                 Some(v) => indices.iter().map(|&i| v[i as usize]).collect(),
-                None => {
-                    // The bytes once, not once a vector: a mapped buffer is a few steps away.
-                    let bytes: &[u8] = &lazy.bytes;
-                    let float = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-                    indices
-                        .iter()
-                        .map(|&i| {
-                            let i = i as usize;
-                            assert!(i < lazy.count, "index {i} out of bounds for {} vectors", lazy.count);
-                            let e = &bytes[i * lazy.stride..i * lazy.stride + 12];
-                            glam::Vec3::new(float(&e[0..4]), float(&e[4..8]), float(&e[8..12]))
-                        })
-                        .collect()
-                }
+                None => lazy.gather(indices.iter().map(|&i| i as usize)),
             },
         }
     }
@@ -262,7 +266,7 @@ impl Vec3Array {
             Vec3Repr::Lazy(lazy) => match Arc::try_unwrap(lazy) {
                 Ok(mut lazy) => match lazy.decoded.take() {
                     Some(decoded) => decoded,
-                    None => (0..lazy.count).map(|i| lazy.get(i)).collect(),
+                    None => lazy.gather(0..lazy.count),
                 },
                 Err(shared) => shared.decoded().to_vec(),
             },

@@ -105,6 +105,11 @@ fn ordered_bits(x: f32) -> u32 {
     }
 }
 
+/// The bits of a vector as a key that orders like its components, x first.
+fn ordered_key(d: Vec3) -> [u32; 3] {
+    [ordered_bits(d.x), ordered_bits(d.y), ordered_bits(d.z)]
+}
+
 /// Every (primitive, vertex) in order of base position (x, then y, then z, then
 /// (primitive, vertex)), and the runs of vertices at one position: seam duplicates, a few
 /// per cent of a mesh, the only vertices whose deltas the weld compares.
@@ -127,9 +132,7 @@ pub fn position_order_of(primitives: &[&Primitive]) -> PositionOrder {
         .iter()
         .enumerate()
         .flat_map(|(p, prim)| {
-            prim.positions.iter().enumerate().map(move |(v, pos)| {
-                ([ordered_bits(pos.x), ordered_bits(pos.y), ordered_bits(pos.z)], (p as u32, v as u32))
-            })
+            prim.positions.iter().enumerate().map(move |(v, &pos)| (ordered_key(pos), (p as u32, v as u32)))
         })
         .collect();
     // Keys end in (primitive, vertex), so they are distinct and any sort gives one order.
@@ -177,11 +180,6 @@ fn shared_deltas(primitives: &[Primitive], order: &PositionOrder) -> SharedDelta
         .collect()
 }
 
-/// The bits of a delta as a key that orders like its components, x first.
-fn delta_key(d: Vec3) -> [u32; 3] {
-    [ordered_bits(d.x), ordered_bits(d.y), ordered_bits(d.z)]
-}
-
 /// The deltas of the vertices that share a position, as decoding gathered them, indexed
 /// by a flat number per shared vertex: primitive by primitive, in each its
 /// [`PositionOrder::shared`] order.
@@ -189,9 +187,21 @@ struct SharedIndex<'a> {
     deltas: &'a SharedDeltas,
     /// The flat number of each primitive's first shared vertex.
     first: Vec<u32>,
+    /// How many vertices are shared, in all primitives.
+    count: usize,
 }
 
-impl SharedIndex<'_> {
+impl<'a> SharedIndex<'a> {
+    fn new(deltas: &'a SharedDeltas, shared: &[Vec<u32>]) -> Self {
+        let mut first = Vec::with_capacity(shared.len());
+        let mut count = 0;
+        for vertices in shared {
+            first.push(count as u32);
+            count += vertices.len();
+        }
+        SharedIndex { deltas, first, count }
+    }
+
     /// Flat number of shared vertex `v` of primitive `p`, when it is one.
     fn number(&self, shared: &[Vec<u32>], (p, v): (u32, u32)) -> Option<u32> {
         let k = shared[p as usize].binary_search(&v).ok()?;
@@ -228,7 +238,7 @@ struct GeometricOrder {
 /// broken.
 fn geometric_order(order: PositionOrder, index: &SharedIndex<'_>, n_targets: usize) -> GeometricOrder {
     let PositionOrder { mut order, runs, shared } = order;
-    let total = index.first.last().map_or(0, |&f| f as usize + shared.last().map_or(0, Vec::len));
+    let total = index.count;
     let mut number = vec![u32::MAX; order.len()];
     let mut vertex_of_number = vec![(0u32, 0u32); total];
     for run in &runs {
@@ -239,7 +249,7 @@ fn geometric_order(order: PositionOrder, index: &SharedIndex<'_>, n_targets: usi
             vertex_of_number[n as usize] = order[slot];
         }
     }
-    let key_of = |n: u32, t: usize| delta_key(index.delta(vertex_of_number[n as usize].0, n, t));
+    let delta_key = |n: u32, t: usize| ordered_key(index.delta(vertex_of_number[n as usize].0, n, t));
     // Each task reads one target's deltas in the order decoding stored them into a key
     // per shared vertex, then looks at the runs through those keys.
     let mixed_in: Vec<Vec<usize>> = (0..n_targets)
@@ -251,8 +261,8 @@ fn geometric_order(order: PositionOrder, index: &SharedIndex<'_>, n_targets: usi
                     let first = index.first[p] as usize;
                     let keys = &mut key[first..first + shared[p].len()];
                     match columns.get(t) {
-                        Some(column) => keys.iter_mut().zip(column).for_each(|(k, &d)| *k = delta_key(d)),
-                        None => keys.fill(delta_key(Vec3::ZERO)),
+                        Some(column) => keys.iter_mut().zip(column).for_each(|(k, &d)| *k = ordered_key(d)),
+                        None => keys.fill(ordered_key(Vec3::ZERO)),
                     }
                 }
                 let differs = |run: &std::ops::Range<usize>| {
@@ -274,16 +284,16 @@ fn geometric_order(order: PositionOrder, index: &SharedIndex<'_>, n_targets: usi
         let mut still_tied = Vec::with_capacity(tied.len());
         for group in tied {
             let slots = &mut number[group.clone()];
-            let first_key = key_of(slots[0], t);
-            if slots.iter().all(|&n| key_of(n, t) == first_key) {
+            let first_key = delta_key(slots[0], t);
+            if slots.iter().all(|&n| delta_key(n, t) == first_key) {
                 still_tied.push(group);
                 continue;
             }
-            slots.sort_by_cached_key(|&n| key_of(n, t));
+            slots.sort_by_cached_key(|&n| delta_key(n, t));
             let mut start = group.start;
             while start < group.end {
-                let k = key_of(number[start], t);
-                let end = start + number[start..group.end].iter().take_while(|&&n| key_of(n, t) == k).count();
+                let k = delta_key(number[start], t);
+                let end = start + number[start..group.end].iter().take_while(|&&n| delta_key(n, t) == k).count();
                 if end - start > 1 {
                     still_tied.push(start..end);
                 }
@@ -439,13 +449,8 @@ pub fn weld(primitives: &[Primitive]) -> Weld {
 }
 
 /// [`weld`], given the vertices' [`position_order`] and the deltas of those that share a
-/// position (as decoding gathered them).
-///
-/// Most vertices lie farther along x from both neighbours in position order than a weld
-/// can reach: nothing else is near them, so they start a node without the hash grid, and
-/// so do their seam duplicates, which compare only with each other. A vertex that repeats
-/// the one before it welds where that one did: every node it could match, that one
-/// matched too.
+/// position (as decoding gathered them). The shortcuts it takes (the module's docs) give
+/// the nodes an exhaustive search gives.
 pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &SharedDeltas) -> Weld {
     weld_in_chunks(primitives, order, deltas, WELD_CHUNK)
 }
@@ -473,13 +478,7 @@ fn weld_in_chunks(primitives: &[Primitive], order: PositionOrder, deltas: &Share
     // within 64 reaches (6.4e-5 of the diagonal when nothing is quantized) of each other
     // beyond true duplicates.
     let cell = if reach > 0.0 { 64.0 * reach } else { f32::MIN_POSITIVE };
-    let mut first = Vec::with_capacity(order.shared.len());
-    let mut total = 0u32;
-    for shared in &order.shared {
-        first.push(total);
-        total += shared.len() as u32;
-    }
-    let index = SharedIndex { deltas, first };
+    let index = SharedIndex::new(deltas, &order.shared);
     let GeometricOrder { order, runs, number, repeats } = geometric_order(order, &index, n_targets);
     let total: usize = order.len();
     let position = |(p, v): (u32, u32)| primitives[p as usize].positions[v as usize];
@@ -670,8 +669,8 @@ mod tests {
         let grids = Grids::new(primitives, n_targets, tolerance);
         let key = |&(p, v): &(u32, u32)| {
             let prim = &primitives[p as usize];
-            let mut key = vec![delta_key(prim.positions[v as usize])];
-            key.extend((0..n_targets).map(|t| delta_key(prim.position_delta(t, v as usize))));
+            let mut key = vec![ordered_key(prim.positions[v as usize])];
+            key.extend((0..n_targets).map(|t| ordered_key(prim.position_delta(t, v as usize))));
             (key, (p, v))
         };
         let mut order: Vec<(u32, u32)> = primitives
