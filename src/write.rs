@@ -31,11 +31,11 @@ pub enum SparseMode {
 
 /// A new target for one mesh: its name and deltas on every primitive.
 #[derive(Debug, Clone)]
-pub struct NewTarget {
+pub struct NewTarget<'a> {
     /// Target name.
     pub name: String,
     /// Deltas per primitive, in primitive order.
-    pub primitives: Vec<PrimitiveDeltas>,
+    pub primitives: &'a [PrimitiveDeltas],
 }
 
 /// What [`append_targets`] did.
@@ -144,7 +144,7 @@ fn current_names(asset: &Asset, mesh: usize, n: usize) -> Vec<Option<String>> {
 pub fn append_targets(
     asset: &mut Asset,
     mesh: usize,
-    targets: &[NewTarget],
+    targets: &[NewTarget<'_>],
     options: WriteOptions,
 ) -> Result<WriteSummary> {
     let mp = mesh_ptr(mesh);
@@ -174,7 +174,7 @@ pub fn append_targets(
             .hint("rename the recipe target, or pass --replace to overwrite the existing one"));
         }
         let mut refs = Vec::with_capacity(n_prims);
-        for deltas in &target.primitives {
+        for deltas in target.primitives {
             let mut attrs = serde_json::Map::new();
             attrs.insert("POSITION".into(), json!(push_vec3(asset, &deltas.position, true, options.sparse)));
             if let Some(n) = &deltas.normal {

@@ -764,13 +764,13 @@ pub fn apply(asset: &mut Asset, plan: &Plan, src: RecipeSource<'_>, options: &Bu
             let on_mesh: Vec<usize> = (0..plan.targets.len()).filter(|&t| plan.targets[t].mesh == m).collect();
             let mut new: Vec<NewTarget> = on_mesh
                 .iter()
-                .map(|&t| NewTarget { name: plan.targets[t].name.clone(), primitives: plan.targets[t].deltas.clone() })
+                .map(|&t| NewTarget { name: plan.targets[t].name.clone(), primitives: &plan.targets[t].deltas })
                 .collect();
             new.extend(
                 plan.splits
                     .iter()
                     .filter(|s| s.mesh == m)
-                    .map(|s| NewTarget { name: s.name.clone(), primitives: s.deltas.clone() }),
+                    .map(|s| NewTarget { name: s.name.clone(), primitives: &s.deltas }),
             );
             let summary =
                 write::append_targets(asset, m, &new, write_options).map_err(|e| e.in_file(Path::new(src.name)))?;

@@ -178,20 +178,23 @@ fn initial_bound(pts: &[DVec3]) -> f64 {
             }
         }
     }
-    let mut extremes = Vec::new();
-    for d in dirs {
-        let (mut lo, mut hi) = (0, 0);
-        for (i, p) in pts.iter().enumerate() {
-            if p.dot(d) < pts[lo].dot(d) {
-                lo = i;
+    // Each direction's lowest and highest projection so far (the first point wins ties),
+    // all directions in one pass over the points.
+    let first = pts[0];
+    let mut low: Vec<(f64, DVec3)> = dirs.iter().map(|&d| (first.dot(d), first)).collect();
+    let mut high = low.clone();
+    for &p in &pts[1..] {
+        for ((&d, lo), hi) in dirs.iter().zip(&mut low).zip(&mut high) {
+            let along = p.dot(d);
+            if along < lo.0 {
+                *lo = (along, p);
             }
-            if p.dot(d) > pts[hi].dot(d) {
-                hi = i;
+            if along > hi.0 {
+                *hi = (along, p);
             }
         }
-        extremes.push(pts[lo]);
-        extremes.push(pts[hi]);
     }
+    let extremes: Vec<DVec3> = low.iter().zip(&high).flat_map(|(lo, hi)| [lo.1, hi.1]).collect();
     let mut best: f64 = 0.0;
     for (i, a) in extremes.iter().enumerate() {
         for b in &extremes[i + 1..] {

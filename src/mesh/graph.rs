@@ -4,10 +4,9 @@
 //! corners weld into one node) are dropped, and each node's neighbours are sorted, so
 //! every traversal over the graph visits nodes in one fixed order.
 
-use rayon::prelude::*;
+use std::sync::atomic::{AtomicU32, Ordering};
 
-/// Nodes whose neighbour lists one task sorts.
-const SORT_RUN: usize = 4096;
+use rayon::prelude::*;
 
 /// Undirected adjacency of welded nodes, stored as offsets into one neighbour array.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -24,64 +23,20 @@ impl NodeGraph {
     pub fn from_edges<I>(n_nodes: usize, edges: I) -> Self
     where
         I: IntoIterator<Item = (u32, u32)>,
-        I::IntoIter: Clone,
+        I::IntoIter: Clone + Sync,
     {
-        let pairs = edges.into_iter().filter(move |&(a, b)| a != b && (a as usize) < n_nodes && (b as usize) < n_nodes);
-        // Bucket both directions of every edge by node (a counting sort, linear in the
-        // edges), then sort and deduplicate each node's short list: the same CSR as
-        // sorting all pairs, without the global sort.
-        let mut start = vec![0u32; n_nodes + 1];
-        for (a, b) in pairs.clone() {
-            start[a as usize + 1] += 1;
-            start[b as usize + 1] += 1;
-        }
-        for i in 0..n_nodes {
-            start[i + 1] += start[i];
-        }
-        let mut fill = start.clone();
-        let mut buckets = vec![0u32; start[n_nodes] as usize];
-        for (a, b) in pairs {
-            for (from, to) in [(a, b), (b, a)] {
-                let slot = &mut fill[from as usize];
-                buckets[*slot as usize] = to;
-                *slot += 1;
-            }
-        }
-        // Each node's list sorted in place, in parallel over runs of nodes (the lists
-        // are disjoint), then deduplicated and packed to the front of the same buffer.
-        let mut runs: Vec<(std::ops::Range<usize>, &mut [u32])> = Vec::new();
-        let mut rest = buckets.as_mut_slice();
-        for first in (0..n_nodes).step_by(SORT_RUN) {
-            let nodes = first..(first + SORT_RUN).min(n_nodes);
-            let (run, tail) = rest.split_at_mut((start[nodes.end] - start[first]) as usize);
-            runs.push((nodes, run));
-            rest = tail;
-        }
-        runs.par_iter_mut().for_each(|(nodes, run)| {
-            let base = start[nodes.start] as usize;
-            for node in nodes.clone() {
-                run[start[node] as usize - base..start[node + 1] as usize - base].sort_unstable();
-            }
-        });
-        let mut offsets = Vec::with_capacity(n_nodes + 1);
-        offsets.push(0u32);
-        let mut packed = 0;
-        for node in 0..n_nodes {
-            let mut last = None;
-            for i in start[node] as usize..start[node + 1] as usize {
-                let b = buckets[i];
-                if last != Some(b) {
-                    // packed ≤ i: the write never overtakes the read.
-                    buckets[packed] = b;
-                    packed += 1;
-                    last = Some(b);
-                }
-            }
-            offsets.push(packed as u32);
-        }
-        buckets.truncate(packed);
-        let neighbors = buckets;
-        NodeGraph { offsets, neighbors }
+        assemble(n_nodes, &EdgeList(edges.into_iter()))
+    }
+
+    /// Builds the graph of a mesh's triangles: each part is a primitive's triangles and
+    /// the node of each of its vertices. The same graph as [`NodeGraph::from_edges`] over
+    /// every triangle's three edges, read in plain loops (a mesh has hundreds of
+    /// thousands of them) and built by several threads at once.
+    pub fn from_triangles(n_nodes: usize, parts: &[(&[[u32; 3]], &[u32])]) -> Self {
+        let total: usize = parts.iter().map(|(triangles, _)| triangles.len()).sum();
+        // One piece per thread: the graph is the same however the triangles are cut.
+        let pieces = rayon::current_num_threads().clamp(1, total.div_ceil(MIN_PIECE).max(1));
+        assemble(n_nodes, &TriangleEdges::new(parts, pieces))
     }
 
     /// Number of nodes.
@@ -101,6 +56,176 @@ impl NodeGraph {
     }
 }
 
+/// Triangles below which one thread builds the graph alone.
+const MIN_PIECE: usize = 4096;
+
+/// Edges that can be walked more than once, in pieces that threads walk side by side.
+trait Edges: Sync {
+    /// How many pieces the edges come in.
+    fn pieces(&self) -> usize;
+    /// Calls `f` with every edge of `piece`, in one fixed order.
+    fn visit(&self, piece: usize, f: impl FnMut(u32, u32));
+}
+
+struct EdgeList<I>(I);
+
+impl<I: Iterator<Item = (u32, u32)> + Clone + Sync> Edges for EdgeList<I> {
+    fn pieces(&self) -> usize {
+        1
+    }
+    fn visit(&self, _: usize, mut f: impl FnMut(u32, u32)) {
+        for (a, b) in self.0.clone() {
+            f(a, b);
+        }
+    }
+}
+
+/// The triangles of a mesh's primitives, with the node of each primitive's vertices;
+/// piece `k` of `n` is the `k`-th `n`-th of all the triangles, primitive after primitive.
+struct TriangleEdges<'a> {
+    parts: &'a [(&'a [[u32; 3]], &'a [u32])],
+    pieces: usize,
+}
+
+impl<'a> TriangleEdges<'a> {
+    fn new(parts: &'a [(&'a [[u32; 3]], &'a [u32])], pieces: usize) -> Self {
+        TriangleEdges { parts, pieces: pieces.max(1) }
+    }
+}
+
+impl Edges for TriangleEdges<'_> {
+    fn pieces(&self) -> usize {
+        self.pieces
+    }
+    fn visit(&self, piece: usize, mut f: impl FnMut(u32, u32)) {
+        let total: usize = self.parts.iter().map(|(triangles, _)| triangles.len()).sum();
+        let (from, to) = (total * piece / self.pieces, total * (piece + 1) / self.pieces);
+        let mut first = 0;
+        for &(triangles, nodes) in self.parts {
+            let (lo, hi) = (from.clamp(first, first + triangles.len()), to.clamp(first, first + triangles.len()));
+            let mine = &triangles[lo - first..hi - first];
+            first += triangles.len();
+            // A vertex out of range is a caller bug: its edges go out of range too and
+            // are dropped.
+            let node = |v: u32| nodes.get(v as usize).copied().unwrap_or(u32::MAX);
+            for &[a, b, c] in mine {
+                let (a, b, c) = (node(a), node(b), node(c));
+                f(a, b);
+                f(b, c);
+                f(c, a);
+            }
+        }
+    }
+}
+
+/// The CSR of `edges`. Both directions of every edge are bucketed by node (a counting
+/// sort, linear in the edges); the buckets are then read in node order and bucketed
+/// again, which leaves every node's list sorted, since the edges go both ways. Repeats
+/// are adjacent in a sorted list and are dropped as the lists are packed.
+/// Each bucketing runs a piece per thread: the pieces count first, so that each writes
+/// into slots of its own, in the order one thread would.
+fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
+    let valid = |a: u32, b: u32| a != b && (a as usize) < n_nodes && (b as usize) < n_nodes;
+    let counts: Vec<Vec<u32>> = (0..edges.pieces())
+        .into_par_iter()
+        .map(|piece| {
+            let mut count = vec![0u32; n_nodes];
+            edges.visit(piece, |a, b| {
+                if valid(a, b) {
+                    count[a as usize] += 1;
+                    count[b as usize] += 1;
+                }
+            });
+            count
+        })
+        .collect();
+    let (start, cursors) = slots_of(n_nodes, counts);
+    let slots = atomic_zeros(start[n_nodes] as usize);
+    cursors.into_par_iter().enumerate().for_each(|(piece, mut cursor)| {
+        let mut put = |from: u32, to: u32| {
+            let slot = &mut cursor[from as usize];
+            slots[*slot as usize].store(to, Ordering::Relaxed);
+            *slot += 1;
+        };
+        edges.visit(piece, |a, b| {
+            if valid(a, b) {
+                put(a, b);
+                put(b, a);
+            }
+        });
+    });
+    let in_edge_order: Vec<u32> = slots.into_iter().map(AtomicU32::into_inner).collect();
+    // The second bucketing, by runs of nodes: a run's nodes come before the next run's.
+    let runs = edges.pieces();
+    let run = |r: usize| n_nodes * r / runs..n_nodes * (r + 1) / runs;
+    let list = |node: usize| &in_edge_order[start[node] as usize..start[node + 1] as usize];
+    let cursors = if runs == 1 {
+        vec![start[..n_nodes].to_vec()]
+    } else {
+        let counts: Vec<Vec<u32>> = (0..runs)
+            .into_par_iter()
+            .map(|r| {
+                let mut count = vec![0u32; n_nodes];
+                for &other in &in_edge_order[start[run(r).start] as usize..start[run(r).end] as usize] {
+                    count[other as usize] += 1;
+                }
+                count
+            })
+            .collect();
+        slots_of(n_nodes, counts).1
+    };
+    let slots = atomic_zeros(in_edge_order.len());
+    cursors.into_par_iter().enumerate().for_each(|(r, mut cursor)| {
+        for node in run(r) {
+            for &other in list(node) {
+                let slot = &mut cursor[other as usize];
+                slots[*slot as usize].store(node as u32, Ordering::Relaxed);
+                *slot += 1;
+            }
+        }
+    });
+    drop(in_edge_order);
+    let mut neighbors: Vec<u32> = slots.into_iter().map(AtomicU32::into_inner).collect();
+    let mut offsets = Vec::with_capacity(n_nodes + 1);
+    offsets.push(0u32);
+    let mut packed = 0;
+    for node in 0..n_nodes {
+        let from = packed;
+        for i in start[node] as usize..start[node + 1] as usize {
+            let other = neighbors[i];
+            if packed == from || neighbors[packed - 1] != other {
+                // packed ≤ i: the write never overtakes the read.
+                neighbors[packed] = other;
+                packed += 1;
+            }
+        }
+        offsets.push(packed as u32);
+    }
+    neighbors.truncate(packed);
+    NodeGraph { offsets, neighbors }
+}
+
+/// Where each node's list starts (and, last, the total), and where each piece writes
+/// its entries of each node: after the entries of the pieces before it.
+fn slots_of(n_nodes: usize, mut counts: Vec<Vec<u32>>) -> (Vec<u32>, Vec<Vec<u32>>) {
+    let mut start = Vec::with_capacity(n_nodes + 1);
+    start.push(0u32);
+    let mut next = 0u32;
+    for node in 0..n_nodes {
+        for count in &mut counts {
+            let here = count[node];
+            count[node] = next;
+            next += here;
+        }
+        start.push(next);
+    }
+    (start, counts)
+}
+
+fn atomic_zeros(n: usize) -> Vec<AtomicU32> {
+    vec![0u32; n].into_iter().map(AtomicU32::new).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,6 +239,53 @@ mod tests {
         assert_eq!(g.neighbors(1), &[0, 2]);
         assert_eq!(g.neighbors(2), &[0, 1]);
         assert_eq!(g.neighbors(3), &[] as &[u32]);
+    }
+
+    #[test]
+    fn triangles_give_the_graph_of_their_edges_however_they_are_cut() {
+        // A few primitives of random triangles over shared nodes, with degenerate
+        // triangles (corners on one node), repeated edges, a vertex without a node and
+        // a node out of range.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |below: u32| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed % below as u64) as u32
+        };
+        let n_nodes = 40;
+        let nodes: Vec<Vec<u32>> =
+            (0..3).map(|_| (0..30).map(|v| if v == 29 { 99 } else { next(n_nodes) }).collect()).collect();
+        let triangles: Vec<Vec<[u32; 3]>> =
+            [17, 0, 45].iter().map(|&n| (0..n).map(|_| [next(31), next(31), next(31)]).collect()).collect();
+        let parts: Vec<(&[[u32; 3]], &[u32])> =
+            triangles.iter().zip(&nodes).map(|(t, n)| (t.as_slice(), n.as_slice())).collect();
+        let node = |p: usize, v: u32| nodes[p].get(v as usize).copied().unwrap_or(u32::MAX);
+        let edges: Vec<(u32, u32)> = (0..3)
+            .flat_map(|p| triangles[p].iter().map(move |&t| (p, t)))
+            .flat_map(|(p, [a, b, c])| [(node(p, a), node(p, b)), (node(p, b), node(p, c)), (node(p, c), node(p, a))])
+            .collect();
+        // The adjacency by sets, the obvious way.
+        let mut want = vec![std::collections::BTreeSet::new(); n_nodes as usize];
+        for (a, b) in edges {
+            if a != b && a < n_nodes && b < n_nodes {
+                want[a as usize].insert(b);
+                want[b as usize].insert(a);
+            }
+        }
+        for pieces in [1, 2, 3, 7, 62, 100] {
+            let graph = assemble(n_nodes as usize, &TriangleEdges::new(&parts, pieces));
+            assert_eq!(graph.n_nodes(), n_nodes as usize);
+            assert!(graph.n_edges() > 50, "the test mesh should be connected enough to mean something");
+            for (node, want) in want.iter().enumerate() {
+                let want: Vec<u32> = want.iter().copied().collect();
+                assert_eq!(graph.neighbors(node as u32), want, "node {node}, {pieces} pieces");
+            }
+        }
+        assert_eq!(
+            NodeGraph::from_triangles(n_nodes as usize, &parts),
+            assemble(n_nodes as usize, &TriangleEdges::new(&parts, 1))
+        );
     }
 
     #[test]

@@ -228,14 +228,13 @@ impl MeshModel {
             None => weld::weld(&primitives),
         };
         let graph_of_triangles = || {
-            let edges = primitives.iter().zip(&weld.node_of_vertex).flat_map(|(prim, nodes)| {
-                prim.triangles.iter().flat_map(move |t| {
-                    let [a, b, c] = t.map(|v| nodes[v as usize]);
-                    [(a, b), (b, c), (c, a)]
-                })
-            });
-            let triangle_count = primitives.iter().map(|p| p.triangles.len()).sum();
-            (NodeGraph::from_edges(weld.node_first_vertex.len(), edges), triangle_count)
+            let parts: Vec<(&[[u32; 3]], &[u32])> = primitives
+                .iter()
+                .zip(&weld.node_of_vertex)
+                .map(|(prim, nodes)| (prim.triangles.as_slice(), nodes.as_slice()))
+                .collect();
+            let triangle_count = parts.iter().map(|(triangles, _)| triangles.len()).sum();
+            (NodeGraph::from_triangles(weld.node_first_vertex.len(), &parts), triangle_count)
         };
         // Every build needs the neutral mesh's D; it takes as long as the graph, so the
         // two are made side by side.
@@ -534,31 +533,26 @@ fn check_decode_budget(asset: &Asset, mp: &str, prims_json: &[Value]) -> Result<
             .and_then(Value::as_u64)
             .map_or(0, |count| count.saturating_mul(16))
     };
-    let mut total: u64 = 0;
-    let mut distinct = std::collections::BTreeSet::new();
-    for prim in prims_json {
-        for attrs in prim
-            .get("attributes")
-            .into_iter()
-            .chain(prim.get("targets").and_then(Value::as_array).into_iter().flatten())
-        {
-            for index in attrs.as_object().into_iter().flat_map(|o| o.values()) {
-                total = total.saturating_add(bytes_of(index));
-                if let Some(i) = index.as_u64() {
-                    distinct.insert(i as usize);
-                }
+    let indices = || {
+        prims_json.iter().flat_map(|prim| {
+            prim.get("attributes")
+                .into_iter()
+                .chain(prim.get("targets").and_then(Value::as_array).into_iter().flatten())
+                .flat_map(|attrs| attrs.as_object().into_iter().flat_map(|o| o.values()))
+        })
+    };
+    let total = indices().fold(0u64, |total, index| total.saturating_add(bytes_of(index)));
+    if total > budget {
+        // An accessor that claims more than its data has its own, precise error, which
+        // decoding would give; what is left to blame here is the repetition.
+        let distinct: std::collections::BTreeSet<usize> =
+            indices().filter_map(|i| i.as_u64()).map(|i| i as usize).collect();
+        for i in distinct {
+            if i < accessors.len() {
+                let info = accessor::info(asset, i, mp)?;
+                accessor::check_bounded(asset, &info, &format!("/accessors/{i}"))?;
             }
         }
-    }
-    // Each accessor on its own is bounded by its data (with its own, precise error);
-    // what remains is the repetition of the same accessors.
-    for i in distinct {
-        if i < accessors.len() {
-            let info = accessor::info(asset, i, mp)?;
-            accessor::check_bounded(asset, &info, &format!("/accessors/{i}"))?;
-        }
-    }
-    if total > budget {
         return Err(Error::invalid(
             mp,
             format!(
