@@ -97,21 +97,16 @@ pub fn select(ctx: &SelectContext<'_>, selector: &Selector) -> Result<Vec<bool>>
 
 #[derive(Default)]
 struct Cache {
-    neutral: Option<Vec<Vec3>>,
     scene: Option<Vec<Vec3>>,
     face: Option<Vec<Vec3>>,
 }
 
-fn positions<'c>(ctx: &SelectContext<'_>, cache: &'c mut Cache, space: Space) -> Result<&'c [Vec3]> {
-    if cache.neutral.is_none() {
-        cache.neutral = Some(ctx.model.neutral_positions());
-    }
+fn positions<'c>(ctx: &SelectContext<'c>, cache: &'c mut Cache, space: Space) -> Result<&'c [Vec3]> {
     Ok(match space {
-        Space::Mesh => cache.neutral.as_deref().unwrap_or_default(),
+        Space::Mesh => ctx.model.neutral_node_positions(),
         Space::Scene => {
             if cache.scene.is_none() {
-                let neutral = cache.neutral.as_deref().unwrap_or_default();
-                cache.scene = Some(scene_positions(ctx.asset, ctx.model, neutral)?);
+                cache.scene = Some(scene_positions(ctx.asset, ctx.model, ctx.model.neutral_node_positions())?);
             }
             cache.scene.as_deref().unwrap_or_default()
         }

@@ -456,7 +456,7 @@ fn plan_target(
     let recipe = src.recipe;
     let entry = &recipe.targets.value[e];
     let base = resolve::expression(src, model, vrm, &entry.base)?;
-    let p_in = Arc::new(model.expression_positions(&base));
+    let p_in = model.shared_expression_positions(&base);
     let d = match diameters.get(&base_key(model.mesh_index(), &base)) {
         Some(&d) => d,
         None => diameter(&p_in),

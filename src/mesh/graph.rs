@@ -186,20 +186,45 @@ fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
     });
     drop(in_edge_order);
     let mut neighbors: Vec<u32> = slots.into_iter().map(AtomicU32::into_inner).collect();
+    // Each run packs its lists to the front of its own stretch, in parallel; the
+    // stretches then close up, one after another.
+    let mut stretches: Vec<(usize, &mut [u32])> = Vec::with_capacity(runs);
+    let mut rest = neighbors.as_mut_slice();
+    for r in 0..runs {
+        let (stretch, tail) = rest.split_at_mut((start[run(r).end] - start[run(r).start]) as usize);
+        stretches.push((r, stretch));
+        rest = tail;
+    }
+    let ends: Vec<(usize, Vec<u32>)> = stretches
+        .into_par_iter()
+        .map(|(r, stretch)| {
+            let base = start[run(r).start] as usize;
+            let mut ends = Vec::with_capacity(run(r).len());
+            let mut packed = 0;
+            for node in run(r) {
+                let from = packed;
+                for i in start[node] as usize - base..start[node + 1] as usize - base {
+                    let other = stretch[i];
+                    if packed == from || stretch[packed - 1] != other {
+                        // packed ≤ i: the write never overtakes the read.
+                        stretch[packed] = other;
+                        packed += 1;
+                    }
+                }
+                ends.push(packed as u32);
+            }
+            (packed, ends)
+        })
+        .collect();
     let mut offsets = Vec::with_capacity(n_nodes + 1);
     offsets.push(0u32);
     let mut packed = 0;
-    for node in 0..n_nodes {
-        let from = packed;
-        for i in start[node] as usize..start[node + 1] as usize {
-            let other = neighbors[i];
-            if packed == from || neighbors[packed - 1] != other {
-                // packed ≤ i: the write never overtakes the read.
-                neighbors[packed] = other;
-                packed += 1;
-            }
-        }
-        offsets.push(packed as u32);
+    for (r, (len, ends)) in ends.into_iter().enumerate() {
+        let from = start[run(r).start] as usize;
+        // packed ≤ from: the stretches only move down.
+        neighbors.copy_within(from..from + len, packed);
+        offsets.extend(ends.iter().map(|&end| packed as u32 + end));
+        packed += len;
     }
     neighbors.truncate(packed);
     NodeGraph { offsets, neighbors }

@@ -13,6 +13,8 @@ mod diameter;
 pub mod graph;
 mod weld;
 
+use std::sync::Arc;
+
 use glam::Vec3;
 use rayon::prelude::*;
 use serde_json::Value;
@@ -197,7 +199,7 @@ pub struct MeshModel {
     neutral_diameter: f32,
     /// Node positions of the neutral mesh, which D was measured on and most builds
     /// select and plan from.
-    neutral: Vec<Vec3>,
+    neutral: Arc<Vec<Vec3>>,
 }
 
 impl MeshModel {
@@ -257,7 +259,7 @@ impl MeshModel {
             triangle_count,
             weld_tolerance: weld.tolerance,
             neutral_diameter,
-            neutral,
+            neutral: Arc::new(neutral),
         })
     }
 
@@ -380,8 +382,17 @@ impl MeshModel {
     /// Node positions of an expression: base plus the weighted target deltas.
     pub fn expression_positions(&self, expression: &Expression) -> Vec<Vec3> {
         if expression.terms.is_empty() {
-            return self.neutral.clone();
+            return self.neutral.to_vec();
         }
+        // Nodes are in geometric order, which reads a target's bytes at random; each
+        // target is decoded whole first, in file order, so the reads below hit a compact
+        // copy in the cache (and later reads of the target find it decoded).
+        let arrays: Vec<&Vec3Array> = expression
+            .terms
+            .iter()
+            .flat_map(|&(t, _)| self.primitives.iter().filter_map(move |prim| prim.targets.get(t)?.position.as_ref()))
+            .collect();
+        arrays.par_iter().for_each(|array| array.decode());
         self.node_first_vertex
             .par_iter()
             .map(|&(p, v)| {
@@ -395,6 +406,21 @@ impl MeshModel {
     /// D of the neutral mesh: [`diameter`] of [`MeshModel::neutral_positions`].
     pub fn neutral_diameter(&self) -> f32 {
         self.neutral_diameter
+    }
+
+    /// [`MeshModel::expression_positions`], shared: the neutral mesh's positions are
+    /// not copied.
+    pub fn shared_expression_positions(&self, expression: &Expression) -> Arc<Vec<Vec3>> {
+        if expression.terms.is_empty() {
+            Arc::clone(&self.neutral)
+        } else {
+            Arc::new(self.expression_positions(expression))
+        }
+    }
+
+    /// Node positions of the neutral mesh, without copying them.
+    pub fn neutral_node_positions(&self) -> &[Vec3] {
+        &self.neutral
     }
 
     /// Node positions of the neutral mesh.
