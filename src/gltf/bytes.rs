@@ -273,14 +273,6 @@ impl Vec3Array {
         }
     }
 
-    /// Decodes the vectors now, if they are not yet: random reads afterwards hit the
-    /// decoded copy instead of the file's bytes.
-    pub fn decode(&self) {
-        if let Vec3Repr::Lazy(lazy) = &self.0 {
-            lazy.decoded();
-        }
-    }
-
     /// True when the vectors have not been decoded yet.
     pub fn is_undecoded(&self) -> bool {
         matches!(&self.0, Vec3Repr::Lazy(lazy) if lazy.decoded.get().is_none())
@@ -393,13 +385,6 @@ mod tests {
         assert!(!array.is_undecoded() && !clone.is_undecoded(), "clones share the decoded vectors");
         assert_eq!(array.get(1), expected[1]);
         assert_eq!(array.gather(&[2, 0, 2]), picked, "decoded, the same vectors");
-        // Decoding up front gives the same vectors, shared by the clones made before.
-        let early = Vec3Array::lazy(mapped_vectors(dir.path(), &values), 24, 3).expect("mapped and long enough");
-        let early_clone = early.clone();
-        early.decode();
-        assert!(!early.is_undecoded() && !early_clone.is_undecoded());
-        assert_eq!(&early_clone[..], &expected[..]);
-        assert_eq!(early.get(0), expected[0]);
         assert_eq!(array, Vec3Array::from(expected.clone()));
         assert_eq!(clone.into_vec(), expected);
     }

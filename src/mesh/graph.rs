@@ -85,11 +85,13 @@ impl<I: Iterator<Item = (u32, u32)> + Clone + Sync> Edges for EdgeList<I> {
 struct TriangleEdges<'a> {
     parts: &'a [(&'a [[u32; 3]], &'a [u32])],
     pieces: usize,
+    triangles: usize,
 }
 
 impl<'a> TriangleEdges<'a> {
     fn new(parts: &'a [(&'a [[u32; 3]], &'a [u32])], pieces: usize) -> Self {
-        TriangleEdges { parts, pieces: pieces.max(1) }
+        let triangles = parts.iter().map(|(triangles, _)| triangles.len()).sum();
+        TriangleEdges { parts, pieces: pieces.max(1), triangles }
     }
 }
 
@@ -98,8 +100,7 @@ impl Edges for TriangleEdges<'_> {
         self.pieces
     }
     fn visit(&self, piece: usize, mut f: impl FnMut(u32, u32)) {
-        let total: usize = self.parts.iter().map(|(triangles, _)| triangles.len()).sum();
-        let (from, to) = (total * piece / self.pieces, total * (piece + 1) / self.pieces);
+        let (from, to) = (self.triangles * piece / self.pieces, self.triangles * (piece + 1) / self.pieces);
         let mut first = 0;
         for &(triangles, nodes) in self.parts {
             let (lo, hi) = (from.clamp(first, first + triangles.len()), to.clamp(first, first + triangles.len()));
@@ -140,21 +141,14 @@ fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
         })
         .collect();
     let (start, cursors) = slots_of(n_nodes, counts);
-    let slots = atomic_zeros(start[n_nodes] as usize);
-    cursors.into_par_iter().enumerate().for_each(|(piece, mut cursor)| {
-        let mut put = |from: u32, to: u32| {
-            let slot = &mut cursor[from as usize];
-            slots[*slot as usize].store(to, Ordering::Relaxed);
-            *slot += 1;
-        };
+    let in_edge_order = fill(start[n_nodes] as usize, cursors, |piece, writer| {
         edges.visit(piece, |a, b| {
             if valid(a, b) {
-                put(a, b);
-                put(b, a);
+                writer.put(a, b);
+                writer.put(b, a);
             }
-        });
+        })
     });
-    let in_edge_order: Vec<u32> = slots.into_iter().map(AtomicU32::into_inner).collect();
     // The second bucketing, by runs of nodes: a run's nodes come before the next run's.
     let runs = edges.pieces();
     let run = |r: usize| n_nodes * r / runs..n_nodes * (r + 1) / runs;
@@ -174,18 +168,14 @@ fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
             .collect();
         slots_of(n_nodes, counts).1
     };
-    let slots = atomic_zeros(in_edge_order.len());
-    cursors.into_par_iter().enumerate().for_each(|(r, mut cursor)| {
+    let mut neighbors = fill(in_edge_order.len(), cursors, |r, writer| {
         for node in run(r) {
             for &other in list(node) {
-                let slot = &mut cursor[other as usize];
-                slots[*slot as usize].store(node as u32, Ordering::Relaxed);
-                *slot += 1;
+                writer.put(other, node as u32);
             }
         }
     });
     drop(in_edge_order);
-    let mut neighbors: Vec<u32> = slots.into_iter().map(AtomicU32::into_inner).collect();
     // Each run packs its lists to the front of its own stretch, in parallel; the
     // stretches then close up, one after another.
     let mut stretches: Vec<(usize, &mut [u32])> = Vec::with_capacity(runs);
@@ -195,7 +185,7 @@ fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
         stretches.push((r, stretch));
         rest = tail;
     }
-    let ends: Vec<(usize, Vec<u32>)> = stretches
+    let ends: Vec<Vec<u32>> = stretches
         .into_par_iter()
         .map(|(r, stretch)| {
             let base = start[run(r).start] as usize;
@@ -213,14 +203,14 @@ fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
                 }
                 ends.push(packed as u32);
             }
-            (packed, ends)
+            ends
         })
         .collect();
     let mut offsets = Vec::with_capacity(n_nodes + 1);
     offsets.push(0u32);
     let mut packed = 0;
-    for (r, (len, ends)) in ends.into_iter().enumerate() {
-        let from = start[run(r).start] as usize;
+    for (r, ends) in ends.iter().enumerate() {
+        let (from, len) = (start[run(r).start] as usize, ends.last().map_or(0, |&end| end as usize));
         // packed ≤ from: the stretches only move down.
         neighbors.copy_within(from..from + len, packed);
         offsets.extend(ends.iter().map(|&end| packed as u32 + end));
@@ -247,8 +237,27 @@ fn slots_of(n_nodes: usize, mut counts: Vec<Vec<u32>>) -> (Vec<u32>, Vec<Vec<u32
     (start, counts)
 }
 
-fn atomic_zeros(n: usize) -> Vec<AtomicU32> {
-    vec![0u32; n].into_iter().map(AtomicU32::new).collect()
+/// `len` slots filled by one task per cursor: task `k` is handed its cursor's writer.
+fn fill(len: usize, cursors: Vec<Vec<u32>>, task: impl Fn(usize, &mut Writer<'_>) + Sync) -> Vec<u32> {
+    let slots: Vec<AtomicU32> = vec![0u32; len].into_iter().map(AtomicU32::new).collect();
+    cursors.into_par_iter().enumerate().for_each(|(k, cursor)| task(k, &mut Writer { cursor, slots: &slots }));
+    slots.into_iter().map(AtomicU32::into_inner).collect()
+}
+
+/// Where one task writes each node's entries next. Its cursors lie in slot ranges no
+/// other task writes, so the stores need no order among themselves.
+struct Writer<'a> {
+    cursor: Vec<u32>,
+    slots: &'a [AtomicU32],
+}
+
+impl Writer<'_> {
+    /// Puts `value` in `node`'s next slot.
+    fn put(&mut self, node: u32, value: u32) {
+        let slot = &mut self.cursor[node as usize];
+        self.slots[*slot as usize].store(value, Ordering::Relaxed);
+        *slot += 1;
+    }
 }
 
 #[cfg(test)]

@@ -384,23 +384,23 @@ impl MeshModel {
         if expression.terms.is_empty() {
             return self.neutral.to_vec();
         }
-        // Nodes are in geometric order, which reads a target's bytes at random; each
-        // target is decoded whole first, in file order, so the reads below hit a compact
-        // copy in the cache (and later reads of the target find it decoded).
-        let arrays: Vec<&Vec3Array> = expression
-            .terms
+        // Nodes are in geometric order, which would read the targets' bytes at random:
+        // the vertices' positions are computed in file order first, and each node takes
+        // its first vertex's from that compact copy.
+        let at_vertices: Vec<Vec<Vec3>> = self
+            .primitives
             .iter()
-            .flat_map(|&(t, _)| self.primitives.iter().filter_map(move |prim| prim.targets.get(t)?.position.as_ref()))
-            .collect();
-        arrays.par_iter().for_each(|array| array.decode());
-        self.node_first_vertex
-            .par_iter()
-            .map(|&(p, v)| {
-                let prim = &self.primitives[p as usize];
-                let base = prim.positions[v as usize];
-                expression.terms.iter().fold(base, |acc, &(t, w)| acc + w * prim.position_delta(t, v as usize))
+            .map(|prim| {
+                (0..prim.n_vertices())
+                    .into_par_iter()
+                    .map(|v| {
+                        let base = prim.positions[v];
+                        expression.terms.iter().fold(base, |acc, &(t, w)| acc + w * prim.position_delta(t, v))
+                    })
+                    .collect()
             })
-            .collect()
+            .collect();
+        self.node_first_vertex.par_iter().map(|&(p, v)| at_vertices[p as usize][v as usize]).collect()
     }
 
     /// D of the neutral mesh: [`diameter`] of [`MeshModel::neutral_positions`].
