@@ -127,6 +127,10 @@ pub fn compose(
     let effective = overlap_weights(&weights, model.n_nodes(), overlap);
     let mut expressions: Vec<&Expression> = vec![base];
     expressions.extend(regions.iter().map(|r| r.target));
+    debug_assert!(
+        expressions.iter().all(|e| model.values_checked(&e.terms)),
+        "target values read before they were checked"
+    );
     let position: Channel = |a| a.position.as_deref();
     let normal: Channel = |a| a.normal.as_deref();
     let tangent: Channel = |a| a.tangent.as_deref();

@@ -220,19 +220,33 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
 /// Like [`plan`], taking mesh models and diameters from `cache` (and adding those it
 /// builds), for many recipes on one asset.
 pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cache: &ModelCache) -> Result<Plan> {
-    let (mut plan, pending) = plan_pending(asset, src, textures, cache)?;
-    let measured = measure_quality(&pending, &plan.targets);
+    let (mut plan, pending, unchecked) = plan_pending(asset, src, textures, cache)?;
+    let (checked, measured) = rayon::join(|| unchecked.check(), || measure_quality(&pending, &plan.targets));
+    checked?;
     fill_quality(&mut plan.report, measured);
     Ok(plan)
 }
 
-/// [`plan_with`] with the report's quality figures not yet measured.
+/// The models of a plan whose targets' values have not all been checked yet, in mesh
+/// order: the values the plan did not read, whose check can wait until the output is
+/// about to be committed.
+struct Unchecked(Vec<Arc<MeshModel>>);
+
+impl Unchecked {
+    /// Checks every model's values; the first mesh in order to fail gives the error.
+    fn check(&self) -> Result<()> {
+        self.0.iter().try_for_each(|model| model.check_values())
+    }
+}
+
+/// [`plan_with`] with the report's quality figures not yet measured, and the models'
+/// values not all checked: nothing is to be written before [`Unchecked::check`] passes.
 fn plan_pending(
     asset: &Asset,
     src: RecipeSource<'_>,
     textures: &Textures,
     cache: &ModelCache,
-) -> Result<(Plan, Vec<Vec<QualityInputs>>)> {
+) -> Result<(Plan, Vec<Vec<QualityInputs>>, Unchecked)> {
     let mut warnings = Vec::new();
     let indices: HashMap<usize, TargetIndex> =
         (0..asset.array("meshes").len()).map(|m| (m, TargetIndex::of(asset, m))).collect();
@@ -244,13 +258,46 @@ fn plan_pending(
     let mut models = HashMap::new();
     for &m in &meshes {
         // Splits halve NORMAL and TANGENT deltas too, of targets known only per mesh.
-        let needs = if src.recipe.splits.is_empty() {
+        let mut needs = if src.recipe.splits.is_empty() {
             DecodeNeeds::normals_of(resolve::composed_targets(&src, m, &indices[&m], &expressions))
         } else {
             DecodeNeeds::all()
         };
-        models.insert(m, cache.model(asset, m, needs, &mut warnings)?);
+        if let Some(read) = resolve::read_targets(&src, m, &indices[&m], &expressions) {
+            needs = needs.checking_first(read);
+        }
+        match cache.model(asset, m, needs, &mut warnings) {
+            Ok(model) => models.insert(m, model),
+            Err(err) => {
+                // Checked in full, an earlier mesh would have failed first.
+                for earlier in meshes.iter().filter_map(|m| models.get(m)) {
+                    earlier.check_values()?;
+                }
+                return Err(err);
+            }
+        };
     }
+    let unchecked = Unchecked(meshes.iter().map(|m| Arc::clone(&models[m])).collect());
+    match plan_models(asset, src, textures, cache, &indices, &expressions, &meshes, models, warnings) {
+        Ok((plan, pending)) => Ok((plan, pending, unchecked)),
+        // Checked in full before planning, a bad value would have been the error.
+        Err(err) => unchecked.check().and(Err(err)),
+    }
+}
+
+/// The rest of [`plan_pending`], on the decoded `models` of `meshes`.
+#[allow(clippy::too_many_arguments)]
+fn plan_models(
+    asset: &Asset,
+    src: RecipeSource<'_>,
+    textures: &Textures,
+    cache: &ModelCache,
+    indices: &HashMap<usize, TargetIndex>,
+    expressions: &vrm::Expressions,
+    meshes: &[usize],
+    mut models: HashMap<usize, Arc<MeshModel>>,
+    mut warnings: Vec<Warning>,
+) -> Result<(Plan, Vec<Vec<QualityInputs>>)> {
     // Malformed skin weights fail `space: scene`, which needs them; a build that does not
     // select in scene space should not fail on them, so its preview shows the node's.
     let placements: HashMap<usize, Placement> = meshes
@@ -279,7 +326,7 @@ fn plan_pending(
     };
     let jobs: Vec<(usize, usize)> =
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
-    let diameters = diameters(&src, &models, &expressions, &jobs, cache);
+    let diameters = diameters(&src, &models, expressions, &jobs, cache);
     let plan_span = timings::span(Phase::Plan);
     // Entries that compose from targets built earlier in the recipe wait for them: each
     // level runs in parallel on models that carry the levels before it.
@@ -295,13 +342,13 @@ fn plan_pending(
                 let (e, m) = jobs[j];
                 let face = faces.get(&m).map(|f| f.as_ref());
                 let shared = meshes.len() > 1;
-                (j, plan_target(asset, &src, &models[&m], face, &expressions, e, textures, &diameters, shared))
+                (j, plan_target(asset, &src, &models[&m], face, expressions, e, textures, &diameters, shared))
             })
             .collect();
         for (j, result) in results {
             planned[j] = Some(result);
         }
-        for &m in &meshes {
+        for &m in meshes {
             let mut model: Option<MeshModel> = None;
             for (j, &(e, job_mesh)) in jobs.iter().enumerate() {
                 if job_mesh != m || levels[e] != level || !used[e] {
@@ -333,7 +380,7 @@ fn plan_pending(
     }
     let mut planned_splits = Vec::new();
     let mut split_reports = Vec::new();
-    for &m in &meshes {
+    for &m in meshes {
         let Some(face) = faces.get(&m).filter(|_| !src.recipe.splits.is_empty()) else { continue };
         let elsewhere = |name: &str| {
             meshes.iter().any(|&o| o != m && !indices[&o].find(name, src.recipe.names.exact_only()).is_empty())
@@ -886,16 +933,20 @@ fn build_parsed(
 ) -> Result<BuildReport> {
     let name = recipe_path.to_string_lossy();
     let src = RecipeSource { recipe, name: &name };
-    let (plan, pending) = plan_pending(&asset, src, textures, cache).map_err(|e| e.in_file(input))?;
+    let (plan, pending, unchecked) = plan_pending(&asset, src, textures, cache).map_err(|e| e.in_file(input))?;
     let applied = apply(&mut asset, &plan, src, options).map_err(|e| e.in_file(input))?;
     let Plan { targets, mut report, .. } = plan;
     report.warnings.extend(applied.warnings);
     report.vrm = applied.vrm_expressions;
     report.warnings.splice(0..0, asset.load_warnings().iter().cloned());
     // Writing is mostly the kernel's copying on one core: the report's figures are
-    // measured on another meanwhile.
+    // measured on another meanwhile, and the values the plan did not read are checked
+    // before the written files are renamed into place.
     let (saved, measured) = rayon::join(
-        || crate::gltf::save_with_files(&asset, output, &applied.files, save),
+        || {
+            let ready = || unchecked.check().map_err(|e| e.in_file(input));
+            crate::gltf::save_with_files_when(&asset, output, &applied.files, save, ready)
+        },
         || measure_quality(&pending, &targets),
     );
     saved?;

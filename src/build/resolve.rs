@@ -224,13 +224,23 @@ pub(super) fn composed_targets(
     index: &TargetIndex,
     vrm: &vrm::Expressions,
 ) -> Vec<usize> {
+    let composed = src.recipe.targets.value.iter().flat_map(|entry| {
+        std::iter::once(&entry.base.value).chain(entry.regions.value.iter().map(|r| &r.target.value))
+    });
+    targets_of(composed, src, mesh, index, vrm)
+}
+
+/// The targets of `index` that `expressions` name, sorted, each once.
+fn targets_of<'e>(
+    expressions: impl Iterator<Item = &'e recipe::Expression>,
+    src: &RecipeSource<'_>,
+    mesh: usize,
+    index: &TargetIndex,
+    vrm: &vrm::Expressions,
+) -> Vec<usize> {
     let mut out = Vec::new();
-    for entry in &src.recipe.targets.value {
-        let mut refs: Vec<&TargetRef> = entry.base.value.terms().into_iter().map(|(t, _)| t).collect();
-        for r in &entry.regions.value {
-            refs.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
-        }
-        for t in refs {
+    for expression in expressions {
+        for (t, _) in expression.terms() {
             match t {
                 TargetRef::Name(n) => out.extend(index.find(n, src.recipe.names.exact_only())),
                 TargetRef::Index(i) => out.push(*i),
@@ -286,9 +296,23 @@ fn vrm_terms(
     Ok(terms)
 }
 
-/// Every `vrm:NAME` the recipe writes (in bases, region targets and `moving` selectors),
-/// each once, in reading order.
-fn vrm_names(recipe: &recipe::Recipe) -> Vec<&str> {
+/// Every target of mesh `mesh` whose values planning `src` may read: those its
+/// expressions name (bases, region targets, `moving` selectors), or `None` (all) when it
+/// uses the face frame or splits, which measure every target.
+pub(super) fn read_targets(
+    src: &RecipeSource<'_>,
+    mesh: usize,
+    index: &TargetIndex,
+    vrm: &vrm::Expressions,
+) -> Option<Vec<usize>> {
+    if super::splits::uses_face(src.recipe) || !src.recipe.splits.is_empty() {
+        return None;
+    }
+    Some(targets_of(recipe_expressions(src.recipe).into_iter(), src, mesh, index, vrm))
+}
+
+/// Every expression the recipe writes: bases, region targets and `moving` selectors'.
+fn recipe_expressions(recipe: &recipe::Recipe) -> Vec<&recipe::Expression> {
     let mut expressions: Vec<&recipe::Expression> = Vec::new();
     let mut selectors: Vec<&Selector> = recipe.regions.iter().map(|def| &def.selector).collect();
     for entry in recipe.targets.iter() {
@@ -306,8 +330,14 @@ fn vrm_names(recipe: &recipe::Recipe) -> Vec<&str> {
         }
         selectors.extend(selector.children());
     }
+    expressions
+}
+
+/// Every `vrm:NAME` the recipe writes (in bases, region targets and `moving` selectors),
+/// each once, in reading order.
+fn vrm_names(recipe: &recipe::Recipe) -> Vec<&str> {
     let mut names = Vec::new();
-    for expression in expressions {
+    for expression in recipe_expressions(recipe) {
         for (target, _) in expression.terms() {
             if let TargetRef::Vrm(name) = target {
                 if !names.contains(&name.as_str()) {

@@ -660,21 +660,31 @@ pub fn read_vec3(asset: &Asset, index: usize, referenced_from: &str) -> Result<V
 /// is left undecoded until used ([`Vec3Array::lazy`]): its values are not checked here,
 /// which [`Vec3Array::find_non_finite`] does without decoding them.
 pub fn read_vec3_array(asset: &Asset, index: usize, referenced_from: &str) -> Result<Vec3Array> {
+    if let Some(vectors) = mapped_vec3_array(asset, index, referenced_from)? {
+        return Ok(vectors);
+    }
+    let info = info(asset, index, referenced_from)?;
+    match (info.buffer_view, plain_f32(&info), info.sparse) {
+        (Some(view), Some(3), false) => read_plain_vec3(asset, &info, view).map(Vec3Array::from),
+        _ => read_vec3(asset, index, referenced_from).map(Vec3Array::from),
+    }
+}
+
+/// The accessor's vectors left undecoded ([`Vec3Array::lazy`]) when they are plain
+/// floats in a mapped buffer, with the checks [`read_vec3`] makes of where they lie but
+/// none of their values; `None` for any other accessor (which this checks no further).
+pub fn mapped_vec3_array(asset: &Asset, index: usize, referenced_from: &str) -> Result<Option<Vec3Array>> {
     let info = info(asset, index, referenced_from)?;
     let (Some(view), Some(3), false) = (info.buffer_view, plain_f32(&info), info.sparse) else {
-        return read_vec3(asset, index, referenced_from).map(Vec3Array::from);
+        return Ok(None);
     };
     let p = place(index);
     info.count.checked_mul(3).ok_or_else(|| Error::invalid(&p, "count overflows"))?;
     let (bytes, stride, _) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
-    let lazy = (info.count > 0)
+    Ok((info.count > 0)
         .then(|| mapped_view_range(asset, view, info.byte_offset..bytes.len()))
         .flatten()
-        .and_then(|mapped| Vec3Array::lazy(mapped, stride, info.count));
-    match lazy {
-        Some(vectors) => Ok(vectors),
-        None => read_plain_vec3(asset, &info, view).map(Vec3Array::from),
-    }
+        .and_then(|mapped| Vec3Array::lazy(mapped, stride, info.count)))
 }
 
 /// Bytes `range` of bufferView `view_index`, shared with the file's map; `None` for a

@@ -14,4 +14,6 @@ pub mod validate;
 
 pub use asset::{Asset, Buffer, BufferOrigin, Container, LoadOptions};
 pub use bytes::{Bytes, Vec3Array, MAP_THRESHOLD};
-pub use save::{glb_bytes, render_files, save, save_with_files, write_file_atomically, SaveOptions};
+pub use save::{
+    glb_bytes, render_files, save, save_with_files, save_with_files_when, write_file_atomically, SaveOptions,
+};

@@ -91,13 +91,31 @@ pub fn save(asset: &Asset, path: &Path, options: &SaveOptions) -> Result<()> {
 /// Like [`save`], and writes `extra` files (paths relative to the output's folder, e.g.
 /// mask textures) in the same all-or-nothing commit.
 pub fn save_with_files(asset: &Asset, path: &Path, extra: &[(PathBuf, Vec<u8>)], options: &SaveOptions) -> Result<()> {
-    let mut files = render(asset, path)?;
-    let out_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    for (rel, bytes) in extra {
-        files.push(PendingFile::borrowed(beside(&out_dir, rel, "mask texture")?, bytes));
-    }
-    guard_input(asset, &files, options)?;
-    commit(&files, options)
+    save_with_files_when(asset, path, extra, options, || Ok(()))
+}
+
+/// Like [`save_with_files`], renaming the written files into place only once `ready`
+/// passes; it runs while they are written, and its error comes before any of writing's.
+pub fn save_with_files_when(
+    asset: &Asset,
+    path: &Path,
+    extra: &[(PathBuf, Vec<u8>)],
+    options: &SaveOptions,
+    ready: impl FnOnce() -> Result<()> + Send,
+) -> Result<()> {
+    let write = || -> Result<Vec<(tempfile_path::TempPath, PathBuf)>> {
+        let mut files = render(asset, path)?;
+        let out_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        for (rel, bytes) in extra {
+            files.push(PendingFile::borrowed(beside(&out_dir, rel, "mask texture")?, bytes));
+        }
+        guard_input(asset, &files, options)?;
+        write_temps(&files, options)
+    };
+    let (written, ready) = rayon::join(write, ready);
+    // Unless both pass, the temporary files are removed as they drop.
+    ready?;
+    persist(written?)
 }
 
 /// Writes one file through a temporary sibling and a rename, so readers never see a
@@ -396,9 +414,24 @@ fn guard_input(asset: &Asset, files: &[PendingFile<'_>], options: &SaveOptions) 
 
 /// Writes every file to a temporary sibling, then renames them all into place.
 fn commit(files: &[PendingFile<'_>], options: &SaveOptions) -> Result<()> {
+    persist(write_temps(files, options)?)
+}
+
+/// Renames written temporary files into place.
+fn persist(temps: Vec<(tempfile_path::TempPath, PathBuf)>) -> Result<()> {
+    let _span = timings::span(Phase::WriteBytes);
+    for (temp, target) in temps {
+        temp.persist(&target)?;
+    }
+    Ok(())
+}
+
+/// Writes every file that differs from what is in place to a temporary sibling; each is
+/// removed when dropped unless persisted.
+fn write_temps(files: &[PendingFile<'_>], options: &SaveOptions) -> Result<Vec<(tempfile_path::TempPath, PathBuf)>> {
     let create_dirs = options.create_dirs;
     let _span = timings::span(Phase::WriteBytes);
-    let mut temps: Vec<(tempfile_path::TempPath, &Path)> = Vec::new();
+    let mut temps = Vec::new();
     for file in files {
         // Identical bytes already in place (a resource copied onto itself): nothing to do.
         // Only a regular file is read for that; anything else is refused below.
@@ -434,12 +467,9 @@ fn commit(files: &[PendingFile<'_>], options: &SaveOptions) -> Result<()> {
         }
         let temp = tempfile_path::TempPath::create(dir, &file.path)?;
         temp.write_all(&file.parts, options.fsync)?;
-        temps.push((temp, &file.path));
+        temps.push((temp, file.path.clone()));
     }
-    for (temp, target) in temps {
-        temp.persist(target)?;
-    }
-    Ok(())
+    Ok(temps)
 }
 
 /// A temporary file removed on drop unless persisted.

@@ -13,7 +13,7 @@ mod diameter;
 pub mod graph;
 mod weld;
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -99,21 +99,42 @@ pub struct DecodeNeeds {
     /// The targets whose NORMAL and TANGENT deltas are decoded (`None`: every target).
     /// A build composes normals and tangents only from the targets its expressions name.
     target_normals: Option<std::collections::BTreeSet<usize>>,
+    /// The targets whose values are checked before the model is returned (`None`:
+    /// every target); the others' wait for [`MeshModel::check_values`].
+    checked_first: Option<std::collections::BTreeSet<usize>>,
 }
 
 impl DecodeNeeds {
     /// Everything (what `inspect` and `preview` need).
     pub fn all() -> Self {
-        DecodeNeeds { geometry: true, target_normals: None }
+        DecodeNeeds { geometry: true, target_normals: None, checked_first: None }
     }
 
     /// Geometry and target positions, plus the NORMAL/TANGENT deltas of `targets` only.
     pub fn normals_of(targets: impl IntoIterator<Item = usize>) -> Self {
-        DecodeNeeds { geometry: true, target_normals: Some(targets.into_iter().collect()) }
+        DecodeNeeds { geometry: true, target_normals: Some(targets.into_iter().collect()), checked_first: None }
+    }
+
+    /// These needs, with only the values of `targets` checked before the model is
+    /// returned: a build's plan reads no other target, so the rest are scanned while it
+    /// plans, and [`MeshModel::check_values`] tells whether they passed before anything
+    /// is written.
+    pub(crate) fn checking_first(self, targets: impl IntoIterator<Item = usize>) -> Self {
+        DecodeNeeds { checked_first: Some(targets.into_iter().collect()), ..self }
     }
 
     fn check_only() -> Self {
-        DecodeNeeds { geometry: false, target_normals: Some(Default::default()) }
+        DecodeNeeds { geometry: false, target_normals: Some(Default::default()), checked_first: None }
+    }
+
+    /// Whether target `t`'s values may be scanned after the model is returned.
+    fn scans_later(&self, target: usize) -> bool {
+        self.geometry && self.checked_first.as_ref().is_some_and(|s| !s.contains(&target))
+    }
+
+    /// These needs with every value checked before the model is returned.
+    fn checking_all_first(&self) -> Self {
+        DecodeNeeds { checked_first: None, ..self.clone() }
     }
 
     fn wants_normals_of(&self, target: usize) -> bool {
@@ -200,6 +221,9 @@ pub struct MeshModel {
     /// Node positions of the neutral mesh, which D was measured on and most builds
     /// select and plan from.
     neutral: Arc<Vec<Vec3>>,
+    /// The scans of the targets' values not checked first ([`DecodeNeeds::checking_first`]),
+    /// shared by clones.
+    later: Arc<LaterScans>,
 }
 
 impl MeshModel {
@@ -219,7 +243,7 @@ impl MeshModel {
     ) -> Result<MeshModel> {
         let mesh = asset.element("meshes", mesh_index, "/meshes")?;
         let decode = timings::span(Phase::Decode);
-        let DecodedMesh { primitives, order } = decode_mesh(asset, mesh_index, needs, warnings)?;
+        let DecodedMesh { primitives, order, later } = decode_mesh(asset, mesh_index, needs, warnings)?;
         drop(decode);
         let n_targets = primitives[0].targets.len();
         let (target_names, name_source, names_warning) = document_target_names(mesh, mesh_index, n_targets);
@@ -260,7 +284,22 @@ impl MeshModel {
             weld_tolerance: weld.tolerance,
             neutral_diameter,
             neutral: Arc::new(neutral),
+            later: Arc::new(later),
         })
+    }
+
+    /// Scans the values of the targets that were not checked first: every model is
+    /// fully checked once this passes, and one built with [`MeshModel::build_with`]
+    /// always is. A pass is kept; a failure is scanned again when asked (it ends the run
+    /// anyway).
+    pub(crate) fn check_values(&self) -> Result<()> {
+        self.later.finish()
+    }
+
+    /// Whether the values of every target in `terms` have been checked: nothing reads
+    /// values before that ([`DecodeNeeds::checking_first`]).
+    pub(crate) fn values_checked(&self, terms: &[(usize, f32)]) -> bool {
+        self.later.passed.get().is_some() || terms.iter().all(|&(t, _)| !self.later.targets.contains(&t))
     }
 
     /// This model with one more morph target, `name`, whose deltas on each primitive are
@@ -381,6 +420,7 @@ impl MeshModel {
 
     /// Node positions of an expression: base plus the weighted target deltas.
     pub fn expression_positions(&self, expression: &Expression) -> Vec<Vec3> {
+        debug_assert!(self.values_checked(&expression.terms), "target values read before they were checked");
         if expression.terms.is_empty() {
             return self.neutral.to_vec();
         }
@@ -463,8 +503,29 @@ impl MeshModel {
 }
 
 /// Decodes every primitive of mesh `mesh_index` (at least one, all with the same
-/// target count).
+/// target count). The scans of the values of targets `needs` does not check first are
+/// left in [`DecodedMesh::later`]; an error is the one decoding with every check in its
+/// place reports.
 fn decode_mesh(
+    asset: &Asset,
+    mesh_index: usize,
+    needs: &DecodeNeeds,
+    warnings: &mut Vec<Warning>,
+) -> Result<DecodedMesh> {
+    decode_mesh_with(asset, mesh_index, needs, warnings).or_else(|error| {
+        // Decoding with scans left out meets the structural errors before any scan's:
+        // decoding again with every check in order tells which one comes first.
+        match needs.checked_first {
+            Some(_) => {
+                decode_mesh_with(asset, mesh_index, &needs.checking_all_first(), &mut Vec::new()).and(Err(error))
+            }
+            None => Err(error),
+        }
+    })
+}
+
+/// [`decode_mesh`], with the scans left for later not run.
+fn decode_mesh_with(
     asset: &Asset,
     mesh_index: usize,
     needs: &DecodeNeeds,
@@ -513,6 +574,7 @@ fn decode_mesh(
         .collect();
     let mut primitives = Vec::with_capacity(geometry.len());
     let mut shared_deltas = Vec::with_capacity(geometry.len());
+    let mut later = LaterScans::default();
     let mut targets = targets.into_iter();
     for (decoded, local) in geometry {
         warnings.extend(local);
@@ -522,24 +584,90 @@ fn decode_mesh(
         primitive.targets = decoded.attributes;
         primitives.push(primitive);
         shared_deltas.push(decoded.gathered);
+        later.extend(decoded.later);
     }
-    Ok(DecodedMesh { primitives, order: order.map(|o| (o, shared_deltas)) })
+    Ok(DecodedMesh { primitives, order: order.map(|o| (o, shared_deltas)), later })
 }
 
 /// A primitive's geometry (targets still empty) and its vertex count.
 type Geometry = (Primitive, usize);
 
-/// A primitive's targets, and the POSITION deltas of its shared vertices in each.
+/// A primitive's targets, the POSITION deltas of its shared vertices in each, and the
+/// scans of their values left for later, in target order.
 struct DecodedTargets {
     attributes: Vec<TargetAttributes>,
     gathered: Vec<Vec<Vec3>>,
+    later: Vec<LaterScan>,
 }
+
+/// One target's attributes, the POSITION deltas of the primitive's shared vertices in
+/// it, and the scans of its values left for later.
+type DecodedTarget = (TargetAttributes, Vec<Vec3>, Vec<LaterScan>);
 
 /// A decoded mesh: its primitives and, when geometry was decoded, the vertices' order by
 /// position with the deltas of the vertices that share one.
 struct DecodedMesh {
     primitives: Vec<Primitive>,
     order: Option<(weld::PositionOrder, weld::SharedDeltas)>,
+    /// The value scans decoding left for later (none when it made every check).
+    later: LaterScans,
+}
+
+/// The scan of one target attribute's values that decoding left for later: undecoded
+/// floats in a mapped buffer, whose place and count were checked.
+struct LaterScan {
+    accessor: usize,
+    target: usize,
+    what: String,
+    values: Vec3Array,
+}
+
+impl LaterScan {
+    /// The error when a value is not finite.
+    fn scan(&self) -> Result<()> {
+        match self.values.find_non_finite() {
+            Some(v) => Err(non_finite(self.accessor, &self.what, v, self.values.get(v))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The value scans a model leaves for [`MeshModel::check_values`], in decoding's order
+/// (primitive, target, attribute), and whether they passed. Scanning the values of the
+/// targets a build does not read is most of decoding's work, and nothing needs it
+/// before the output is committed: a build makes these scans while it writes.
+#[derive(Default)]
+struct LaterScans {
+    scans: Vec<LaterScan>,
+    /// The targets with a scan here.
+    targets: std::collections::BTreeSet<usize>,
+    passed: OnceLock<()>,
+}
+
+impl std::fmt::Debug for LaterScans {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "LaterScans({} scans, passed: {})", self.scans.len(), self.passed.get().is_some())
+    }
+}
+
+impl LaterScans {
+    fn extend(&mut self, scans: Vec<LaterScan>) {
+        self.targets.extend(scans.iter().map(|s| s.target));
+        self.scans.extend(scans);
+    }
+
+    /// Makes the scans in parallel, once they pass. The error is the first in
+    /// decoding's order, which is the one decoding with the scans in place gives, since
+    /// every other check passed before these were left.
+    fn finish(&self) -> Result<()> {
+        if self.passed.get().is_none() {
+            let results: Vec<Result<()>> = self.scans.par_iter().map(LaterScan::scan).collect();
+            results.into_iter().collect::<Result<()>>()?;
+            // Two callers may both have scanned; either's pass is the same.
+            let _ = self.passed.set(());
+        }
+        Ok(())
+    }
 }
 
 /// Refuses, before decoding, a mesh whose attributes and targets would decode to far more
@@ -654,22 +782,16 @@ fn attribute_index(attrs: &Value, name: &str, place: &str) -> Result<Option<usiz
 /// Checks a VEC3 attribute as [`read_checked_vec3`] does, without keeping its values;
 /// returns its count.
 fn check_vec3(asset: &Asset, index: usize, place: &str, count: Option<usize>, what: &str) -> Result<usize> {
-    let (info, non_finite) = accessor::find_non_finite(asset, index, place)?;
+    let (info, found) = accessor::find_non_finite(asset, index, place)?;
     if info.element_type != accessor::ElementType::Vec3 {
         return Err(Error::invalid(
             format!("/accessors/{index}"),
             format!("expected a VEC3 accessor, found {}", info.element_type.name()),
         ));
     }
-    if let Some(count) = count.filter(|&c| c != info.count) {
-        return Err(Error::invalid(place, format!("{what} has {} elements but POSITION has {count}", info.count)));
-    }
-    if let Some((v, c)) = non_finite {
-        return Err(Error::invalid(
-            format!("/accessors/{index}"),
-            format!("{what} of vertex {v} is not finite ({})", Vec3::new(c[0], c[1], c[2])),
-        )
-        .hint("re-export the asset: positions and deltas must be finite numbers"));
+    check_count(place, what, info.count, count)?;
+    if let Some((v, c)) = found {
+        return Err(non_finite(index, what, v, Vec3::new(c[0], c[1], c[2])));
     }
     Ok(info.count)
 }
@@ -678,17 +800,25 @@ fn check_vec3(asset: &Asset, index: usize, place: &str, count: Option<usize>, wh
 /// every value is finite.
 fn read_checked_vec3(asset: &Asset, index: usize, place: &str, count: Option<usize>, what: &str) -> Result<Vec3Array> {
     let values = accessor::read_vec3_array(asset, index, place)?;
-    if let Some(count) = count.filter(|&c| c != values.count()) {
-        return Err(Error::invalid(place, format!("{what} has {} elements but POSITION has {count}", values.count())));
+    check_count(place, what, values.count(), count)?;
+    match values.find_non_finite() {
+        Some(v) => Err(non_finite(index, what, v, values.get(v))),
+        None => Ok(values),
     }
-    if let Some(v) = values.find_non_finite() {
-        return Err(Error::invalid(
-            format!("/accessors/{index}"),
-            format!("{what} of vertex {v} is not finite ({})", values.get(v)),
-        )
-        .hint("re-export the asset: positions and deltas must be finite numbers"));
+}
+
+/// Fails when `what` at `place` has `found` elements where POSITION has `count`.
+fn check_count(place: &str, what: &str, found: usize, count: Option<usize>) -> Result<()> {
+    match count.filter(|&c| c != found) {
+        Some(count) => Err(Error::invalid(place, format!("{what} has {found} elements but POSITION has {count}"))),
+        None => Ok(()),
     }
-    Ok(values)
+}
+
+/// The error for `what` (accessor `index`) of vertex `v`, which is `value`, not finite.
+fn non_finite(index: usize, what: &str, v: usize, value: Vec3) -> Error {
+    Error::invalid(format!("/accessors/{index}"), format!("{what} of vertex {v} is not finite ({value})"))
+        .hint("re-export the asset: positions and deltas must be finite numbers")
 }
 
 /// Decodes (or checks) one primitive's geometry; its targets are left empty for
@@ -776,7 +906,9 @@ fn decode_geometry(
 }
 
 /// Decodes (or checks) the morph targets of one primitive of `n_vertices` vertices, and
-/// gathers the POSITION deltas of its `shared` vertices in each.
+/// gathers the POSITION deltas of its `shared` vertices in each. The values of a target
+/// `needs` scans later are not looked at where they lie undecoded in a mapped buffer:
+/// their scans are returned instead.
 fn decode_targets(
     asset: &Asset,
     pp: &str,
@@ -789,29 +921,48 @@ fn decode_targets(
     let targets_json = prim.get("targets").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
     // Targets decode in parallel (one primitive often holds most of a mesh), gathered
     // in target order; the first error in that order wins.
-    let decoded: Vec<Result<(TargetAttributes, Vec<Vec3>)>> = targets_json
+    let decoded: Vec<Result<DecodedTarget>> = targets_json
         .par_iter()
         .enumerate()
         .map(|(t, target)| {
             let tp = format!("{pp}/targets/{t}");
-            let read = |name: &str| -> Result<Option<Vec3Array>> {
+            let mut later = Vec::new();
+            let mut read = |name: &str| -> Result<Option<Vec3Array>> {
                 let keep = match name {
                     "POSITION" => needs.geometry,
                     _ => needs.wants_normals_of(t),
                 };
-                match attribute_index(target, name, &tp)? {
-                    Some(i) => vec3(asset, keep, i, &format!("{tp}/{name}"), n, &format!("target {t} {name}")),
-                    None => Ok(None),
-                }
+                let Some(accessor) = attribute_index(target, name, &tp)? else { return Ok(None) };
+                let (place, what) = (format!("{tp}/{name}"), format!("target {t} {name}"));
+                let undecoded = match needs.scans_later(t) {
+                    true => accessor::mapped_vec3_array(asset, accessor, &place)?,
+                    false => None,
+                };
+                let Some(values) = undecoded else { return vec3(asset, keep, accessor, &place, n, &what) };
+                check_count(&place, &what, values.count(), n)?;
+                let kept = keep.then(|| values.clone());
+                later.push(LaterScan { accessor, target: t, what, values });
+                Ok(kept)
             };
             let position = read("POSITION")?;
-            // Right after its check, while the target's bytes are in the cache.
+            // Right after its check (or its first read), while the target's bytes are in
+            // the cache.
             let gathered = weld::gather_shared(position.as_ref(), shared);
-            Ok((TargetAttributes { position, normal: read("NORMAL")?, tangent: read("TANGENT")? }, gathered))
+            let normal = read("NORMAL")?;
+            let tangent = read("TANGENT")?;
+            Ok((TargetAttributes { position, normal, tangent }, gathered, later))
         })
         .collect();
-    let (attributes, gathered) = decoded.into_iter().collect::<Result<Vec<_>>>()?.into_iter().unzip();
-    Ok(DecodedTargets { attributes, gathered })
+    let mut attributes = Vec::with_capacity(decoded.len());
+    let mut gathered = Vec::with_capacity(decoded.len());
+    let mut later = Vec::new();
+    for target in decoded {
+        let (a, g, l) = target?;
+        attributes.push(a);
+        gathered.push(g);
+        later.extend(l);
+    }
+    Ok(DecodedTargets { attributes, gathered, later })
 }
 
 /// Reads (or, when not `keep`, only checks) a VEC3 attribute.

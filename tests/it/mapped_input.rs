@@ -162,25 +162,130 @@ fn mapped_targets_are_welded_without_being_decoded() {
     assert_eq!(undecoded(&m), 0, "comparing them decoded them");
 }
 
+/// A copy of the GLB at `path`, written to `to`, whose first primitive's targets
+/// `targets` (dense floats) each have a NaN for vertex 1's y; returns their POSITION
+/// accessors.
+fn with_nan_deltas(path: &Path, targets: &[usize], to: &Path) -> Vec<usize> {
+    let asset = load(path, false);
+    let json = asset.json();
+    let bin_start = gltf::glb::layout_of(&std::fs::read(path).unwrap()).unwrap().bin.unwrap().start;
+    let mut bytes = std::fs::read(path).unwrap();
+    let mut accessors = Vec::new();
+    for &t in targets {
+        let accessor = json["meshes"][0]["primitives"][0]["targets"][t]["POSITION"].as_u64().unwrap() as usize;
+        let acc = &json["accessors"][accessor];
+        assert!(acc.get("sparse").is_none(), "target {t} is dense");
+        let view = &json["bufferViews"][acc["bufferView"].as_u64().unwrap() as usize];
+        let stride = view.get("byteStride").and_then(serde_json::Value::as_u64).unwrap_or(12) as usize;
+        let at = view["byteOffset"].as_u64().unwrap_or(0) as usize + acc["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let y = bin_start + at + stride + 4;
+        bytes[y..y + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+        accessors.push(accessor);
+    }
+    std::fs::write(to, &bytes).unwrap();
+    accessors
+}
+
+/// The last target of [`dense_targets_asset`]'s output, and the one before it: dense,
+/// so mapped and left undecoded.
+const LAST_DENSE: usize = 15;
+
+/// What `build` prints on failure, mapped and with `--no-mmap` (which must agree), after
+/// checking that it leaves the output folder empty.
+fn build_error(recipe_text: &str, input: &Path, dir: &Path) -> String {
+    let recipe = dir.join("recipe.yaml");
+    std::fs::write(&recipe, recipe_text).unwrap();
+    let out = dir.join("out");
+    let mut messages = Vec::new();
+    for extra in [None, Some("--no-mmap")] {
+        let mut args: Vec<std::ffi::OsString> =
+            args!["build", recipe, "-i", input, "-o", out.join("o.glb")].into_iter().map(Into::into).collect();
+        args.extend(extra.map(Into::into));
+        let stderr = crate::common::assets::morphmix_fails(&args);
+        let left: Vec<_> = std::fs::read_dir(&out).map(|d| d.flatten().map(|e| e.path()).collect()).unwrap_or_default();
+        assert!(left.is_empty(), "a failed build leaves {left:?}");
+        messages.push(stderr);
+    }
+    assert_eq!(messages[0], messages[1], "mapped and read inputs fail alike");
+    messages.swap_remove(0)
+}
+
+const JAW_ONLY: &str = "version: 1
+regions:
+  mouth: { moving: { target: jawOpen, min_relative: 0.03 } }
+targets:
+  - { name: mouthOnly, regions: [ { region: mouth, target: jawOpen } ] }
+";
+
+#[test]
+fn a_bad_value_in_a_target_the_build_does_not_read_fails_it_with_nothing_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dense_targets_asset(dir.path());
+    let bad = dir.path().join("nan.glb");
+    let accessors = with_nan_deltas(&path, &[LAST_DENSE], &bad);
+    // The recipe reads jawOpen only: the scan of the bad target is left until the output
+    // is written, and still fails the build before the output appears.
+    let message = build_error(JAW_ONLY, &bad, dir.path());
+    let expected = format!("/accessors/{}", accessors[0]);
+    assert!(message.contains(&expected) && message.contains("of vertex 1 is not finite"), "{message}");
+    // The library's plan checks every value too.
+    let recipe = morphmix::recipe::parse_recipe(JAW_ONLY, morphmix::recipe::Format::Yaml, "r.yaml").unwrap();
+    let src = morphmix::build::RecipeSource { recipe: &recipe, name: "r.yaml" };
+    let err = morphmix::build::plan(&load(&bad, true), src, &morphmix::select::Textures::new())
+        .expect_err("the plan of an asset with a NaN fails");
+    assert!(err.to_string().contains(&expected), "{err}");
+    // The same build on the good asset writes its output.
+    std::fs::write(dir.path().join("recipe.yaml"), JAW_ONLY).unwrap();
+    morphmix_ok(args!["build", "-q", dir.path().join("recipe.yaml"), "-i", path, "-o", dir.path().join("good.glb")]);
+}
+
+#[test]
+fn a_bad_value_is_reported_before_what_the_plan_meets() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dense_targets_asset(dir.path());
+    let nowhere = "version: 1
+regions:
+  nowhere: { sphere: { center: [100, 100, 100], radius: 0.001 } }
+targets:
+  - { name: t, regions: [ { region: nowhere, target: jawOpen } ] }
+";
+    let good = build_error(nowhere, &path, dir.path());
+    assert!(good.contains("selects no vertex"), "{good}");
+    let bad = dir.path().join("nan.glb");
+    let accessors = with_nan_deltas(&path, &[LAST_DENSE], &bad);
+    let message = build_error(nowhere, &bad, dir.path());
+    assert!(
+        message.contains(&format!("/accessors/{}", accessors[0])) && !message.contains("selects no vertex"),
+        "{message}"
+    );
+}
+
+#[test]
+fn of_two_bad_targets_the_first_is_reported_whichever_the_build_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dense_targets_asset(dir.path());
+    let bad = dir.path().join("nan.glb");
+    let accessors = with_nan_deltas(&path, &[LAST_DENSE - 1, LAST_DENSE], &bad);
+    // The build reads the last target, whose values are checked first; the one before it
+    // is scanned later, yet comes first in the asset, so it is the error.
+    let reads_last = "version: 1
+regions:
+  all: { box: { min: [-1, -1, -1], max: [1, 1, 1] } }
+targets:
+  - { name: t, regions: [ { region: all, target: browsUpSmile } ] }
+";
+    let message = build_error(reads_last, &bad, dir.path());
+    assert!(message.contains(&format!("/accessors/{}", accessors[0])), "{message}");
+    assert!(!message.contains(&format!("/accessors/{}", accessors[1])), "{message}");
+}
+
 #[test]
 fn a_non_finite_delta_in_a_mapped_target_is_refused_as_when_read() {
     let dir = tempfile::tempdir().unwrap();
     let path = dense_targets_asset(dir.path());
     // The last target is one of the build's dense ones: its second delta's y becomes NaN.
-    let asset = load(&path, false);
-    let targets = asset.json()["meshes"][0]["primitives"][0]["targets"].as_array().unwrap().clone();
-    let accessor = targets.last().unwrap()["POSITION"].as_u64().unwrap() as usize;
-    let acc = &asset.json()["accessors"][accessor];
-    assert!(acc.get("sparse").is_none(), "a dense target");
-    let view = &asset.json()["bufferViews"][acc["bufferView"].as_u64().unwrap() as usize];
-    let stride = view.get("byteStride").and_then(serde_json::Value::as_u64).unwrap_or(12) as usize;
-    let at = view["byteOffset"].as_u64().unwrap_or(0) as usize + acc["byteOffset"].as_u64().unwrap_or(0) as usize;
-    let bin_start = gltf::glb::layout_of(&std::fs::read(&path).unwrap()).unwrap().bin.unwrap().start;
-    let mut bytes = std::fs::read(&path).unwrap();
-    let y = bin_start + at + stride + 4;
-    bytes[y..y + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     let bad = dir.path().join("nan.glb");
-    std::fs::write(&bad, &bytes).unwrap();
+    let accessor = with_nan_deltas(&path, &[LAST_DENSE], &bad)[0];
     let message = |map_files: bool| {
         let asset = load(&bad, map_files);
         let err = MeshModel::build_with(&asset, 0, &DecodeNeeds::normals_of([]), &mut Vec::new())
