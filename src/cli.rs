@@ -338,6 +338,7 @@ impl BuildFlags {
             replace: self.replace,
             emit_weights: self.emit_weights,
             masks_only: false,
+            skip_quality: false,
         }
     }
 }
@@ -533,8 +534,9 @@ fn build_command(
     out: Reporter,
 ) -> Result<()> {
     check_output_path(output)?;
-    let report =
-        build::build_file(recipe, input, output, &build.options(), &load.options(), &output_flags.build_options())?;
+    // The report's quality figures are shown only with --json or -v.
+    let options = BuildOptions { skip_quality: !json && !out.verbose, ..build.options() };
+    let report = build::build_file(recipe, input, output, &options, &load.options(), &output_flags.build_options())?;
     if json {
         return print_json(&report);
     }
@@ -566,7 +568,9 @@ fn batch(manifest: &Path, build: &BuildFlags, load: &LoadFlags, threads: Option<
         );
         bar
     });
-    let outcomes = batch::run(&jobs, &build.options(), &load.options(), &SaveOptions::default(), &|o| {
+    // The summary lists no quality figures.
+    let options = BuildOptions { skip_quality: true, ..build.options() };
+    let outcomes = batch::run(&jobs, &options, &load.options(), &SaveOptions::default(), &|o| {
         if let Some(bar) = &bar {
             bar.inc(1);
             bar.set_message(o.job.output.display().to_string());
@@ -601,7 +605,7 @@ fn mask(
     out: Reporter,
 ) -> Result<()> {
     check_output_path(output)?;
-    let options = BuildOptions { emit_weights, masks_only: true, ..Default::default() };
+    let options = BuildOptions { emit_weights, masks_only: true, skip_quality: true, ..Default::default() };
     let report = build::build_file(recipe, input, output, &options, &load.options(), &output_flags.build_options())?;
     out.warn_all(&report.warnings);
     Ok(())

@@ -50,6 +50,10 @@ pub struct BuildOptions {
     pub emit_weights: bool,
     /// Write only the masks, not the new targets (`morphmix mask`).
     pub masks_only: bool,
+    /// Leave the report's quality figures (each region's `affected`, `seam`,
+    /// `reach_half` and `reach_any`) at zero instead of measuring them: for a caller
+    /// that does not show them, as `build` without `-v` or `--json`.
+    pub skip_quality: bool,
 }
 
 /// A mask texture to write beside the output: (path relative to the output's folder,
@@ -947,9 +951,11 @@ fn build_parsed(
             let ready = || unchecked.check().map_err(|e| e.in_file(input));
             crate::gltf::save_with_files_when(&asset, output, &applied.files, save, ready)
         },
-        || measure_quality(&pending, &targets),
+        || (!options.skip_quality).then(|| measure_quality(&pending, &targets)),
     );
     saved?;
-    fill_quality(&mut report, measured);
+    if let Some(measured) = measured {
+        fill_quality(&mut report, measured);
+    }
     Ok(report)
 }

@@ -74,6 +74,32 @@ fn build_reports_the_quality_that_check_reports() {
     assert_eq!(affected(&built), affected(&checked));
 }
 
+#[test]
+fn a_build_that_shows_no_report_skips_its_figures_and_writes_the_same_bytes() {
+    use morphmix::build::{build_file, BuildOptions};
+    use morphmix::gltf::{LoadOptions, SaveOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = assets::root().join("samples/face_portable.yaml");
+    let head = assets::root().join("samples/head_10k.glb");
+    let build = |skip_quality: bool, out: &Path| -> Value {
+        let options = BuildOptions { skip_quality, ..BuildOptions::default() };
+        let report = build_file(&recipe, &head, out, &options, &LoadOptions::default(), &SaveOptions::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+        serde_json::to_value(&report).unwrap()
+    };
+    let (measured_out, skipped_out) = (dir.path().join("measured.glb"), dir.path().join("skipped.glb"));
+    let (measured, skipped) = (build(false, &measured_out), build(true, &skipped_out));
+    assert_eq!(std::fs::read(&measured_out).unwrap(), std::fs::read(&skipped_out).unwrap());
+    assert!(numbers(&measured).iter().any(|n| n[0] > 0.0 && n[2] > 0.0), "{:?}", numbers(&measured));
+    assert!(numbers(&skipped).iter().all(|n| n[0] == 0.0 && n[2] == 0.0 && n[3] == 0.0), "{:?}", numbers(&skipped));
+    // The command measures them when it shows them: with -v (and --json, above).
+    let shown = assets::morphmix_cmd(args!["build", "-v", recipe, "-i", head, "-o", dir.path().join("v.glb")])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&shown.stderr);
+    assert!(text.contains("  seam 0.") && !text.contains("seam 0.0000 "), "{text}");
+}
+
 #[cfg(feature = "shared-assets")]
 mod shared {
     use super::*;
