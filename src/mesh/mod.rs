@@ -559,19 +559,35 @@ fn decode_mesh_with(
     // first), and of all when none is bad.
     let good = geometry.iter().take_while(|(g, _)| g.is_ok()).count();
     let decoded: Vec<&Geometry> = geometry[..good].iter().filter_map(|(g, _)| g.as_ref().ok()).collect();
-    let order = (good == geometry.len() && needs.geometry).then(|| {
-        let primitives: Vec<&Primitive> = decoded.iter().map(|(prim, _)| prim).collect();
-        weld::position_order_of(&primitives)
-    });
-    let no_shared = Vec::new();
-    let targets: Vec<Result<DecodedTargets>> = decoded
-        .par_iter()
-        .enumerate()
-        .map(|(p, (_, n))| {
-            let shared = order.as_ref().map_or(&no_shared, |o| &o.shared[p]);
-            decode_targets(asset, &place(p), &prims_json[p], *n, needs, shared)
+    let sort = || {
+        (good == geometry.len() && needs.geometry).then(|| {
+            let primitives: Vec<&Primitive> = decoded.iter().map(|(prim, _)| prim).collect();
+            weld::position_order_of(&primitives)
         })
-        .collect();
+    };
+    let read = |order: Option<&weld::PositionOrder>| -> Vec<Result<DecodedTargets>> {
+        decoded
+            .par_iter()
+            .enumerate()
+            .map(|(p, (_, n))| {
+                let shared = order.map(|o| o.shared[p].as_slice());
+                decode_targets(asset, &place(p), &prims_json[p], *n, needs, shared)
+            })
+            .collect()
+    };
+    // A target whose values are scanned here is best gathered from right after, while
+    // its bytes are in the cache, which needs the sort first. When most scans are left
+    // for later, reading the targets looks at no value, so the sort runs meanwhile and
+    // the deltas are gathered afterwards.
+    let gather_later = needs.checked_first.is_some();
+    let (order, targets) = match gather_later {
+        true => rayon::join(sort, || read(None)),
+        false => {
+            let order = sort();
+            let targets = read(order.as_ref());
+            (order, targets)
+        }
+    };
     let mut primitives = Vec::with_capacity(geometry.len());
     let mut shared_deltas = Vec::with_capacity(geometry.len());
     let mut later = LaterScans::default();
@@ -586,14 +602,19 @@ fn decode_mesh_with(
         shared_deltas.push(decoded.gathered);
         later.extend(decoded.later);
     }
-    Ok(DecodedMesh { primitives, order: order.map(|o| (o, shared_deltas)), later })
+    let order = order.map(|order| {
+        let deltas = if gather_later { weld::shared_deltas(&primitives, &order) } else { shared_deltas };
+        (order, deltas)
+    });
+    Ok(DecodedMesh { primitives, order, later })
 }
 
 /// A primitive's geometry (targets still empty) and its vertex count.
 type Geometry = (Primitive, usize);
 
-/// A primitive's targets, the POSITION deltas of its shared vertices in each, and the
-/// scans of their values left for later, in target order.
+/// A primitive's targets, the POSITION deltas of its shared vertices in each (when they
+/// were gathered while reading), and the scans of their values left for later, in
+/// target order.
 struct DecodedTargets {
     attributes: Vec<TargetAttributes>,
     gathered: Vec<Vec<Vec3>>,
@@ -906,7 +927,7 @@ fn decode_geometry(
 }
 
 /// Decodes (or checks) the morph targets of one primitive of `n_vertices` vertices, and
-/// gathers the POSITION deltas of its `shared` vertices in each. The values of a target
+/// gathers the POSITION deltas of its `shared` vertices (when given) in each. The values of a target
 /// `needs` scans later are not looked at where they lie undecoded in a mapped buffer:
 /// their scans are returned instead.
 fn decode_targets(
@@ -915,7 +936,7 @@ fn decode_targets(
     prim: &Value,
     n_vertices: usize,
     needs: &DecodeNeeds,
-    shared: &[u32],
+    shared: Option<&[u32]>,
 ) -> Result<DecodedTargets> {
     let n = Some(n_vertices);
     let targets_json = prim.get("targets").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
@@ -947,7 +968,7 @@ fn decode_targets(
             let position = read("POSITION")?;
             // Right after its check (or its first read), while the target's bytes are in
             // the cache.
-            let gathered = weld::gather_shared(position.as_ref(), shared);
+            let gathered = shared.map_or_else(Vec::new, |shared| weld::gather_shared(position.as_ref(), shared));
             let normal = read("NORMAL")?;
             let tangent = read("TANGENT")?;
             Ok((TargetAttributes { position, normal, tangent }, gathered, later))

@@ -14,8 +14,8 @@
 //! rule about positions. The vertex index only orders vertices with equal position and
 //! deltas, which weld into one node whatever their order.
 //! Deltas are compared only between vertices at one position (seam duplicates, a few per
-//! cent of a mesh); decoding gathers theirs from each target as it goes
-//! ([`SharedDeltas`]), so welding reads no target whole.
+//! cent of a mesh); decoding gathers theirs from each target ([`SharedDeltas`]), so
+//! welding reads no target whole.
 //! Runs of vertices at one position are sorted by their deltas: the runs that differ in
 //! some target are found a target per task, reading each target's gathered deltas in
 //! order, and only those are refined. A vertex whose primitive, position and deltas
@@ -159,8 +159,10 @@ pub fn position_order_of(primitives: &[&Primitive]) -> PositionOrder {
 
 /// The POSITION deltas of the vertices in [`PositionOrder::shared`]: `[primitive][target]`
 /// holds one delta per shared vertex of that primitive, in its order. Decoding gathers
-/// them from each target while its bytes are in the cache: read afterwards, vertex by
-/// vertex across 57 undecoded targets, they would miss it on nearly every read.
+/// them from each target it scans right after the scan, while its bytes are in the
+/// cache: read afterwards, vertex by vertex across 57 undecoded targets, they would miss
+/// it on nearly every read. Targets whose scans are left for later are gathered from
+/// once the vertices are sorted, nothing having read their bytes before.
 pub type SharedDeltas = Vec<Vec<Vec<Vec3>>>;
 
 /// The deltas of `shared` vertices in `target` (zero where it has none).
@@ -171,12 +173,12 @@ pub fn gather_shared(target: Option<&crate::gltf::Vec3Array>, shared: &[u32]) ->
     }
 }
 
-/// [`SharedDeltas`] read from decoded primitives.
-fn shared_deltas(primitives: &[Primitive], order: &PositionOrder) -> SharedDeltas {
+/// [`SharedDeltas`] read from decoded primitives, a target per task.
+pub fn shared_deltas(primitives: &[Primitive], order: &PositionOrder) -> SharedDeltas {
     primitives
-        .iter()
+        .par_iter()
         .zip(&order.shared)
-        .map(|(prim, shared)| prim.targets.iter().map(|t| gather_shared(t.position.as_ref(), shared)).collect())
+        .map(|(prim, shared)| prim.targets.par_iter().map(|t| gather_shared(t.position.as_ref(), shared)).collect())
         .collect()
 }
 
