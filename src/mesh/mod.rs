@@ -299,7 +299,8 @@ impl MeshModel {
     /// Whether the values of every target in `terms` have been checked: nothing reads
     /// values before that ([`DecodeNeeds::checking_first`]).
     pub(crate) fn values_checked(&self, terms: &[(usize, f32)]) -> bool {
-        self.later.passed.get().is_some() || terms.iter().all(|&(t, _)| !self.later.targets.contains(&t))
+        let later = &self.later;
+        later.passed.get().is_some() || terms.iter().all(|&(t, _)| later.scans.iter().all(|scan| scan.target != t))
     }
 
     /// This model with one more morph target, `name`, whose deltas on each primitive are
@@ -600,7 +601,7 @@ fn decode_mesh_with(
         primitive.targets = decoded.attributes;
         primitives.push(primitive);
         shared_deltas.push(decoded.gathered);
-        later.extend(decoded.later);
+        later.scans.extend(decoded.later);
     }
     let order = order.map(|order| {
         let deltas = if gather_later { weld::shared_deltas(&primitives, &order) } else { shared_deltas };
@@ -660,8 +661,6 @@ impl LaterScan {
 #[derive(Default)]
 struct LaterScans {
     scans: Vec<LaterScan>,
-    /// The targets with a scan here.
-    targets: std::collections::BTreeSet<usize>,
     passed: OnceLock<()>,
 }
 
@@ -672,11 +671,6 @@ impl std::fmt::Debug for LaterScans {
 }
 
 impl LaterScans {
-    fn extend(&mut self, scans: Vec<LaterScan>) {
-        self.targets.extend(scans.iter().map(|s| s.target));
-        self.scans.extend(scans);
-    }
-
     /// Makes the scans in parallel, once they pass. The error is the first in
     /// decoding's order, which is the one decoding with the scans in place gives, since
     /// every other check passed before these were left.
@@ -927,9 +921,9 @@ fn decode_geometry(
 }
 
 /// Decodes (or checks) the morph targets of one primitive of `n_vertices` vertices, and
-/// gathers the POSITION deltas of its `shared` vertices (when given) in each. The values of a target
-/// `needs` scans later are not looked at where they lie undecoded in a mapped buffer:
-/// their scans are returned instead.
+/// gathers the POSITION deltas of its `shared` vertices (when given) in each. The values
+/// of a target `needs` scans later are not looked at where they lie undecoded in a
+/// mapped buffer: their scans are returned instead.
 fn decode_targets(
     asset: &Asset,
     pp: &str,
@@ -966,8 +960,7 @@ fn decode_targets(
                 Ok(kept)
             };
             let position = read("POSITION")?;
-            // Right after its check (or its first read), while the target's bytes are in
-            // the cache.
+            // Right after its scan, while the target's bytes are in the cache.
             let gathered = shared.map_or_else(Vec::new, |shared| weld::gather_shared(position.as_ref(), shared));
             let normal = read("NORMAL")?;
             let tangent = read("TANGENT")?;
