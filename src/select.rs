@@ -216,7 +216,7 @@ fn eval(ctx: &SelectContext<'_>, selector: &Selector, cache: &mut Cache, depth: 
         Selector::Joint(j) => joint_selection(ctx, &j.name.value, j.min_weight.value as f32)?,
         Selector::Moving(m) => {
             let expression = (ctx.resolve)(&m.target.value)?;
-            let moved = model.expression_positions(&expression);
+            let moved = model.shared_expression_positions(&expression);
             let bound = match m.bound() {
                 Some(MovingBound::Absolute(b)) => b as f32,
                 Some(MovingBound::RelativeToDiameter(f)) => f as f32 * ctx.model.neutral_diameter(),

@@ -451,8 +451,10 @@ fn diameters(
             }
         }
     }
-    let computed: Vec<(BaseKey, f32)> =
-        bases.into_par_iter().map(|(key, m, base)| (key, diameter(&models[&m].expression_positions(&base)))).collect();
+    let computed: Vec<(BaseKey, f32)> = bases
+        .into_par_iter()
+        .map(|(key, m, base)| (key, diameter(&models[&m].shared_expression_positions(&base))))
+        .collect();
     if let Ok(mut d) = cache.diameters.lock() {
         d.extend(computed.iter().cloned());
     }
@@ -548,8 +550,8 @@ fn plan_target(
         // Under `add` the region travels by its target's own delta on top of the base, so
         // eq. 6's d and the refinement compare the base with base + that delta.
         let p_t = match blend {
-            Blend::Replace => model.expression_positions(&target),
-            Blend::Add => model.expression_positions(&base.plus(&target)),
+            Blend::Replace => model.shared_expression_positions(&target),
+            Blend::Add => model.shared_expression_positions(&base.plus(&target)),
         };
         let params = falloff_params(&recipe.falloff_for(region_use))
             .map_err(|err| src.error(&region_use.region, err.to_string()).caused_by(err))?;
@@ -566,7 +568,7 @@ fn plan_target(
             region_warnings,
         ));
         if entry.regions.value.len() > 1 {
-            travel.push(p_in.iter().zip(&p_t).map(|(a, b)| a.distance(*b)).collect());
+            travel.push(p_in.iter().zip(p_t.iter()).map(|(a, b)| a.distance(*b)).collect());
         }
         pending.push(QualityInputs { model: Arc::clone(model), p_in: Arc::clone(&p_in), p_t, selected });
         regions.push(PlannedRegion {
@@ -636,7 +638,7 @@ fn plan_target(
 struct QualityInputs {
     model: Arc<MeshModel>,
     p_in: Arc<Vec<glam::Vec3>>,
-    p_t: Vec<glam::Vec3>,
+    p_t: Arc<Vec<glam::Vec3>>,
     selected: Vec<bool>,
 }
 

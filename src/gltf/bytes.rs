@@ -181,13 +181,18 @@ impl LazyVec3s {
     /// Vectors `indices`, the bytes looked up once rather than once a vector (a mapped
     /// buffer is a few steps away). Panics when an index is out of bounds.
     fn gather(&self, indices: impl Iterator<Item = usize>) -> Vec<glam::Vec3> {
+        let mut out = Vec::with_capacity(indices.size_hint().0);
+        self.gather_into(indices, &mut out);
+        out
+    }
+
+    /// [`LazyVec3s::gather`], appended to `out`.
+    fn gather_into(&self, indices: impl Iterator<Item = usize>, out: &mut Vec<glam::Vec3>) {
         let bytes: &[u8] = &self.bytes;
-        indices
-            .map(|i| {
-                assert!(i < self.count, "index {i} out of bounds for {} vectors", self.count);
-                vec3_at(bytes, i * self.stride)
-            })
-            .collect()
+        out.extend(indices.map(|i| {
+            assert!(i < self.count, "index {i} out of bounds for {} vectors", self.count);
+            vec3_at(bytes, i * self.stride)
+        }));
     }
 
     fn decoded(&self) -> &[glam::Vec3] {
@@ -237,6 +242,17 @@ impl Vec3Array {
             Vec3Repr::Lazy(lazy) => match lazy.decoded.get() {
                 Some(v) => indices.iter().map(|&i| v[i as usize]).collect(),
                 None => lazy.gather(indices.iter().map(|&i| i as usize)),
+            },
+        }
+    }
+
+    /// [`Vec3Array::gather`], appended to `out`.
+    pub fn gather_into(&self, indices: &[u32], out: &mut Vec<glam::Vec3>) {
+        match &self.0 {
+            Vec3Repr::Owned(v) => out.extend(indices.iter().map(|&i| v[i as usize])),
+            Vec3Repr::Lazy(lazy) => match lazy.decoded.get() {
+                Some(v) => out.extend(indices.iter().map(|&i| v[i as usize])),
+                None => lazy.gather_into(indices.iter().map(|&i| i as usize), out),
             },
         }
     }

@@ -120,11 +120,11 @@ impl Edges for TriangleEdges<'_> {
 }
 
 /// The CSR of `edges`. Both directions of every edge are bucketed by node (a counting
-/// sort, linear in the edges); the buckets are then read in node order and bucketed
-/// again, which leaves every node's list sorted, since the edges go both ways. Repeats
-/// are adjacent in a sorted list and are dropped as the lists are packed.
-/// Each bucketing runs a piece per thread: the pieces count first, so that each writes
-/// into slots of its own, in the order one thread would.
+/// sort, linear in the edges); each node's bucket, a few dozen entries at most on a
+/// mesh, is then sorted where it lies and its repeats dropped as the lists are packed.
+/// Bucketing runs a piece per thread: the pieces count first, so that each writes into
+/// slots of its own, in the order one thread would. Sorting and packing run a stretch
+/// of nodes per thread.
 fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
     let valid = |a: u32, b: u32| a != b && (a as usize) < n_nodes && (b as usize) < n_nodes;
     let counts: Vec<Vec<u32>> = (0..edges.pieces())
@@ -141,7 +141,7 @@ fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
         })
         .collect();
     let (start, cursors) = slots_of(n_nodes, counts);
-    let in_edge_order = fill(start[n_nodes] as usize, cursors, |piece, writer| {
+    let mut neighbors = fill(start[n_nodes] as usize, cursors, |piece, writer| {
         edges.visit(piece, |a, b| {
             if valid(a, b) {
                 writer.put(a, b);
@@ -149,35 +149,10 @@ fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
             }
         })
     });
-    // The second bucketing, by runs of nodes: a run's nodes come before the next run's.
+    // Each run of nodes sorts and packs its lists to the front of its own stretch, in
+    // parallel; the stretches then close up, one after another.
     let runs = edges.pieces();
     let run = |r: usize| n_nodes * r / runs..n_nodes * (r + 1) / runs;
-    let list = |node: usize| &in_edge_order[start[node] as usize..start[node + 1] as usize];
-    let cursors = if runs == 1 {
-        vec![start[..n_nodes].to_vec()]
-    } else {
-        let counts: Vec<Vec<u32>> = (0..runs)
-            .into_par_iter()
-            .map(|r| {
-                let mut count = vec![0u32; n_nodes];
-                for &other in &in_edge_order[start[run(r).start] as usize..start[run(r).end] as usize] {
-                    count[other as usize] += 1;
-                }
-                count
-            })
-            .collect();
-        slots_of(n_nodes, counts).1
-    };
-    let mut neighbors = fill(in_edge_order.len(), cursors, |r, writer| {
-        for node in run(r) {
-            for &other in list(node) {
-                writer.put(other, node as u32);
-            }
-        }
-    });
-    drop(in_edge_order);
-    // Each run packs its lists to the front of its own stretch, in parallel; the
-    // stretches then close up, one after another.
     let mut stretches: Vec<(usize, &mut [u32])> = Vec::with_capacity(runs);
     let mut rest = neighbors.as_mut_slice();
     for r in 0..runs {
@@ -192,8 +167,10 @@ fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
             let mut ends = Vec::with_capacity(run(r).len());
             let mut packed = 0;
             for node in run(r) {
+                let list = start[node] as usize - base..start[node + 1] as usize - base;
+                stretch[list.clone()].sort_unstable();
                 let from = packed;
-                for i in start[node] as usize - base..start[node + 1] as usize - base {
+                for i in list {
                     let other = stretch[i];
                     if packed == from || stretch[packed - 1] != other {
                         // packed ≤ i: the write never overtakes the read.

@@ -13,7 +13,7 @@ mod diameter;
 pub mod graph;
 mod weld;
 
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -224,6 +224,46 @@ pub struct MeshModel {
     /// The scans of the targets' values not checked first ([`DecodeNeeds::checking_first`]),
     /// shared by clones.
     later: Arc<LaterScans>,
+    /// The expression whose positions were asked for last, and them.
+    last_expression: LastExpression,
+}
+
+/// The positions of the last expression [`MeshModel::shared_expression_positions`]
+/// computed, which the next request often repeats: a `moving` selector and the region
+/// it selects for usually name one target, and a base's D is measured on the positions
+/// its plan starts from. Weights are compared by their bits, as their products differ
+/// (−0 is not +0). A clone starts empty: its targets may differ.
+#[derive(Default)]
+struct LastExpression(Mutex<Option<(ExpressionKey, Arc<Vec<Vec3>>)>>);
+
+/// An expression's terms with the weights' bits.
+type ExpressionKey = Vec<(usize, u32)>;
+
+impl LastExpression {
+    fn key(expression: &Expression) -> ExpressionKey {
+        expression.terms.iter().map(|&(t, w)| (t, w.to_bits())).collect()
+    }
+
+    fn get(&self, key: &[(usize, u32)]) -> Option<Arc<Vec<Vec3>>> {
+        let last = self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        last.as_ref().filter(|(k, _)| k.as_slice() == key).map(|(_, positions)| Arc::clone(positions))
+    }
+
+    fn set(&self, key: ExpressionKey, positions: &Arc<Vec<Vec3>>) {
+        *self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner()) = Some((key, Arc::clone(positions)));
+    }
+}
+
+impl Clone for LastExpression {
+    fn clone(&self) -> Self {
+        LastExpression::default()
+    }
+}
+
+impl std::fmt::Debug for LastExpression {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("LastExpression")
+    }
 }
 
 impl MeshModel {
@@ -250,7 +290,8 @@ impl MeshModel {
         warnings.extend(names_warning);
         let _weld = timings::span(Phase::Weld);
         let weld = match order {
-            Some((order, shared_deltas)) => weld::weld_ordered(&primitives, order, &shared_deltas),
+            Some((order, Some(shared_deltas))) => weld::weld_ordered(&primitives, order, &shared_deltas),
+            Some((order, None)) => weld::weld_sorted(&primitives, order),
             None => weld::weld(&primitives),
         };
         let graph_of_triangles = || {
@@ -285,6 +326,7 @@ impl MeshModel {
             neutral_diameter,
             neutral: Arc::new(neutral),
             later: Arc::new(later),
+            last_expression: LastExpression::default(),
         })
     }
 
@@ -450,13 +492,18 @@ impl MeshModel {
     }
 
     /// [`MeshModel::expression_positions`], shared: the neutral mesh's positions are
-    /// not copied.
+    /// not copied, and asking for the same expression twice in a row computes it once.
     pub fn shared_expression_positions(&self, expression: &Expression) -> Arc<Vec<Vec3>> {
         if expression.terms.is_empty() {
-            Arc::clone(&self.neutral)
-        } else {
-            Arc::new(self.expression_positions(expression))
+            return Arc::clone(&self.neutral);
         }
+        let key = LastExpression::key(expression);
+        if let Some(positions) = self.last_expression.get(&key) {
+            return positions;
+        }
+        let positions = Arc::new(self.expression_positions(expression));
+        self.last_expression.set(key, &positions);
+        positions
     }
 
     /// Node positions of the neutral mesh, without copying them.
@@ -579,7 +626,7 @@ fn decode_mesh_with(
     // A target whose values are scanned here is best gathered from right after, while
     // its bytes are in the cache, which needs the sort first. When most scans are left
     // for later, reading the targets looks at no value, so the sort runs meanwhile and
-    // the deltas are gathered afterwards.
+    // the weld gathers the deltas in the pass that compares them.
     let gather_later = needs.checked_first.is_some();
     let (order, targets) = match gather_later {
         true => rayon::join(sort, || read(None)),
@@ -603,10 +650,8 @@ fn decode_mesh_with(
         shared_deltas.push(decoded.gathered);
         later.scans.extend(decoded.later);
     }
-    let order = order.map(|order| {
-        let deltas = if gather_later { weld::shared_deltas(&primitives, &order) } else { shared_deltas };
-        (order, deltas)
-    });
+    // Deltas left to gather are gathered by the weld, where it compares them.
+    let order = order.map(|order| (order, (!gather_later).then_some(shared_deltas)));
     Ok(DecodedMesh { primitives, order, later })
 }
 
@@ -630,7 +675,8 @@ type DecodedTarget = (TargetAttributes, Vec<Vec3>, Vec<LaterScan>);
 /// position with the deltas of the vertices that share one.
 struct DecodedMesh {
     primitives: Vec<Primitive>,
-    order: Option<(weld::PositionOrder, weld::SharedDeltas)>,
+    /// The deltas are `None` when decoding left them for the weld to gather.
+    order: Option<(weld::PositionOrder, Option<weld::SharedDeltas>)>,
     /// The value scans decoding left for later (none when it made every check).
     later: LaterScans,
 }

@@ -128,21 +128,21 @@ pub fn position_order(primitives: &[Primitive]) -> PositionOrder {
 
 /// [`position_order`] of primitives held apart.
 pub fn position_order_of(primitives: &[&Primitive]) -> PositionOrder {
-    let mut keyed: Vec<([u32; 3], (u32, u32))> = primitives
-        .iter()
-        .enumerate()
-        .flat_map(|(p, prim)| {
-            prim.positions.iter().enumerate().map(move |(v, &pos)| (ordered_key(pos), (p as u32, v as u32)))
-        })
-        .collect();
-    // Keys end in (primitive, vertex), so they are distinct and any sort gives one order.
-    keyed.par_sort_unstable();
-    let order: Vec<(u32, u32)> = keyed.iter().map(|&(_, vertex)| vertex).collect();
+    let n: usize = primitives.iter().map(|p| p.positions.len()).sum();
+    let mut keys = Vec::with_capacity(n);
+    let mut vertex_of_flat = Vec::with_capacity(n);
+    for (p, prim) in primitives.iter().enumerate() {
+        keys.extend(prim.positions.iter().map(|&pos| ordered_key(pos)));
+        vertex_of_flat.extend((0..prim.positions.len() as u32).map(|v| (p as u32, v)));
+    }
+    let sorted = sort_by_key_then_flat(&keys);
+    let order: Vec<(u32, u32)> = sorted.iter().map(|&f| vertex_of_flat[f as usize]).collect();
     let mut runs = Vec::new();
     let mut shared = vec![Vec::new(); primitives.len()];
     let mut start = 0;
-    while start < keyed.len() {
-        let end = start + keyed[start..].iter().take_while(|(k, _)| *k == keyed[start].0).count();
+    while start < n {
+        let here = keys[sorted[start] as usize];
+        let end = start + sorted[start..].iter().take_while(|&&f| keys[f as usize] == here).count();
         if end - start > 1 {
             for &(p, v) in &order[start..end] {
                 shared[p as usize].push(v);
@@ -157,12 +157,56 @@ pub fn position_order_of(primitives: &[&Primitive]) -> PositionOrder {
     PositionOrder { order, runs, shared }
 }
 
+/// The numbers `0..keys.len()` ordered by their keys (x, then y, then z), equal keys
+/// by number: a stable radix sort on x, 11 bits a pass, then the few runs that tie on x
+/// (seam duplicates, a mirror plane's vertices) sorted by the rest. Much cheaper than
+/// comparing whole keys, and the order is the same.
+fn sort_by_key_then_flat(keys: &[[u32; 3]]) -> Vec<u32> {
+    let n = keys.len();
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    let mut spare = vec![0u32; n];
+    for shift in [0u32, 11, 22] {
+        let digit = |f: u32| ((keys[f as usize][0] >> shift) & 0x7ff) as usize;
+        let mut slots = [0u32; 2048];
+        for &f in &order {
+            slots[digit(f)] += 1;
+        }
+        // One digit for all: this pass would not move anything.
+        if slots.iter().any(|&c| c as usize == n) {
+            continue;
+        }
+        let mut next = 0;
+        for slot in &mut slots {
+            let here = *slot;
+            *slot = next;
+            next += here;
+        }
+        for &f in &order {
+            let slot = &mut slots[digit(f)];
+            spare[*slot as usize] = f;
+            *slot += 1;
+        }
+        std::mem::swap(&mut order, &mut spare);
+    }
+    let mut start = 0;
+    while start < n {
+        let x = keys[order[start] as usize][0];
+        let end = start + order[start..].iter().take_while(|&&f| keys[f as usize][0] == x).count();
+        if end - start > 1 {
+            order[start..end].sort_unstable_by_key(|&f| (keys[f as usize][1], keys[f as usize][2], f));
+        }
+        start = end;
+    }
+    order
+}
+
 /// The POSITION deltas of the vertices in [`PositionOrder::shared`]: `[primitive][target]`
 /// holds one delta per shared vertex of that primitive, in its order. Decoding gathers
 /// them from each target it scans right after the scan, while its bytes are in the
 /// cache: read afterwards, vertex by vertex across 57 undecoded targets, they would miss
-/// it on nearly every read. Targets whose scans are left for later are gathered from
-/// once the vertices are sorted, nothing having read their bytes before.
+/// it on nearly every read. When nothing has read the targets' bytes before (their scans
+/// are left for later), [`weld_sorted`] gathers them itself, a target per task, where it
+/// compares them.
 pub type SharedDeltas = Vec<Vec<Vec<Vec3>>>;
 
 /// The deltas of `shared` vertices in `target` (zero where it has none).
@@ -173,8 +217,10 @@ pub fn gather_shared(target: Option<&crate::gltf::Vec3Array>, shared: &[u32]) ->
     }
 }
 
-/// [`SharedDeltas`] read from decoded primitives, a target per task.
-pub fn shared_deltas(primitives: &[Primitive], order: &PositionOrder) -> SharedDeltas {
+/// [`SharedDeltas`] read from decoded primitives, a target per task, as decoding gathers
+/// them.
+#[cfg(test)]
+fn shared_deltas(primitives: &[Primitive], order: &PositionOrder) -> SharedDeltas {
     primitives
         .par_iter()
         .zip(&order.shared)
@@ -182,26 +228,24 @@ pub fn shared_deltas(primitives: &[Primitive], order: &PositionOrder) -> SharedD
         .collect()
 }
 
-/// The deltas of the vertices that share a position, as decoding gathered them, indexed
-/// by a flat number per shared vertex: primitive by primitive, in each its
+/// The flat number of each shared vertex: primitive by primitive, in each its
 /// [`PositionOrder::shared`] order.
-struct SharedIndex<'a> {
-    deltas: &'a SharedDeltas,
+struct SharedNumbers {
     /// The flat number of each primitive's first shared vertex.
     first: Vec<u32>,
     /// How many vertices are shared, in all primitives.
     count: usize,
 }
 
-impl<'a> SharedIndex<'a> {
-    fn new(deltas: &'a SharedDeltas, shared: &[Vec<u32>]) -> Self {
+impl SharedNumbers {
+    fn new(shared: &[Vec<u32>]) -> Self {
         let mut first = Vec::with_capacity(shared.len());
         let mut count = 0;
         for vertices in shared {
             first.push(count as u32);
             count += vertices.len();
         }
-        SharedIndex { deltas, first, count }
+        SharedNumbers { first, count }
     }
 
     /// Flat number of shared vertex `v` of primitive `p`, when it is one.
@@ -209,13 +253,42 @@ impl<'a> SharedIndex<'a> {
         let k = shared[p as usize].binary_search(&v).ok()?;
         Some(self.first[p as usize] + k as u32)
     }
+}
 
-    /// The delta in target `t` of shared vertex `number` of primitive `p` (zero where the
-    /// primitive has no such target).
-    fn delta(&self, p: u32, number: u32, t: usize) -> Vec3 {
-        let k = (number - self.first[p as usize]) as usize;
-        self.deltas[p as usize].get(t).map_or(Vec3::ZERO, |column| column[k])
+/// The deltas of the vertices that share a position, a column per target indexed by
+/// their flat numbers ([`SharedNumbers`]).
+struct SharedColumns(Vec<Vec<Vec3>>);
+
+impl SharedColumns {
+    /// The delta in target `t` of shared vertex `number`.
+    fn delta(&self, number: u32, t: usize) -> Vec3 {
+        self.0.get(t).map_or(Vec3::ZERO, |column| column[number as usize])
     }
+}
+
+/// Target `t`'s column of [`SharedColumns`]: copied from what decoding gathered, or
+/// gathered from the primitives' targets (zero where a primitive has no such target).
+fn shared_column(
+    primitives: &[Primitive],
+    shared: &[Vec<u32>],
+    gathered: Option<&SharedDeltas>,
+    t: usize,
+) -> Vec<Vec3> {
+    let mut column = Vec::with_capacity(shared.iter().map(Vec::len).sum());
+    for (p, vertices) in shared.iter().enumerate() {
+        let zeros = |column: &mut Vec<Vec3>| column.resize(column.len() + vertices.len(), Vec3::ZERO);
+        match gathered {
+            Some(deltas) => match deltas[p].get(t) {
+                Some(gathered) => column.extend_from_slice(gathered),
+                None => zeros(&mut column),
+            },
+            None => match primitives[p].targets.get(t).and_then(|target| target.position.as_ref()) {
+                Some(deltas) => deltas.gather_into(vertices, &mut column),
+                None => zeros(&mut column),
+            },
+        }
+    }
+    column
 }
 
 /// The vertices in geometric order, and which of them repeat the one before.
@@ -225,56 +298,56 @@ struct GeometricOrder {
     order: Vec<(u32, u32)>,
     /// Runs of equal positions, as ranges of `order`.
     runs: Vec<std::ops::Range<usize>>,
-    /// Per entry of `order`: its flat shared number ([`SharedIndex`]), or `u32::MAX`.
+    /// Per entry of `order`: its flat shared number ([`SharedNumbers`]), or `u32::MAX`.
     number: Vec<u32>,
     /// Per entry of `order`: the same primitive, position and delta bits in every target
     /// as the entry before it, so it welds wherever that one did.
     repeats: Vec<bool>,
 }
 
-/// Sorts each run of equal positions by the deltas, target by target. Most runs are seam
-/// duplicates, equal in every target: those are found first, a target per task, and
-/// stay as they are. The rest are refined a target at a time: each pass splits the groups
-/// that still tie on every earlier target. Groups left at the end tie on every target.
-/// Sorts are stable and start in (primitive, vertex) order, which is how the last tie is
-/// broken.
-fn geometric_order(order: PositionOrder, index: &SharedIndex<'_>, n_targets: usize) -> GeometricOrder {
+/// Sorts each run of equal positions by the deltas, target by target, and returns the
+/// deltas of the vertices in runs. Most runs are seam duplicates, equal in every target:
+/// those are found first, a target per task, and stay as they are. The rest are refined
+/// a target at a time: each pass splits the groups that still tie on every earlier
+/// target. Groups left at the end tie on every target. Sorts are stable and start in
+/// (primitive, vertex) order, which is how the last tie is broken.
+fn geometric_order(
+    primitives: &[Primitive],
+    order: PositionOrder,
+    gathered: Option<&SharedDeltas>,
+    n_targets: usize,
+) -> (GeometricOrder, SharedColumns) {
     let PositionOrder { mut order, runs, shared } = order;
-    let total = index.count;
+    let numbers = SharedNumbers::new(&shared);
     let mut number = vec![u32::MAX; order.len()];
-    let mut vertex_of_number = vec![(0u32, 0u32); total];
     for run in &runs {
         for slot in run.clone() {
             // Every vertex in a run is shared: `position_order_of` listed them together.
-            let n = index.number(&shared, order[slot]).expect("a vertex in a run is listed as shared");
-            number[slot] = n;
-            vertex_of_number[n as usize] = order[slot];
+            number[slot] = numbers.number(&shared, order[slot]).expect("a vertex in a run is listed as shared");
         }
     }
-    let delta_key = |n: u32, t: usize| ordered_key(index.delta(vertex_of_number[n as usize].0, n, t));
-    // Each task reads one target's deltas in the order decoding stored them into a key
-    // per shared vertex, then looks at the runs through those keys.
-    let mixed_in: Vec<Vec<usize>> = (0..n_targets)
+    // Each task makes one target's column, then looks at the runs through it.
+    let (columns, mixed_in): (Vec<Vec<Vec3>>, Vec<Vec<usize>>) = (0..n_targets)
         .into_par_iter()
-        .map_init(
-            || vec![[0u32; 3]; total],
-            |key, t| {
-                for (p, columns) in index.deltas.iter().enumerate() {
-                    let first = index.first[p] as usize;
-                    let keys = &mut key[first..first + shared[p].len()];
-                    match columns.get(t) {
-                        Some(column) => keys.iter_mut().zip(column).for_each(|(k, &d)| *k = ordered_key(d)),
-                        None => keys.fill(ordered_key(Vec3::ZERO)),
-                    }
-                }
-                let differs = |run: &std::ops::Range<usize>| {
-                    let first = key[number[run.start] as usize];
-                    number[run.start + 1..run.end].iter().any(|&n| key[n as usize] != first)
-                };
-                runs.iter().enumerate().filter(|(_, run)| differs(run)).map(|(r, _)| r).collect()
-            },
-        )
-        .collect();
+        .map(|t| {
+            let column = shared_column(primitives, &shared, gathered, t);
+            let key = |n: u32| ordered_key(column[n as usize]);
+            let differs = |run: &std::ops::Range<usize>| {
+                let first = key(number[run.start]);
+                number[run.start + 1..run.end].iter().any(|&n| key(n) != first)
+            };
+            let mixed = runs.iter().enumerate().filter(|(_, run)| differs(run)).map(|(r, _)| r).collect();
+            (column, mixed)
+        })
+        .unzip();
+    let columns = SharedColumns(columns);
+    let mut vertex_of_number = vec![(0u32, 0u32); numbers.count];
+    for run in &runs {
+        for slot in run.clone() {
+            vertex_of_number[number[slot] as usize] = order[slot];
+        }
+    }
+    let delta_key = |n: u32, t: usize| ordered_key(columns.delta(n, t));
     let mut mixed: Vec<usize> = mixed_in.concat();
     mixed.sort_unstable();
     mixed.dedup();
@@ -318,7 +391,7 @@ fn geometric_order(order: PositionOrder, index: &SharedIndex<'_>, n_targets: usi
             repeats[slot] = order[slot].0 == order[slot - 1].0;
         }
     }
-    GeometricOrder { order, runs, number, repeats }
+    (GeometricOrder { order, runs, number, repeats }, columns)
 }
 
 /// The storage grid of each coordinate (x, y, z) of one attribute of one primitive: the
@@ -445,25 +518,35 @@ fn clear_side(slots: impl Iterator<Item = usize>, here: Vec3, within: f32, posit
 
 /// Welds the vertices of `primitives`.
 pub fn weld(primitives: &[Primitive]) -> Weld {
-    let order = position_order(primitives);
-    let deltas = shared_deltas(primitives, &order);
-    weld_ordered(primitives, order, &deltas)
+    weld_sorted(primitives, position_order(primitives))
 }
 
 /// [`weld`], given the vertices' [`position_order`] and the deltas of those that share a
 /// position (as decoding gathered them). The shortcuts it takes (the module's docs) give
 /// the nodes an exhaustive search gives.
 pub fn weld_ordered(primitives: &[Primitive], order: PositionOrder, deltas: &SharedDeltas) -> Weld {
-    weld_in_chunks(primitives, order, deltas, WELD_CHUNK)
+    weld_in_chunks(primitives, order, Some(deltas), WELD_CHUNK)
+}
+
+/// [`weld`], given the vertices' [`position_order`]: the deltas of the vertices that
+/// share a position are gathered from the targets a target per task, in the pass that
+/// compares them.
+pub fn weld_sorted(primitives: &[Primitive], order: PositionOrder) -> Weld {
+    weld_in_chunks(primitives, order, None, WELD_CHUNK)
 }
 
 /// Slots one task welds, at least: enough to outweigh a task's cost, few enough that
 /// a large mesh keeps every thread busy.
 const WELD_CHUNK: usize = 8192;
 
-/// [`weld_ordered`], the sweep cut into chunks of at least `chunk` slots where it can
-/// be (the result does not depend on where).
-fn weld_in_chunks(primitives: &[Primitive], order: PositionOrder, deltas: &SharedDeltas, chunk: usize) -> Weld {
+/// [`weld_ordered`] (or, without `gathered`, [`weld_sorted`]), the sweep cut into chunks
+/// of at least `chunk` slots where it can be (the result does not depend on where).
+fn weld_in_chunks(
+    primitives: &[Primitive],
+    order: PositionOrder,
+    gathered: Option<&SharedDeltas>,
+    chunk: usize,
+) -> Weld {
     let chunk = chunk.max(1);
     let tolerance = 1e-6 * bbox_diagonal(primitives);
     let n_targets = primitives.first().map_or(0, |p| p.targets.len());
@@ -480,15 +563,15 @@ fn weld_in_chunks(primitives: &[Primitive], order: PositionOrder, deltas: &Share
     // within 64 reaches (6.4e-5 of the diagonal when nothing is quantized) of each other
     // beyond true duplicates.
     let cell = if reach > 0.0 { 64.0 * reach } else { f32::MIN_POSITIVE };
-    let index = SharedIndex::new(deltas, &order.shared);
-    let GeometricOrder { order, runs, number, repeats } = geometric_order(order, &index, n_targets);
+    let (GeometricOrder { order, runs, number, repeats }, columns) =
+        geometric_order(primitives, order, gathered, n_targets);
     let total: usize = order.len();
     let position = |(p, v): (u32, u32)| primitives[p as usize].positions[v as usize];
     let delta = |(p, v): (u32, u32), number: u32, t: usize| {
         if number == u32::MAX {
             primitives[p as usize].position_delta(t, v as usize)
         } else {
-            index.delta(p, number, t)
+            columns.delta(number, t)
         }
     };
     let close = |a: Vec3, b: Vec3, allow: Vec3| ((a - b).abs() - allow).max_element() <= tolerance;
@@ -764,18 +847,46 @@ mod tests {
                 let searched = weld_by_search(&primitives);
                 assert_eq!(welded.node_of_vertex, searched, "seed {seed}, grids {grids:?}");
                 // Cut into chunks of a few slots: the same nodes, whichever cuts it finds.
+                // And with the deltas gathered beforehand, as decoding does.
                 for chunk in [1, 7, 64] {
-                    let order = position_order(&primitives);
-                    let deltas = shared_deltas(&primitives, &order);
-                    let chunked = weld_in_chunks(&primitives, order, &deltas, chunk);
-                    assert_eq!(chunked.node_of_vertex, searched, "seed {seed}, grids {grids:?}, chunks of {chunk}");
-                    assert_eq!(chunked.node_first_vertex, welded.node_first_vertex);
+                    for gather_first in [false, true] {
+                        let order = position_order(&primitives);
+                        let deltas = gather_first.then(|| shared_deltas(&primitives, &order));
+                        let chunked = weld_in_chunks(&primitives, order, deltas.as_ref(), chunk);
+                        let what =
+                            format!("seed {seed}, grids {grids:?}, chunks of {chunk}, gathered first: {gather_first}");
+                        assert_eq!(chunked.node_of_vertex, searched, "{what}");
+                        assert_eq!(chunked.node_first_vertex, welded.node_first_vertex, "{what}");
+                    }
                 }
                 let nodes = welded.node_first_vertex.len();
                 let vertices: usize = primitives.iter().map(Primitive::n_vertices).sum();
                 // The cases are there: vertices merge, and not all that share a position.
                 assert!(nodes < vertices * 9 / 10, "seed {seed}: {nodes} nodes of {vertices} vertices");
             }
+        }
+    }
+
+    #[test]
+    fn the_radix_order_is_the_order_of_whole_keys() {
+        let mut seed = 7;
+        for (n, spread) in [(0, 1.0), (1, 1.0), (5000, 4.0), (5000, 1e6), (3000, f32::MAX)] {
+            // Few distinct coordinates (ties in x, in x and y, in all three), or many
+            // spread over the exponents; negatives, zeros of both signs, infinities.
+            let mut coordinate = || {
+                let u = uniform(&mut seed);
+                match (u * 10.0) as u32 {
+                    0 => -0.0,
+                    1 => f32::INFINITY,
+                    2 => f32::NEG_INFINITY,
+                    _ => ((uniform(&mut seed) - 0.5) * spread).round(),
+                }
+            };
+            let keys: Vec<[u32; 3]> =
+                (0..n).map(|_| ordered_key(Vec3::new(coordinate(), coordinate(), coordinate()))).collect();
+            let mut want: Vec<u32> = (0..n as u32).collect();
+            want.sort_by_key(|&f| (keys[f as usize], f));
+            assert_eq!(sort_by_key_then_flat(&keys), want, "{n} keys spread over {spread}");
         }
     }
 

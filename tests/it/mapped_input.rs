@@ -299,3 +299,27 @@ fn a_non_finite_delta_in_a_mapped_target_is_refused_as_when_read() {
     );
     assert_eq!(mapped, message(false));
 }
+
+#[test]
+fn shared_expression_positions_are_the_expressions_positions_whatever_came_before() {
+    use morphmix::mesh::Expression;
+    let asset = load(&root().join("samples/head_10k.glb"), false);
+    let model = MeshModel::build(&asset, 0, &mut Vec::new()).expect("model");
+    assert!(model.n_targets() >= 2, "the sample needs two targets");
+    let half = Expression { terms: vec![(0, 0.5)] };
+    let both = Expression { terms: vec![(0, 1.0), (1, 1.0)] };
+    // Repeats, a change of weight only, a change of target only, and back.
+    for expression in
+        [Expression::target(0), Expression::target(0), half, Expression::target(1), both, Expression::target(0)]
+    {
+        let fresh = model.expression_positions(&expression);
+        let shared = model.shared_expression_positions(&expression);
+        assert_eq!(shared.as_slice(), fresh.as_slice(), "{expression:?}");
+        assert_ne!(fresh, model.neutral_positions(), "{expression:?} moves the mesh");
+    }
+    // A clone (what `with_target` makes) computes its own.
+    let clone = model.clone();
+    let first = model.shared_expression_positions(&Expression::target(1));
+    assert!(!std::sync::Arc::ptr_eq(&first, &clone.shared_expression_positions(&Expression::target(1))));
+    assert!(std::sync::Arc::ptr_eq(&first, &model.shared_expression_positions(&Expression::target(1))));
+}
