@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Prints, from one run, the ratios that matter for morphmix as a build step (issue 14):
 #   copy ÷ cp                                   (goal ≤ 2.0)
-#   build, one region ÷ copy                    (goal ≤ 1.3)
+#   build, one region ÷ copy                    (goal ≤ 1.3; then round by round: the
+#                                                 median and quartiles of the rounds' own
+#                                                 ratios, how much it moves on this host)
 #   build, one region ÷ glTF-Transform copy     (goal ≤ 0.10; the pinned @gltf-transform
 #                                                 4.5.1 packages, tools/gltf-transform-copy.mjs)
 #   build, 10 targets ÷ one region
@@ -62,6 +64,12 @@ ms() {
   echo $(( (t1 - t0) / 1000 ))
 }
 median() { sort -n | awk '{a[NR]=$1} END {printf "%.1f", a[int((NR+1)/2)]/1000}'; }
+# paired A B: A ÷ B round by round (the two ran back to back, so they share what load the
+# machine had then): the median and the quartiles, the spread the ratio has on this host.
+paired() {
+  paste <(printf '%s\n' $1) <(printf '%s\n' $2) | awk '{print $1 / $2}' | sort -n |
+    awk '{a[NR]=$1} END {printf "%.3f   (quartiles %.3f–%.3f)", a[int((NR+1)/2)], a[int((NR+3)/4)], a[int((3*NR+1)/4)]}'
+}
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.3f", a/b}'; }
 
 declare -A t
@@ -93,6 +101,7 @@ printf '  %-28s %8s ms\n' cp "${m[cp]}" "morphmix copy" "${m[copy]}" "build, one
 echo "ratios:"
 printf '  %-44s %7s   (goal ≤ 2.0)\n' "copy ÷ cp" "$(ratio "${m[copy]}" "${m[cp]}")"
 printf '  %-44s %7s   (goal ≤ 1.3)\n' "build one region ÷ copy" "$(ratio "${m[one]}" "${m[copy]}")"
+printf '  %-44s %7s\n' "  round by round" "$(paired "${t[one]}" "${t[copy]}")"
 if [ -n "$gt" ]; then
   printf '  %-44s %7s   (goal ≤ 0.10)\n' "build one region ÷ glTF-Transform copy" "$(ratio "${m[one]}" "${m[gt]}")"
 fi
