@@ -237,13 +237,9 @@ impl Vec3Array {
     /// the few vertices that share a position from each target. Panics when an index is
     /// out of bounds, as indexing does.
     pub fn gather(&self, indices: &[u32]) -> Vec<glam::Vec3> {
-        match &self.0 {
-            Vec3Repr::Owned(v) => indices.iter().map(|&i| v[i as usize]).collect(),
-            Vec3Repr::Lazy(lazy) => match lazy.decoded.get() {
-                Some(v) => indices.iter().map(|&i| v[i as usize]).collect(),
-                None => lazy.gather(indices.iter().map(|&i| i as usize)),
-            },
-        }
+        let mut out = Vec::with_capacity(indices.len());
+        self.gather_into(indices, &mut out);
+        out
     }
 
     /// [`Vec3Array::gather`], appended to `out`.

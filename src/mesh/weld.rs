@@ -14,11 +14,12 @@
 //! rule about positions. The vertex index only orders vertices with equal position and
 //! deltas, which weld into one node whatever their order.
 //! Deltas are compared only between vertices at one position (seam duplicates, a few per
-//! cent of a mesh); decoding gathers theirs from each target ([`SharedDeltas`]), so
-//! welding reads no target whole.
+//! cent of a mesh); decoding gathers theirs from each target it scans ([`SharedDeltas`]),
+//! or the weld gathers them when nothing has scanned the targets yet ([`weld_sorted`]),
+//! so welding reads no target whole.
 //! Runs of vertices at one position are sorted by their deltas: the runs that differ in
-//! some target are found a target per task, reading each target's gathered deltas in
-//! order, and only those are refined. A vertex whose primitive, position and deltas
+//! some target are found a target per task, each reading that target's deltas of the
+//! shared vertices into a column, and only those runs are refined. A vertex whose primitive, position and deltas
 //! repeat the one before it welds where that one did. The sweep is cut into chunks where
 //! consecutive positions lie farther apart along x than twice the reach; no vertex welds
 //! across such a cut, so the chunks weld in parallel and their nodes are numbered one
