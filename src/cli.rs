@@ -276,9 +276,10 @@ struct LoadFlags {
     /// are read either way.
     #[arg(long)]
     allow_outside_uris: bool,
-    /// Accept a document that breaks glTF's structural rules (a bufferView past its
-    /// buffer, an accessor past its bufferView, an index to nothing, …) with a warning
-    /// each; the output then keeps those errors. Geometry morphmix decodes is still checked.
+    /// Accept a document that breaks glTF's rules (a bufferView past its buffer, an
+    /// accessor past its bufferView, an index to nothing, a declared min or max that is
+    /// not its values' bound, …) with a warning each; the output then keeps those errors.
+    /// Geometry morphmix decodes is still checked.
     #[arg(long)]
     allow_invalid: bool,
     /// Read an asset whose extensionsRequired names extensions morphmix does not know as
@@ -647,6 +648,8 @@ fn check(recipe_path: &Path, input: &Path, json: bool, load: &LoadFlags, out: Re
     let name = recipe_path.to_string_lossy();
     let plan =
         build::plan(&asset, RecipeSource { recipe: &recipe, name: &name }, &textures).map_err(|e| e.in_file(input))?;
+    // What a build would refuse when it saves.
+    asset.check_declared_bounds().map_err(|e| e.in_file(input))?;
     if json {
         print_json(&plan.report)
     } else {

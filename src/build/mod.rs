@@ -241,6 +241,11 @@ impl Unchecked {
     fn check(&self) -> Result<()> {
         self.0.iter().try_for_each(|model| model.check_values())
     }
+
+    /// The accessors whose declared bounds [`Unchecked::check`] compares.
+    fn bounds_accessors(&self) -> Vec<usize> {
+        self.0.iter().flat_map(|model| model.bounds_checked_with_values()).collect()
+    }
 }
 
 /// [`plan_with`] with the report's quality figures not yet measured, and the models'
@@ -945,6 +950,9 @@ fn build_parsed(
     report.warnings.extend(applied.warnings);
     report.vrm = applied.vrm_expressions;
     report.warnings.splice(0..0, asset.load_warnings().iter().cloned());
+    // The value scans compare these bounds while the bytes are in the cache, before the
+    // output is committed; the save compares the rest.
+    asset.bounds_checked_elsewhere(unchecked.bounds_accessors());
     // Writing is mostly the kernel's copying on one core: the report's figures are
     // measured on another meanwhile, and the values the plan did not read are checked
     // before the written files are renamed into place.

@@ -105,6 +105,19 @@ impl ComponentType {
         }
     }
 
+    /// The component as stored, integers not normalized: what an accessor's `min` and
+    /// `max` are compared with (exact, as every component type fits an f64).
+    fn read_stored(self, b: &[u8]) -> f64 {
+        match self {
+            ComponentType::I8 => f64::from(b[0] as i8),
+            ComponentType::U8 => f64::from(b[0]),
+            ComponentType::I16 => f64::from(i16::from_le_bytes([b[0], b[1]])),
+            ComponentType::U16 => f64::from(u16::from_le_bytes([b[0], b[1]])),
+            ComponentType::U32 => f64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+            ComponentType::F32 => f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+        }
+    }
+
     fn read_u32(self, b: &[u8]) -> u32 {
         match self {
             ComponentType::I8 | ComponentType::U8 => b[0] as u32,
@@ -381,17 +394,7 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
     out.try_reserve_exact(total)
         .map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;
     out.resize(total, 0.0);
-    let (columns, rows) = info.element_type.columns_rows();
-    let cs = info.component_type.size();
-    let column_bytes = if columns == 1 { rows * cs } else { (rows * cs).next_multiple_of(4) };
-    let decode = |dst: &mut [f32], src: &[u8]| {
-        for c in 0..columns {
-            for r in 0..rows {
-                let at = c * column_bytes + r * cs;
-                dst[c * rows + r] = info.component_type.read(&src[at..at + cs], info.normalized);
-            }
-        }
-    };
+    let read = |ct: ComponentType, b: &[u8], normalized| ct.read(b, normalized);
     if let Some(view) = info.buffer_view {
         if let Some(fast) = plain_f32(&info) {
             // Plain floats (nearly every position, normal and delta): whole elements at
@@ -400,21 +403,109 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
             decode_plain_f32(bytes, info.byte_offset, stride, fast, &mut out);
         } else {
             for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| {
-                decode(&mut out[i * n..(i + 1) * n], src)
+                decode_element(&info, src, &mut out[i * n..(i + 1) * n], read)
             })?;
         }
     }
     if info.sparse {
         let (indices, values_view, values_offset) = sparse_parts(asset, &info)?;
         let sp = format!("{p}/sparse/values");
-        let mut k = 0usize;
         for_each_dense(asset, &info, values_view, values_offset, indices.len(), &sp, |j, src| {
             let target = indices[j] as usize;
-            decode(&mut out[target * n..(target + 1) * n], src);
-            k += 1;
+            decode_element(&info, src, &mut out[target * n..(target + 1) * n], read);
         })?;
     }
     Ok((info, out))
+}
+
+/// Decodes one element's components from `src` into `dst` with `component` (type,
+/// bytes, `normalized`), skipping the padding that ends each column of a small matrix.
+fn decode_element<T>(
+    info: &AccessorInfo,
+    src: &[u8],
+    dst: &mut [T],
+    component: impl Fn(ComponentType, &[u8], bool) -> T,
+) {
+    let (columns, rows) = info.element_type.columns_rows();
+    let cs = info.component_type.size();
+    let column_bytes = if columns == 1 { rows * cs } else { (rows * cs).next_multiple_of(4) };
+    for c in 0..columns {
+        for r in 0..rows {
+            let at = c * column_bytes + r * cs;
+            dst[c * rows + r] = component(info.component_type, &src[at..at + cs], info.normalized);
+        }
+    }
+}
+
+/// What [`stored_bounds`] finds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoredBounds {
+    /// The smallest finite value of each component (+∞ when there is none).
+    pub min: Vec<f64>,
+    /// The largest finite value of each component (−∞ when there is none).
+    pub max: Vec<f64>,
+}
+
+/// The smallest and the largest value of each component of accessor `index`, as stored
+/// (integers not normalized, sparse values in place; values that are not finite are
+/// left out, as errors of their own). Nothing is decoded into memory: plain dense
+/// floats are read where they lie, everything else element by element, with the checks
+/// of [`read_f32`].
+pub fn stored_bounds(asset: &Asset, index: usize, referenced_from: &str) -> Result<StoredBounds> {
+    let info = info(asset, index, referenced_from)?;
+    let p = place(index);
+    if let (Some(view), Some(n), false) = (info.buffer_view, plain_f32(&info), info.sparse) {
+        let (bytes, stride, _) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
+        let data = if info.count == 0 { &[][..] } else { &bytes[info.byte_offset..] };
+        let (lo, hi) = crate::gltf::bytes::float_bounds(data, info.count, stride, n);
+        let widen = |v: Vec<f32>| v.into_iter().map(f64::from).collect();
+        return Ok(StoredBounds { min: widen(lo), max: widen(hi) });
+    }
+    check_bounded(asset, &info, &p)?;
+    let n = info.element_type.components();
+    let mut lo = vec![f64::INFINITY; n];
+    let mut hi = vec![f64::NEG_INFINITY; n];
+    let mut element = vec![0.0f64; n];
+    let mut fold = |element: &[f64]| {
+        for (c, &v) in element.iter().enumerate() {
+            if v.is_finite() {
+                lo[c] = lo[c].min(v);
+                hi[c] = hi[c].max(v);
+            }
+        }
+    };
+    let stored = |ct: ComponentType, b: &[u8], _| ct.read_stored(b);
+    // Sparse indices are strictly increasing (checked): the base elements they replace
+    // are passed over in one walk.
+    let (replaced, values) = match info.sparse {
+        true => {
+            let (indices, view, offset) = sparse_parts(asset, &info)?;
+            (indices, Some((view, offset)))
+        }
+        false => (Vec::new(), None),
+    };
+    match info.buffer_view {
+        Some(view) => {
+            let mut next = replaced.iter().peekable();
+            for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| {
+                if next.next_if(|&&r| r as usize == i).is_none() {
+                    decode_element(&info, src, &mut element, stored);
+                    fold(&element);
+                }
+            })?;
+        }
+        // Zeros where nothing replaces them.
+        None if replaced.len() < info.count => fold(&vec![0.0; n]),
+        None => {}
+    }
+    if let Some((view, offset)) = values {
+        let sp = format!("{p}/sparse/values");
+        for_each_dense(asset, &info, view, offset, replaced.len(), &sp, |_, src| {
+            decode_element(&info, src, &mut element, stored);
+            fold(&element);
+        })?;
+    }
+    Ok(StoredBounds { min: lo, max: hi })
 }
 
 /// Checks a sparse accessor's indices (in range, strictly increasing, inside their

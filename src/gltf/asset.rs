@@ -136,9 +136,10 @@ pub struct LoadOptions {
     /// Allow URIs that point outside the asset's folder (absolute, climbing `..`, or
     /// through a symlink that leads out). Files must still be regular files.
     pub allow_outside_uris: bool,
-    /// Accept a document that breaks glTF's structural rules that morphmix checks at
-    /// load (a bufferView past its buffer, an accessor past its bufferView, an index to
-    /// nothing, …), with a warning for each, instead of refusing it. The output then
+    /// Accept a document that breaks glTF's rules that morphmix checks at load (a
+    /// bufferView past its buffer, an accessor past its bufferView, an index to nothing,
+    /// a declared `min` or `max` that its values contradict, …), with a warning for each,
+    /// instead of refusing it. The output then
     /// inherits the same errors; geometry that morphmix decodes is still checked.
     pub allow_invalid: bool,
     /// Accept `extensionsRequired` entries that morphmix does not know, with a warning,
@@ -181,6 +182,12 @@ pub struct Asset {
     /// The decoded bytes of each `EXT_meshopt_compression` bufferView (by index; `None`
     /// for a plain view): what accessors over it read. Never written.
     decoded: Vec<Option<Vec<u8>>>,
+    /// The accessors' declared bounds are still to be compared with their values
+    /// ([`Asset::check_declared_bounds`]): saving does it while it writes.
+    bounds_unchecked: bool,
+    /// Accessors (sorted) whose bounds a caller compares itself, where it reads their
+    /// values anyway ([`Asset::bounds_checked_elsewhere`]).
+    bounds_elsewhere: Vec<usize>,
 }
 
 impl Asset {
@@ -302,6 +309,8 @@ impl Asset {
             options: options.clone(),
             warnings: Vec::new(),
             decoded: Vec::new(),
+            bounds_unchecked: false,
+            bounds_elsewhere: Vec::new(),
         };
         asset.check_version()?;
         asset.check_compression()?;
@@ -319,21 +328,16 @@ impl Asset {
             asset.decoded = meshopt::decode_views(&asset.json, &asset.buffers)?;
         }
         let check = timings::span(Phase::ParseJson);
-        let problems = validate::check_document(&asset);
-        if let Some(first) = problems.first() {
+        let mut problems = validate::check_document(&asset);
+        // Comparing declared bounds with values reads every POSITION and target delta,
+        // which saving does while it writes; a document let through is told in full now.
+        match options.allow_invalid {
+            true => problems.extend(validate::declared_bounds(&asset, &[])),
+            false => asset.bounds_unchecked = true,
+        }
+        if !problems.is_empty() {
             if !options.allow_invalid {
-                // The first problem is the error's place; a few more follow on their own
-                // lines, so one run shows what a re-export has to fix.
-                const LISTED: usize = 5;
-                let mut message = first.message.clone();
-                for p in problems.iter().skip(1).take(LISTED - 1) {
-                    message += &format!("\n  also: {}: {}", p.place, p.message);
-                }
-                if problems.len() > LISTED {
-                    message += &format!("\n  … and {} more", problems.len() - LISTED);
-                }
-                return Err(Error::invalid(&first.place, message)
-                    .hint("the Khronos glTF-Validator reports this as an error, and the output would inherit it; re-export the asset, or pass --allow-invalid to write it through as it is"));
+                return Err(validate::refusal(&problems));
             }
             asset.warnings.extend(problems.into_iter().map(|p| {
                 Warning::new(p.place, format!("{} (let through by --allow-invalid; the output keeps it)", p.message))
@@ -359,6 +363,8 @@ impl Asset {
             options: LoadOptions::default(),
             warnings: Vec::new(),
             decoded: Vec::new(),
+            bounds_unchecked: false,
+            bounds_elsewhere: Vec::new(),
         };
         asset.check_version()?;
         Ok(asset)
@@ -503,6 +509,37 @@ impl Asset {
     /// (`EXT_meshopt_compression`, decoded at load); `None` for a plain view.
     pub fn decoded_view(&self, index: usize) -> Option<&[u8]> {
         self.decoded.get(index)?.as_deref()
+    }
+
+    /// Refuses the document when an accessor's declared `min` or `max` is not the bound
+    /// of its values (as the Khronos validator compares them), unless the load already
+    /// let such problems through as warnings (`--allow-invalid`). Saving calls this while
+    /// it writes, so that no output inherits a wrong bound.
+    pub fn check_declared_bounds(&self) -> Result<()> {
+        if !self.bounds_unchecked {
+            return Ok(());
+        }
+        let problems = validate::declared_bounds(self, &self.bounds_elsewhere);
+        match (problems.is_empty(), &self.source) {
+            (true, _) => Ok(()),
+            (false, Some(source)) => Err(validate::refusal(&problems).in_file(source)),
+            (false, None) => Err(validate::refusal(&problems)),
+        }
+    }
+
+    /// Whether [`Asset::check_declared_bounds`] is still to compare the declared bounds:
+    /// false when the load did (letting problems through with `--allow-invalid`).
+    pub fn bounds_unchecked(&self) -> bool {
+        self.bounds_unchecked
+    }
+
+    /// Leaves the bounds of `accessors` out of [`Asset::check_declared_bounds`]: the
+    /// caller compares them where it reads their values anyway (a build, in the value
+    /// scans it makes while it writes), and refuses the output itself on a mismatch.
+    pub fn bounds_checked_elsewhere(&mut self, accessors: impl IntoIterator<Item = usize>) {
+        self.bounds_elsewhere.extend(accessors);
+        self.bounds_elsewhere.sort_unstable();
+        self.bounds_elsewhere.dedup();
     }
 
     /// The buffers, aligned with the document's `buffers` array.

@@ -146,6 +146,75 @@ pub(crate) fn first_non_finite(data: &[u8], count: usize, stride: usize, elem: u
     }
 }
 
+/// The smallest and the largest of each of the `n` components of `count` elements of
+/// little-endian floats, `stride` bytes apart from the start of `data` (which holds them
+/// all). Values that are not finite are left out: they are errors of their own, which
+/// the checks that read the values report; with no finite value at all, a component's
+/// bounds are +∞ and −∞.
+pub(crate) fn float_bounds(data: &[u8], count: usize, stride: usize, n: usize) -> (Vec<f32>, Vec<f32>) {
+    // A NaN or an infinity reads as NaN, which compares false both ways and so never
+    // becomes a bound.
+    let float = |b: &[u8]| {
+        let v = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        if v.is_finite() {
+            v
+        } else {
+            f32::NAN
+        }
+    };
+    let mut lo = vec![f32::INFINITY; n];
+    let mut hi = vec![f32::NEG_INFINITY; n];
+    let mut first = 0;
+    if n == 3 && stride == 12 {
+        // Packed 3-vectors, four at a time: twelve lanes that each see one component.
+        const LANES: usize = 12;
+        let mut lane_lo = [f32::INFINITY; LANES];
+        let mut lane_hi = [f32::NEG_INFINITY; LANES];
+        let groups = count / 4;
+        for group in data[..groups * 48].chunks_exact(48) {
+            for (lane, word) in group.chunks_exact(4).enumerate() {
+                // Written so that the compiler can use vector min and max.
+                let v = float(word);
+                lane_lo[lane] = if v < lane_lo[lane] { v } else { lane_lo[lane] };
+                lane_hi[lane] = if v > lane_hi[lane] { v } else { lane_hi[lane] };
+            }
+        }
+        for lane in 0..LANES {
+            let c = lane % 3;
+            lo[c] = lo[c].min(lane_lo[lane]);
+            hi[c] = hi[c].max(lane_hi[lane]);
+        }
+        first = groups * 4;
+    }
+    if n == 3 {
+        // 3-vectors among other data (a position beside its normal): the bounds in
+        // registers, element by element.
+        let (mut l, mut h) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for i in first..count {
+            let element = &data[i * stride..i * stride + 12];
+            for c in 0..3 {
+                let v = float(&element[4 * c..4 * c + 4]);
+                l[c] = if v < l[c] { v } else { l[c] };
+                h[c] = if v > h[c] { v } else { h[c] };
+            }
+        }
+        for c in 0..3 {
+            lo[c] = lo[c].min(l[c]);
+            hi[c] = hi[c].max(h[c]);
+        }
+        return (lo, hi);
+    }
+    for i in first..count {
+        let element = &data[i * stride..i * stride + 4 * n];
+        for (c, word) in element.chunks_exact(4).enumerate() {
+            let v = float(word);
+            lo[c] = if v < lo[c] { v } else { lo[c] };
+            hi[c] = if v > hi[c] { v } else { hi[c] };
+        }
+    }
+    (lo, hi)
+}
+
 /// 3-vectors of an accessor: decoded, or decoded from a mapped file on first use;
 /// derefs to the slice either way.
 ///
@@ -268,6 +337,19 @@ impl Vec3Array {
             Vec3Repr::Owned(v) => v.iter().position(|p| !p.is_finite()),
             Vec3Repr::Lazy(lazy) => first_non_finite(&lazy.bytes, lazy.count, lazy.stride, 12),
         }
+    }
+
+    /// The smallest and the largest finite value of each component, without decoding
+    /// ([`float_bounds`] on undecoded floats).
+    pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
+        let (lo, hi) = match &self.0 {
+            Vec3Repr::Owned(v) => {
+                let bytes: Vec<u8> = v.iter().flat_map(|p| p.to_array()).flat_map(f32::to_le_bytes).collect();
+                float_bounds(&bytes, v.len(), 12, 3)
+            }
+            Vec3Repr::Lazy(lazy) => float_bounds(&lazy.bytes, lazy.count, lazy.stride, 3),
+        };
+        ([lo[0], lo[1], lo[2]], [hi[0], hi[1], hi[2]])
     }
 
     /// The vectors as an owned vector: decoded straight into it when no clone shares
@@ -465,6 +547,37 @@ mod tests {
         let mut data = words(Some((1500, f32::NAN)));
         data[2900 * 4..2901 * 4].copy_from_slice(&f32::NAN.to_le_bytes());
         assert_eq!(first_non_finite(&data, 1000, 12, 12), Some(500));
+    }
+
+    #[test]
+    fn float_bounds_are_the_bounds_of_each_component_whatever_the_layout() {
+        // Pseudo-random floats with a NaN and infinities among them (left out), packed
+        // VEC3 (every count around the four-at-a-time groups), interleaved VEC3, and VEC2
+        // and scalars.
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            ((seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 8.0
+        };
+        let mut values: Vec<f32> = (0..800).map(|_| next()).collect();
+        values[7] = f32::NAN;
+        values[301] = f32::INFINITY;
+        values[302] = f32::NEG_INFINITY;
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        for (n, stride) in [(3, 12), (3, 24), (2, 8), (1, 4), (1, 12)] {
+            let max_count = (bytes.len() - 4 * n) / stride + 1;
+            for count in [0, 1, 3, 4, 5, 7, 8, 9, 63, max_count] {
+                let (lo, hi) = float_bounds(&bytes, count, stride, n);
+                for c in 0..n {
+                    let column = (0..count).map(|i| values[(i * stride) / 4 + c]).filter(|v| v.is_finite());
+                    let want_lo = column.clone().fold(f32::INFINITY, f32::min);
+                    let want_hi = column.fold(f32::NEG_INFINITY, f32::max);
+                    assert_eq!((lo[c], hi[c]), (want_lo, want_hi), "{n} components, stride {stride}, {count}");
+                }
+            }
+        }
     }
 
     #[test]

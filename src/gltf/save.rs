@@ -83,9 +83,7 @@ fn borrowed_parts(buffer: &Buffer) -> impl Iterator<Item = Cow<'_, [u8]>> {
 /// Writes `asset` to `path`; the container follows the extension (`.gltf` → JSON,
 /// anything else → GLB).
 pub fn save(asset: &Asset, path: &Path, options: &SaveOptions) -> Result<()> {
-    let files = render(asset, path)?;
-    guard_input(asset, &files, options)?;
-    commit(&files, options)
+    save_with_files(asset, path, &[], options)
 }
 
 /// Like [`save`], and writes `extra` files (paths relative to the output's folder, e.g.
@@ -96,6 +94,8 @@ pub fn save_with_files(asset: &Asset, path: &Path, extra: &[(PathBuf, Vec<u8>)],
 
 /// Like [`save_with_files`], renaming the written files into place only once `ready`
 /// passes; it runs while they are written, and its error comes before any of writing's.
+/// Every save compares the asset's declared bounds with its values meanwhile too
+/// ([`Asset::check_declared_bounds`]); that error comes after `ready`'s.
 pub fn save_with_files_when(
     asset: &Asset,
     path: &Path,
@@ -112,7 +112,11 @@ pub fn save_with_files_when(
         guard_input(asset, &files, options)?;
         write_temps(&files, options)
     };
-    let (written, ready) = rayon::join(write, ready);
+    let checked = || {
+        let (ready, bounds) = rayon::join(ready, || asset.check_declared_bounds());
+        ready.and(bounds)
+    };
+    let (written, ready) = rayon::join(write, checked);
     // Unless both pass, the temporary files are removed as they drop.
     ready?;
     persist(written?)

@@ -1,6 +1,8 @@
-//! Load-time checks of the document's structure: what the Khronos glTF-Validator reports
-//! as an error and what morphmix's own output would inherit if the document were
-//! written through as it is.
+//! Checks of the document's structure, and of the bounds its accessors declare: what
+//! the Khronos glTF-Validator reports as an error and what morphmix's own output would
+//! inherit if the document were written through as it is. The structure is checked at
+//! load; bounds against values ([`declared_bounds`]) read every POSITION and target
+//! delta, so saving compares them while it writes.
 //!
 //! Saving rewrites nothing it does not edit, so a bufferView that runs past its buffer,
 //! an accessor that runs past its bufferView or an index to nothing would reach the
@@ -14,6 +16,7 @@
 //! a required extension may change how geometry is encoded, and reading it as plain
 //! glTF would build from the wrong numbers.
 
+use rayon::prelude::*;
 use serde_json::Value;
 
 use crate::error::{Error, ErrorKind, Result, Warning};
@@ -101,7 +104,9 @@ pub fn check_extensions(json: &Value, options: &LoadOptions) -> Result<Vec<Warni
 }
 
 /// Every structural problem of a loaded asset's document, in document order (buffers,
-/// bufferViews, accessors, images, then references between objects).
+/// bufferViews, accessors and the shape of their bounds, the bounds POSITION needs,
+/// images, then references between objects). Bounds against values are
+/// [`declared_bounds`].
 pub fn check_document(asset: &Asset) -> Vec<Problem> {
     let mut problems = Vec::new();
     let json = asset.json();
@@ -190,9 +195,14 @@ pub fn check_document(asset: &Asset) -> Vec<Problem> {
         if acc.get("sparse").is_some() {
             if let Err(e) = accessor::check_sparse(asset, &info) {
                 problem(e.place().unwrap_or(&p).to_owned(), e.message().to_owned());
+                continue;
             }
         }
+        if let Err((place, message)) = declared_bounds_shape(acc, &info) {
+            problem(format!("{p}/{place}"), message);
+        }
     }
+    check_position_bounds(asset, &mut problem);
     for (i, image) in asset.array("images").iter().enumerate() {
         let p = format!("/images/{i}");
         match (image.get("uri"), image.get("bufferView")) {
@@ -217,6 +227,187 @@ pub fn check_document(asset: &Asset) -> Vec<Problem> {
     }
     check_references(json, &mut problems);
     problems
+}
+
+/// The error refusing a document for `problems` (at least one): the first is its
+/// place; a few more follow on their own lines, so one run shows what a re-export has
+/// to fix.
+pub fn refusal(problems: &[Problem]) -> Error {
+    const LISTED: usize = 5;
+    let Some(first) = problems.first() else {
+        return Error::invalid("/", "the document is invalid");
+    };
+    let mut message = first.message.clone();
+    for p in problems.iter().skip(1).take(LISTED - 1) {
+        message += &format!("\n  also: {}: {}", p.place, p.message);
+    }
+    if problems.len() > LISTED {
+        message += &format!("\n  … and {} more", problems.len() - LISTED);
+    }
+    Error::invalid(&first.place, message)
+        .hint("the Khronos glTF-Validator reports this as an error, and the output would inherit it; re-export the asset, or pass --allow-invalid to write it through as it is")
+}
+
+/// Every declared `min` or `max` of the document's accessors that is not the bound of
+/// the accessor's values, in accessor order, leaving out the accessors in `checked`
+/// (sorted; their bounds are compared elsewhere). Accessors with a structural problem
+/// ([`check_document`]) are passed over.
+pub fn declared_bounds(asset: &Asset, checked: &[usize]) -> Vec<Problem> {
+    let bounded: Vec<usize> = asset
+        .array("accessors")
+        .iter()
+        .enumerate()
+        .filter(|(i, acc)| {
+            checked.binary_search(i).is_err()
+                && accessor::info(asset, *i, "/accessors")
+                    .is_ok_and(|info| declared_bounds_shape(acc, &info) == Ok(true))
+        })
+        .map(|(i, _)| i)
+        .collect();
+    bounds_against_values(asset, &bounded)
+}
+
+/// The `min` and `max` an accessor declares, as they are compared: floats rounded to
+/// single precision, as the validator reads them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeclaredBounds {
+    index: usize,
+    float: bool,
+    min: Option<Vec<f64>>,
+    max: Option<Vec<f64>>,
+}
+
+impl DeclaredBounds {
+    /// The bounds accessor `index` declares, to compare with its values: `None` when it
+    /// declares neither, has a structural problem of its own, or reads a compressed view.
+    pub fn of(asset: &Asset, index: usize) -> Option<DeclaredBounds> {
+        let acc = asset.array("accessors").get(index)?;
+        let info = accessor::info(asset, index, "/accessors").ok()?;
+        if declared_bounds_shape(acc, &info) != Ok(true) {
+            return None;
+        }
+        // The validator cannot decode a compressed view, so it never compares the bounds
+        // of what one holds; gltfpack declares the bounds of the values it quantized,
+        // which its filters then round. Such an accessor is let be.
+        let sparse_views = ["indices", "values"].map(|part| acc.pointer(&format!("/sparse/{part}/bufferView")));
+        let views = std::iter::once(acc.get("bufferView")).chain(sparse_views);
+        if views.flatten().filter_map(Value::as_u64).any(|v| asset.decoded_view(v as usize).is_some()) {
+            return None;
+        }
+        let float = info.component_type == accessor::ComponentType::F32;
+        let read = |key: &str| {
+            let items = acc.get(key)?.as_array()?;
+            Some(
+                items
+                    .iter()
+                    .map(|v| v.as_f64().map_or(f64::NAN, |x| if float { f64::from(x as f32) } else { x }))
+                    .collect(),
+            )
+        };
+        Some(DeclaredBounds { index, float, min: read("min"), max: read("max") })
+    }
+
+    /// Each declared bound that is not the smallest (largest) of `values`.
+    pub fn contradicted_by(&self, values: &accessor::StoredBounds) -> Vec<Problem> {
+        // Floats as single precision, the way they are stored and shown.
+        let shown = |x: f64| if self.float { format!("{}", x as f32) } else { format!("{x}") };
+        let mut problems = Vec::new();
+        for (key, declared, actual, what) in
+            [("min", &self.min, &values.min, "smallest"), ("max", &self.max, &values.max, "largest")]
+        {
+            for (c, (&declared, &actual)) in declared.iter().flatten().zip(actual).enumerate() {
+                if declared != actual {
+                    problems.push(Problem {
+                        place: format!("/accessors/{}/{key}/{c}", self.index),
+                        message: format!(
+                            "{key} of component {c} is {}, but its {what} value is {}",
+                            shown(declared),
+                            shown(actual)
+                        ),
+                    });
+                }
+            }
+        }
+        problems
+    }
+}
+
+/// Whether accessor `acc` declares `min` or `max`; an error (its key and what is wrong)
+/// when one is not an array of one number per component (an integer, for integer
+/// components).
+fn declared_bounds_shape(acc: &Value, info: &accessor::AccessorInfo) -> std::result::Result<bool, (String, String)> {
+    let n = info.element_type.components();
+    let integer = info.component_type != accessor::ComponentType::F32;
+    let mut declared = false;
+    for key in ["min", "max"] {
+        let Some(value) = acc.get(key) else { continue };
+        declared = true;
+        let Some(items) = value.as_array() else {
+            return Err((key.into(), format!("{key} is not an array")));
+        };
+        if items.len() != n {
+            return Err((
+                key.into(),
+                format!("{key} has {} entries, but the accessor has {n} components", items.len()),
+            ));
+        }
+        for (c, item) in items.iter().enumerate() {
+            match item.as_f64() {
+                None => return Err((format!("{key}/{c}"), format!("{item} is not a number"))),
+                Some(x) if integer && x.fract() != 0.0 => {
+                    return Err((
+                        format!("{key}/{c}"),
+                        format!("{x} is not an integer, as the accessor's components are"),
+                    ))
+                }
+                Some(_) => {}
+            }
+        }
+    }
+    Ok(declared)
+}
+
+/// The declared `min` and `max` of `accessors` (each of the right shape) compared with
+/// their values, as the Khronos validator compares them: float bounds rounded to single
+/// precision, integer bounds against the stored integers, each equal to the smallest
+/// (largest) value of its component. Accessors are read in parallel; the problems come
+/// in accessor order.
+fn bounds_against_values(asset: &Asset, accessors: &[usize]) -> Vec<Problem> {
+    let per_accessor: Vec<Vec<Problem>> = accessors
+        .par_iter()
+        .map(|&i| {
+            let Some(declared) = DeclaredBounds::of(asset, i) else { return Vec::new() };
+            // Read failures are the structural problems reported above.
+            let Ok(values) = accessor::stored_bounds(asset, i, &format!("/accessors/{i}")) else { return Vec::new() };
+            declared.contradicted_by(&values)
+        })
+        .collect();
+    per_accessor.into_iter().flatten().collect()
+}
+
+/// Every POSITION accessor of a mesh primitive, and of its morph targets, must declare
+/// `min` and `max`, as glTF 2.0 requires: engines size bounding volumes from them.
+fn check_position_bounds(asset: &Asset, problem: &mut impl FnMut(String, String)) {
+    let accessors = asset.array("accessors");
+    for (m, mesh) in asset.array("meshes").iter().enumerate() {
+        let primitives = mesh.get("primitives").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+        for (p, prim) in primitives.iter().enumerate() {
+            let targets = prim.get("targets").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+            let places = std::iter::once(("attributes".to_owned(), prim.get("attributes")))
+                .chain(targets.iter().enumerate().map(|(t, target)| (format!("targets/{t}"), Some(target))));
+            for (place, attributes) in places {
+                let Some(a) = attributes.and_then(|a| a.get("POSITION")).and_then(Value::as_u64) else { continue };
+                let Some(acc) = accessors.get(a as usize) else { continue };
+                let lacks: Vec<&str> = ["min", "max"].into_iter().filter(|k| acc.get(*k).is_none()).collect();
+                if !lacks.is_empty() {
+                    problem(
+                        format!("/meshes/{m}/primitives/{p}/{place}/POSITION"),
+                        format!("POSITION accessor {a} has no {} (glTF requires min and max)", lacks.join(" and no ")),
+                    );
+                }
+            }
+        }
+    }
 }
 
 fn missing(key: &str, index: u64, len: usize) -> String {

@@ -338,6 +338,12 @@ impl MeshModel {
         self.later.finish()
     }
 
+    /// The accessors whose declared bounds [`MeshModel::check_values`] compares with
+    /// their values.
+    pub(crate) fn bounds_checked_with_values(&self) -> impl Iterator<Item = usize> + '_ {
+        self.later.scans.iter().filter(|scan| scan.declared.is_some()).map(|scan| scan.accessor)
+    }
+
     /// Whether the values of every target in `terms` have been checked: nothing reads
     /// values before that ([`DecodeNeeds::checking_first`]).
     pub(crate) fn values_checked(&self, terms: &[(usize, f32)]) -> bool {
@@ -688,14 +694,25 @@ struct LaterScan {
     target: usize,
     what: String,
     values: Vec3Array,
+    /// The bounds the accessor declares, compared here while its bytes are in the cache
+    /// (`None` when it declares none, or the load compared them).
+    declared: Option<crate::gltf::validate::DeclaredBounds>,
 }
 
 impl LaterScan {
-    /// The error when a value is not finite.
+    /// The error when a value is not finite, or else when a declared bound is not the
+    /// values' bound.
     fn scan(&self) -> Result<()> {
-        match self.values.find_non_finite() {
-            Some(v) => Err(non_finite(self.accessor, &self.what, v, self.values.get(v))),
-            None => Ok(()),
+        if let Some(v) = self.values.find_non_finite() {
+            return Err(non_finite(self.accessor, &self.what, v, self.values.get(v)));
+        }
+        let Some(declared) = &self.declared else { return Ok(()) };
+        let (lo, hi) = self.values.bounds();
+        let widen = |v: [f32; 3]| v.into_iter().map(f64::from).collect();
+        let problems = declared.contradicted_by(&accessor::StoredBounds { min: widen(lo), max: widen(hi) });
+        match problems.is_empty() {
+            true => Ok(()),
+            false => Err(crate::gltf::validate::refusal(&problems)),
         }
     }
 }
@@ -1002,7 +1019,11 @@ fn decode_targets(
                 let Some(values) = undecoded else { return vec3(asset, keep, accessor, &place, n, &what) };
                 check_count(&place, &what, values.count(), n)?;
                 let kept = keep.then(|| values.clone());
-                later.push(LaterScan { accessor, target: t, what, values });
+                let declared = asset
+                    .bounds_unchecked()
+                    .then(|| crate::gltf::validate::DeclaredBounds::of(asset, accessor))
+                    .flatten();
+                later.push(LaterScan { accessor, target: t, what, values, declared });
                 Ok(kept)
             };
             let position = read("POSITION")?;

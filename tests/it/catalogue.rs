@@ -356,7 +356,11 @@ fn document_catalogue() {
     cases.push(bad(
         "target count 2 ≠ POSITION count 3",
         "target_count.glb",
-        triangle_glb(|json, _| json["accessors"][1]["count"] = json!(2)),
+        triangle_glb(|json, _| {
+            json["accessors"][1]["count"] = json!(2);
+            // The bounds of the two deltas left, so that the count is what is wrong.
+            json["accessors"][1]["min"] = json!([0.0, 0.0, 1.0]);
+        }),
         &["/meshes/0/primitives/0/targets/0/POSITION", "has 2 elements but POSITION has 3"],
     ));
     // Indices past the vertex count: u32, and through sparse substitution.
@@ -491,7 +495,7 @@ fn document_catalogue() {
         "POSITION count 4e9 without bufferView (zero-filled, 48 GB)",
         "zeros_pos.glb",
         triangle_glb(|json, _| {
-            json["accessors"][0] = json!({"componentType": 5126, "count": 4_000_000_000u64, "type": "VEC3"});
+            json["accessors"][0] = json!({"componentType": 5126, "count": 4_000_000_000u64, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 0]});
         }),
         &["/accessors/0", "count 4000000000 is implausibly large"],
     ));
@@ -499,7 +503,7 @@ fn document_catalogue() {
         "target count 4e9 without bufferView",
         "zeros_target.glb",
         triangle_glb(|json, _| {
-            json["accessors"][1] = json!({"componentType": 5126, "count": 4_000_000_000u64, "type": "VEC3"});
+            json["accessors"][1] = json!({"componentType": 5126, "count": 4_000_000_000u64, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 0]});
         }),
         &["/accessors/1", "count 4000000000 is implausibly large"],
     ));
@@ -507,7 +511,8 @@ fn document_catalogue() {
         "POSITION count 2^64-1 without bufferView",
         "zeros_max.glb",
         triangle_glb(|json, _| {
-            json["accessors"][0] = json!({"componentType": 5126, "count": u64::MAX, "type": "VEC3"});
+            json["accessors"][0] =
+                json!({"componentType": 5126, "count": u64::MAX, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 0]});
         }),
         &["/accessors/0", "implausibly large"],
     ));
@@ -554,7 +559,7 @@ fn sparse_accessor_over_zeros_of_count_1_5e9_is_refused_in_bounded_memory() {
     let bytes = triangle_glb(|json, bin| {
         let at = fixtures::append_view(json, bin, &[0]);
         json["accessors"][1] = json!({
-            "componentType": 5126, "count": 1_500_000_000u64, "type": "VEC3",
+            "componentType": 5126, "count": 1_500_000_000u64, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 1],
             "sparse": {"count": 1, "indices": {"bufferView": at, "componentType": 5121}, "values": {"bufferView": 1}}
         });
     });
@@ -566,8 +571,10 @@ fn zero_filled_position_accessor_at_the_cap_is_refused_in_bounded_memory() {
     // count = 2^28 passes the `count > 1 << 28` cap: 3.2 GB of positions, as much again
     // for the target, then the weld's hash map asks for 17.7 GB and the process aborts.
     let bytes = triangle_glb(|json, _| {
-        json["accessors"][0] = json!({"componentType": 5126, "count": 1u64 << 28, "type": "VEC3"});
-        json["accessors"][1] = json!({"componentType": 5126, "count": 1u64 << 28, "type": "VEC3"});
+        json["accessors"][0] =
+            json!({"componentType": 5126, "count": 1u64 << 28, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 0]});
+        json["accessors"][1] =
+            json!({"componentType": 5126, "count": 1u64 << 28, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 0]});
         json["meshes"][0]["primitives"][0].as_object_mut().unwrap().remove("indices");
     });
     reject_bomb(

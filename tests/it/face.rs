@@ -188,7 +188,8 @@ fn transformed_copy(path: &Path) -> Asset {
     glb.extend_from_slice(&(bin.len() as u32).to_le_bytes());
     glb.extend_from_slice(b"BIN\0");
     glb.extend_from_slice(&bin);
-    Asset::from_vec(glb, None, Path::new("."), &LoadOptions::default()).unwrap()
+    // Its POSITION bounds were removed above: an invalid document, read only to plan.
+    Asset::from_vec(glb, None, Path::new("."), &LoadOptions { allow_invalid: true, ..LoadOptions::default() }).unwrap()
 }
 
 fn plan(asset: &Asset, recipe_path: &Path) -> Plan {

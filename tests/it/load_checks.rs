@@ -176,6 +176,153 @@ fn views_and_references_that_the_output_would_inherit_are_refused() {
     refuse_all("Load checks", cases);
 }
 
+#[test]
+fn declared_bounds_that_are_missing_or_contradicted_by_the_values_are_refused() {
+    let cases = vec![
+        Refusal {
+            label: "target POSITION max 2 where the largest delta is 1",
+            glb: triangle_glb(|json, _| json["accessors"][1]["max"] = json!([0.0, 0.0, 2.0])),
+            expected: vec!["/accessors/1/max/2", "max of component 2 is 2, but its largest value is 1"],
+            code: Some("ACCESSOR_MAX_MISMATCH"),
+        },
+        Refusal {
+            label: "POSITION min 0.5 above a vertex at 0",
+            glb: triangle_glb(|json, _| json["accessors"][0]["min"][0] = json!(0.5)),
+            expected: vec!["/accessors/0/min/0", "its smallest value is 0"],
+            code: Some("ACCESSOR_MIN_MISMATCH"),
+        },
+        Refusal {
+            label: "animation times max 2 where the last is 1",
+            glb: triangle_glb(|json, _| json["accessors"][3]["max"] = json!([2.0])),
+            expected: vec!["/accessors/3/max/0", "its largest value is 1"],
+            code: Some("ACCESSOR_MAX_MISMATCH"),
+        },
+        Refusal {
+            label: "indices max 5 of vertices 0..2",
+            glb: triangle_glb(|json, _| {
+                json["accessors"][2]["min"] = json!([0]);
+                json["accessors"][2]["max"] = json!([5]);
+            }),
+            expected: vec!["/accessors/2/max/0", "max of component 0 is 5, but its largest value is 2"],
+            code: Some("ACCESSOR_MAX_MISMATCH"),
+        },
+        Refusal {
+            label: "sparse target whose one value exceeds its max",
+            glb: triangle_glb(|json, bin| {
+                let at = fixtures::append_view(json, bin, &[1]);
+                json["accessors"][1] = json!({
+                    "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 0.5],
+                    "sparse": {"count": 1, "indices": {"bufferView": at, "componentType": 5121}, "values": {"bufferView": 1}}
+                });
+            }),
+            expected: vec!["/accessors/1/max/2", "its largest value is 1"],
+            code: Some("ACCESSOR_MAX_MISMATCH"),
+        },
+        Refusal {
+            label: "POSITION without min and max",
+            glb: triangle_glb(|json, _| {
+                let acc = json["accessors"][0].as_object_mut().unwrap();
+                acc.remove("min");
+                acc.remove("max");
+            }),
+            expected: vec!["/meshes/0/primitives/0/attributes/POSITION", "has no min and no max"],
+            code: Some("MESH_PRIMITIVE_POSITION_ACCESSOR_WITHOUT_BOUNDS"),
+        },
+        Refusal {
+            label: "target POSITION without max",
+            glb: triangle_glb(|json, _| {
+                json["accessors"][1].as_object_mut().unwrap().remove("max");
+            }),
+            expected: vec!["/meshes/0/primitives/0/targets/0/POSITION", "has no max"],
+            code: Some("MESH_PRIMITIVE_POSITION_ACCESSOR_WITHOUT_BOUNDS"),
+        },
+        Refusal {
+            label: "a VEC3 min of two numbers",
+            glb: triangle_glb(|json, _| json["accessors"][1]["min"] = json!([0.0, 0.0])),
+            expected: vec!["/accessors/1/min", "min has 2 entries, but the accessor has 3 components"],
+            code: None,
+        },
+    ];
+    refuse_all("Declared bounds", cases);
+}
+
+/// `asset` with a wrong `max` on the POSITION of target `unread` (in its first
+/// primitive), which a recipe that builds from `read` never reads: a build refuses it,
+/// naming the bound, and writes nothing; with `--allow-invalid` it builds with a warning.
+fn build_refuses_a_wrong_bound_on(asset: &Path, read: &str, unread: &str) {
+    let label = asset.file_name().unwrap().to_string_lossy().into_owned();
+    let source = std::fs::read(asset).unwrap();
+    let chunks = morphmix::gltf::glb::parse(&source).unwrap();
+    let mut json: Value = serde_json::from_slice(chunks.json).unwrap();
+    let names: Vec<String> = serde_json::from_value(json["meshes"][0]["extras"]["targetNames"].clone()).unwrap();
+    let t = names.iter().position(|n| n == unread).unwrap();
+    let a = json["meshes"][0]["primitives"][0]["targets"][t]["POSITION"].as_u64().unwrap() as usize;
+    let max = json["accessors"][a]["max"][1].as_f64().unwrap();
+    json["accessors"][a]["max"][1] = json!(max + 1.0);
+    let glb = morphmix::gltf::glb::write(json.to_string().as_bytes(), chunks.bin).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join(&label);
+    std::fs::write(&input, glb).unwrap();
+    if let Some(reports) = validator::validate(&[&input]) {
+        assert!(reports[0].has_code("ACCESSOR_MAX_MISMATCH"), "{label}: {:?}", reports[0]);
+    }
+    let recipe = dir.path().join("mouth.yaml");
+    std::fs::write(
+        &recipe,
+        format!("version: 1\nregions:\n  mouth: {{ moving: {{ target: {read}, min_relative: 0.03 }} }}\ntargets:\n  - {{ name: mouthOnly, regions: [ {{ region: mouth, target: {read} }} ] }}\n"),
+    )
+    .unwrap();
+    let out = dir.path().join("out.glb");
+    let (code, stderr, _) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
+    assert_eq!(code, Some(1), "{label}: {stderr}");
+    assert!(stderr.contains(&format!("/accessors/{a}/max/1")), "{label}: {stderr}");
+    assert!(!out.exists(), "{label}: an output was written");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "{label}: files left beside the input");
+    let (code, allowed, _) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out, &"--allow-invalid"]));
+    assert_eq!(code, Some(0), "{label} with --allow-invalid: {allowed}");
+    assert!(allowed.contains(&format!("/accessors/{a}/max/1")), "{label}: {allowed}");
+}
+
+/// The sample heads store their targets sparse, decoded when the mesh is: the bounds
+/// are compared by the save, while it writes.
+#[test]
+fn a_build_refuses_a_wrong_bound_on_a_target_its_plan_does_not_read() {
+    for sample in ["head_10k.glb", "head_100k.glb"] {
+        build_refuses_a_wrong_bound_on(&assets::root().join("samples").join(sample), "jawOpen", "browDownRight");
+    }
+}
+
+/// The ICT head's targets are dense and mapped: the values of those the plan does not
+/// read are scanned while the output is written, and their bounds compared in that scan.
+#[cfg(feature = "shared-assets")]
+#[test]
+fn a_build_refuses_a_wrong_bound_on_a_mapped_target_it_scans_while_writing() {
+    build_refuses_a_wrong_bound_on(&assets::shared("ict-facekit/ict_facekit.glb"), "jawOpen", "browDown_L");
+}
+
+#[test]
+fn declared_bounds_are_compared_in_single_precision() {
+    // 0.1 has no exact f32; an exporter writing the double nearest the stored float, or
+    // a few more digits than it needs, declares the same bound once rounded, as the
+    // validator rounds it.
+    let glb = triangle_glb(|json, bin| {
+        // Vertex 1's x, the largest, becomes the float nearest 0.1.
+        bin[12..16].copy_from_slice(&0.1f32.to_le_bytes());
+        json["accessors"][0]["max"][0] = json!(0.1);
+        json["accessors"][1]["max"][2] = json!(0.99999999999);
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.glb");
+    std::fs::write(&input, &glb).unwrap();
+    if let Some(reports) = validator::validate(&[&input]) {
+        assert_eq!(reports[0].errors, 0, "the validator accepts these bounds: {:?}", reports[0]);
+    }
+    let out = dir.path().join("out.glb");
+    let (code, stderr, _) = run(&os(&[&"copy", &input, &out]));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(!stderr.contains("warning"), "{stderr}");
+}
+
 #[cfg(feature = "shared-assets")]
 #[test]
 fn morph_stress_test_with_a_doubled_buffer_view_is_refused() {
