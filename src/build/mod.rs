@@ -28,7 +28,7 @@ use crate::error::{Result, Warning};
 use crate::face::Face;
 use crate::falloff::{self, RegionFalloff, RingRule};
 use crate::gltf::Asset;
-use crate::mesh::{diameter, DecodeNeeds, Expression, MeshModel, TargetAttributes, TargetIndex};
+use crate::mesh::{diameter, mesh_indices, DecodeNeeds, Expression, MeshModel, TargetAttributes, TargetIndex};
 use crate::recipe::Recipe;
 use crate::select::{self, Placement, SelectContext, Textures};
 use crate::timings::{self, Phase};
@@ -225,26 +225,50 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
 /// builds), for many recipes on one asset.
 pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cache: &ModelCache) -> Result<Plan> {
     let (mut plan, pending, unchecked) = plan_pending(asset, src, textures, cache)?;
-    let (checked, measured) = rayon::join(|| unchecked.check(), || measure_quality(&pending, &plan.targets));
+    let (checked, measured) = rayon::join(|| unchecked.check(asset), || measure_quality(&pending, &plan.targets));
     checked?;
     fill_quality(&mut plan.report, measured);
     Ok(plan)
 }
 
-/// The models of a plan whose targets' values have not all been checked yet, in mesh
-/// order: the values the plan did not read, whose check can wait until the output is
-/// about to be committed.
-struct Unchecked(Vec<Arc<MeshModel>>);
+/// What a plan has not checked yet, whose check can wait until the output is about to
+/// be committed: the values its models' targets hold that the plan did not read, and
+/// the meshes the recipe does not touch, which are written through as they are and so
+/// are checked as `copy` checks them.
+struct Unchecked {
+    /// The planned meshes' models, in mesh order.
+    models: Vec<Arc<MeshModel>>,
+    /// The other meshes, in order.
+    untouched: Vec<usize>,
+}
 
 impl Unchecked {
-    /// Checks every model's values; the first mesh in order to fail gives the error.
-    fn check(&self) -> Result<()> {
-        self.0.iter().try_for_each(|model| model.check_values())
+    /// Checks every model's values and every untouched mesh of `asset`; the first mesh
+    /// in order to fail gives the error.
+    fn check(&self, asset: &Asset) -> Result<()> {
+        let mut models = self.models.iter().peekable();
+        let mut untouched = self.untouched.iter().peekable();
+        loop {
+            let model_next = match (models.peek(), untouched.peek()) {
+                (Some(model), Some(&&m)) => model.mesh_index() < m,
+                (Some(_), None) => true,
+                (None, Some(_)) => false,
+                (None, None) => return Ok(()),
+            };
+            match model_next {
+                true => models.next().map_or(Ok(()), |model| model.check_values())?,
+                false => {
+                    if let Some(&m) = untouched.next() {
+                        crate::mesh::check_mesh(asset, m)?;
+                    }
+                }
+            }
+        }
     }
 
     /// The accessors whose declared bounds [`Unchecked::check`] compares.
     fn bounds_accessors(&self) -> Vec<usize> {
-        self.0.iter().flat_map(|model| model.bounds_checked_with_values()).collect()
+        self.models.iter().flat_map(|model| model.bounds_checked_with_values()).collect()
     }
 }
 
@@ -286,11 +310,14 @@ fn plan_pending(
             }
         };
     }
-    let unchecked = Unchecked(meshes.iter().map(|m| Arc::clone(&models[m])).collect());
+    let mut planned: Vec<Arc<MeshModel>> = meshes.iter().map(|m| Arc::clone(&models[m])).collect();
+    planned.sort_by_key(|model| model.mesh_index());
+    let untouched = mesh_indices(asset).filter(|m| !models.contains_key(m)).collect();
+    let unchecked = Unchecked { models: planned, untouched };
     match plan_models(asset, src, textures, cache, &indices, &expressions, &meshes, models, warnings) {
         Ok((plan, pending)) => Ok((plan, pending, unchecked)),
         // Checked in full before planning, a bad value would have been the error.
-        Err(err) => unchecked.check().and(Err(err)),
+        Err(err) => unchecked.check(asset).and(Err(err)),
     }
 }
 
@@ -958,7 +985,8 @@ fn build_parsed(
     // before the written files are renamed into place.
     let (saved, measured) = rayon::join(
         || {
-            let ready = || unchecked.check().map_err(|e| e.in_file(input));
+            // The meshes the recipe does not touch are the same in the output.
+            let ready = || unchecked.check(&asset).map_err(|e| e.in_file(input));
             crate::gltf::save_with_files_when(&asset, output, &applied.files, save, ready)
         },
         || (!options.skip_quality).then(|| measure_quality(&pending, &targets)),

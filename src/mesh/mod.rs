@@ -810,6 +810,14 @@ pub fn check_meshes(asset: &Asset) -> Result<Vec<Warning>> {
     Ok(warnings)
 }
 
+/// Checks mesh `mesh_index` as [`check_meshes`] checks every mesh, and returns the
+/// warnings met.
+pub fn check_mesh(asset: &Asset, mesh_index: usize) -> Result<Vec<Warning>> {
+    let mut warnings = Vec::new();
+    decode_mesh(asset, mesh_index, &DecodeNeeds::check_only(), &mut warnings)?;
+    Ok(warnings)
+}
+
 /// The target names of mesh `mesh_index` as its document gives them: `mesh.extras.targetNames`,
 /// else the first primitive's `extras.targetNames`, else none. A list of the right length
 /// wins; failing that, a list of the wrong length still names the targets it reaches

@@ -425,6 +425,42 @@ fn a_repeated_target_name_is_an_error_listing_the_indices() {
     validator::assert_valid(&[&out]);
 }
 
+/// A mesh the recipe does not touch is written through as it is, so a build checks its
+/// values as `copy` does: a NaN position there is refused by both, naming the accessor,
+/// and nothing is written.
+#[test]
+fn a_build_refuses_bad_values_in_a_mesh_its_recipe_does_not_touch() {
+    let glb = triangle_glb(|json, bin| {
+        let mut other = TRIANGLE.concat();
+        other[4] = f32::NAN;
+        let view = fixtures::append_view(json, bin, &fixtures::f32_bytes(&other));
+        let accessors = json["accessors"].as_array_mut().unwrap();
+        accessors.push(json!({"bufferView": view, "componentType": 5126, "count": 3, "type": "VEC3",
+            "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.0]}));
+        let a = accessors.len() - 1;
+        json["meshes"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"name": "Other", "primitives": [{"attributes": {"POSITION": a}}]}));
+        json["nodes"].as_array_mut().unwrap().push(json!({"mesh": 1}));
+        json["scenes"][0]["nodes"].as_array_mut().unwrap().push(json!(1));
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("two_meshes.glb");
+    std::fs::write(&input, glb).unwrap();
+    if let Some(reports) = validator::validate(&[&input]) {
+        assert!(reports[0].has_code("ACCESSOR_INVALID_FLOAT"), "{:?}", reports[0]);
+    }
+    let recipe = recipe(dir.path(), "up");
+    let out = dir.path().join("out.glb");
+    for args in [os(&[&"copy", &input, &out]), os(&[&"build", &recipe, &"-i", &input, &"-o", &out])] {
+        let (code, stderr, _) = run(&args);
+        assert_eq!(code, Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains("/accessors/5") && stderr.contains("not finite"), "{args:?}: {stderr}");
+        assert!(!out.exists(), "{args:?}: an output was written");
+    }
+}
+
 #[test]
 fn target_names_of_the_wrong_length_name_what_they_reach() {
     for (names, label) in [(json!(["up"]), "shorter"), (json!(["up", "down", "extra"]), "longer")] {
