@@ -232,43 +232,33 @@ pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cach
 }
 
 /// What a plan has not checked yet, whose check can wait until the output is about to
-/// be committed: the values its models' targets hold that the plan did not read, and
-/// the meshes the recipe does not touch, which are written through as they are and so
-/// are checked as `copy` checks them.
-struct Unchecked {
-    /// The planned meshes' models, in mesh order.
-    models: Vec<Arc<MeshModel>>,
-    /// The other meshes, in order.
-    untouched: Vec<usize>,
+/// be committed, in mesh order: the values its models' targets hold that the plan did
+/// not read, and the meshes the recipe does not touch, which are written through as
+/// they are and so are checked as `copy` checks them.
+struct Unchecked(Vec<UncheckedMesh>);
+
+enum UncheckedMesh {
+    Planned(Arc<MeshModel>),
+    Untouched(usize),
 }
 
 impl Unchecked {
     /// Checks every model's values and every untouched mesh of `asset`; the first mesh
     /// in order to fail gives the error.
     fn check(&self, asset: &Asset) -> Result<()> {
-        let mut models = self.models.iter().peekable();
-        let mut untouched = self.untouched.iter().peekable();
-        loop {
-            let model_next = match (models.peek(), untouched.peek()) {
-                (Some(model), Some(&&m)) => model.mesh_index() < m,
-                (Some(_), None) => true,
-                (None, Some(_)) => false,
-                (None, None) => return Ok(()),
-            };
-            match model_next {
-                true => models.next().map_or(Ok(()), |model| model.check_values())?,
-                false => {
-                    if let Some(&m) = untouched.next() {
-                        crate::mesh::check_mesh(asset, m)?;
-                    }
-                }
-            }
-        }
+        self.0.iter().try_for_each(|mesh| match mesh {
+            UncheckedMesh::Planned(model) => model.check_values(),
+            UncheckedMesh::Untouched(m) => crate::mesh::check_mesh(asset, *m).map(drop),
+        })
     }
 
     /// The accessors whose declared bounds [`Unchecked::check`] compares.
     fn bounds_accessors(&self) -> Vec<usize> {
-        self.models.iter().flat_map(|model| model.bounds_checked_with_values()).collect()
+        let models = self.0.iter().filter_map(|mesh| match mesh {
+            UncheckedMesh::Planned(model) => Some(model),
+            UncheckedMesh::Untouched(_) => None,
+        });
+        models.flat_map(|model| model.bounds_checked_with_values()).collect()
     }
 }
 
@@ -310,10 +300,13 @@ fn plan_pending(
             }
         };
     }
-    let mut planned: Vec<Arc<MeshModel>> = meshes.iter().map(|m| Arc::clone(&models[m])).collect();
-    planned.sort_by_key(|model| model.mesh_index());
-    let untouched = mesh_indices(asset).filter(|m| !models.contains_key(m)).collect();
-    let unchecked = Unchecked { models: planned, untouched };
+    let unchecked = Unchecked(
+        mesh_indices(asset)
+            .map(|m| {
+                models.get(&m).map_or(UncheckedMesh::Untouched(m), |model| UncheckedMesh::Planned(Arc::clone(model)))
+            })
+            .collect(),
+    );
     match plan_models(asset, src, textures, cache, &indices, &expressions, &meshes, models, warnings) {
         Ok((plan, pending)) => Ok((plan, pending, unchecked)),
         // Checked in full before planning, a bad value would have been the error.

@@ -139,8 +139,8 @@ pub struct LoadOptions {
     /// Accept a document that breaks glTF's rules that morphmix checks at load (a
     /// bufferView past its buffer, an accessor past its bufferView, an index to nothing,
     /// a declared `min` or `max` that its values contradict, …), with a warning for each,
-    /// instead of refusing it. The output then
-    /// inherits the same errors; geometry that morphmix decodes is still checked.
+    /// instead of refusing it. The output then inherits the same errors; geometry that
+    /// morphmix decodes is still checked.
     pub allow_invalid: bool,
     /// Accept `extensionsRequired` entries that morphmix does not know, with a warning,
     /// instead of refusing the asset (such an extension may encode geometry in a way
@@ -335,14 +335,14 @@ impl Asset {
             true => problems.extend(validate::declared_bounds(&asset, &[])),
             false => asset.bounds_unchecked = true,
         }
-        if !problems.is_empty() {
-            if !options.allow_invalid {
-                return Err(validate::refusal(&problems));
+        if !options.allow_invalid {
+            if let Some(refusal) = validate::refusal(&problems) {
+                return Err(refusal);
             }
-            asset.warnings.extend(problems.into_iter().map(|p| {
-                Warning::new(p.place, format!("{} (let through by --allow-invalid; the output keeps it)", p.message))
-            }));
         }
+        asset.warnings.extend(problems.into_iter().map(|p| {
+            Warning::new(p.place, format!("{} (let through by --allow-invalid; the output keeps it)", p.message))
+        }));
         drop(check);
         asset.check_image_files()?;
         Ok(asset)
@@ -519,11 +519,12 @@ impl Asset {
         if !self.bounds_unchecked {
             return Ok(());
         }
-        let problems = validate::declared_bounds(self, &self.bounds_elsewhere);
-        match (problems.is_empty(), &self.source) {
-            (true, _) => Ok(()),
-            (false, Some(source)) => Err(validate::refusal(&problems).in_file(source)),
-            (false, None) => Err(validate::refusal(&problems)),
+        match validate::refusal(&validate::declared_bounds(self, &self.bounds_elsewhere)) {
+            None => Ok(()),
+            Some(refusal) => Err(match &self.source {
+                Some(source) => refusal.in_file(source),
+                None => refusal,
+            }),
         }
     }
 

@@ -342,14 +342,20 @@ impl Vec3Array {
     /// The smallest and the largest finite value of each component, without decoding
     /// ([`float_bounds`] on undecoded floats).
     pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
-        let (lo, hi) = match &self.0 {
+        match &self.0 {
             Vec3Repr::Owned(v) => {
-                let bytes: Vec<u8> = v.iter().flat_map(|p| p.to_array()).flat_map(f32::to_le_bytes).collect();
-                float_bounds(&bytes, v.len(), 12, 3)
+                let finite = v.iter().flat_map(|p| p.to_array().into_iter().enumerate()).filter(|(_, x)| x.is_finite());
+                finite.fold(([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]), |(mut lo, mut hi), (c, x)| {
+                    lo[c] = lo[c].min(x);
+                    hi[c] = hi[c].max(x);
+                    (lo, hi)
+                })
             }
-            Vec3Repr::Lazy(lazy) => float_bounds(&lazy.bytes, lazy.count, lazy.stride, 3),
-        };
-        ([lo[0], lo[1], lo[2]], [hi[0], hi[1], hi[2]])
+            Vec3Repr::Lazy(lazy) => {
+                let (lo, hi) = float_bounds(&lazy.bytes, lazy.count, lazy.stride, 3);
+                ([lo[0], lo[1], lo[2]], [hi[0], hi[1], hi[2]])
+            }
+        }
     }
 
     /// The vectors as an owned vector: decoded straight into it when no clone shares

@@ -229,14 +229,12 @@ pub fn check_document(asset: &Asset) -> Vec<Problem> {
     problems
 }
 
-/// The error refusing a document for `problems` (at least one): the first is its
-/// place; a few more follow on their own lines, so one run shows what a re-export has
-/// to fix.
-pub fn refusal(problems: &[Problem]) -> Error {
+/// The error refusing a document for `problems` (none when there are none): the first
+/// is its place; a few more follow on their own lines, so one run shows what a re-export
+/// has to fix.
+pub fn refusal(problems: &[Problem]) -> Option<Error> {
     const LISTED: usize = 5;
-    let Some(first) = problems.first() else {
-        return Error::invalid("/", "the document is invalid");
-    };
+    let first = problems.first()?;
     let mut message = first.message.clone();
     for p in problems.iter().skip(1).take(LISTED - 1) {
         message += &format!("\n  also: {}: {}", p.place, p.message);
@@ -244,31 +242,32 @@ pub fn refusal(problems: &[Problem]) -> Error {
     if problems.len() > LISTED {
         message += &format!("\n  … and {} more", problems.len() - LISTED);
     }
-    Error::invalid(&first.place, message)
-        .hint("the Khronos glTF-Validator reports this as an error, and the output would inherit it; re-export the asset, or pass --allow-invalid to write it through as it is")
+    Some(Error::invalid(&first.place, message)
+        .hint("the Khronos glTF-Validator reports this as an error, and the output would inherit it; re-export the asset, or pass --allow-invalid to write it through as it is"))
 }
 
 /// Every declared `min` or `max` of the document's accessors that is not the bound of
 /// the accessor's values, in accessor order, leaving out the accessors in `checked`
 /// (sorted; their bounds are compared elsewhere). Accessors with a structural problem
-/// ([`check_document`]) are passed over.
+/// ([`check_document`]) are passed over. Accessors are read in parallel.
 pub fn declared_bounds(asset: &Asset, checked: &[usize]) -> Vec<Problem> {
-    let bounded: Vec<usize> = asset
-        .array("accessors")
-        .iter()
-        .enumerate()
-        .filter(|(i, acc)| {
-            checked.binary_search(i).is_err()
-                && accessor::info(asset, *i, "/accessors")
-                    .is_ok_and(|info| declared_bounds_shape(acc, &info) == Ok(true))
+    let unchecked: Vec<usize> =
+        (0..asset.array("accessors").len()).filter(|i| checked.binary_search(i).is_err()).collect();
+    let per_accessor: Vec<Vec<Problem>> = unchecked
+        .par_iter()
+        .map(|&i| {
+            let Some(declared) = DeclaredBounds::of(asset, i) else { return Vec::new() };
+            // Read failures are the structural problems `check_document` reports.
+            let Ok(values) = accessor::stored_bounds(asset, i, &format!("/accessors/{i}")) else { return Vec::new() };
+            declared.contradicted_by(&values)
         })
-        .map(|(i, _)| i)
         .collect();
-    bounds_against_values(asset, &bounded)
+    per_accessor.into_iter().flatten().collect()
 }
 
-/// The `min` and `max` an accessor declares, as they are compared: floats rounded to
-/// single precision, as the validator reads them.
+/// The `min` and `max` an accessor declares, as the Khronos validator compares them
+/// with the values: floats rounded to single precision, integers against the stored
+/// integers, each equal to the smallest (largest) value of its component.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeclaredBounds {
     index: usize,
@@ -365,24 +364,6 @@ fn declared_bounds_shape(acc: &Value, info: &accessor::AccessorInfo) -> std::res
         }
     }
     Ok(declared)
-}
-
-/// The declared `min` and `max` of `accessors` (each of the right shape) compared with
-/// their values, as the Khronos validator compares them: float bounds rounded to single
-/// precision, integer bounds against the stored integers, each equal to the smallest
-/// (largest) value of its component. Accessors are read in parallel; the problems come
-/// in accessor order.
-fn bounds_against_values(asset: &Asset, accessors: &[usize]) -> Vec<Problem> {
-    let per_accessor: Vec<Vec<Problem>> = accessors
-        .par_iter()
-        .map(|&i| {
-            let Some(declared) = DeclaredBounds::of(asset, i) else { return Vec::new() };
-            // Read failures are the structural problems reported above.
-            let Ok(values) = accessor::stored_bounds(asset, i, &format!("/accessors/{i}")) else { return Vec::new() };
-            declared.contradicted_by(&values)
-        })
-        .collect();
-    per_accessor.into_iter().flatten().collect()
 }
 
 /// Every POSITION accessor of a mesh primitive, and of its morph targets, must declare

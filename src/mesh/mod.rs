@@ -710,10 +710,7 @@ impl LaterScan {
         let (lo, hi) = self.values.bounds();
         let widen = |v: [f32; 3]| v.into_iter().map(f64::from).collect();
         let problems = declared.contradicted_by(&accessor::StoredBounds { min: widen(lo), max: widen(hi) });
-        match problems.is_empty() {
-            true => Ok(()),
-            false => Err(crate::gltf::validate::refusal(&problems)),
-        }
+        crate::gltf::validate::refusal(&problems).map_or(Ok(()), Err)
     }
 }
 

@@ -19,11 +19,12 @@
 //! so welding reads no target whole.
 //! Runs of vertices at one position are sorted by their deltas: the runs that differ in
 //! some target are found a target per task, each reading that target's deltas of the
-//! shared vertices into a column, and only those runs are refined. A vertex whose primitive, position and deltas
-//! repeat the one before it welds where that one did. The sweep is cut into chunks where
-//! consecutive positions lie farther apart along x than twice the reach; no vertex welds
-//! across such a cut, so the chunks weld in parallel and their nodes are numbered one
-//! chunk after another, exactly as one sweep numbers them.
+//! shared vertices into a column, and only those runs are refined. A vertex whose
+//! primitive, position and deltas repeat the one before it welds where that one did.
+//! The sweep is cut into chunks where consecutive positions lie farther apart along x
+//! than twice the reach; no vertex welds across such a cut, so the chunks weld in
+//! parallel and their nodes are numbered one chunk after another, exactly as one sweep
+//! numbers them.
 //! A position with no other within twice the reach (the tolerance plus the widest
 //! rounding allowance) in every coordinate, which its neighbours in x order tell, welds
 //! only with the vertices at it. The rest find candidates through a hash grid with cells
