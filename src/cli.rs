@@ -278,8 +278,9 @@ struct LoadFlags {
     allow_outside_uris: bool,
     /// Accept a document that breaks glTF's rules (a bufferView past its buffer, an
     /// accessor past its bufferView, an index to nothing, a declared min or max that is
-    /// not its values' bound, …) with a warning each; the output then keeps those errors.
-    /// Geometry morphmix decodes is still checked.
+    /// not its values' bound, a normal that is not of unit length, skin weights that do
+    /// not sum to 1, key times that do not increase, …) with a warning each; the output
+    /// then keeps those errors. Geometry morphmix decodes is still checked.
     #[arg(long)]
     allow_invalid: bool,
     /// Read an asset whose extensionsRequired names extensions morphmix does not know as
@@ -649,7 +650,7 @@ fn check(recipe_path: &Path, input: &Path, json: bool, load: &LoadFlags, out: Re
     let plan =
         build::plan(&asset, RecipeSource { recipe: &recipe, name: &name }, &textures).map_err(|e| e.in_file(input))?;
     // What a build would refuse when it saves.
-    asset.check_declared_bounds().map_err(|e| e.in_file(input))?;
+    asset.check_values().map_err(|e| e.in_file(input))?;
     if json {
         print_json(&plan.report)
     } else {

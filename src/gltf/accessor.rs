@@ -385,6 +385,40 @@ pub(crate) fn check_bounded(asset: &Asset, info: &AccessorInfo, p: &str) -> Resu
 /// Decodes a float-valued accessor (any component type, normalized or not) into a
 /// flat array of `count × components` values, sparse substitution applied.
 pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(AccessorInfo, Vec<f32>)> {
+    // Plain floats (nearly every position, normal and delta): whole elements at a time,
+    // which the compiler turns into wide loads.
+    read_values(asset, index, referenced_from, ComponentType::read, Some(decode_plain::<f32>))
+}
+
+/// [`read_f32`] in double precision, the way the Khronos validator reads values to
+/// check them: floats widened exactly, normalized integers divided in double precision
+/// (glTF 2.0 §3.11), other integers as stored.
+pub fn read_f64(asset: &Asset, index: usize, referenced_from: &str) -> Result<(AccessorInfo, Vec<f64>)> {
+    let normalize = |ct: ComponentType, b: &[u8], normalized: bool| {
+        let stored = ct.read_stored(b);
+        match (normalized, ct) {
+            (true, ComponentType::I8) => (stored / 127.0).max(-1.0),
+            (true, ComponentType::U8) => stored / 255.0,
+            (true, ComponentType::I16) => (stored / 32767.0).max(-1.0),
+            (true, ComponentType::U16) => stored / 65535.0,
+            _ => stored,
+        }
+    };
+    read_values(asset, index, referenced_from, normalize, Some(decode_plain::<f64>))
+}
+
+/// Decodes plain dense floats: (bytes, offset, stride, components, out).
+type PlainDecoder<T> = fn(&[u8], usize, usize, usize, &mut [T]);
+
+/// The body of [`read_f32`] and [`read_f64`]: every element decoded with `component`,
+/// or for plain dense floats by `plain` (bytes, offset, stride, components, out).
+fn read_values<T: Copy + Default>(
+    asset: &Asset,
+    index: usize,
+    referenced_from: &str,
+    component: impl Fn(ComponentType, &[u8], bool) -> T + Copy,
+    plain: Option<PlainDecoder<T>>,
+) -> Result<(AccessorInfo, Vec<T>)> {
     let info = info(asset, index, referenced_from)?;
     let p = place(index);
     let n = info.element_type.components();
@@ -393,18 +427,16 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
     let mut out = Vec::new();
     out.try_reserve_exact(total)
         .map_err(|_| Error::invalid(&p, format!("count {} does not fit in memory", info.count)))?;
-    out.resize(total, 0.0);
-    let read = |ct: ComponentType, b: &[u8], normalized| ct.read(b, normalized);
+    out.resize(total, T::default());
     if let Some(view) = info.buffer_view {
-        if let Some(fast) = plain_f32(&info) {
-            // Plain floats (nearly every position, normal and delta): whole elements at
-            // a time, which the compiler turns into wide loads.
-            let (bytes, stride, _) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
-            decode_plain_f32(bytes, info.byte_offset, stride, fast, &mut out);
-        } else {
-            for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| {
-                decode_element(&info, src, &mut out[i * n..(i + 1) * n], read)
-            })?;
+        match (plain, plain_f32(&info)) {
+            (Some(plain), Some(fast)) => {
+                let (bytes, stride, _) = dense_range(asset, &info, view, info.byte_offset, info.count, &p)?;
+                plain(bytes, info.byte_offset, stride, fast, &mut out);
+            }
+            _ => for_each_dense(asset, &info, view, info.byte_offset, info.count, &p, |i, src| {
+                decode_element(&info, src, &mut out[i * n..(i + 1) * n], component)
+            })?,
         }
     }
     if info.sparse {
@@ -412,7 +444,7 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
         let sp = format!("{p}/sparse/values");
         for_each_dense(asset, &info, values_view, values_offset, indices.len(), &sp, |j, src| {
             let target = indices[j] as usize;
-            decode_element(&info, src, &mut out[target * n..(target + 1) * n], read);
+            decode_element(&info, src, &mut out[target * n..(target + 1) * n], component);
         })?;
     }
     Ok((info, out))
@@ -517,20 +549,20 @@ pub(crate) fn check_sparse(asset: &Asset, info: &AccessorInfo) -> Result<()> {
 }
 
 /// For a non-normalized FLOAT scalar or vector accessor, its component count: the layout
-/// [`decode_plain_f32`] reads.
+/// [`decode_plain`] reads.
 fn plain_f32(info: &AccessorInfo) -> Option<usize> {
     let (columns, rows) = info.element_type.columns_rows();
     (info.component_type == ComponentType::F32 && columns == 1).then_some(rows)
 }
 
 /// Decodes `out.len() / n` elements of `n` little-endian floats from `bytes` at `offset`,
-/// `stride` apart (bounds checked by the caller's [`dense_range`]).
-fn decode_plain_f32(bytes: &[u8], offset: usize, stride: usize, n: usize, out: &mut [f32]) {
+/// `stride` apart (bounds checked by the caller's [`dense_range`]), widened to `T`.
+fn decode_plain<T: From<f32>>(bytes: &[u8], offset: usize, stride: usize, n: usize, out: &mut [T]) {
     // No element, no bytes to look at (the offset of an empty accessor is not checked).
     if out.is_empty() {
         return;
     }
-    let float = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    let float = |b: &[u8]| T::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
     if stride == 4 * n {
         let packed = &bytes[offset..offset + out.len() * 4];
         for (dst, src) in out.iter_mut().zip(packed.chunks_exact(4)) {
@@ -576,7 +608,7 @@ pub fn find_f32(asset: &Asset, index: usize, referenced_from: &str, matches: imp
         for first in (0..info.count).step_by(BLOCK) {
             let len = BLOCK.min(info.count - first);
             let out = &mut block[..len * n];
-            decode_plain_f32(bytes, info.byte_offset + first * stride, stride, n, out);
+            decode_plain(bytes, info.byte_offset + first * stride, stride, n, out);
             if let Some(k) = out.chunks_exact(n).position(&matches) {
                 return Ok((info, Some((first + k, out[k * n..(k + 1) * n].to_vec()))));
             }

@@ -13,7 +13,7 @@ use serde_json::{json, Map, Value};
 
 use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::gltf::bytes::{self, Bytes};
-use crate::gltf::{glb, meshopt, uri, validate};
+use crate::gltf::{glb, meshopt, uri, validate, value_rules};
 use crate::timings::{self, Phase};
 
 /// How a file is packaged.
@@ -183,7 +183,7 @@ pub struct Asset {
     /// for a plain view): what accessors over it read. Never written.
     decoded: Vec<Option<Vec<u8>>>,
     /// The accessors' declared bounds are still to be compared with their values
-    /// ([`Asset::check_declared_bounds`]): saving does it while it writes.
+    /// ([`Asset::check_values`]): saving does it while it writes.
     bounds_unchecked: bool,
     /// Accessors (sorted) whose bounds a caller compares itself, where it reads their
     /// values anyway ([`Asset::bounds_checked_elsewhere`]).
@@ -330,9 +330,10 @@ impl Asset {
         let check = timings::span(Phase::ParseJson);
         let mut problems = validate::check_document(&asset);
         // Comparing declared bounds with values reads every POSITION and target delta,
-        // which saving does while it writes; a document let through is told in full now.
+        // which saving does while it writes, with the rules of the values' uses; a
+        // document let through is told in full now.
         match options.allow_invalid {
-            true => problems.extend(validate::declared_bounds(&asset, &[])),
+            true => problems.extend(asset.value_problems(&[])),
             false => asset.bounds_unchecked = true,
         }
         if !options.allow_invalid {
@@ -512,14 +513,16 @@ impl Asset {
     }
 
     /// Refuses the document when an accessor's declared `min` or `max` is not the bound
-    /// of its values (as the Khronos validator compares them), unless the load already
+    /// of its values (as the Khronos validator compares them), or when values break a
+    /// rule of their use that the validator reports as an error (unit normals, weights
+    /// that sum to 1, increasing key times, …: [`value_rules`]), unless the load already
     /// let such problems through as warnings (`--allow-invalid`). Saving calls this while
-    /// it writes, so that no output inherits a wrong bound.
-    pub fn check_declared_bounds(&self) -> Result<()> {
+    /// it writes, so that no output inherits them.
+    pub fn check_values(&self) -> Result<()> {
         if !self.bounds_unchecked {
             return Ok(());
         }
-        match validate::refusal(&validate::declared_bounds(self, &self.bounds_elsewhere)) {
+        match validate::refusal(&self.value_problems(&self.bounds_elsewhere)) {
             None => Ok(()),
             Some(refusal) => Err(match &self.source {
                 Some(source) => refusal.in_file(source),
@@ -528,13 +531,23 @@ impl Asset {
         }
     }
 
-    /// Whether [`Asset::check_declared_bounds`] is still to compare the declared bounds:
-    /// false when the load did (letting problems through with `--allow-invalid`).
+    /// The problems [`Asset::check_values`] refuses, the bounds of the accessors in
+    /// `bounds_elsewhere` (sorted) left out.
+    fn value_problems(&self, bounds_elsewhere: &[usize]) -> Vec<validate::Problem> {
+        let (mut bounds, rules) =
+            rayon::join(|| validate::declared_bounds(self, bounds_elsewhere), || value_rules::problems(self));
+        bounds.extend(rules);
+        bounds
+    }
+
+    /// Whether [`Asset::check_values`] is still to compare the declared bounds and check
+    /// the values' rules: false when the load did (letting problems through with
+    /// `--allow-invalid`).
     pub fn bounds_unchecked(&self) -> bool {
         self.bounds_unchecked
     }
 
-    /// Leaves the bounds of `accessors` out of [`Asset::check_declared_bounds`]: the
+    /// Leaves the bounds of `accessors` out of [`Asset::check_values`]: the
     /// caller compares them where it reads their values anyway (a build, in the value
     /// scans it makes while it writes), and refuses the output itself on a mismatch.
     pub fn bounds_checked_elsewhere(&mut self, accessors: impl IntoIterator<Item = usize>) {

@@ -11,6 +11,7 @@ pub mod meshopt;
 mod save;
 pub mod uri;
 pub mod validate;
+pub mod value_rules;
 
 pub use asset::{Asset, Buffer, BufferOrigin, Container, LoadOptions};
 pub use bytes::{Bytes, Vec3Array, MAP_THRESHOLD};

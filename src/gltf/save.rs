@@ -94,8 +94,8 @@ pub fn save_with_files(asset: &Asset, path: &Path, extra: &[(PathBuf, Vec<u8>)],
 
 /// Like [`save_with_files`], renaming the written files into place only once `ready`
 /// passes; it runs while they are written, and its error comes before any of writing's.
-/// Every save compares the asset's declared bounds with its values meanwhile too
-/// ([`Asset::check_declared_bounds`]); that error comes after `ready`'s.
+/// Every save checks the asset's values meanwhile too (declared bounds and the rules of
+/// their uses, [`Asset::check_values`]); that error comes after `ready`'s.
 pub fn save_with_files_when(
     asset: &Asset,
     path: &Path,
@@ -113,8 +113,8 @@ pub fn save_with_files_when(
         write_temps(&files, options)
     };
     let checked = || {
-        let (ready, bounds) = rayon::join(ready, || asset.check_declared_bounds());
-        ready.and(bounds)
+        let (ready, values) = rayon::join(ready, || asset.check_values());
+        ready.and(values)
     };
     let (written, ready) = rayon::join(write, checked);
     // Unless both pass, the temporary files are removed as they drop.

@@ -285,12 +285,9 @@ impl DeclaredBounds {
         if declared_bounds_shape(acc, &info) != Ok(true) {
             return None;
         }
-        // The validator cannot decode a compressed view, so it never compares the bounds
-        // of what one holds; gltfpack declares the bounds of the values it quantized,
-        // which its filters then round. Such an accessor is let be.
-        let sparse_views = ["indices", "values"].map(|part| acc.pointer(&format!("/sparse/{part}/bufferView")));
-        let views = std::iter::once(acc.get("bufferView")).chain(sparse_views);
-        if views.flatten().filter_map(Value::as_u64).any(|v| asset.decoded_view(v as usize).is_some()) {
+        // gltfpack declares the bounds of the values it quantized, which its filters
+        // then round.
+        if reads_compressed_view(asset, acc) {
             return None;
         }
         let float = info.component_type == accessor::ComponentType::F32;
@@ -329,6 +326,16 @@ impl DeclaredBounds {
         }
         problems
     }
+}
+
+/// Whether accessor `acc` reads a bufferView decoded from `EXT_meshopt_compression`
+/// (for its elements or its sparse parts). The validator cannot decode such a view, so
+/// it checks nothing about the values one holds; neither does morphmix, beyond what
+/// decoding a mesh needs.
+pub fn reads_compressed_view(asset: &Asset, acc: &Value) -> bool {
+    let sparse_views = ["indices", "values"].map(|part| acc.pointer(&format!("/sparse/{part}/bufferView")));
+    let views = std::iter::once(acc.get("bufferView")).chain(sparse_views);
+    views.flatten().filter_map(Value::as_u64).any(|v| asset.decoded_view(v as usize).is_some())
 }
 
 /// Whether accessor `acc` declares `min` or `max`; an error (its key and what is wrong)

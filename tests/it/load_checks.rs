@@ -15,21 +15,21 @@ use std::time::{Duration, Instant};
 use crate::common::{assets, fixtures, validator};
 use serde_json::{json, Value};
 
-const FAST: Duration = Duration::from_secs(1);
-const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+pub(crate) const FAST: Duration = Duration::from_secs(1);
+pub(crate) const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
 
-fn run(args: &[OsString]) -> (Option<i32>, String, Duration) {
+pub(crate) fn run(args: &[OsString]) -> (Option<i32>, String, Duration) {
     let started = Instant::now();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_morphmix")).args(args).output().expect("morphmix runs");
     (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned(), started.elapsed())
 }
 
-fn os(list: &[&dyn AsRef<std::ffi::OsStr>]) -> Vec<OsString> {
+pub(crate) fn os(list: &[&dyn AsRef<std::ffi::OsStr>]) -> Vec<OsString> {
     list.iter().map(|a| a.as_ref().to_os_string()).collect()
 }
 
 /// The triangle GLB after `edit`.
-fn triangle_glb(edit: impl FnOnce(&mut Value, &mut Vec<u8>)) -> Vec<u8> {
+pub(crate) fn triangle_glb(edit: impl FnOnce(&mut Value, &mut Vec<u8>)) -> Vec<u8> {
     let (mut json, mut bin) = fixtures::triangle(TRIANGLE);
     edit(&mut json, &mut bin);
     morphmix::gltf::glb::write(json.to_string().as_bytes(), Some(&bin)).unwrap()
@@ -53,19 +53,19 @@ fn with_image(json: &mut Value, bin: &mut Vec<u8>) -> usize {
     view
 }
 
-struct Refusal {
-    label: &'static str,
-    glb: Vec<u8>,
+pub(crate) struct Refusal {
+    pub label: &'static str,
+    pub glb: Vec<u8>,
     /// Texts the message must hold (the pointer first).
-    expected: Vec<&'static str>,
+    pub expected: Vec<&'static str>,
     /// The validator's code for it, when the validator reports one.
-    code: Option<&'static str>,
+    pub code: Option<&'static str>,
 }
 
 /// Each GLB: `copy` exits 1 within [`FAST`] naming the pointer and writes nothing; the
 /// validator (when installed) reports an error on it too; and with `--allow-invalid`,
 /// `copy` writes it through with a warning saying so.
-fn refuse_all(title: &str, cases: Vec<Refusal>) {
+pub(crate) fn refuse_all(title: &str, cases: Vec<Refusal>) {
     let mut rows = Vec::new();
     for case in cases {
         let dir = tempfile::tempdir().unwrap();

@@ -46,5 +46,6 @@ mod serve;
 mod serve_browser;
 mod tidy;
 mod validator_selftest;
+mod value_rules;
 mod vertex_order;
 mod vrm;
