@@ -105,7 +105,7 @@ pub fn check_extensions(json: &Value, options: &LoadOptions) -> Result<Vec<Warni
 
 /// Every structural problem of a loaded asset's document, in document order (buffers,
 /// bufferViews, accessors and the shape of their bounds, the bounds POSITION needs,
-/// images, then references between objects). Bounds against values are
+/// images, references between objects, then the node hierarchy and transforms). Bounds against values are
 /// [`declared_bounds`].
 pub fn check_document(asset: &Asset) -> Vec<Problem> {
     let mut problems = Vec::new();
@@ -226,6 +226,7 @@ pub fn check_document(asset: &Asset) -> Vec<Problem> {
         }
     }
     check_references(json, &mut problems);
+    check_nodes(json, &mut problems);
     problems
 }
 
@@ -496,6 +497,131 @@ fn check_references(json: &Value, problems: &mut Vec<Problem>) {
         }
     }
     problems.extend(channel_problems);
+}
+
+/// The node hierarchy and transforms: each node the child of one parent at most, no node
+/// its own ancestor, scene roots that are nobody's child (walking a hierarchy that breaks
+/// these can visit a node once per path to it, exponentially often); transforms of the
+/// right shape, a matrix or TRS (not both), unit rotations; morph weights, on meshes and
+/// on the nodes that show them, one per target; a skin only on a node whose mesh has
+/// joints.
+fn check_nodes(json: &Value, problems: &mut Vec<Problem>) {
+    let nodes = json.get("nodes").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+    let meshes = json.get("meshes").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+    let mut problem = |place: String, message: String| problems.push(Problem { place, message });
+    let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
+    for (i, node) in nodes.iter().enumerate() {
+        let np = format!("/nodes/{i}");
+        let children = node.get("children").and_then(Value::as_array);
+        if children.is_some_and(Vec::is_empty) {
+            problem(format!("{np}/children"), "children is an empty array (leave it out instead)".into());
+        }
+        for (c, child) in children.into_iter().flatten().enumerate() {
+            let Some(child) = child.as_u64().map(|c| c as usize).filter(|&c| c < nodes.len()) else { continue };
+            match parent[child] {
+                Some(p) => problem(
+                    format!("{np}/children/{c}"),
+                    format!("node {child} is already a child of node {p}; a node has one parent at most"),
+                ),
+                None => parent[child] = Some(i),
+            }
+        }
+        check_transform(node, &np, &mut problem);
+        let targets =
+            |mesh: &Value| mesh.pointer("/primitives/0/targets").and_then(Value::as_array).map_or(0, Vec::len);
+        let mesh = node.get("mesh").and_then(Value::as_u64).and_then(|m| meshes.get(m as usize));
+        for key in ["skin", "weights"] {
+            if node.get(key).is_some() && node.get("mesh").is_none() {
+                problem(format!("{np}/{key}"), format!("a node without a mesh has no {key}"));
+            }
+        }
+        if let (Some(weights), Some(mesh)) = (node.get("weights").and_then(Value::as_array), mesh) {
+            if weights.len() != targets(mesh) {
+                let message = format!("{} weights, but its mesh has {} morph targets", weights.len(), targets(mesh));
+                problem(format!("{np}/weights"), message);
+            }
+        }
+        if let (Some(_), Some(mesh)) = (node.get("skin"), mesh) {
+            let primitives = mesh.get("primitives").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+            if !primitives.is_empty() && primitives.iter().all(|p| p.pointer("/attributes/JOINTS_0").is_none()) {
+                problem(format!("{np}/skin"), "a skin on a node whose mesh has no JOINTS_0".into());
+            }
+        }
+    }
+    for (i, own) in parent.iter().enumerate() {
+        // With one parent each, following parents either ends at a root or comes round;
+        // a loop is named at each node on it.
+        let mut at = *own;
+        for _ in 0..nodes.len() {
+            match at {
+                Some(p) if p == i => {
+                    problem(
+                        format!("/nodes/{i}"),
+                        format!("node {i} is its own ancestor: its children lead back to it"),
+                    );
+                    break;
+                }
+                Some(p) => at = parent[p],
+                None => break,
+            }
+        }
+    }
+    for (s, scene) in json.get("scenes").and_then(Value::as_array).into_iter().flatten().enumerate() {
+        for (k, root) in scene.get("nodes").and_then(Value::as_array).into_iter().flatten().enumerate() {
+            if let Some(p) = root.as_u64().and_then(|n| parent.get(n as usize).copied().flatten()) {
+                problem(
+                    format!("/scenes/{s}/nodes/{k}"),
+                    format!("node {root} is a child of node {p}, so it cannot be a root of the scene"),
+                );
+            }
+        }
+    }
+    for (m, mesh) in meshes.iter().enumerate() {
+        let targets = mesh.pointer("/primitives/0/targets").and_then(Value::as_array).map_or(0, Vec::len);
+        if let Some(weights) = mesh.get("weights").and_then(Value::as_array) {
+            if weights.len() != targets {
+                problem(
+                    format!("/meshes/{m}/weights"),
+                    format!("{} weights for {targets} morph targets", weights.len()),
+                );
+            }
+        }
+    }
+}
+
+/// A node's `matrix`, `translation`, `rotation` and `scale`: each the right count of
+/// numbers, a matrix or the others but not both, and a rotation that is a unit
+/// quaternion (within the validator's tolerance).
+fn check_transform(node: &Value, np: &str, problem: &mut impl FnMut(String, String)) {
+    let mut numbers = |key: &str, len: usize| -> Option<Vec<f64>> {
+        let value = node.get(key)?;
+        let items: Option<Vec<f64>> =
+            value.as_array().filter(|a| a.len() == len).and_then(|a| a.iter().map(Value::as_f64).collect());
+        if items.is_none() {
+            problem(format!("{np}/{key}"), format!("{key} must be an array of {len} numbers, not {value}"));
+        }
+        items
+    };
+    let matrix = numbers("matrix", 16);
+    let trs = [numbers("translation", 3), numbers("rotation", 4), numbers("scale", 3)];
+    if matrix.is_some() && trs.iter().any(Option::is_some) {
+        problem(format!("{np}/matrix"), "a node has a matrix or translation, rotation and scale, not both".into());
+    }
+    if let Some(q) = &trs[1] {
+        let length = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+        if q.iter().any(|c| !(-1.0..=1.0).contains(c)) {
+            problem(format!("{np}/rotation"), format!("rotation {q:?} has a component outside -1..1"));
+        } else if (length - 1.0).abs() > crate::gltf::value_rules::UNIT_QUATERNION_TOLERANCE {
+            problem(
+                format!("{np}/rotation"),
+                format!(
+                    "rotation has length {}, more than {} from 1; a rotation is a unit quaternion",
+                    length as f32,
+                    crate::gltf::value_rules::UNIT_QUATERNION_TOLERANCE
+                ),
+            );
+        }
+    }
 }
 
 #[cfg(test)]

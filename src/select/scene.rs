@@ -29,11 +29,15 @@ pub(super) fn showing_node(asset: &Asset, mesh: usize) -> Option<(usize, Mat4)> 
         .and_then(Value::as_array)
         .map(|r| r.iter().filter_map(|n| n.as_u64().map(|n| n as usize)).collect())
         .unwrap_or_default();
-    let mut stack: Vec<(usize, Mat4, usize)> = roots.into_iter().rev().map(|r| (r, Mat4::IDENTITY, 0)).collect();
-    while let Some((n, parent, depth)) = stack.pop() {
+    let mut stack: Vec<(usize, Mat4)> = roots.into_iter().rev().map(|r| (r, Mat4::IDENTITY)).collect();
+    // Each node once, by the first path to it: in a valid hierarchy there is one, and an
+    // invalid one let through (a node with two parents, a loop) must not be walked once
+    // per path, which can be exponentially many.
+    let mut visited = vec![false; nodes.len()];
+    while let Some((n, parent)) = stack.pop() {
         let Some(node) = nodes.get(n) else { continue };
-        if depth > nodes.len() {
-            break; // a cycle in the node hierarchy: invalid, and not ours to loop on
+        if std::mem::replace(&mut visited[n], true) {
+            continue;
         }
         let world = parent * local_matrix(node);
         if node.get("mesh").and_then(Value::as_u64) == Some(mesh as u64) {
@@ -41,16 +45,18 @@ pub(super) fn showing_node(asset: &Asset, mesh: usize) -> Option<(usize, Mat4)> 
         }
         for c in node.get("children").and_then(Value::as_array).into_iter().flatten().rev() {
             if let Some(c) = c.as_u64() {
-                stack.push((c as usize, world, depth + 1));
+                stack.push((c as usize, world));
             }
         }
     }
     None
 }
 
-/// The world matrix of every node, from the parent links of `children` (a node that
-/// is nobody's child is a root; a cycle stops at identity).
-fn world_matrices(asset: &Asset) -> Vec<Mat4> {
+/// The world matrix of each of `wanted` (`None` for one that is not a node), from the
+/// parent links of `children` (a node that is nobody's child is a root; a cycle stops at
+/// identity). Only the wanted nodes are walked, each up to its root: a skin's joints,
+/// not every node of a hierarchy that may be deep.
+fn world_matrices(asset: &Asset, wanted: &[usize]) -> Vec<Option<Mat4>> {
     let nodes = asset.array("nodes");
     let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
     for (i, node) in nodes.iter().enumerate() {
@@ -60,19 +66,18 @@ fn world_matrices(asset: &Asset) -> Vec<Mat4> {
             }
         }
     }
-    (0..nodes.len())
-        .map(|mut n| {
-            let mut world = Mat4::IDENTITY;
-            for _ in 0..=nodes.len() {
-                world = local_matrix(&nodes[n]) * world;
-                match parent[n] {
-                    Some(p) => n = p,
-                    None => return world,
-                }
+    let world = |mut n: usize| {
+        let mut world = Mat4::IDENTITY;
+        for _ in 0..=nodes.len() {
+            world = local_matrix(&nodes[n]) * world;
+            match parent[n] {
+                Some(p) => n = p,
+                None => return world,
             }
-            Mat4::IDENTITY
-        })
-        .collect()
+        }
+        Mat4::IDENTITY
+    };
+    wanted.iter().map(|&n| (n < nodes.len()).then(|| world(n))).collect()
 }
 
 /// world(joint) · inverseBind(joint) for each joint of skin `skin`; `None` when the skin
@@ -85,7 +90,7 @@ fn joint_matrices(asset: &Asset, skin: usize) -> Option<Vec<Mat4>> {
         .iter()
         .map(|j| j.as_u64().map(|j| j as usize))
         .collect::<Option<Vec<usize>>>()?;
-    let worlds = world_matrices(asset);
+    let worlds = world_matrices(asset, &joints);
     let inverse_binds: Vec<Mat4> = match skin_json.get("inverseBindMatrices").and_then(Value::as_u64) {
         Some(i) => {
             let (info, data) =
@@ -97,7 +102,7 @@ fn joint_matrices(asset: &Asset, skin: usize) -> Option<Vec<Mat4>> {
         }
         None => vec![Mat4::IDENTITY; joints.len()],
     };
-    joints.iter().zip(inverse_binds).map(|(&j, ib)| worlds.get(j).map(|w| *w * ib)).collect()
+    worlds.into_iter().zip(inverse_binds).map(|(w, ib)| w.map(|w| w * ib)).collect()
 }
 
 /// Where the default scene places the nodes of a mesh, with no animation applied: what

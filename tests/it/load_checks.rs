@@ -535,3 +535,141 @@ fn batch_jobs_on_one_asset_write_what_separate_builds_write() {
         assert!(batched == std::fs::read(&alone).unwrap(), "{r}: the batch wrote other bytes than a build alone");
     }
 }
+
+/// The triangle with nodes appended after `edit` of its node list (node 0 shows the
+/// mesh and is the scene's root).
+fn with_nodes(edit: impl FnOnce(&mut Vec<Value>, &mut Vec<Value>)) -> Vec<u8> {
+    triangle_glb(|json, _| {
+        let mut nodes = json["nodes"].as_array().unwrap().clone();
+        let mut roots = json["scenes"][0]["nodes"].as_array().unwrap().clone();
+        edit(&mut nodes, &mut roots);
+        json["nodes"] = json!(nodes);
+        json["scenes"][0]["nodes"] = json!(roots);
+    })
+}
+
+#[test]
+fn node_hierarchies_transforms_and_weights_the_output_would_inherit_are_refused() {
+    let cases = vec![
+        Refusal {
+            label: "a node with two parents",
+            glb: with_nodes(|nodes, roots| {
+                nodes.extend([json!({"children": [3]}), json!({"children": [3]}), json!({"name": "shared"})]);
+                roots.extend([json!(1), json!(2)]);
+            }),
+            expected: vec!["/nodes/2/children/0", "node 3 is already a child of node 1"],
+            code: Some("NODE_PARENT_OVERRIDE"),
+        },
+        Refusal {
+            label: "two nodes that are each other's child",
+            glb: with_nodes(|nodes, _| nodes.extend([json!({"children": [2]}), json!({"children": [1]})])),
+            expected: vec!["/nodes/1", "node 1 is its own ancestor"],
+            code: Some("NODE_LOOP"),
+        },
+        Refusal {
+            label: "a scene root that is another node's child",
+            glb: with_nodes(|nodes, roots| {
+                nodes.push(json!({"children": [0]}));
+                roots.push(json!(1));
+            }),
+            expected: vec!["/scenes/0/nodes/0", "node 0 is a child of node 1, so it cannot be a root"],
+            code: Some("SCENE_NON_ROOT_NODE"),
+        },
+        Refusal {
+            label: "an empty children array",
+            glb: with_nodes(|nodes, _| nodes[0]["children"] = json!([])),
+            expected: vec!["/nodes/0/children", "children is an empty array"],
+            code: Some("EMPTY_ENTITY"),
+        },
+        Refusal {
+            label: "a rotation of length 0.5",
+            glb: with_nodes(|nodes, _| nodes[0]["rotation"] = json!([0.0, 0.0, 0.0, 0.5])),
+            expected: vec!["/nodes/0/rotation", "rotation has length 0.5, more than 0.00769 from 1"],
+            code: Some("ROTATION_NON_UNIT"),
+        },
+        Refusal {
+            label: "a matrix and a translation",
+            glb: with_nodes(|nodes, _| {
+                nodes[0]["matrix"] = json!([2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 1]);
+                nodes[0]["translation"] = json!([0, 1, 0]);
+            }),
+            expected: vec!["/nodes/0/matrix", "a matrix or translation, rotation and scale, not both"],
+            code: Some("NODE_MATRIX_TRS"),
+        },
+        Refusal {
+            label: "a scale of two numbers",
+            glb: with_nodes(|nodes, _| nodes[0]["scale"] = json!([1, 1])),
+            expected: vec!["/nodes/0/scale", "scale must be an array of 3 numbers, not [1,1]"],
+            code: Some("ARRAY_LENGTH_NOT_IN_LIST"),
+        },
+        Refusal {
+            label: "two mesh weights for one target",
+            glb: triangle_glb(|json, _| json["meshes"][0]["weights"] = json!([0.0, 0.5])),
+            expected: vec!["/meshes/0/weights", "2 weights for 1 morph targets"],
+            code: Some("MESH_INVALID_WEIGHTS_COUNT"),
+        },
+        Refusal {
+            label: "two node weights for one target",
+            glb: with_nodes(|nodes, _| nodes[0]["weights"] = json!([0.0, 0.5])),
+            expected: vec!["/nodes/0/weights", "2 weights, but its mesh has 1 morph targets"],
+            code: Some("NODE_WEIGHTS_INVALID"),
+        },
+        Refusal {
+            label: "a skin on a node whose mesh has no joints",
+            glb: triangle_glb(|json, _| {
+                json["nodes"].as_array_mut().unwrap().push(json!({"name": "joint"}));
+                json["scenes"][0]["nodes"].as_array_mut().unwrap().push(json!(1));
+                json["skins"] = json!([{"joints": [1]}]);
+                json["nodes"][0]["skin"] = json!(0);
+            }),
+            expected: vec!["/nodes/0/skin", "a skin on a node whose mesh has no JOINTS_0"],
+            code: Some("NODE_SKIN_WITH_NON_SKINNED_MESH"),
+        },
+    ];
+    refuse_all("Nodes", cases);
+}
+
+/// 60 nodes, each the child of the two before it: a build refuses the hierarchy at
+/// once, and with `--allow-invalid` walks each node once instead of once per path
+/// (about 10¹² of them), so it finishes.
+#[test]
+fn a_hierarchy_with_exponentially_many_paths_is_refused_and_walked_once_when_allowed() {
+    let glb = with_nodes(|nodes, roots| {
+        let first = nodes.len();
+        for i in 0..60 {
+            let children: Vec<usize> = [i + 1, i + 2].into_iter().filter(|&c| c < 60).map(|c| first + c).collect();
+            nodes.push(if children.is_empty() { json!({"name": "leaf"}) } else { json!({"children": children}) });
+        }
+        // Depth-first from this root first, the mesh's node after it.
+        roots.insert(0, json!(first));
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("paths.glb");
+    std::fs::write(&input, glb).unwrap();
+    if let Some(reports) = validator::validate(&[&input]) {
+        assert!(reports[0].has_code("NODE_PARENT_OVERRIDE"), "{:?}", reports[0]);
+    }
+    let recipe = recipe(dir.path(), "up");
+    let out = dir.path().join("out.glb");
+    let (code, stderr, elapsed) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(elapsed < FAST, "took {elapsed:?}");
+    assert!(stderr.contains("is already a child of node"), "{stderr}");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_morphmix"))
+        .args(os(&[&"build", &recipe, &"-i", &input, &"-o", &out, &"--allow-invalid", &"-q"]))
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > Duration::from_secs(120) {
+            child.kill().unwrap();
+            panic!("still walking the hierarchy after {:?}", started.elapsed());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status:?}");
+    assert!(out.exists());
+}
