@@ -512,7 +512,9 @@ impl Asset {
         self.decoded.get(index)?.as_deref()
     }
 
-    /// Refuses the document when an accessor's declared `min` or `max` is not the bound
+    /// Refuses the document when it breaks a rule that only matters to what is written
+    /// ([`validate::written_rules`]: attribute names and formats, animation counts, …),
+    /// when an accessor's declared `min` or `max` is not the bound
     /// of its values (as the Khronos validator compares them), or when values break a
     /// rule of their use that the validator reports as an error (unit normals, weights
     /// that sum to 1, increasing key times, …: [`value_rules`]), unless the load already
@@ -531,13 +533,16 @@ impl Asset {
         }
     }
 
-    /// The problems [`Asset::check_values`] refuses, the bounds of the accessors in
+    /// The problems [`Asset::check_values`] refuses (the document's rules for what is
+    /// written, then bounds, then values), the bounds of the accessors in
     /// `bounds_elsewhere` (sorted) left out.
     fn value_problems(&self, bounds_elsewhere: &[usize]) -> Vec<validate::Problem> {
-        let (mut bounds, rules) =
+        let (bounds, rules) =
             rayon::join(|| validate::declared_bounds(self, bounds_elsewhere), || value_rules::problems(self));
-        bounds.extend(rules);
-        bounds
+        let mut problems = validate::written_rules(&self.json);
+        problems.extend(bounds);
+        problems.extend(rules);
+        problems
     }
 
     /// Whether [`Asset::check_values`] is still to compare the declared bounds and check

@@ -5,11 +5,13 @@
 pub mod accessor;
 mod asset;
 mod bytes;
+mod document_rules;
 pub mod gl;
 pub mod glb;
 pub mod meshopt;
 mod save;
 pub mod uri;
+mod usage_rules;
 pub mod validate;
 pub mod value_rules;
 

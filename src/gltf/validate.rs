@@ -20,10 +20,10 @@ use rayon::prelude::*;
 use serde_json::Value;
 
 use crate::error::{Error, ErrorKind, Result, Warning};
-use crate::gltf::{accessor, Asset, LoadOptions};
+use crate::gltf::{accessor, document_rules, usage_rules, Asset, LoadOptions};
 
 /// The root arrays of glTF 2.0, each of which must not be empty when present.
-const ROOT_ARRAYS: &[&str] = &[
+pub(super) const ROOT_ARRAYS: &[&str] = &[
     "extensionsUsed",
     "extensionsRequired",
     "accessors",
@@ -105,7 +105,8 @@ pub fn check_extensions(json: &Value, options: &LoadOptions) -> Result<Vec<Warni
 
 /// Every structural problem of a loaded asset's document, in document order (buffers,
 /// bufferViews, accessors and the shape of their bounds, the bounds POSITION needs,
-/// images, references between objects, then the node hierarchy and transforms). Bounds against values are
+/// images, references between objects, then the node hierarchy and transforms). The
+/// rules that matter only to what is written are [`written_rules`]. Bounds against values are
 /// [`declared_bounds`].
 pub fn check_document(asset: &Asset) -> Vec<Problem> {
     let mut problems = Vec::new();
@@ -227,6 +228,19 @@ pub fn check_document(asset: &Asset) -> Vec<Problem> {
     }
     check_references(json, &mut problems);
     check_nodes(json, &mut problems);
+    problems
+}
+
+/// The problems of the document's JSON that only an output would inherit, which saving
+/// checks ([`Asset::check_values`]) after decoding has made its own, more precise
+/// checks of the same things: the rules of `document_rules` (attributes, animations,
+/// cameras, materials, names, extensions, empty arrays) and of `usage_rules` (accessor
+/// formats and layouts by use).
+pub fn written_rules(json: &Value) -> Vec<Problem> {
+    let mut problems = Vec::new();
+    let mut problem = |place, message| problems.push(Problem { place, message });
+    document_rules::check(json, &mut problem);
+    usage_rules::check(json, &mut problem);
     problems
 }
 

@@ -350,7 +350,14 @@ fn unknown_required_extensions_are_refused_unless_allowed() {
     std::fs::write(
         &input,
         triangle_glb(|json, _| {
-            json["extensionsUsed"] = json!(["KHR_texture_transform", "ACME_packed_positions", "ACME_other"]);
+            let used = [
+                "KHR_animation_pointer",
+                "EXT_unknown_thing",
+                "KHR_texture_transform",
+                "ACME_packed_positions",
+                "ACME_other",
+            ];
+            json["extensionsUsed"] = json!(used);
             json["extensionsRequired"] = json!(["KHR_texture_transform", "ACME_packed_positions", "ACME_other"]);
         }),
     )
@@ -374,7 +381,8 @@ fn unknown_required_extensions_are_refused_unless_allowed() {
         &input,
         triangle_glb(|json, _| {
             let known = json!(["KHR_texture_transform", "KHR_materials_unlit", "KHR_mesh_quantization", "VRMC_vrm"]);
-            json["extensionsUsed"] = known.clone();
+            json["extensionsUsed"] = json!(["KHR_animation_pointer", "EXT_unknown_thing"]);
+            json["extensionsUsed"].as_array_mut().unwrap().extend(known.as_array().unwrap().clone());
             json["extensionsRequired"] = known;
         }),
     )

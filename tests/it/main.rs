@@ -22,6 +22,7 @@ mod cli;
 mod compressed;
 mod decoder;
 mod docs;
+mod document_rules;
 mod face;
 mod falloff_density;
 mod falloff_quality;

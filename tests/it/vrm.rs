@@ -207,6 +207,7 @@ fn vrm0_build_json_reports_groups_and_updates() {
     let json = asset.json_mut();
     json["extensions"].as_object_mut().unwrap().remove("VRMC_vrm");
     json["extensions"]["VRM"] = json!({"blendShapeMaster": {"blendShapeGroups": []}});
+    json["extensionsUsed"] = json!(["VRM"]);
     let input = dir.path().join("v0.vrm");
     std::fs::write(&input, morphmix::gltf::glb_bytes(&asset).unwrap()).unwrap();
     let recipe = dir.path().join("t.yaml");

@@ -1,0 +1,338 @@
+//! Rules on the document's JSON that the Khronos glTF-Validator reports as errors,
+//! beyond the structure [`super::validate::check_document`] checks first (buffers,
+//! views, accessors, references, nodes): the attributes of a mesh primitive and of its
+//! morph targets, animation channels and the counts of their samplers, cameras,
+//! materials' factors, names, and the arrays that must not be empty. Saving writes the
+//! JSON it does not edit as it is, so each of these would reach the output.
+//!
+//! | rule | validator code |
+//! |---|---|
+//! | attribute names glTF defines (or `_` for an application's own) | `MESH_PRIMITIVE_INVALID_ATTRIBUTE` |
+//! | `TEXCOORD_n`, `COLOR_n`, `JOINTS_n`, `WEIGHTS_n` numbered from 0 without gaps | `MESH_PRIMITIVE_INDEXED_SEMANTIC_CONTINUITY` |
+//! | as many `JOINTS_n` as `WEIGHTS_n` | `MESH_PRIMITIVE_JOINTS_WEIGHTS_MISMATCH` |
+//! | one count for every attribute of a primitive | `MESH_PRIMITIVE_UNEQUAL_ACCESSOR_COUNT` |
+//! | a target's attributes also on the primitive, of its count | `MESH_PRIMITIVE_MORPH_TARGET_NO_BASE_ACCESSOR`, `…_INVALID_ATTRIBUTE_COUNT` |
+//! | a channel's target animated by no other channel | `ANIMATION_DUPLICATE_TARGETS` |
+//! | a sampler's output: one key (three for a cubic spline) per input time, times the targets for `weights` | `ANIMATION_SAMPLER_OUTPUT_ACCESSOR_INVALID_COUNT` |
+//! | input times with `min` and `max`; a cubic spline of two keys at least | `ANIMATION_SAMPLER_INPUT_ACCESSOR_WITHOUT_BOUNDS`, `…_TOO_FEW_ELEMENTS` |
+//! | `weights` animated only on a node whose mesh has morph targets | `ANIMATION_CHANNEL_TARGET_NODE_WEIGHTS_NO_MORPHS` |
+//! | a perspective camera's `zfar` beyond `znear`, an orthographic one's `xmag`, `ymag` not 0 | `CAMERA_ZFAR_LEQUAL_ZNEAR`, `CAMERA_XMAG_YMAG_ZERO` |
+//! | materials' factors within their ranges, of their lengths | `VALUE_NOT_IN_RANGE`, `ARRAY_LENGTH_NOT_IN_LIST` |
+//! | names are strings | `TYPE_MISMATCH` |
+//! | `normalized` only on byte and short components | `ACCESSOR_NORMALIZED_INVALID` |
+//! | every extension object named in `extensionsUsed` | `UNDECLARED_EXTENSION` |
+//! | every required extension used; `KHR_mesh_quantization` required | `UNUSED_EXTENSION_REQUIRED`, `NON_REQUIRED_EXTENSION` |
+//! | joints, scene nodes, targets, channels and samplers not empty | `EMPTY_ENTITY` |
+
+use serde_json::Value;
+
+use crate::gltf::validate::ROOT_ARRAYS;
+
+/// Reports each broken rule (the table above) to `problem` (place, message), in
+/// document order.
+pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
+    // Every root array but the extension lists holds objects that may have a name.
+    for key in ROOT_ARRAYS.iter().filter(|k| !k.starts_with("extensions")) {
+        for (i, object) in items(json, key).iter().enumerate() {
+            if object.get("name").is_some_and(|n| !n.is_string()) {
+                problem(format!("/{key}/{i}/name"), "name must be a string".into());
+            }
+        }
+    }
+    for (i, accessor) in items(json, "accessors").iter().enumerate() {
+        let wide = matches!(accessor.get("componentType").and_then(Value::as_u64), Some(5125 | 5126));
+        if wide && accessor.get("normalized").and_then(Value::as_bool) == Some(true) {
+            problem(format!("/accessors/{i}/normalized"), "only byte and short components can be normalized".into());
+        }
+    }
+    let used: Vec<&str> = items(json, "extensionsUsed").iter().filter_map(Value::as_str).collect();
+    let required: Vec<&str> = items(json, "extensionsRequired").iter().filter_map(Value::as_str).collect();
+    for (i, name) in required.iter().enumerate() {
+        if !used.contains(name) {
+            problem(format!("/extensionsRequired/{i}"), format!("{name} is required but not listed in extensionsUsed"));
+        }
+    }
+    // Quantized attributes cannot be read without the extension.
+    if let Some(i) =
+        used.iter().position(|&e| e == "KHR_mesh_quantization").filter(|_| !required.contains(&"KHR_mesh_quantization"))
+    {
+        problem(format!("/extensionsUsed/{i}"), "KHR_mesh_quantization must also be in extensionsRequired".into());
+    }
+    undeclared_extensions(json, &mut String::new(), &used, problem);
+    for (key, inner) in
+        [("skins", "joints"), ("scenes", "nodes"), ("animations", "channels"), ("animations", "samplers")]
+    {
+        for (i, object) in items(json, key).iter().enumerate() {
+            if object.get(inner).and_then(Value::as_array).is_some_and(Vec::is_empty) {
+                problem(format!("/{key}/{i}/{inner}"), format!("{inner} is an empty array (leave it out instead)"));
+            }
+        }
+    }
+    let count = |a: Option<&Value>| -> Option<u64> {
+        let a = a?.as_u64()?;
+        items(json, "accessors").get(a as usize)?.get("count")?.as_u64()
+    };
+    for (m, mesh) in items(json, "meshes").iter().enumerate() {
+        for (p, prim) in items(mesh, "primitives").iter().enumerate() {
+            check_primitive(prim, &format!("/meshes/{m}/primitives/{p}"), &count, problem);
+        }
+    }
+    for (a, animation) in items(json, "animations").iter().enumerate() {
+        check_animation(json, animation, &format!("/animations/{a}"), &count, problem);
+    }
+    for (c, camera) in items(json, "cameras").iter().enumerate() {
+        check_camera(camera, &format!("/cameras/{c}"), problem);
+    }
+    for (i, material) in items(json, "materials").iter().enumerate() {
+        check_material(material, &format!("/materials/{i}"), problem);
+    }
+}
+
+/// Each key of an `extensions` object under `value` (at `pointer`) that `used` does not
+/// name. `extras` may hold anything, and an extension's own content is its own
+/// business, so neither is looked into.
+fn undeclared_extensions(value: &Value, pointer: &mut String, used: &[&str], problem: &mut impl FnMut(String, String)) {
+    let len = pointer.len();
+    match value {
+        Value::Object(object) => {
+            for (key, inner) in object {
+                if key == "extras" {
+                    continue;
+                }
+                if key == "extensions" {
+                    for name in inner.as_object().into_iter().flat_map(|e| e.keys()) {
+                        if !used.contains(&name.as_str()) {
+                            problem(
+                                format!("{pointer}/extensions/{name}"),
+                                format!("{name} is not listed in extensionsUsed"),
+                            );
+                        }
+                    }
+                    continue;
+                }
+                pointer.push('/');
+                pointer.push_str(&key.replace('~', "~0").replace('/', "~1"));
+                undeclared_extensions(inner, pointer, used, problem);
+                pointer.truncate(len);
+            }
+        }
+        Value::Array(array) => {
+            for (i, inner) in array.iter().enumerate() {
+                if inner.is_object() || inner.is_array() {
+                    pointer.push_str(&format!("/{i}"));
+                    undeclared_extensions(inner, pointer, used, problem);
+                    pointer.truncate(len);
+                }
+            }
+        }
+        _ => {}
+    }
+}
+
+fn items<'a>(value: &'a Value, key: &str) -> &'a [Value] {
+    value.get(key).and_then(Value::as_array).map_or(&[], Vec::as_slice)
+}
+
+/// The semantic of an attribute name and its set number: `TEXCOORD_1` → (`TEXCOORD`,
+/// 1), `POSITION` → (`POSITION`, None); `None` for a name glTF does not define.
+fn semantic(name: &str) -> Option<(&str, Option<u32>)> {
+    if matches!(name, "POSITION" | "NORMAL" | "TANGENT") {
+        return Some((name, None));
+    }
+    let (kind, set) = name.split_once('_')?;
+    let digits = !set.is_empty() && set.bytes().all(|b| b.is_ascii_digit()) && (set == "0" || !set.starts_with('0'));
+    let set: u32 = set.parse().ok().filter(|_| digits)?;
+    matches!(kind, "TEXCOORD" | "COLOR" | "JOINTS" | "WEIGHTS").then_some((kind, Some(set)))
+}
+
+fn check_primitive(
+    prim: &Value,
+    pp: &str,
+    count: &impl Fn(Option<&Value>) -> Option<u64>,
+    problem: &mut impl FnMut(String, String),
+) {
+    let Some(attributes) = prim.get("attributes").and_then(Value::as_object) else { return };
+    let mut sets: std::collections::BTreeMap<&str, Vec<u32>> = Default::default();
+    let mut vertices: Option<(&str, u64)> = None;
+    for (name, accessor) in attributes {
+        let place = format!("{pp}/attributes/{name}");
+        if name.starts_with('_') {
+            // An application's own attribute: any name, but still one count.
+        } else if let Some((kind, set)) = semantic(name) {
+            if let Some(set) = set {
+                sets.entry(kind).or_default().push(set);
+            }
+        } else {
+            problem(
+                place.clone(),
+                format!("{name} is not an attribute glTF defines (an application's own starts with _)"),
+            );
+            continue;
+        }
+        let Some(n) = count(Some(accessor)) else { continue };
+        match vertices {
+            None => vertices = Some((name, n)),
+            Some((first, v)) if v != n => problem(
+                place,
+                format!("{n} elements, but {first} has {v}: every attribute of a primitive has one count"),
+            ),
+            Some(_) => {}
+        }
+    }
+    for (kind, numbers) in &mut sets {
+        numbers.sort_unstable();
+        if let Some(gap) = (0u32..).zip(numbers.iter()).find(|(expected, n)| expected != *n).map(|(e, _)| e) {
+            problem(
+                format!("{pp}/attributes"),
+                format!("{kind}_{gap} is missing: {kind} sets are numbered from 0 without gaps"),
+            );
+        }
+    }
+    let joints = sets.get("JOINTS").map_or(0, Vec::len);
+    let weights = sets.get("WEIGHTS").map_or(0, Vec::len);
+    if joints != weights {
+        problem(format!("{pp}/attributes"), format!("{joints} JOINTS sets but {weights} WEIGHTS sets"));
+    }
+    if prim.get("targets").and_then(Value::as_array).is_some_and(Vec::is_empty) {
+        problem(format!("{pp}/targets"), "targets is an empty array (leave it out instead)".into());
+    }
+    for (t, target) in items(prim, "targets").iter().enumerate() {
+        for (name, accessor) in target.as_object().into_iter().flatten() {
+            let place = format!("{pp}/targets/{t}/{name}");
+            let known =
+                name.starts_with('_') || semantic(name).is_some_and(|(kind, _)| !matches!(kind, "JOINTS" | "WEIGHTS"));
+            if !known {
+                problem(place, format!("{name} is not an attribute a morph target may move"));
+            } else if !attributes.contains_key(name) {
+                problem(place, format!("the primitive has no {name} for this target to move"));
+            } else if let (Some(n), Some(base)) = (count(Some(accessor)), count(attributes.get(name))) {
+                if n != base {
+                    problem(place, format!("{n} elements, but the primitive's {name} has {base}"));
+                }
+            }
+        }
+    }
+}
+
+fn check_animation(
+    json: &Value,
+    animation: &Value,
+    ap: &str,
+    count: &impl Fn(Option<&Value>) -> Option<u64>,
+    problem: &mut impl FnMut(String, String),
+) {
+    let samplers = items(animation, "samplers");
+    let accessors = items(json, "accessors");
+    for (s, sampler) in samplers.iter().enumerate() {
+        let sp = format!("{ap}/samplers/{s}");
+        let Some(input) = sampler.get("input").and_then(Value::as_u64).and_then(|i| accessors.get(i as usize)) else {
+            continue;
+        };
+        if input.get("min").is_none() || input.get("max").is_none() {
+            problem(format!("{sp}/input"), "the input times need min and max".into());
+        }
+        let cubic = sampler.get("interpolation").and_then(Value::as_str) == Some("CUBICSPLINE");
+        if cubic && input.get("count").and_then(Value::as_u64).is_some_and(|n| n < 2) {
+            problem(format!("{sp}/input"), "a cubic spline needs two keys at least".into());
+        }
+    }
+    let nodes = items(json, "nodes");
+    let meshes = items(json, "meshes");
+    let targets_of = |node: &Value| -> Option<usize> {
+        let mesh = meshes.get(node.get("mesh")?.as_u64()? as usize)?;
+        Some(mesh.pointer("/primitives/0/targets")?.as_array()?.len())
+    };
+    let mut animated: Vec<(u64, &str, usize)> = Vec::new();
+    for (c, channel) in items(animation, "channels").iter().enumerate() {
+        let cp = format!("{ap}/channels/{c}");
+        let (Some(node), Some(path)) = (
+            channel.pointer("/target/node").and_then(Value::as_u64),
+            channel.pointer("/target/path").and_then(Value::as_str),
+        ) else {
+            continue;
+        };
+        if let Some(&(_, _, first)) = animated.iter().find(|(n, p, _)| *n == node && *p == path) {
+            problem(format!("{cp}/target"), format!("channel {first} animates the {path} of node {node} already"));
+        } else {
+            animated.push((node, path, c));
+        }
+        let Some(sampler) = channel.get("sampler").and_then(Value::as_u64).and_then(|s| samplers.get(s as usize))
+        else {
+            continue;
+        };
+        let targets = nodes.get(node as usize).and_then(targets_of);
+        let per_key = match path {
+            "translation" | "rotation" | "scale" => 1,
+            "weights" => match targets {
+                Some(t) if t > 0 => t as u64,
+                _ => {
+                    problem(format!("{cp}/target"), format!("node {node}'s mesh has no morph targets to weigh"));
+                    continue;
+                }
+            },
+            _ => continue,
+        };
+        let cubic = sampler.get("interpolation").and_then(Value::as_str) == Some("CUBICSPLINE");
+        let (Some(times), Some(keys)) = (count(sampler.get("input")), count(sampler.get("output"))) else { continue };
+        let expected = times * per_key * if cubic { 3 } else { 1 };
+        if keys != expected {
+            problem(
+                format!("{cp}/sampler"),
+                format!("its output has {keys} elements, but {times} times of the {path} need {expected}"),
+            );
+        }
+    }
+}
+
+fn check_camera(camera: &Value, cp: &str, problem: &mut impl FnMut(String, String)) {
+    let number = |v: &Value, key: &str| v.get(key).and_then(Value::as_f64);
+    if let Some(perspective) = camera.get("perspective") {
+        if let (Some(znear), Some(zfar)) = (number(perspective, "znear"), number(perspective, "zfar")) {
+            if zfar <= znear {
+                problem(format!("{cp}/perspective/zfar"), format!("zfar {zfar} is not beyond znear {znear}"));
+            }
+        }
+    }
+    if let Some(orthographic) = camera.get("orthographic") {
+        for key in ["xmag", "ymag"] {
+            if number(orthographic, key) == Some(0.0) {
+                problem(format!("{cp}/orthographic/{key}"), format!("{key} must not be 0"));
+            }
+        }
+        if let (Some(znear), Some(zfar)) = (number(orthographic, "znear"), number(orthographic, "zfar")) {
+            if zfar <= znear {
+                problem(format!("{cp}/orthographic/zfar"), format!("zfar {zfar} is not beyond znear {znear}"));
+            }
+        }
+    }
+}
+
+/// A material's factors: each a number (or that many numbers) within its range.
+fn check_material(material: &Value, mp: &str, problem: &mut impl FnMut(String, String)) {
+    let factors: [(&str, usize, f64, f64); 7] = [
+        ("/pbrMetallicRoughness/baseColorFactor", 4, 0.0, 1.0),
+        ("/pbrMetallicRoughness/metallicFactor", 1, 0.0, 1.0),
+        ("/pbrMetallicRoughness/roughnessFactor", 1, 0.0, 1.0),
+        ("/emissiveFactor", 3, 0.0, 1.0),
+        ("/occlusionTexture/strength", 1, 0.0, 1.0),
+        ("/alphaCutoff", 1, 0.0, f64::INFINITY),
+        ("/normalTexture/scale", 1, f64::NEG_INFINITY, f64::INFINITY),
+    ];
+    for (pointer, len, lo, hi) in factors {
+        let Some(value) = material.pointer(pointer) else { continue };
+        let numbers: Option<Vec<f64>> = match (len, value.as_array()) {
+            (1, _) => value.as_f64().map(|x| vec![x]),
+            (_, Some(items)) if items.len() == len => items.iter().map(Value::as_f64).collect(),
+            _ => None,
+        };
+        let shape = if len == 1 { "a number".to_owned() } else { format!("an array of {len} numbers") };
+        match numbers {
+            None => problem(format!("{mp}{pointer}"), format!("must be {shape}, not {value}")),
+            Some(numbers) if numbers.iter().any(|x| !(lo..=hi).contains(x)) => {
+                let range = if hi.is_finite() { format!("within {lo}..{hi}") } else { format!("at least {lo}") };
+                problem(format!("{mp}{pointer}"), format!("{value} is not {range}"));
+            }
+            Some(_) => {}
+        }
+    }
+}
