@@ -537,9 +537,9 @@ impl Asset {
     /// written, then bounds, then values), the bounds of the accessors in
     /// `bounds_elsewhere` (sorted) left out.
     fn value_problems(&self, bounds_elsewhere: &[usize]) -> Vec<validate::Problem> {
-        let (bounds, rules) =
-            rayon::join(|| validate::declared_bounds(self, bounds_elsewhere), || value_rules::problems(self));
-        let mut problems = validate::written_rules(&self.json);
+        let values =
+            || rayon::join(|| validate::declared_bounds(self, bounds_elsewhere), || value_rules::problems(self));
+        let (mut problems, (bounds, rules)) = rayon::join(|| validate::written_rules(&self.json), values);
         problems.extend(bounds);
         problems.extend(rules);
         problems

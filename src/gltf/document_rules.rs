@@ -26,11 +26,11 @@
 
 use serde_json::Value;
 
-use crate::gltf::validate::ROOT_ARRAYS;
+use crate::gltf::validate::{AccessorFacts, ROOT_ARRAYS};
 
 /// Reports each broken rule (the table above) to `problem` (place, message), in
 /// document order.
-pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
+pub(super) fn check(json: &Value, facts: &[AccessorFacts], problem: &mut impl FnMut(String, String)) {
     // Every root array but the extension lists holds objects that may have a name.
     for key in ROOT_ARRAYS.iter().filter(|k| !k.starts_with("extensions")) {
         for (i, object) in items(json, key).iter().enumerate() {
@@ -39,9 +39,9 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
             }
         }
     }
-    for (i, accessor) in items(json, "accessors").iter().enumerate() {
-        let wide = matches!(accessor.get("componentType").and_then(Value::as_u64), Some(5125 | 5126));
-        if wide && accessor.get("normalized").and_then(Value::as_bool) == Some(true) {
+    for (i, accessor) in facts.iter().enumerate() {
+        let wide = matches!(accessor.component_type, Some(5125 | 5126));
+        if wide && accessor.normalized {
             problem(format!("/accessors/{i}/normalized"), "only byte and short components can be normalized".into());
         }
     }
@@ -68,17 +68,14 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
             }
         }
     }
-    let count = |a: Option<&Value>| -> Option<u64> {
-        let a = a?.as_u64()?;
-        items(json, "accessors").get(a as usize)?.get("count")?.as_u64()
-    };
+    let count = |a: Option<&Value>| -> Option<u64> { facts.get(a?.as_u64()? as usize)?.count };
     for (m, mesh) in items(json, "meshes").iter().enumerate() {
         for (p, prim) in items(mesh, "primitives").iter().enumerate() {
             check_primitive(prim, &format!("/meshes/{m}/primitives/{p}"), &count, problem);
         }
     }
     for (a, animation) in items(json, "animations").iter().enumerate() {
-        check_animation(json, animation, &format!("/animations/{a}"), &count, problem);
+        check_animation(json, facts, animation, &format!("/animations/{a}"), &count, problem);
     }
     for (c, camera) in items(json, "cameras").iter().enumerate() {
         check_camera(camera, &format!("/cameras/{c}"), problem);
@@ -111,7 +108,10 @@ fn undeclared_extensions(value: &Value, pointer: &mut String, used: &[&str], pro
                     continue;
                 }
                 pointer.push('/');
-                pointer.push_str(&key.replace('~', "~0").replace('/', "~1"));
+                match key.contains(['~', '/']) {
+                    true => pointer.push_str(&key.replace('~', "~0").replace('/', "~1")),
+                    false => pointer.push_str(key),
+                }
                 undeclared_extensions(inner, pointer, used, problem);
                 pointer.truncate(len);
             }
@@ -119,7 +119,8 @@ fn undeclared_extensions(value: &Value, pointer: &mut String, used: &[&str], pro
         Value::Array(array) => {
             for (i, inner) in array.iter().enumerate() {
                 if inner.is_object() || inner.is_array() {
-                    pointer.push_str(&format!("/{i}"));
+                    use std::fmt::Write as _;
+                    let _ = write!(pointer, "/{i}");
                     undeclared_extensions(inner, pointer, used, problem);
                     pointer.truncate(len);
                 }
@@ -155,7 +156,7 @@ fn check_primitive(
     let mut sets: std::collections::BTreeMap<&str, Vec<u32>> = Default::default();
     let mut vertices: Option<(&str, u64)> = None;
     for (name, accessor) in attributes {
-        let place = format!("{pp}/attributes/{name}");
+        let place = || format!("{pp}/attributes/{name}");
         if name.starts_with('_') {
             // An application's own attribute: any name, but still one count.
         } else if let Some((kind, set)) = semantic(name) {
@@ -163,17 +164,14 @@ fn check_primitive(
                 sets.entry(kind).or_default().push(set);
             }
         } else {
-            problem(
-                place.clone(),
-                format!("{name} is not an attribute glTF defines (an application's own starts with _)"),
-            );
+            problem(place(), format!("{name} is not an attribute glTF defines (an application's own starts with _)"));
             continue;
         }
         let Some(n) = count(Some(accessor)) else { continue };
         match vertices {
             None => vertices = Some((name, n)),
             Some((first, v)) if v != n => problem(
-                place,
+                place(),
                 format!("{n} elements, but {first} has {v}: every attribute of a primitive has one count"),
             ),
             Some(_) => {}
@@ -198,16 +196,16 @@ fn check_primitive(
     }
     for (t, target) in items(prim, "targets").iter().enumerate() {
         for (name, accessor) in target.as_object().into_iter().flatten() {
-            let place = format!("{pp}/targets/{t}/{name}");
+            let place = || format!("{pp}/targets/{t}/{name}");
             let known =
                 name.starts_with('_') || semantic(name).is_some_and(|(kind, _)| !matches!(kind, "JOINTS" | "WEIGHTS"));
             if !known {
-                problem(place, format!("{name} is not an attribute a morph target may move"));
+                problem(place(), format!("{name} is not an attribute a morph target may move"));
             } else if !attributes.contains_key(name) {
-                problem(place, format!("the primitive has no {name} for this target to move"));
+                problem(place(), format!("the primitive has no {name} for this target to move"));
             } else if let (Some(n), Some(base)) = (count(Some(accessor)), count(attributes.get(name))) {
                 if n != base {
-                    problem(place, format!("{n} elements, but the primitive's {name} has {base}"));
+                    problem(place(), format!("{n} elements, but the primitive's {name} has {base}"));
                 }
             }
         }
@@ -216,23 +214,23 @@ fn check_primitive(
 
 fn check_animation(
     json: &Value,
+    facts: &[AccessorFacts],
     animation: &Value,
     ap: &str,
     count: &impl Fn(Option<&Value>) -> Option<u64>,
     problem: &mut impl FnMut(String, String),
 ) {
     let samplers = items(animation, "samplers");
-    let accessors = items(json, "accessors");
     for (s, sampler) in samplers.iter().enumerate() {
         let sp = format!("{ap}/samplers/{s}");
-        let Some(input) = sampler.get("input").and_then(Value::as_u64).and_then(|i| accessors.get(i as usize)) else {
+        let Some(input) = sampler.get("input").and_then(Value::as_u64).and_then(|i| facts.get(i as usize)) else {
             continue;
         };
-        if input.get("min").is_none() || input.get("max").is_none() {
+        if !input.bounded {
             problem(format!("{sp}/input"), "the input times need min and max".into());
         }
         let cubic = sampler.get("interpolation").and_then(Value::as_str) == Some("CUBICSPLINE");
-        if cubic && input.get("count").and_then(Value::as_u64).is_some_and(|n| n < 2) {
+        if cubic && input.count.is_some_and(|n| n < 2) {
             problem(format!("{sp}/input"), "a cubic spline needs two keys at least".into());
         }
     }

@@ -18,6 +18,7 @@
 use serde_json::Value;
 
 use crate::gltf::gl;
+use crate::gltf::validate::AccessorFacts;
 
 /// What an accessor is used as; a bufferView holds the data of one kind only.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -111,33 +112,26 @@ fn items<'a>(value: &'a Value, key: &str) -> &'a [Value] {
 
 /// Reports each broken rule (the table above) to `problem` (place, message), in
 /// document order: meshes, animations, skins, then the sparse parts and bufferViews.
-pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
-    let accessors = items(json, "accessors");
+pub(super) fn check(json: &Value, facts: &[AccessorFacts], problem: &mut impl FnMut(String, String)) {
+    let accessors = facts;
     let views = items(json, "bufferViews");
     let quantized = items(json, "extensionsUsed").iter().any(|e| e == "KHR_mesh_quantization");
     let mut uses: Vec<Option<Use>> = vec![None; accessors.len()];
     let mut view_uses: Vec<Option<Use>> = vec![None; views.len()];
     // The vertex accessors of each bufferView without a byteStride, to find two.
     let mut unstrided: Vec<Option<usize>> = vec![None; views.len()];
-    let format = |acc: &Value| -> Option<(String, u64, bool)> {
-        Some((
-            acc.get("type")?.as_str()?.to_owned(),
-            acc.get("componentType")?.as_u64()?,
-            acc.get("normalized").and_then(Value::as_bool).unwrap_or(false),
-        ))
-    };
-    let view_of =
-        |acc: &Value| acc.get("bufferView").and_then(Value::as_u64).map(|v| v as usize).filter(|&v| v < views.len());
+    let view_of = |acc: &AccessorFacts| acc.view.map(|v| v as usize).filter(|&v| v < views.len());
+    let strided: Vec<bool> = views.iter().map(|v| v.get("byteStride").is_some()).collect();
     let mut use_accessor = |index: Option<&Value>,
-                            place: &str,
+                            place: &dyn Fn() -> String,
                             how: Use,
                             problem: &mut dyn FnMut(String, String)|
-     -> Option<(usize, &Value)> {
+     -> Option<(usize, &AccessorFacts)> {
         let a = index?.as_u64()? as usize;
         let acc = accessors.get(a)?;
         match uses[a] {
             Some(first) if first != how => problem(
-                place.to_owned(),
+                place(),
                 format!(
                     "accessor {a} is used as {} here, but as {} before; an accessor has one use",
                     how.name(),
@@ -149,7 +143,7 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
         if let Some(v) = view_of(acc) {
             match view_uses[v] {
                 Some(first) if first.view_kind() != how.view_kind() => problem(
-                    place.to_owned(),
+                    place(),
                     format!(
                         "accessor {a} reads {} from bufferView {v}, which holds {} for another accessor",
                         how.view_kind(),
@@ -169,42 +163,35 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
             );
             for (where_, attributes, target) in sets {
                 for (name, index) in attributes.and_then(Value::as_object).into_iter().flatten() {
-                    let place = format!("{pp}/{where_}/{name}");
+                    let place = || format!("{pp}/{where_}/{name}");
                     let Some((a, acc)) = use_accessor(Some(index), &place, Use::VertexAttribute, problem) else {
                         continue;
                     };
-                    let Some((ty, ct, normalized)) = format(acc) else { continue };
+                    let Some((ty, ct, normalized)) = acc.format() else { continue };
                     let kind = name.split('_').next().unwrap_or(name);
                     if name.starts_with('_') {
                         if ct == UI {
-                            problem(
-                                place.clone(),
-                                format!("accessor {a}: attributes cannot have unsigned int components"),
-                            );
+                            problem(place(), format!("accessor {a}: attributes cannot have unsigned int components"));
                         }
-                    } else if !attribute_format_allowed(kind, (&ty, ct, normalized), target, quantized) {
+                    } else if !attribute_format_allowed(kind, (ty, ct, normalized), target, quantized) {
                         problem(
-                            place.clone(),
+                            place(),
                             format!(
                                 "accessor {a}'s format ({}) is not one glTF allows for {name}{}",
-                                shown((&ty, ct, normalized)),
+                                shown((ty, ct, normalized)),
                                 if target { " in a morph target" } else { "" }
                             ),
                         );
                     }
-                    let offset = acc.get("byteOffset").and_then(Value::as_u64).unwrap_or(0);
+                    let offset = acc.byte_offset;
                     let Some(v) = view_of(acc) else { continue };
-                    let strided = views[v].get("byteStride").is_some();
-                    if offset % 4 != 0 || (!strided && !element_size(&ty, ct).is_multiple_of(4)) {
-                        problem(
-                            place.clone(),
-                            format!("accessor {a} is not aligned to 4 bytes, as vertex data must be"),
-                        );
+                    let strided = strided[v];
+                    if offset % 4 != 0 || (!strided && !element_size(ty, ct).is_multiple_of(4)) {
+                        problem(place(), format!("accessor {a} is not aligned to 4 bytes, as vertex data must be"));
                     }
                     if !strided {
                         match unstrided[v] {
-                            Some(other) if other != a => problem(
-                                place,
+                            Some(other) if other != a => problem(place(),
                                 format!("accessors {other} and {a} share bufferView {v}, which has no byteStride to interleave them"),
                             ),
                             _ => unstrided[v] = Some(a),
@@ -212,21 +199,21 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
                     }
                 }
             }
-            let place = format!("{pp}/indices");
+            let place = || format!("{pp}/indices");
             if let Some((a, acc)) = use_accessor(prim.get("indices"), &place, Use::Indices, problem) {
-                if let Some((ty, ct, normalized)) = format(acc) {
+                if let Some((ty, ct, normalized)) = acc.format() {
                     if ty != "SCALAR" || normalized || ![UB, US, UI].contains(&ct) {
                         problem(
-                            place.clone(),
+                            place(),
                             format!(
                                 "accessor {a}'s format ({}) is not unsigned byte, short or int scalars",
-                                shown((&ty, ct, normalized))
+                                shown((ty, ct, normalized))
                             ),
                         );
                     }
                 }
-                if view_of(acc).is_some_and(|v| views[v].get("byteStride").is_some()) {
-                    problem(place, format!("accessor {a}'s bufferView has a byteStride, which indices must not"));
+                if view_of(acc).is_some_and(|v| strided[v]) {
+                    problem(place(), format!("accessor {a}'s bufferView has a byteStride, which indices must not"));
                 }
             }
         }
@@ -235,24 +222,21 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
         let samplers = items(animation, "samplers");
         for (s, sampler) in samplers.iter().enumerate() {
             for (key, how) in [("input", Use::AnimationInput), ("output", Use::AnimationOutput)] {
-                let place = format!("/animations/{n}/samplers/{s}/{key}");
+                let place = || format!("/animations/{n}/samplers/{s}/{key}");
                 let Some((a, acc)) = use_accessor(sampler.get(key), &place, how, problem) else { continue };
                 if how == Use::AnimationInput {
-                    if let Some((ty, ct, normalized)) = format(acc) {
+                    if let Some((ty, ct, normalized)) = acc.format() {
                         if ty != "SCALAR" || ct != F || normalized {
                             problem(
-                                place.clone(),
-                                format!(
-                                    "accessor {a}'s format ({}) is not float scalars",
-                                    shown((&ty, ct, normalized))
-                                ),
+                                place(),
+                                format!("accessor {a}'s format ({}) is not float scalars", shown((ty, ct, normalized))),
                             );
                         }
                     }
                 }
-                if view_of(acc).is_some_and(|v| views[v].get("byteStride").is_some()) {
+                if view_of(acc).is_some_and(|v| strided[v]) {
                     problem(
-                        place,
+                        place(),
                         format!("accessor {a}'s bufferView has a byteStride, which animation data must not"),
                     );
                 }
@@ -268,13 +252,13 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
                 .and_then(Value::as_u64)
                 .and_then(|a| accessors.get(a as usize).map(|acc| (a, acc)));
             let Some((a, acc)) = output else { continue };
-            if let Some((ty, ct, normalized)) = format(acc) {
-                if !key_format_allowed(path, (&ty, ct, normalized)) {
+            if let Some((ty, ct, normalized)) = acc.format() {
+                if !key_format_allowed(path, (ty, ct, normalized)) {
                     problem(
                         format!("/animations/{n}/channels/{c}/sampler"),
                         format!(
                             "accessor {a}'s format ({}) is not one glTF allows for keys of {path}",
-                            shown((&ty, ct, normalized))
+                            shown((ty, ct, normalized))
                         ),
                     );
                 }
@@ -282,28 +266,29 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
         }
     }
     for (s, skin) in items(json, "skins").iter().enumerate() {
-        let place = format!("/skins/{s}/inverseBindMatrices");
+        let place = || format!("/skins/{s}/inverseBindMatrices");
         let Some((a, acc)) = use_accessor(skin.get("inverseBindMatrices"), &place, Use::InverseBindMatrices, problem)
         else {
             continue;
         };
-        if let Some((ty, ct, normalized)) = format(acc) {
+        if let Some((ty, ct, normalized)) = acc.format() {
             if ty != "MAT4" || ct != F || normalized {
-                problem(
-                    place.clone(),
-                    format!("accessor {a}'s format ({}) is not float MAT4", shown((&ty, ct, normalized))),
-                );
+                problem(place(), format!("accessor {a}'s format ({}) is not float MAT4", shown((ty, ct, normalized))));
             }
         }
         let joints = items(skin, "joints").len() as u64;
-        if acc.get("count").and_then(Value::as_u64).is_some_and(|n| n < joints) {
-            problem(place.clone(), format!("accessor {a} holds fewer matrices than the skin's {joints} joints"));
+        if acc.count.is_some_and(|n| n < joints) {
+            problem(place(), format!("accessor {a} holds fewer matrices than the skin's {joints} joints"));
         }
-        if view_of(acc).is_some_and(|v| views[v].get("byteStride").is_some()) {
-            problem(place, format!("accessor {a}'s bufferView has a byteStride, which inverse bind matrices must not"));
+        if view_of(acc).is_some_and(|v| strided[v]) {
+            problem(
+                place(),
+                format!("accessor {a}'s bufferView has a byteStride, which inverse bind matrices must not"),
+            );
         }
     }
-    for (a, acc) in accessors.iter().enumerate() {
+    let sparse = items(json, "accessors").iter().enumerate().filter(|&(a, _)| facts.get(a).is_some_and(|f| f.sparse));
+    for (a, acc) in sparse {
         for part in ["indices", "values"] {
             let view = acc.pointer(&format!("/sparse/{part}/bufferView")).and_then(Value::as_u64).map(|v| v as usize);
             if view.and_then(|v| views.get(v)).is_some_and(|v| v.get("byteStride").is_some()) {

@@ -237,11 +237,62 @@ pub fn check_document(asset: &Asset) -> Vec<Problem> {
 /// cameras, materials, names, extensions, empty arrays) and of `usage_rules` (accessor
 /// formats and layouts by use).
 pub fn written_rules(json: &Value) -> Vec<Problem> {
+    let facts = accessor_facts(json);
     let mut problems = Vec::new();
     let mut problem = |place, message| problems.push(Problem { place, message });
-    document_rules::check(json, &mut problem);
-    usage_rules::check(json, &mut problem);
+    document_rules::check(json, &facts, &mut problem);
+    usage_rules::check(json, &facts, &mut problem);
     problems
+}
+
+/// What the JSON rules read of one accessor, gathered in one pass over its entries:
+/// looking each key up hashes it, and a large asset's rules would do that tens of
+/// thousands of times.
+#[derive(Debug, Default, Clone, Copy)]
+pub(super) struct AccessorFacts<'a> {
+    pub count: Option<u64>,
+    pub kind: Option<&'a str>,
+    pub component_type: Option<u64>,
+    pub normalized: bool,
+    pub view: Option<u64>,
+    pub byte_offset: u64,
+    pub bounded: bool,
+    pub sparse: bool,
+}
+
+impl AccessorFacts<'_> {
+    /// The type, component type and `normalized`, when the first two are given.
+    pub fn format(&self) -> Option<(&str, u64, bool)> {
+        Some((self.kind?, self.component_type?, self.normalized))
+    }
+}
+
+/// [`AccessorFacts`] of every accessor, in order.
+pub(super) fn accessor_facts(json: &Value) -> Vec<AccessorFacts<'_>> {
+    let accessors = json.get("accessors").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+    accessors
+        .iter()
+        .map(|acc| {
+            let mut facts = AccessorFacts::default();
+            let (mut min, mut max) = (false, false);
+            for (key, value) in acc.as_object().into_iter().flatten() {
+                match key.as_str() {
+                    "count" => facts.count = value.as_u64(),
+                    "type" => facts.kind = value.as_str(),
+                    "componentType" => facts.component_type = value.as_u64(),
+                    "normalized" => facts.normalized = value.as_bool().unwrap_or(false),
+                    "bufferView" => facts.view = value.as_u64(),
+                    "byteOffset" => facts.byte_offset = value.as_u64().unwrap_or(0),
+                    "min" => min = true,
+                    "max" => max = true,
+                    "sparse" => facts.sparse = true,
+                    _ => {}
+                }
+            }
+            facts.bounded = min && max;
+            facts
+        })
+        .collect()
 }
 
 /// The error refusing a document for `problems` (none when there are none): the first
