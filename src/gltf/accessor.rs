@@ -105,6 +105,19 @@ impl ComponentType {
         }
     }
 
+    /// [`ComponentType::read`] in double precision: the stored value, normalized (glTF
+    /// 2.0 §3.11) with the division made in double precision, as the validator makes it.
+    fn read_f64(self, b: &[u8], normalized: bool) -> f64 {
+        let stored = self.read_stored(b);
+        match (normalized, self) {
+            (true, ComponentType::I8) => (stored / 127.0).max(-1.0),
+            (true, ComponentType::U8) => stored / 255.0,
+            (true, ComponentType::I16) => (stored / 32767.0).max(-1.0),
+            (true, ComponentType::U16) => stored / 65535.0,
+            _ => stored,
+        }
+    }
+
     /// The component as stored, integers not normalized: what an accessor's `min` and
     /// `max` are compared with (exact, as every component type fits an f64).
     fn read_stored(self, b: &[u8]) -> f64 {
@@ -394,17 +407,7 @@ pub fn read_f32(asset: &Asset, index: usize, referenced_from: &str) -> Result<(A
 /// check them: floats widened exactly, normalized integers divided in double precision
 /// (glTF 2.0 §3.11), other integers as stored.
 pub fn read_f64(asset: &Asset, index: usize, referenced_from: &str) -> Result<(AccessorInfo, Vec<f64>)> {
-    let normalize = |ct: ComponentType, b: &[u8], normalized: bool| {
-        let stored = ct.read_stored(b);
-        match (normalized, ct) {
-            (true, ComponentType::I8) => (stored / 127.0).max(-1.0),
-            (true, ComponentType::U8) => stored / 255.0,
-            (true, ComponentType::I16) => (stored / 32767.0).max(-1.0),
-            (true, ComponentType::U16) => stored / 65535.0,
-            _ => stored,
-        }
-    };
-    read_values(asset, index, referenced_from, normalize, Some(decode_plain::<f64>))
+    read_values(asset, index, referenced_from, ComponentType::read_f64, Some(decode_plain::<f64>))
 }
 
 /// Decodes plain dense floats: (bytes, offset, stride, components, out).

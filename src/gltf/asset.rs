@@ -182,9 +182,9 @@ pub struct Asset {
     /// The decoded bytes of each `EXT_meshopt_compression` bufferView (by index; `None`
     /// for a plain view): what accessors over it read. Never written.
     decoded: Vec<Option<Vec<u8>>>,
-    /// The accessors' declared bounds are still to be compared with their values
-    /// ([`Asset::check_values`]): saving does it while it writes.
-    bounds_unchecked: bool,
+    /// The accessors' declared bounds and the rules of their values are still to be
+    /// checked ([`Asset::check_values`]): saving does it while it writes.
+    values_unchecked: bool,
     /// Accessors (sorted) whose bounds a caller compares itself, where it reads their
     /// values anyway ([`Asset::bounds_checked_elsewhere`]).
     bounds_elsewhere: Vec<usize>,
@@ -309,7 +309,7 @@ impl Asset {
             options: options.clone(),
             warnings: Vec::new(),
             decoded: Vec::new(),
-            bounds_unchecked: false,
+            values_unchecked: false,
             bounds_elsewhere: Vec::new(),
         };
         asset.check_version()?;
@@ -334,7 +334,7 @@ impl Asset {
         // document let through is told in full now.
         match options.allow_invalid {
             true => problems.extend(asset.value_problems(&[])),
-            false => asset.bounds_unchecked = true,
+            false => asset.values_unchecked = true,
         }
         if !options.allow_invalid {
             if let Some(refusal) = validate::refusal(&problems) {
@@ -364,7 +364,7 @@ impl Asset {
             options: LoadOptions::default(),
             warnings: Vec::new(),
             decoded: Vec::new(),
-            bounds_unchecked: false,
+            values_unchecked: false,
             bounds_elsewhere: Vec::new(),
         };
         asset.check_version()?;
@@ -514,14 +514,14 @@ impl Asset {
 
     /// Refuses the document when it breaks a rule that only matters to what is written
     /// ([`validate::written_rules`]: attribute names and formats, animation counts, …),
-    /// when an accessor's declared `min` or `max` is not the bound
-    /// of its values (as the Khronos validator compares them), or when values break a
-    /// rule of their use that the validator reports as an error (unit normals, weights
-    /// that sum to 1, increasing key times, …: [`value_rules`]), unless the load already
-    /// let such problems through as warnings (`--allow-invalid`). Saving calls this while
-    /// it writes, so that no output inherits them.
+    /// when an accessor's declared `min` or `max` is not the bound of its values (as the
+    /// Khronos validator compares them), or when values break a rule of their use that
+    /// the validator reports as an error (unit normals, weights that sum to 1, increasing
+    /// key times, …: [`value_rules`]), unless the load already let such problems through
+    /// as warnings (`--allow-invalid`). Saving calls this while it writes, so that no
+    /// output inherits them.
     pub fn check_values(&self) -> Result<()> {
-        if !self.bounds_unchecked {
+        if !self.values_unchecked {
             return Ok(());
         }
         match validate::refusal(&self.value_problems(&self.bounds_elsewhere)) {
@@ -548,8 +548,8 @@ impl Asset {
     /// Whether [`Asset::check_values`] is still to compare the declared bounds and check
     /// the values' rules: false when the load did (letting problems through with
     /// `--allow-invalid`).
-    pub fn bounds_unchecked(&self) -> bool {
-        self.bounds_unchecked
+    pub fn values_unchecked(&self) -> bool {
+        self.values_unchecked
     }
 
     /// Leaves the bounds of `accessors` out of [`Asset::check_values`]: the
@@ -583,7 +583,7 @@ impl Asset {
 
     /// A root array such as `"accessors"`, empty when absent.
     pub fn array(&self, key: &str) -> &[Value] {
-        self.json.get(key).and_then(Value::as_array).map_or(&[], Vec::as_slice)
+        validate::items(&self.json, key)
     }
 
     /// Element `index` of a root array, or an error naming the place that referenced it.

@@ -26,7 +26,7 @@
 
 use serde_json::Value;
 
-use crate::gltf::validate::{AccessorFacts, ROOT_ARRAYS};
+use crate::gltf::validate::{items, target_count, AccessorFacts, ROOT_ARRAYS};
 
 /// Reports each broken rule (the table above) to `problem` (place, message), in
 /// document order.
@@ -128,10 +128,6 @@ fn undeclared_extensions(value: &Value, pointer: &mut String, used: &[&str], pro
         }
         _ => {}
     }
-}
-
-fn items<'a>(value: &'a Value, key: &str) -> &'a [Value] {
-    value.get(key).and_then(Value::as_array).map_or(&[], Vec::as_slice)
 }
 
 /// The semantic of an attribute name and its set number: `TEXCOORD_1` → (`TEXCOORD`,
@@ -236,10 +232,7 @@ fn check_animation(
     }
     let nodes = items(json, "nodes");
     let meshes = items(json, "meshes");
-    let targets_of = |node: &Value| -> Option<usize> {
-        let mesh = meshes.get(node.get("mesh")?.as_u64()? as usize)?;
-        Some(mesh.pointer("/primitives/0/targets")?.as_array()?.len())
-    };
+    let mesh_of = |node: &Value| meshes.get(node.get("mesh")?.as_u64()? as usize);
     let mut animated: Vec<(u64, &str, usize)> = Vec::new();
     for (c, channel) in items(animation, "channels").iter().enumerate() {
         let cp = format!("{ap}/channels/{c}");
@@ -258,11 +251,11 @@ fn check_animation(
         else {
             continue;
         };
-        let targets = nodes.get(node as usize).and_then(targets_of);
+        let targets = nodes.get(node as usize).and_then(mesh_of).map_or(0, target_count);
         let per_key = match path {
             "translation" | "rotation" | "scale" => 1,
             "weights" => match targets {
-                Some(t) if t > 0 => t as u64,
+                t if t > 0 => t as u64,
                 _ => {
                     problem(format!("{cp}/target"), format!("node {node}'s mesh has no morph targets to weigh"));
                     continue;

@@ -18,7 +18,7 @@
 use serde_json::Value;
 
 use crate::gltf::gl;
-use crate::gltf::validate::AccessorFacts;
+use crate::gltf::validate::{items, AccessorFacts};
 
 /// What an accessor is used as; a bufferView holds the data of one kind only.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -104,10 +104,6 @@ fn key_format_allowed(path: &str, (ty, ct, normalized): Format) -> bool {
         "weights" => ty == "SCALAR" && (float || normalized_any),
         _ => true,
     }
-}
-
-fn items<'a>(value: &'a Value, key: &str) -> &'a [Value] {
-    value.get(key).and_then(Value::as_array).map_or(&[], Vec::as_slice)
 }
 
 /// Reports each broken rule (the table above) to `problem` (place, message), in

@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use serde_json::Value;
 
 use crate::error::{Error, ErrorKind, Result, Warning};
+use crate::gltf::value_rules::UNIT_QUATERNION_TOLERANCE;
 use crate::gltf::{accessor, document_rules, usage_rules, Asset, LoadOptions};
 
 /// The root arrays of glTF 2.0, each of which must not be empty when present.
@@ -250,13 +251,21 @@ pub fn written_rules(json: &Value) -> Vec<Problem> {
 /// thousands of times.
 #[derive(Debug, Default, Clone, Copy)]
 pub(super) struct AccessorFacts<'a> {
+    /// `count`.
     pub count: Option<u64>,
+    /// `type` (`VEC3`, …).
     pub kind: Option<&'a str>,
+    /// `componentType`.
     pub component_type: Option<u64>,
+    /// `normalized` (false when absent).
     pub normalized: bool,
+    /// `bufferView`.
     pub view: Option<u64>,
+    /// `byteOffset` (0 when absent).
     pub byte_offset: u64,
+    /// Whether it declares both `min` and `max`.
     pub bounded: bool,
+    /// Whether it has a `sparse` object.
     pub sparse: bool,
 }
 
@@ -269,7 +278,7 @@ impl AccessorFacts<'_> {
 
 /// [`AccessorFacts`] of every accessor, in order.
 pub(super) fn accessor_facts(json: &Value) -> Vec<AccessorFacts<'_>> {
-    let accessors = json.get("accessors").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+    let accessors = items(json, "accessors");
     accessors
         .iter()
         .map(|acc| {
@@ -444,9 +453,9 @@ fn declared_bounds_shape(acc: &Value, info: &accessor::AccessorInfo) -> std::res
 fn check_position_bounds(asset: &Asset, problem: &mut impl FnMut(String, String)) {
     let accessors = asset.array("accessors");
     for (m, mesh) in asset.array("meshes").iter().enumerate() {
-        let primitives = mesh.get("primitives").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+        let primitives = items(mesh, "primitives");
         for (p, prim) in primitives.iter().enumerate() {
-            let targets = prim.get("targets").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+            let targets = items(prim, "targets");
             let places = std::iter::once(("attributes".to_owned(), prim.get("attributes")))
                 .chain(targets.iter().enumerate().map(|(t, target)| (format!("targets/{t}"), Some(target))));
             for (place, attributes) in places {
@@ -462,6 +471,16 @@ fn check_position_bounds(asset: &Asset, problem: &mut impl FnMut(String, String)
             }
         }
     }
+}
+
+/// The array `value[key]`, empty when it is absent or not an array.
+pub(super) fn items<'a>(value: &'a Value, key: &str) -> &'a [Value] {
+    value.get(key).and_then(Value::as_array).map_or(&[], Vec::as_slice)
+}
+
+/// How many morph targets `mesh` has: those of its first primitive, as glTF counts them.
+pub(super) fn target_count(mesh: &Value) -> usize {
+    mesh.pointer("/primitives/0/targets").and_then(Value::as_array).map_or(0, Vec::len)
 }
 
 fn missing(key: &str, index: u64, len: usize) -> String {
@@ -480,7 +499,7 @@ fn check_references(json: &Value, problems: &mut Vec<Problem>) {
             None => problems.push(Problem { place, message: format!("{value} is not an index into {key}") }),
         }
     };
-    let each = |key: &str| json.get(key).and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+    let each = |key: &str| items(json, key);
     for (m, mesh) in each("meshes").iter().enumerate() {
         for (p, prim) in mesh.get("primitives").and_then(Value::as_array).into_iter().flatten().enumerate() {
             let pp = format!("/meshes/{m}/primitives/{p}");
@@ -542,7 +561,7 @@ fn check_references(json: &Value, problems: &mut Vec<Problem>) {
     let mut channel_problems = Vec::new();
     for (a, animation) in each("animations").iter().enumerate() {
         let ap = format!("/animations/{a}");
-        let samplers = animation.get("samplers").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+        let samplers = items(animation, "samplers");
         for (s, sampler) in samplers.iter().enumerate() {
             check(sampler.get("input"), format!("{ap}/samplers/{s}/input"), "accessors");
             check(sampler.get("output"), format!("{ap}/samplers/{s}/output"), "accessors");
@@ -571,8 +590,8 @@ fn check_references(json: &Value, problems: &mut Vec<Problem>) {
 /// on the nodes that show them, one per target; a skin only on a node whose mesh has
 /// joints.
 fn check_nodes(json: &Value, problems: &mut Vec<Problem>) {
-    let nodes = json.get("nodes").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
-    let meshes = json.get("meshes").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+    let nodes = items(json, "nodes");
+    let meshes = items(json, "meshes");
     let mut problem = |place: String, message: String| problems.push(Problem { place, message });
     let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
     for (i, node) in nodes.iter().enumerate() {
@@ -592,8 +611,6 @@ fn check_nodes(json: &Value, problems: &mut Vec<Problem>) {
             }
         }
         check_transform(node, &np, &mut problem);
-        let targets =
-            |mesh: &Value| mesh.pointer("/primitives/0/targets").and_then(Value::as_array).map_or(0, Vec::len);
         let mesh = node.get("mesh").and_then(Value::as_u64).and_then(|m| meshes.get(m as usize));
         for key in ["skin", "weights"] {
             if node.get(key).is_some() && node.get("mesh").is_none() {
@@ -601,13 +618,14 @@ fn check_nodes(json: &Value, problems: &mut Vec<Problem>) {
             }
         }
         if let (Some(weights), Some(mesh)) = (node.get("weights").and_then(Value::as_array), mesh) {
-            if weights.len() != targets(mesh) {
-                let message = format!("{} weights, but its mesh has {} morph targets", weights.len(), targets(mesh));
+            if weights.len() != target_count(mesh) {
+                let message =
+                    format!("{} weights, but its mesh has {} morph targets", weights.len(), target_count(mesh));
                 problem(format!("{np}/weights"), message);
             }
         }
         if let (Some(_), Some(mesh)) = (node.get("skin"), mesh) {
-            let primitives = mesh.get("primitives").and_then(Value::as_array).map_or(&[][..], Vec::as_slice);
+            let primitives = items(mesh, "primitives");
             if !primitives.is_empty() && primitives.iter().all(|p| p.pointer("/attributes/JOINTS_0").is_none()) {
                 problem(format!("{np}/skin"), "a skin on a node whose mesh has no JOINTS_0".into());
             }
@@ -642,7 +660,7 @@ fn check_nodes(json: &Value, problems: &mut Vec<Problem>) {
         }
     }
     for (m, mesh) in meshes.iter().enumerate() {
-        let targets = mesh.pointer("/primitives/0/targets").and_then(Value::as_array).map_or(0, Vec::len);
+        let targets = target_count(mesh);
         if let Some(weights) = mesh.get("weights").and_then(Value::as_array) {
             if weights.len() != targets {
                 problem(
@@ -676,13 +694,12 @@ fn check_transform(node: &Value, np: &str, problem: &mut impl FnMut(String, Stri
         let length = q.iter().map(|c| c * c).sum::<f64>().sqrt();
         if q.iter().any(|c| !(-1.0..=1.0).contains(c)) {
             problem(format!("{np}/rotation"), format!("rotation {q:?} has a component outside -1..1"));
-        } else if (length - 1.0).abs() > crate::gltf::value_rules::UNIT_QUATERNION_TOLERANCE {
+        } else if (length - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
             problem(
                 format!("{np}/rotation"),
                 format!(
                     "rotation has length {}, more than {} from 1; a rotation is a unit quaternion",
-                    length as f32,
-                    crate::gltf::value_rules::UNIT_QUATERNION_TOLERANCE
+                    length as f32, UNIT_QUATERNION_TOLERANCE
                 ),
             );
         }

@@ -27,7 +27,7 @@ use rayon::prelude::*;
 use serde_json::Value;
 
 use crate::gltf::accessor::{self, ComponentType, ElementType};
-use crate::gltf::validate::{self, Problem};
+use crate::gltf::validate::{self, items, Problem};
 use crate::gltf::Asset;
 
 /// How far from 1 the length of a normal or a tangent may be: the validator's bound.
@@ -109,12 +109,12 @@ fn uses(asset: &Asset) -> (Vec<Check>, Vec<Influences>) {
     };
     for (m, mesh) in asset.array("meshes").iter().enumerate() {
         let last_joint = skin_limit(json, m);
-        for (p, prim) in array(mesh, "primitives").iter().enumerate() {
+        for (p, prim) in items(mesh, "primitives").iter().enumerate() {
             let pp = format!("/meshes/{m}/primitives/{p}");
             let attributes = prim.get("attributes");
             let attribute = |name: &str| attributes.and_then(|a| a.get(name)).and_then(Value::as_u64);
             ["POSITION", "NORMAL"].into_iter().for_each(|name| scanned(attribute(name)));
-            for target in array(prim, "targets") {
+            for target in items(prim, "targets") {
                 let attribute = |name: &str| target.get(name).and_then(Value::as_u64);
                 ["POSITION", "NORMAL", "TANGENT"].into_iter().for_each(|name| scanned(attribute(name)));
             }
@@ -135,12 +135,12 @@ fn uses(asset: &Asset) -> (Vec<Check>, Vec<Influences>) {
         }
     }
     for (a, animation) in asset.array("animations").iter().enumerate() {
-        let samplers = array(animation, "samplers");
+        let samplers = items(animation, "samplers");
         for (s, sampler) in samplers.iter().enumerate() {
             let input = sampler.get("input").and_then(Value::as_u64);
             check(input, format!("/animations/{a}/samplers/{s}/input"), Rule::Times, &mut checks);
         }
-        for (c, channel) in array(animation, "channels").iter().enumerate() {
+        for (c, channel) in items(animation, "channels").iter().enumerate() {
             if channel.pointer("/target/path").and_then(Value::as_str) != Some("rotation") {
                 continue;
             }
@@ -180,10 +180,6 @@ fn restart_in_range(asset: &Asset, indices: Option<u64>, position: Option<u64>) 
     (restart < vertices).then_some(indices.index as u64)
 }
 
-fn array<'a>(value: &'a Value, key: &str) -> &'a [Value] {
-    value.get(key).and_then(Value::as_array).map_or(&[], Vec::as_slice)
-}
-
 fn is_float(acc: Option<&Value>) -> bool {
     acc.and_then(|a| a.get("componentType")).and_then(Value::as_u64) == Some(u64::from(crate::gltf::gl::FLOAT))
 }
@@ -191,9 +187,9 @@ fn is_float(acc: Option<&Value>) -> bool {
 /// The largest joint index of the skin with the fewest joints among the nodes that
 /// draw mesh `m` skinned, and that skin; `None` when no node does.
 fn skin_limit(json: &Value, m: usize) -> Option<(usize, usize)> {
-    let skins = array(json, "skins");
+    let skins = items(json, "skins");
     let mut fewest: Option<(usize, usize)> = None;
-    for node in array(json, "nodes") {
+    for node in items(json, "nodes") {
         if node.get("mesh").and_then(Value::as_u64) != Some(m as u64) {
             continue;
         }

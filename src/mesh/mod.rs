@@ -1025,7 +1025,7 @@ fn decode_targets(
                 check_count(&place, &what, values.count(), n)?;
                 let kept = keep.then(|| values.clone());
                 let declared = asset
-                    .bounds_unchecked()
+                    .values_unchecked()
                     .then(|| crate::gltf::validate::DeclaredBounds::of(asset, accessor))
                     .flatten();
                 later.push(LaterScan { accessor, target: t, what, values, declared });
