@@ -13,7 +13,7 @@ use serde_json::{json, Map, Value};
 
 use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::gltf::bytes::{self, Bytes};
-use crate::gltf::{glb, meshopt, uri, validate, value_rules};
+use crate::gltf::{glb, link_rules, meshopt, uri, validate, value_rules};
 use crate::timings::{self, Phase};
 
 /// How a file is packaged.
@@ -484,6 +484,14 @@ impl Asset {
         uri::read_regular(&full, limit, "the image").map_err(|e| e.at(place))
     }
 
+    /// The first `n` bytes (or fewer, in a shorter file) of a file the document names by
+    /// the relative path `rel` (an image), found by the rules of [`Asset::read_resource`].
+    pub(crate) fn read_resource_head(&self, rel: &Path, place: &str, n: usize) -> Result<Vec<u8>> {
+        let full = self.jail.resolve(rel, place, "the image")?;
+        let (file, len) = uri::open_regular(&full, "the image").map_err(|e| e.at(place))?;
+        uri::read_from(&file, &full, len.min(n as u64), "the image").map_err(|e| e.at(place))
+    }
+
     /// Warnings met while loading (what `--allow-invalid` or `--allow-unknown-extensions`
     /// let through).
     pub fn load_warnings(&self) -> &[Warning] {
@@ -539,7 +547,9 @@ impl Asset {
     fn value_problems(&self, bounds_elsewhere: &[usize]) -> Vec<validate::Problem> {
         let values =
             || rayon::join(|| validate::declared_bounds(self, bounds_elsewhere), || value_rules::problems(self));
-        let (mut problems, (bounds, rules)) = rayon::join(|| validate::written_rules(&self.json), values);
+        let written = || (validate::written_rules(&self.json), link_rules::image_problems(self));
+        let ((mut problems, images), (bounds, rules)) = rayon::join(written, values);
+        problems.extend(images);
         problems.extend(bounds);
         problems.extend(rules);
         problems

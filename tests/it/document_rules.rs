@@ -12,7 +12,7 @@ use serde_json::{json, Value};
 
 /// Appends an accessor of `count` elements of `kind` and `component_type` over zeros,
 /// and returns its index.
-fn zeros(json: &mut Value, bin: &mut Vec<u8>, kind: &str, component_type: u32, count: usize) -> usize {
+pub(crate) fn zeros(json: &mut Value, bin: &mut Vec<u8>, kind: &str, component_type: u32, count: usize) -> usize {
     let components = match kind {
         "SCALAR" => 1,
         "VEC2" => 2,
@@ -36,14 +36,14 @@ fn primitive(json: &mut Value) -> &mut Value {
 
 /// Adds a LINEAR sampler from the triangle's two times to a new VEC3 output of `keys`
 /// zero keys, and returns the sampler's index.
-fn sampler(json: &mut Value, bin: &mut Vec<u8>, keys: usize, interpolation: &str) -> usize {
+pub(crate) fn sampler(json: &mut Value, bin: &mut Vec<u8>, keys: usize, interpolation: &str) -> usize {
     let output = zeros(json, bin, "VEC3", 5126, keys);
     let samplers = json["animations"][0]["samplers"].as_array_mut().unwrap();
     samplers.push(json!({"input": 3, "output": output, "interpolation": interpolation}));
     samplers.len() - 1
 }
 
-fn channel(json: &mut Value, sampler: usize, node: usize, path: &str) {
+pub(crate) fn channel(json: &mut Value, sampler: usize, node: usize, path: &str) {
     let channels = json["animations"][0]["channels"].as_array_mut().unwrap();
     channels.push(json!({"sampler": sampler, "target": {"node": node, "path": path}}));
 }

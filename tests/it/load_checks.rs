@@ -36,7 +36,7 @@ pub(crate) fn triangle_glb(edit: impl FnOnce(&mut Value, &mut Vec<u8>)) -> Vec<u
 }
 
 /// A tiny PNG-looking payload (the validator only sniffs the header of embedded images).
-fn png_bytes() -> Vec<u8> {
+pub(crate) fn png_bytes() -> Vec<u8> {
     let image = image::GrayImage::from_pixel(2, 2, image::Luma([128]));
     let mut out = std::io::Cursor::new(Vec::new());
     image.write_to(&mut out, image::ImageFormat::Png).unwrap();
@@ -44,7 +44,7 @@ fn png_bytes() -> Vec<u8> {
 }
 
 /// The triangle with an embedded image (bufferView 5) used by a texture.
-fn with_image(json: &mut Value, bin: &mut Vec<u8>) -> usize {
+pub(crate) fn with_image(json: &mut Value, bin: &mut Vec<u8>) -> usize {
     let view = fixtures::append_view(json, bin, &png_bytes());
     json["images"] = json!([{"bufferView": view, "mimeType": "image/png"}]);
     json["textures"] = json!([{"source": 0}]);

@@ -29,6 +29,7 @@ mod falloff_quality;
 mod faults;
 mod interop_hashes;
 mod io_security;
+mod link_rules;
 mod load_checks;
 mod lossless;
 mod mapped_input;

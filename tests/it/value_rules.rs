@@ -14,7 +14,7 @@ use crate::load_checks::{os, refuse_all, run, triangle_glb, Refusal};
 use serde_json::{json, Value};
 
 /// Appends a float accessor of `kind` holding `values` and returns its index.
-fn float_accessor(json: &mut Value, bin: &mut Vec<u8>, kind: &str, values: &[f32]) -> usize {
+pub(crate) fn float_accessor(json: &mut Value, bin: &mut Vec<u8>, kind: &str, values: &[f32]) -> usize {
     let components = match kind {
         "SCALAR" => 1,
         "VEC2" => 2,
@@ -109,7 +109,7 @@ const VERTEX: usize = 3;
 /// The skinned fixture (25 vertices, one joint) with a skin of `joints` joints (the
 /// first one's children), whose vertex [`VERTEX`] has the influences `joints_of` and
 /// `weights_of` (every other vertex: joint 0, weight 1), after `edit`.
-fn skinned(
+pub(crate) fn skinned(
     joints: usize,
     joints_of: [u8; 4],
     weights_of: [f32; 4],
@@ -302,7 +302,7 @@ fn skins_whose_joints_and_weights_break_the_rules_are_refused() {
 
 /// Copies `glb`: the validator (when installed) finds no error in it, and `copy`
 /// writes it without a warning.
-fn accepted(label: &str, glb: &[u8]) {
+pub(crate) fn accepted(label: &str, glb: &[u8]) {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("in.glb");
     std::fs::write(&input, glb).unwrap();

@@ -1,0 +1,632 @@
+//! Rules on how the document's objects fit together that the Khronos glTF-Validator
+//! reports as errors, beyond the references [`super::validate::check_document`] checks:
+//! transforms that animations and skins rely on, the skeletons of skins, the texture
+//! coordinates and tangents that materials read, and the formats of images. Saving
+//! writes the objects it does not edit as they are, so each of these would reach the
+//! output.
+//!
+//! | rule | validator code |
+//! |---|---|
+//! | a node's `matrix` splits into translation, rotation and scale | `NODE_MATRIX_NON_TRS` |
+//! | no translation, rotation or scale channel on a node with a `matrix` | `ANIMATION_CHANNEL_TARGET_NODE_MATRIX` |
+//! | a skin's joints have a common ancestor (or are one) | `SKIN_NO_COMMON_ROOT` |
+//! | a skin's `skeleton` is such a common root | `SKIN_SKELETON_INVALID` |
+//! | a skinned node's scenes all hold its skeleton's root | `NODE_SKIN_NO_SCENE` |
+//! | every texture a material reads names a `TEXCOORD_n` the primitive has | `MESH_PRIMITIVE_TOO_FEW_TEXCOORDS` |
+//! | an anisotropy texture without a normal map on a primitive with NORMAL and TANGENT | `MESH_PRIMITIVE_NO_TANGENT_SPACE` |
+//! | a texture's `source` is a PNG or a JPEG | `TEXTURE_INVALID_IMAGE_MIME_TYPE` |
+//! | an image's data is the format its `mimeType` says | `IMAGE_MIME_TYPE_INVALID` |
+//! | image data in WebP or KTX2 only with their extension | `IMAGE_NON_ENABLED_MIME_TYPE` |
+//! | an object of an extension the validator knows only on the kinds of object it extends | `UNEXPECTED_EXTENSION_OBJECT` |
+//! | `asset.version` and `asset.minVersion` are `major.minor`, the second no later | `PATTERN_MISMATCH`, `ASSET_MIN_VERSION_GREATER_THAN_VERSION` |
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use serde_json::Value;
+
+use crate::gltf::validate::{items, Problem};
+use crate::gltf::{uri, Asset};
+
+/// Reports each broken rule of the table above that the JSON alone tells (all but the
+/// images' data) to `problem` (place, message), in document order.
+pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
+    check_version(json, problem);
+    let nodes = items(json, "nodes");
+    for (i, node) in nodes.iter().enumerate() {
+        if let Some(m) = matrix(node) {
+            if !is_identity(&m) && !splits_into_trs(&m) {
+                problem(
+                    format!("/nodes/{i}/matrix"),
+                    "the matrix does not split into translation, rotation and scale (it shears or projects)".into(),
+                );
+            }
+        }
+    }
+    for (a, animation) in items(json, "animations").iter().enumerate() {
+        for (c, channel) in items(animation, "channels").iter().enumerate() {
+            let Some(target) = channel.get("target") else { continue };
+            let path = target.get("path").and_then(Value::as_str);
+            let node = target.get("node").and_then(Value::as_u64).and_then(|n| nodes.get(n as usize));
+            if let (Some(path @ ("translation" | "rotation" | "scale")), Some(node)) = (path, node) {
+                if matrix(node).is_some() {
+                    problem(
+                        format!("/animations/{a}/channels/{c}/target"),
+                        format!("animates {path} of a node that has a matrix; give the node translation, rotation and scale instead"),
+                    );
+                }
+            }
+        }
+    }
+    check_skins(json, nodes, problem);
+    check_materials(json, problem);
+    check_image_types(json, problem);
+    check_extension_homes(json, problem);
+}
+
+/// The kinds of object that each extension the validator reads may extend (none: it
+/// has no objects, only its name in `extensionsUsed`).
+const EXTENSION_HOMES: &[(&str, &[&str])] = &[
+    ("EXT_texture_webp", &["texture"]),
+    ("KHR_animation_pointer", &["animation channel target"]),
+    ("KHR_lights_punctual", &["glTF root", "node"]),
+    ("KHR_materials_anisotropy", &["material"]),
+    ("KHR_materials_clearcoat", &["material"]),
+    ("KHR_materials_dispersion", &["material"]),
+    ("KHR_materials_emissive_strength", &["material"]),
+    ("KHR_materials_ior", &["material"]),
+    ("KHR_materials_iridescence", &["material"]),
+    ("KHR_materials_pbrSpecularGlossiness", &["material"]),
+    ("KHR_materials_sheen", &["material"]),
+    ("KHR_materials_specular", &["material"]),
+    ("KHR_materials_transmission", &["material"]),
+    ("KHR_materials_unlit", &["material"]),
+    ("KHR_materials_variants", &["glTF root", "mesh primitive"]),
+    ("KHR_materials_volume", &["material"]),
+    ("KHR_mesh_quantization", &[]),
+    ("KHR_node_visibility", &["node"]),
+    ("KHR_texture_transform", &["texture info"]),
+];
+
+/// The objects of used extensions that [`EXTENSION_HOMES`] places elsewhere: each glTF
+/// object is visited with its kind (the validator reads an unused extension as unknown,
+/// and leaves it alone).
+fn check_extension_homes(json: &Value, problem: &mut impl FnMut(String, String)) {
+    let used = items(json, "extensionsUsed");
+    let mut visit = |object: &Value, kind: &str, place: &str| {
+        for name in object.get("extensions").and_then(Value::as_object).into_iter().flat_map(|e| e.keys()) {
+            let Some((_, homes)) = EXTENSION_HOMES.iter().find(|(known, _)| known == name) else { continue };
+            if used.iter().any(|u| u == name) && !homes.contains(&kind) {
+                let belongs = match homes {
+                    [] => "it has no objects".to_owned(),
+                    _ => format!("it extends a {}", homes.join(" or a ")),
+                };
+                problem(format!("{place}/extensions/{name}"), format!("{name} does not extend a {kind}: {belongs}"));
+            }
+        }
+    };
+    visit(json, "glTF root", "");
+    if let Some(asset) = json.get("asset") {
+        visit(asset, "asset", "/asset");
+    }
+    let kinds = [
+        ("accessors", "accessor"),
+        ("animations", "animation"),
+        ("buffers", "buffer"),
+        ("bufferViews", "buffer view"),
+        ("cameras", "camera"),
+        ("images", "image"),
+        ("materials", "material"),
+        ("meshes", "mesh"),
+        ("nodes", "node"),
+        ("samplers", "sampler"),
+        ("scenes", "scene"),
+        ("skins", "skin"),
+        ("textures", "texture"),
+    ];
+    for (key, kind) in kinds {
+        for (i, object) in items(json, key).iter().enumerate() {
+            let place = format!("/{key}/{i}");
+            visit(object, kind, &place);
+            let mut part = |pointer: &str, kind: &str| {
+                if let Some(inner) = object.pointer(pointer).filter(|v| v.is_object()) {
+                    visit(inner, kind, &format!("{place}{pointer}"));
+                }
+            };
+            match key {
+                "accessors" => {
+                    part("/sparse", "sparse accessor");
+                    part("/sparse/indices", "sparse accessor's indices");
+                    part("/sparse/values", "sparse accessor's values");
+                }
+                "cameras" => {
+                    part("/perspective", "perspective camera");
+                    part("/orthographic", "orthographic camera");
+                }
+                "materials" => {
+                    part("/pbrMetallicRoughness", "metallic-roughness model");
+                    // Each texture info gives its own `texCoord` (a texture transform's
+                    // comes after it, inside its extension object).
+                    for (slot, _) in texture_sets(object) {
+                        if let Some(info) = slot.strip_suffix("Texture/texCoord") {
+                            part(&format!("{info}Texture"), "texture info");
+                        }
+                    }
+                }
+                "animations" => {
+                    for (c, channel) in items(object, "channels").iter().enumerate() {
+                        visit(channel, "animation channel", &format!("{place}/channels/{c}"));
+                        if let Some(target) = channel.get("target") {
+                            visit(target, "animation channel target", &format!("{place}/channels/{c}/target"));
+                        }
+                    }
+                    for (s, sampler) in items(object, "samplers").iter().enumerate() {
+                        visit(sampler, "animation sampler", &format!("{place}/samplers/{s}"));
+                    }
+                }
+                "meshes" => {
+                    for (p, primitive) in items(object, "primitives").iter().enumerate() {
+                        visit(primitive, "mesh primitive", &format!("{place}/primitives/{p}"));
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+}
+
+/// `asset.version` and `asset.minVersion`: `major.minor` numbers, the minimum no later.
+fn check_version(json: &Value, problem: &mut impl FnMut(String, String)) {
+    let parse = |s: &str| -> Option<(u64, u64)> {
+        let (major, minor) = s.split_once('.')?;
+        let number = |n: &str| (!n.is_empty() && n.bytes().all(|b| b.is_ascii_digit())).then(|| n.parse().ok())?;
+        // The schema's pattern: no leading zeros but a lone 0.
+        let plain = |n: &str| n == "0" || !n.starts_with('0');
+        (plain(major) && plain(minor)).then_some((number(major)?, number(minor)?))
+    };
+    let asset = json.get("asset");
+    let version = asset.and_then(|a| a.get("version")).and_then(Value::as_str);
+    let parsed = version.and_then(parse);
+    if let (Some(v), None) = (version, parsed) {
+        problem("/asset/version".into(), format!("version {v:?} is not of the form major.minor (\"2.0\")"));
+    }
+    if let Some(min) = asset.and_then(|a| a.get("minVersion")).and_then(Value::as_str) {
+        match (parse(min), parsed) {
+            (None, _) => {
+                problem("/asset/minVersion".into(), format!("minVersion {min:?} is not of the form major.minor"))
+            }
+            (Some(low), Some(high)) if low > high => problem(
+                "/asset/minVersion".into(),
+                format!("minVersion {min:?} is later than version {:?}", version.unwrap_or_default()),
+            ),
+            _ => {}
+        }
+    }
+}
+
+/// A node's `matrix` when it is 16 numbers (column-major).
+fn matrix(node: &Value) -> Option<[f64; 16]> {
+    let list = node.get("matrix")?.as_array().filter(|a| a.len() == 16)?;
+    let mut m = [0.0; 16];
+    for (slot, value) in m.iter_mut().zip(list) {
+        *slot = value.as_f64()?;
+    }
+    Some(m)
+}
+
+fn is_identity(m: &[f64; 16]) -> bool {
+    (0..16).all(|i| m[i] == if i % 5 == 0 { 1.0 } else { 0.0 })
+}
+
+/// Whether the validator takes `matrix` apart into translation, rotation and scale:
+/// its matrix library's decomposition and recomposition, in that library's
+/// single-precision storage (each stored value rounded to f32, arithmetic in f64), and
+/// its comparison of the two by their largest column sums of magnitudes. A shear or a
+/// projection fails; so does a singular matrix.
+fn splits_into_trs(matrix: &[f64; 16]) -> bool {
+    let m: [f32; 16] = std::array::from_fn(|i| matrix[i] as f32);
+    if m[3] != 0.0 || m[7] != 0.0 || m[11] != 0.0 || m[15] != 1.0 {
+        return false;
+    }
+    let determinant = determinant(&m);
+    if determinant == 0.0 {
+        return false;
+    }
+    let g = |i: usize| m[i] as f64;
+    let length = |c: usize| (g(c) * g(c) + g(c + 1) * g(c + 1) + g(c + 2) * g(c + 2)).sqrt();
+    let mut sx = length(0);
+    let (sy, sz) = (length(4), length(8));
+    if determinant < 0.0 {
+        sx = -sx;
+    }
+    let inverse = [1.0 / sx, 1.0 / sy, 1.0 / sz];
+    // The rotation part, column-major, each column divided by its scale.
+    let r: [f32; 9] = std::array::from_fn(|k| (g(k / 3 * 4 + k % 3) * inverse[k / 3]) as f32);
+    let at = |row: usize, col: usize| r[col * 3 + row] as f64;
+    let mut q = [0f32; 4];
+    let trace = at(0, 0) + at(1, 1) + at(2, 2);
+    if trace > 0.0 {
+        let s = (trace + 1.0).sqrt();
+        q[3] = (s * 0.5) as f32;
+        let s = 0.5 / s;
+        q[0] = ((at(2, 1) - at(1, 2)) * s) as f32;
+        q[1] = ((at(0, 2) - at(2, 0)) * s) as f32;
+        q[2] = ((at(1, 0) - at(0, 1)) * s) as f32;
+    } else {
+        let i = if at(0, 0) < at(1, 1) {
+            if at(1, 1) < at(2, 2) {
+                2
+            } else {
+                1
+            }
+        } else if at(0, 0) < at(2, 2) {
+            2
+        } else {
+            0
+        };
+        let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+        let s = (at(i, i) - at(j, j) - at(k, k) + 1.0).sqrt();
+        q[i] = (s * 0.5) as f32;
+        let s = 0.5 / s;
+        q[3] = ((at(k, j) - at(j, k)) * s) as f32;
+        q[j] = ((at(j, i) + at(i, j)) * s) as f32;
+        q[k] = ((at(k, i) + at(i, k)) * s) as f32;
+    }
+    let scale = [sx as f32, sy as f32, sz as f32];
+    let [x, y, z, w] = q.map(f64::from);
+    let (x2, y2, z2) = (x + x, y + y, z + z);
+    let (xx, xy, xz, yy, yz, zz) = (x * x2, x * y2, x * z2, y * y2, y * z2, z * z2);
+    let (wx, wy, wz) = (w * x2, w * y2, w * z2);
+    let rotation =
+        [[1.0 - (yy + zz), xy + wz, xz - wy], [xy - wz, 1.0 - (xx + zz), yz + wx], [xz + wy, yz - wx, 1.0 - (xx + yy)]];
+    let mut rebuilt = [0f32; 16];
+    for col in 0..3 {
+        for row in 0..3 {
+            let stored = rotation[col][row] as f32;
+            rebuilt[col * 4 + row] = (stored as f64 * scale[col] as f64) as f32;
+        }
+    }
+    rebuilt[12..15].copy_from_slice(&m[12..15]);
+    rebuilt[15] = 1.0;
+    let norm =
+        |a: &[f32; 16]| a.chunks(4).map(|col| col.iter().map(|v| (*v as f64).abs()).sum::<f64>()).fold(0.0, f64::max);
+    (norm(&rebuilt) - norm(&m)).abs() < 0.00005
+}
+
+/// The determinant of a column-major 4×4 matrix, expanded as the validator's matrix
+/// library expands it (so that a matrix it finds singular is found singular here).
+fn determinant(m: &[f32; 16]) -> f64 {
+    let g = |i: usize| m[i] as f64;
+    let d01_01 = g(0) * g(5) - g(1) * g(4);
+    let d01_02 = g(0) * g(6) - g(2) * g(4);
+    let d01_03 = g(0) * g(7) - g(3) * g(4);
+    let d01_12 = g(1) * g(6) - g(2) * g(5);
+    let d01_13 = g(1) * g(7) - g(3) * g(5);
+    let d01_23 = g(2) * g(7) - g(3) * g(6);
+    let d201_012 = g(8) * d01_12 - g(9) * d01_02 + g(10) * d01_01;
+    let d201_013 = g(8) * d01_13 - g(9) * d01_03 + g(11) * d01_01;
+    let d201_023 = g(8) * d01_23 - g(10) * d01_03 + g(11) * d01_02;
+    let d201_123 = g(9) * d01_23 - g(10) * d01_13 + g(11) * d01_12;
+    -d201_123 * g(12) + d201_023 * g(13) - d201_013 * g(14) + d201_012 * g(15)
+}
+
+/// Skins: joints under one common root, a `skeleton` that is one, and every scene that
+/// shows a skinned node holding the topmost common root.
+fn check_skins(json: &Value, nodes: &[Value], problem: &mut impl FnMut(String, String)) {
+    let node_index = |v: &Value| v.as_u64().map(|n| n as usize).filter(|&n| n < nodes.len());
+    // A node listed as a child twice has the later parent, as the validator links them.
+    let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
+    for (i, node) in nodes.iter().enumerate() {
+        for child in items(node, "children").iter().filter_map(node_index) {
+            parent[child] = Some(i);
+        }
+    }
+    // The ancestors of `node`, itself first, up to its root (or round a loop once).
+    let ancestors = |node: usize| -> Vec<usize> {
+        let mut chain = vec![node];
+        while let Some(p) = parent[*chain.last().unwrap_or(&node)] {
+            if chain.contains(&p) {
+                break;
+            }
+            chain.push(p);
+        }
+        chain
+    };
+    let skins = items(json, "skins");
+    // Per skin, its joints' common ancestors, nearest the first joint first.
+    let roots: Vec<Vec<usize>> = skins
+        .iter()
+        .map(|skin| {
+            let mut joints = items(skin, "joints").iter().filter_map(node_index);
+            let Some(first) = joints.next() else { return Vec::new() };
+            let mut common = ancestors(first);
+            for joint in joints {
+                let theirs = ancestors(joint);
+                common.retain(|n| theirs.contains(n));
+            }
+            common
+        })
+        .collect();
+    for (s, skin) in skins.iter().enumerate() {
+        if skin.get("joints").and_then(Value::as_array).is_some_and(|j| !j.is_empty()) && roots[s].is_empty() {
+            problem(format!("/skins/{s}/joints"), "the joints have no common root: they lie in separate trees".into());
+        }
+        if let Some(skeleton) = skin.get("skeleton").and_then(node_index) {
+            if !roots[s].contains(&skeleton) {
+                problem(
+                    format!("/skins/{s}/skeleton"),
+                    format!("node {skeleton} is not an ancestor of every joint (or a joint above all the others)"),
+                );
+            }
+        }
+    }
+    // The scenes that show each node, from their roots down.
+    let mut scenes_of: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); nodes.len()];
+    for (s, scene) in items(json, "scenes").iter().enumerate() {
+        let mut seen = vec![false; nodes.len()];
+        let mut stack: Vec<usize> = items(scene, "nodes").iter().filter_map(node_index).collect();
+        while let Some(n) = stack.pop() {
+            scenes_of[n].insert(s);
+            if !std::mem::replace(&mut seen[n], true) {
+                stack.extend(items(&nodes[n], "children").iter().filter_map(node_index));
+            }
+        }
+    }
+    for (i, node) in nodes.iter().enumerate() {
+        let Some(skin) = node.get("skin").and_then(Value::as_u64).map(|s| s as usize).filter(|&s| s < skins.len())
+        else {
+            continue;
+        };
+        let Some(&top) = roots[skin].iter().find(|&&r| parent[r].is_none()) else { continue };
+        if !scenes_of[i].is_subset(&scenes_of[top]) {
+            problem(
+                format!("/nodes/{i}"),
+                format!("the node is skinned by skin {skin}, but a scene that shows it does not hold node {top}, the root of its joints"),
+            );
+        }
+    }
+}
+
+/// The texture slots of each material extension the validator reads textures of.
+const EXTENSION_TEXTURES: &[(&str, &[&str])] = &[
+    ("KHR_materials_anisotropy", &["anisotropyTexture"]),
+    ("KHR_materials_clearcoat", &["clearcoatTexture", "clearcoatRoughnessTexture", "clearcoatNormalTexture"]),
+    ("KHR_materials_iridescence", &["iridescenceTexture", "iridescenceThicknessTexture"]),
+    ("KHR_materials_pbrSpecularGlossiness", &["diffuseTexture", "specularGlossinessTexture"]),
+    ("KHR_materials_sheen", &["sheenColorTexture", "sheenRoughnessTexture"]),
+    ("KHR_materials_specular", &["specularTexture", "specularColorTexture"]),
+    ("KHR_materials_transmission", &["transmissionTexture"]),
+    ("KHR_materials_volume", &["thicknessTexture"]),
+];
+
+/// Every texture coordinate set `material` reads: (place inside the material, set).
+fn texture_sets(material: &Value) -> Vec<(String, u64)> {
+    let mut slots: Vec<(String, &Value)> = Vec::new();
+    for key in ["baseColorTexture", "metallicRoughnessTexture"] {
+        if let Some(info) = material.pointer(&format!("/pbrMetallicRoughness/{key}")) {
+            slots.push((format!("/pbrMetallicRoughness/{key}"), info));
+        }
+    }
+    for key in ["normalTexture", "occlusionTexture", "emissiveTexture"] {
+        if let Some(info) = material.get(key) {
+            slots.push((format!("/{key}"), info));
+        }
+    }
+    for (extension, keys) in EXTENSION_TEXTURES {
+        for key in *keys {
+            if let Some(info) = material.pointer(&format!("/extensions/{extension}/{key}")) {
+                slots.push((format!("/extensions/{extension}/{key}"), info));
+            }
+        }
+    }
+    let mut sets = Vec::new();
+    for (place, info) in slots.into_iter().filter(|(_, info)| info.is_object()) {
+        sets.push((format!("{place}/texCoord"), info.get("texCoord").and_then(Value::as_u64).unwrap_or(0)));
+        let transform = info.pointer("/extensions/KHR_texture_transform/texCoord").and_then(Value::as_u64);
+        if let Some(set) = transform {
+            sets.push((format!("{place}/extensions/KHR_texture_transform/texCoord"), set));
+        }
+    }
+    sets
+}
+
+/// Each primitive's materials (its own and its variants'): the texture coordinate sets
+/// they read are ones the primitive has, and a material that needs tangents without a
+/// normal map to make them from finds them.
+fn check_materials(json: &Value, problem: &mut impl FnMut(String, String)) {
+    let materials = items(json, "materials");
+    for (m, mesh) in items(json, "meshes").iter().enumerate() {
+        for (p, primitive) in items(mesh, "primitives").iter().enumerate() {
+            let attributes = primitive.get("attributes").and_then(Value::as_object);
+            let has = |name: &str| attributes.is_some_and(|a| a.contains_key(name));
+            let sets = attributes.map_or(0, |a| a.keys().filter(|k| k.starts_with("TEXCOORD_")).count() as u64);
+            let variants =
+                items(primitive.pointer("/extensions/KHR_materials_variants").unwrap_or(&Value::Null), "mappings");
+            let mut uses: Vec<(String, &Value)> = vec![(format!("/meshes/{m}/primitives/{p}/material"), primitive)];
+            for (k, mapping) in variants.iter().enumerate() {
+                uses.push((
+                    format!("/meshes/{m}/primitives/{p}/extensions/KHR_materials_variants/mappings/{k}/material"),
+                    mapping,
+                ));
+            }
+            for (place, user) in uses {
+                let Some((index, material)) = user
+                    .get("material")
+                    .and_then(Value::as_u64)
+                    .and_then(|i| materials.get(i as usize).map(|material| (i, material)))
+                else {
+                    continue;
+                };
+                for (slot, set) in texture_sets(material) {
+                    if set >= sets {
+                        problem(
+                            place.clone(),
+                            format!(
+                                "material {index} reads TEXCOORD_{set} ({slot}), which the primitive does not have"
+                            ),
+                        );
+                    }
+                }
+                let anisotropy = material.pointer("/extensions/KHR_materials_anisotropy/anisotropyTexture").is_some();
+                if anisotropy && material.get("normalTexture").is_none() && !(has("NORMAL") && has("TANGENT")) {
+                    problem(
+                        place.clone(),
+                        format!("material {index} has an anisotropy texture and no normal map, so it needs the primitive's NORMAL and TANGENT"),
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The image data formats the document may hold: PNG and JPEG, and WebP or KTX2 where
+/// their extension is used. (The validator knows no KTX2 extension and reports any KTX2
+/// data; with `KHR_texture_basisu` it is what the extension holds, and accepted.)
+fn allowed_image_types(json: &Value) -> Vec<&'static str> {
+    let used = items(json, "extensionsUsed");
+    let mut types = vec!["image/jpeg", "image/png"];
+    for (extension, mime) in [("EXT_texture_webp", "image/webp"), ("KHR_texture_basisu", "image/ktx2")] {
+        if used.iter().any(|e| e == extension) {
+            types.push(mime);
+        }
+    }
+    types
+}
+
+/// The declared formats of the textures' core `source`s. (Another `mimeType` on an image
+/// no texture shows is only a warning to the validator.)
+fn check_image_types(json: &Value, problem: &mut impl FnMut(String, String)) {
+    let images = items(json, "images");
+    for (t, texture) in items(json, "textures").iter().enumerate() {
+        let image = texture.get("source").and_then(Value::as_u64).and_then(|s| images.get(s as usize));
+        let mime = image.and_then(|i| i.get("mimeType")).and_then(Value::as_str);
+        if let Some(mime) = mime.filter(|m| !["image/jpeg", "image/png"].contains(m)) {
+            problem(
+                format!("/textures/{t}/source"),
+                format!("a texture's source is a PNG or a JPEG, not {mime:?}; other formats go in the extension's own source"),
+            );
+        }
+    }
+}
+
+/// The problems of the images' data that an output would inherit: data in a format other
+/// than the one `mimeType` declares, WebP or KTX2 data without its extension, and a
+/// texture whose core `source` holds neither PNG nor JPEG data (its format told from
+/// the data when the image declares none). Only the first bytes of each image are read.
+pub(super) fn image_problems(asset: &Asset) -> Vec<Problem> {
+    let json = asset.json();
+    let allowed = allowed_image_types(json);
+    let mut problems = Vec::new();
+    let images = asset.array("images");
+    let mut found: Vec<Option<&'static str>> = vec![None; images.len()];
+    for (i, image) in images.iter().enumerate() {
+        // An image with extensions is read by them; the validator leaves its data alone.
+        if image.get("extensions").and_then(Value::as_object).is_some_and(|e| !e.is_empty()) {
+            continue;
+        }
+        let Some((head, place)) = image_head(asset, i, image) else { continue };
+        let Some(format) = uri::sniff_image_mime(&head) else { continue };
+        found[i] = Some(format);
+        let declared = image.get("mimeType").and_then(Value::as_str);
+        if declared.is_some_and(|d| d != format) {
+            problems.push(Problem {
+                place: place.clone(),
+                message: format!("the data is {format}, but mimeType says {}", declared.unwrap_or_default()),
+            });
+        } else if !allowed.contains(&format) {
+            let extension = if format == "image/webp" { "EXT_texture_webp" } else { "KHR_texture_basisu" };
+            problems.push(Problem {
+                place,
+                message: format!("the data is {format}, which needs {extension} in extensionsUsed"),
+            });
+        }
+    }
+    for (t, texture) in asset.array("textures").iter().enumerate() {
+        let Some(s) = texture.get("source").and_then(Value::as_u64).map(|s| s as usize).filter(|&s| s < images.len())
+        else {
+            continue;
+        };
+        // A declared type is checked with the JSON ([`check`]).
+        if images[s].get("mimeType").is_some() {
+            continue;
+        }
+        if let Some(format) = found[s].filter(|f| !["image/jpeg", "image/png"].contains(f)) {
+            problems.push(Problem {
+                place: format!("/textures/{t}/source"),
+                message: format!("a texture's source is a PNG or a JPEG, but image {s} is {format}"),
+            });
+        }
+    }
+    problems
+}
+
+/// How many bytes tell an image's format (the longest signature sniffed).
+const HEAD: usize = 14;
+
+/// The first bytes of image `i` and the place of its data (its bufferView or uri), or
+/// `None` when they cannot be read: what stops that is reported by the checks that read
+/// the image whole.
+fn image_head(asset: &Asset, i: usize, image: &Value) -> Option<(Vec<u8>, String)> {
+    if let Some(v) = image.get("bufferView").and_then(Value::as_u64) {
+        let view = asset.array("bufferViews").get(v as usize)?;
+        let place = format!("/images/{i}/bufferView");
+        if let Some(decoded) = asset.decoded_view(v as usize) {
+            return Some((decoded[..decoded.len().min(HEAD)].to_vec(), place));
+        }
+        let buffer = asset.buffers().get(view.get("buffer")?.as_u64()? as usize)?;
+        let offset = view.get("byteOffset").map_or(Some(0), Value::as_u64)? as usize;
+        let length = view.get("byteLength")?.as_u64()? as usize;
+        let bytes = buffer.get(offset..offset.checked_add(length.min(HEAD))?)?;
+        return Some((bytes.to_vec(), place));
+    }
+    let place = format!("/images/{i}/uri");
+    let head = match uri::parse(image.get("uri")?.as_str()?, &place, asset.allows_outside_uris()).ok()? {
+        uri::Uri::Data { payload, .. } => {
+            let mut bytes = uri::decode_data(payload, &place).ok()?;
+            bytes.truncate(HEAD);
+            bytes
+        }
+        uri::Uri::Relative(rel) => asset.read_resource_head(Path::new(&rel), &place, HEAD).ok()?,
+    };
+    Some((head, place))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn matrices_of_a_translation_rotation_and_scale_split_and_shears_do_not() {
+        // 30° about z, scaled by (2, 3, 0.5), mirrored in x, moved by (1, 2, 3).
+        let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        let trs = [2.0 * c, 2.0 * s, 0.0, 0.0, -3.0 * s, 3.0 * c, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 1.0, 2.0, 3.0, 1.0];
+        assert!(splits_into_trs(&trs));
+        let mut mirrored = trs;
+        mirrored[0..3].iter_mut().for_each(|v| *v = -*v);
+        assert!(splits_into_trs(&mirrored));
+        let mut shear = [1.0, 0.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+        assert!(!splits_into_trs(&shear));
+        shear[4] = 0.0;
+        assert!(splits_into_trs(&shear));
+        let mut projective = shear;
+        projective[11] = -1.0;
+        assert!(!splits_into_trs(&projective));
+        let mut singular = shear;
+        singular[10] = 0.0;
+        assert!(!splits_into_trs(&singular));
+    }
+
+    #[test]
+    fn versions_are_major_minor_and_the_minimum_no_later() {
+        let problems = |asset: Value| {
+            let mut found = Vec::new();
+            check_version(&serde_json::json!({ "asset": asset }), &mut |place, _| found.push(place));
+            found
+        };
+        assert!(problems(serde_json::json!({"version": "2.0", "minVersion": "2.0"})).is_empty());
+        assert_eq!(problems(serde_json::json!({"version": "2.0x"})), ["/asset/version"]);
+        assert_eq!(problems(serde_json::json!({"version": "2.01"})), ["/asset/version"]);
+        assert_eq!(problems(serde_json::json!({"version": "2.0", "minVersion": "2.1"})), ["/asset/minVersion"]);
+        assert_eq!(problems(serde_json::json!({"version": "2.10", "minVersion": "2.9"})), Vec::<String>::new());
+    }
+}

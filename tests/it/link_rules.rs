@@ -1,0 +1,235 @@
+//! How the document's objects fit together, which the Khronos validator reports as an
+//! error and an output would inherit: node matrices that split into translation,
+//! rotation and scale, no TRS channel on a node with a matrix, skins under one root
+//! that their skeleton and scenes hold, the texture coordinates and tangents materials
+//! read, images whose data is the format they declare, extensions on the objects they
+//! extend, and the asset's version. Each is
+//! refused through the CLI as the load checks are (exit 1 within a second, the pointer
+//! named, nothing written, written with a warning under `--allow-invalid`), and
+//! documents that keep the rules are accepted by both.
+
+use crate::common::fixtures;
+use crate::document_rules::{channel, sampler, zeros};
+use crate::load_checks::{png_bytes, refuse_all, triangle_glb, with_image, Refusal};
+use crate::value_rules::{accepted, float_accessor, skinned};
+use serde_json::{json, Value};
+
+/// 30° about z, scaled by (2, 3, 0.5), moved by (1, 2, 3): a matrix that splits.
+fn trs_matrix() -> Vec<f64> {
+    let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+    vec![2.0 * c, 2.0 * s, 0.0, 0.0, -3.0 * s, 3.0 * c, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 1.0, 2.0, 3.0, 1.0]
+}
+
+/// The triangle with an embedded PNG that its material reads through TEXCOORD_0, which
+/// the primitive has.
+fn textured(json: &mut Value, bin: &mut Vec<u8>) {
+    with_image(json, bin);
+    let uv = zeros(json, bin, "VEC2", 5126, 3);
+    json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(uv);
+}
+
+/// Appends an image in a new bufferView holding `bytes`, declared `mime`; returns it.
+fn image(json: &mut Value, bin: &mut Vec<u8>, bytes: &[u8], mime: &str) -> usize {
+    let view = fixtures::append_view(json, bin, bytes);
+    let images = json["images"].as_array_mut().unwrap();
+    images.push(json!({"bufferView": view, "mimeType": mime}));
+    images.len() - 1
+}
+
+/// A 1×1 lossless WebP.
+const WEBP: &[u8] =
+    b"RIFF\x1a\x00\x00\x00WEBPVP8L\x0d\x00\x00\x00\x2f\x00\x00\x00\x10\x07\x10\x11\x11\x88\x88\xfe\x07\x00";
+
+/// The skinned fixture's skinned node.
+fn skinned_node(json: &Value) -> usize {
+    json["nodes"].as_array().unwrap().iter().position(|n| n.get("skin").is_some()).unwrap()
+}
+
+#[test]
+fn transforms_and_skins_that_break_the_rules_are_refused() {
+    let cases = vec![
+        Refusal {
+            label: "a node matrix with a shear",
+            glb: triangle_glb(|json, _| {
+                json["nodes"][0]["matrix"] = json!([1, 0, 0, 0, 0.5, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+            }),
+            expected: vec!["/nodes/0/matrix", "does not split into translation, rotation and scale"],
+            code: Some("NODE_MATRIX_NON_TRS"),
+        },
+        Refusal {
+            label: "a translation channel on a node with a matrix",
+            glb: triangle_glb(|json, bin| {
+                json["nodes"][0]["matrix"] = json!(trs_matrix());
+                let s = sampler(json, bin, 2, "LINEAR");
+                channel(json, s, 0, "translation");
+            }),
+            expected: vec!["/animations/0/channels/1/target", "animates translation of a node that has a matrix"],
+            code: Some("ANIMATION_CHANNEL_TARGET_NODE_MATRIX"),
+        },
+        Refusal {
+            label: "skin joints in two trees",
+            glb: skinned(1, [0; 4], [1.0, 0.0, 0.0, 0.0], |json, bin| {
+                let nodes = json["nodes"].as_array_mut().unwrap();
+                nodes.push(json!({"name": "Elsewhere"}));
+                let elsewhere = nodes.len() - 1;
+                json["scenes"][0]["nodes"].as_array_mut().unwrap().push(json!(elsewhere));
+                json["skins"][0]["joints"].as_array_mut().unwrap().push(json!(elsewhere));
+                let identity = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+                json["skins"][0]["inverseBindMatrices"] = json!(float_accessor(json, bin, "MAT4", &identity.repeat(2)));
+            }),
+            expected: vec!["/skins/0/joints", "the joints have no common root"],
+            code: Some("SKIN_NO_COMMON_ROOT"),
+        },
+        Refusal {
+            label: "a skeleton below the joints' root",
+            glb: skinned(2, [0; 4], [1.0, 0.0, 0.0, 0.0], |json, _| {
+                json["skins"][0]["skeleton"] = json["skins"][0]["joints"][1].clone();
+            }),
+            expected: vec!["/skins/0/skeleton", "is not an ancestor of every joint"],
+            code: Some("SKIN_SKELETON_INVALID"),
+        },
+        Refusal {
+            label: "a skinned node in a scene without its joints",
+            glb: skinned(1, [0; 4], [1.0, 0.0, 0.0, 0.0], |json, _| {
+                let node = skinned_node(json);
+                json["scenes"].as_array_mut().unwrap().push(json!({"nodes": [node]}));
+            }),
+            expected: vec!["a scene that shows it does not hold node"],
+            code: Some("NODE_SKIN_NO_SCENE"),
+        },
+    ];
+    refuse_all("Transforms and skins", cases);
+}
+
+#[test]
+fn materials_images_and_versions_that_break_the_rules_are_refused() {
+    let cases = vec![
+        Refusal {
+            label: "a base colour texture on TEXCOORD_1 of a primitive with one set",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] = json!(1);
+            }),
+            expected: vec!["/meshes/0/primitives/0/material", "material 0 reads TEXCOORD_1", "baseColorTexture"],
+            code: Some("MESH_PRIMITIVE_TOO_FEW_TEXCOORDS"),
+        },
+        Refusal {
+            label: "an anisotropy texture without a normal map or tangents",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_materials_anisotropy"));
+                json["materials"][0]["extensions"] =
+                    json!({"KHR_materials_anisotropy": {"anisotropyTexture": {"index": 0}}});
+            }),
+            expected: vec!["/meshes/0/primitives/0/material", "needs the primitive's NORMAL and TANGENT"],
+            code: Some("MESH_PRIMITIVE_NO_TANGENT_SPACE"),
+        },
+        Refusal {
+            label: "PNG data declared image/jpeg",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                json["images"][0]["mimeType"] = json!("image/jpeg");
+            }),
+            expected: vec!["/images/0/bufferView", "the data is image/png, but mimeType says image/jpeg"],
+            code: Some("IMAGE_MIME_TYPE_INVALID"),
+        },
+        Refusal {
+            label: "WebP data without EXT_texture_webp",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                image(json, bin, WEBP, "image/webp");
+            }),
+            expected: vec!["/images/1/bufferView", "the data is image/webp, which needs EXT_texture_webp"],
+            code: Some("IMAGE_NON_ENABLED_MIME_TYPE"),
+        },
+        Refusal {
+            label: "a texture whose core source is a WebP",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                json["extensionsUsed"].as_array_mut().unwrap().push(json!("EXT_texture_webp"));
+                let webp = image(json, bin, WEBP, "image/webp");
+                json["textures"][0]["source"] = json!(webp);
+            }),
+            expected: vec!["/textures/0/source", "a texture's source is a PNG or a JPEG, not \"image/webp\""],
+            code: Some("TEXTURE_INVALID_IMAGE_MIME_TYPE"),
+        },
+        Refusal {
+            label: "a texture transform on a node",
+            glb: triangle_glb(|json, _| {
+                json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_texture_transform"));
+                json["nodes"][0]["extensions"] = json!({"KHR_texture_transform": {"offset": [0.5, 0.0]}});
+            }),
+            expected: vec![
+                "/nodes/0/extensions/KHR_texture_transform",
+                "does not extend a node: it extends a texture info",
+            ],
+            code: Some("UNEXPECTED_EXTENSION_OBJECT"),
+        },
+        Refusal {
+            label: "minVersion 2.1 for version 2.0",
+            glb: triangle_glb(|json, _| json["asset"]["minVersion"] = json!("2.1")),
+            expected: vec!["/asset/minVersion", "minVersion \"2.1\" is later than version \"2.0\""],
+            code: Some("ASSET_MIN_VERSION_GREATER_THAN_VERSION"),
+        },
+    ];
+    refuse_all("Materials, images and versions", cases);
+}
+
+/// What keeps the rules passes both: a matrix that splits (mirrored too), TRS channels
+/// on a node with TRS, a skeleton at the joints' root, every scene of a skinned node
+/// holding its joints, textures on the sets the primitive has (through a texture
+/// transform too), and images whose data is what they declare, WebP with its extension.
+#[test]
+fn documents_that_keep_the_rules_are_accepted() {
+    let mirrored = {
+        let mut m = trs_matrix();
+        m[0..3].iter_mut().for_each(|v| *v = -*v);
+        m
+    };
+    let cases: Vec<(&str, Vec<u8>)> = vec![
+        (
+            "a matrix of translation, rotation and scale",
+            triangle_glb(|json, _| json["nodes"][0]["matrix"] = json!(trs_matrix())),
+        ),
+        ("a mirrored matrix", triangle_glb(|json, _| json["nodes"][0]["matrix"] = json!(mirrored))),
+        (
+            "a translation channel on a node with translation",
+            triangle_glb(|json, bin| {
+                json["nodes"][0]["translation"] = json!([1.0, 2.0, 3.0]);
+                let s = sampler(json, bin, 2, "LINEAR");
+                channel(json, s, 0, "translation");
+            }),
+        ),
+        (
+            "a skeleton at the joints' root, in the one scene",
+            skinned(2, [0; 4], [1.0, 0.0, 0.0, 0.0], |json, _| {
+                json["skins"][0]["skeleton"] = json["skins"][0]["joints"][0].clone();
+            }),
+        ),
+        (
+            "a texture on TEXCOORD_1 through a texture transform",
+            triangle_glb(|json, bin| {
+                textured(json, bin);
+                let uv = zeros(json, bin, "VEC2", 5126, 3);
+                json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = json!(uv);
+                json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_texture_transform"));
+                json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
+                    json!({"KHR_texture_transform": {"texCoord": 1}});
+            }),
+        ),
+        (
+            "a PNG and a WebP with EXT_texture_webp",
+            triangle_glb(|json, bin| {
+                textured(json, bin);
+                json["extensionsUsed"].as_array_mut().unwrap().push(json!("EXT_texture_webp"));
+                let png = image(json, bin, &png_bytes(), "image/png");
+                let webp = image(json, bin, WEBP, "image/webp");
+                json["textures"][0]["source"] = json!(png);
+                json["textures"][0]["extensions"] = json!({"EXT_texture_webp": {"source": webp}});
+            }),
+        ),
+    ];
+    for (label, glb) in cases {
+        accepted(label, &glb);
+    }
+}
