@@ -121,7 +121,7 @@ impl Edges for TriangleEdges<'_> {
 
 /// The CSR of `edges`. Both directions of every edge are bucketed by node (a counting
 /// sort, linear in the edges); each node's bucket, a few dozen entries at most on a
-/// mesh, is then sorted where it lies and its repeats dropped as the lists are packed.
+/// mesh, loses its repeats as the lists are packed and is sorted where it then lies.
 /// Bucketing runs a piece per thread: the pieces count first, so that each writes into
 /// slots of its own, in the order one thread would. Sorting and packing run a stretch
 /// of nodes per thread.
@@ -166,18 +166,23 @@ fn assemble(n_nodes: usize, edges: &impl Edges) -> NodeGraph {
             let base = start[run(r).start] as usize;
             let mut ends = Vec::with_capacity(run(r).len());
             let mut packed = 0;
+            // The node whose list last took each neighbour: an edge inside a mesh comes
+            // twice (once from each of its triangles), so dropping repeats before
+            // sorting halves what is sorted.
+            let mut taken_by = vec![u32::MAX; n_nodes];
             for node in run(r) {
                 let list = start[node] as usize - base..start[node + 1] as usize - base;
-                stretch[list.clone()].sort_unstable();
                 let from = packed;
                 for i in list {
                     let other = stretch[i];
-                    if packed == from || stretch[packed - 1] != other {
+                    if taken_by[other as usize] != node as u32 {
+                        taken_by[other as usize] = node as u32;
                         // packed ≤ i: the write never overtakes the read.
                         stretch[packed] = other;
                         packed += 1;
                     }
                 }
+                stretch[from..packed].sort_unstable();
                 ends.push(packed as u32);
             }
             ends
