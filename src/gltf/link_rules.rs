@@ -16,7 +16,8 @@
 //! | an anisotropy texture without a normal map on a primitive with NORMAL and TANGENT | `MESH_PRIMITIVE_NO_TANGENT_SPACE` |
 //! | a texture's `source` is a PNG or a JPEG | `TEXTURE_INVALID_IMAGE_MIME_TYPE` |
 //! | an image's data is the format its `mimeType` says | `IMAGE_MIME_TYPE_INVALID` |
-//! | image data in WebP or KTX2 only with their extension | `IMAGE_NON_ENABLED_MIME_TYPE` |
+//! | image data in WebP only with `EXT_texture_webp` | `IMAGE_NON_ENABLED_MIME_TYPE` |
+//! | a PNG, JPEG or WebP header that reads to its end by its format's rules ([`image_header`]) | `IMAGE_UNEXPECTED_EOS`, `IMAGE_DATA_INVALID` |
 //! | an object of an extension the validator knows only on the kinds of object it extends | `UNEXPECTED_EXTENSION_OBJECT` |
 //! | `asset.version` and `asset.minVersion` are `major.minor`, the second no later | `PATTERN_MISMATCH`, `ASSET_MIN_VERSION_GREATER_THAN_VERSION` |
 
@@ -25,6 +26,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
+use crate::gltf::image_header::{self, Header};
 use crate::gltf::validate::{items, Problem};
 use crate::gltf::{uri, Asset};
 
@@ -479,20 +481,6 @@ fn check_materials(json: &Value, problem: &mut impl FnMut(String, String)) {
     }
 }
 
-/// The image data formats the document may hold: PNG and JPEG, and WebP or KTX2 where
-/// their extension is used. (The validator knows no KTX2 extension and reports any KTX2
-/// data; with `KHR_texture_basisu` it is what the extension holds, and accepted.)
-fn allowed_image_types(json: &Value) -> Vec<&'static str> {
-    let used = items(json, "extensionsUsed");
-    let mut types = vec!["image/jpeg", "image/png"];
-    for (extension, mime) in [("EXT_texture_webp", "image/webp"), ("KHR_texture_basisu", "image/ktx2")] {
-        if used.iter().any(|e| e == extension) {
-            types.push(mime);
-        }
-    }
-    types
-}
-
 /// The declared formats of the textures' core `source`s. (Another `mimeType` on an image
 /// no texture shows is only a warning to the validator.)
 fn check_image_types(json: &Value, problem: &mut impl FnMut(String, String)) {
@@ -509,13 +497,15 @@ fn check_image_types(json: &Value, problem: &mut impl FnMut(String, String)) {
     }
 }
 
-/// The problems of the images' data that an output would inherit: data in a format other
-/// than the one `mimeType` declares, WebP or KTX2 data without its extension, and a
-/// texture whose core `source` holds neither PNG nor JPEG data (its format told from
-/// the data when the image declares none). Only the first bytes of each image are read.
+/// The problems of the images' data that an output would inherit ([`image_header`]):
+/// a header that ends early or breaks its format's rules, data in a format other than
+/// the one `mimeType` declares, WebP data without `EXT_texture_webp`, and a texture
+/// whose core `source` holds neither PNG nor JPEG data (its format told from the data
+/// when the image declares none). Only headers are read: of an image in a file, its first
+/// [`HEAD`] bytes, and the rest only when the header runs on past them.
 pub(super) fn image_problems(asset: &Asset) -> Vec<Problem> {
     let json = asset.json();
-    let allowed = allowed_image_types(json);
+    let webp_used = items(json, "extensionsUsed").iter().any(|e| e == "EXT_texture_webp");
     let mut problems = Vec::new();
     let images = asset.array("images");
     let mut found: Vec<Option<&'static str>> = vec![None; images.len()];
@@ -524,21 +514,26 @@ pub(super) fn image_problems(asset: &Asset) -> Vec<Problem> {
         if image.get("extensions").and_then(Value::as_object).is_some_and(|e| !e.is_empty()) {
             continue;
         }
-        let Some((head, place)) = image_head(asset, i, image) else { continue };
-        let Some(format) = uri::sniff_image_mime(&head) else { continue };
+        let Some((header, place)) = image_header_of(asset, i, image) else { continue };
+        let mut problem = |message: String| problems.push(Problem { place: place.clone(), message });
+        let format = match header {
+            Header::Read(format) => format,
+            Header::Unrecognized => continue,
+            Header::Truncated => {
+                problem("the image data ends before its header does".into());
+                continue;
+            }
+            Header::Invalid(why) => {
+                problem(format!("the image data is not a valid image: {why}"));
+                continue;
+            }
+        };
         found[i] = Some(format);
         let declared = image.get("mimeType").and_then(Value::as_str);
-        if declared.is_some_and(|d| d != format) {
-            problems.push(Problem {
-                place: place.clone(),
-                message: format!("the data is {format}, but mimeType says {}", declared.unwrap_or_default()),
-            });
-        } else if !allowed.contains(&format) {
-            let extension = if format == "image/webp" { "EXT_texture_webp" } else { "KHR_texture_basisu" };
-            problems.push(Problem {
-                place,
-                message: format!("the data is {format}, which needs {extension} in extensionsUsed"),
-            });
+        if let Some(declared) = declared.filter(|&d| d != format) {
+            problem(format!("the data is {format}, but mimeType says {declared}"));
+        } else if format == "image/webp" && !webp_used {
+            problem(format!("the data is {format}, which needs EXT_texture_webp in extensionsUsed"));
         }
     }
     for (t, texture) in asset.array("textures").iter().enumerate() {
@@ -560,35 +555,39 @@ pub(super) fn image_problems(asset: &Asset) -> Vec<Problem> {
     problems
 }
 
-/// How many bytes tell an image's format (the longest signature sniffed).
-const HEAD: usize = 14;
+/// How many bytes of an image file are read first: enough for the header of nearly
+/// every image.
+const HEAD: usize = 64 * 1024;
 
-/// The first bytes of image `i` and the place of its data (its bufferView or uri), or
-/// `None` when they cannot be read: what stops that is reported by the checks that read
+/// The header of image `i` and the place of its data (its bufferView or uri), or `None`
+/// when its data cannot be read: what stops that is reported by the checks that read
 /// the image whole.
-fn image_head(asset: &Asset, i: usize, image: &Value) -> Option<(Vec<u8>, String)> {
+fn image_header_of(asset: &Asset, i: usize, image: &Value) -> Option<(Header, String)> {
     if let Some(v) = image.get("bufferView").and_then(Value::as_u64) {
         let view = asset.array("bufferViews").get(v as usize)?;
         let place = format!("/images/{i}/bufferView");
         if let Some(decoded) = asset.decoded_view(v as usize) {
-            return Some((decoded[..decoded.len().min(HEAD)].to_vec(), place));
+            return Some((image_header::read(decoded), place));
         }
         let buffer = asset.buffers().get(view.get("buffer")?.as_u64()? as usize)?;
         let offset = view.get("byteOffset").map_or(Some(0), Value::as_u64)? as usize;
         let length = view.get("byteLength")?.as_u64()? as usize;
-        let bytes = buffer.get(offset..offset.checked_add(length.min(HEAD))?)?;
-        return Some((bytes.to_vec(), place));
+        return Some((image_header::read(buffer.get(offset..offset.checked_add(length)?)?), place));
     }
     let place = format!("/images/{i}/uri");
-    let head = match uri::parse(image.get("uri")?.as_str()?, &place, asset.allows_outside_uris()).ok()? {
-        uri::Uri::Data { payload, .. } => {
-            let mut bytes = uri::decode_data(payload, &place).ok()?;
-            bytes.truncate(HEAD);
-            bytes
+    let header = match uri::parse(image.get("uri")?.as_str()?, &place, asset.allows_outside_uris()).ok()? {
+        uri::Uri::Data { payload, .. } => image_header::read(&uri::decode_data(payload, &place).ok()?),
+        uri::Uri::Relative(rel) => {
+            let head = asset.read_resource_head(Path::new(&rel), &place, HEAD).ok()?;
+            match image_header::read(&head) {
+                Header::Truncated if head.len() == HEAD => {
+                    image_header::read(&asset.read_resource(Path::new(&rel), &place).ok()?)
+                }
+                header => header,
+            }
         }
-        uri::Uri::Relative(rel) => asset.read_resource_head(Path::new(&rel), &place, HEAD).ok()?,
     };
-    Some((head, place))
+    Some((header, place))
 }
 
 #[cfg(test)]

@@ -8,6 +8,7 @@ mod bytes;
 mod document_rules;
 pub mod gl;
 pub mod glb;
+mod image_header;
 mod link_rules;
 pub mod meshopt;
 mod save;

@@ -349,8 +349,9 @@ fn a_buffer_file_longer_than_byte_length_is_read_only_that_far() {
 #[test]
 fn images_past_the_cap_are_refused_and_the_flag_raises_it() {
     let setup = Setup::new();
+    // A real PNG (its header is checked too), padded after its end to 5000 bytes.
     let png = {
-        let mut p = b"\x89PNG\r\n\x1a\n".to_vec();
+        let mut p = crate::load_checks::png_bytes();
         p.resize(5000, 7);
         p
     };

@@ -154,6 +154,26 @@ fn materials_images_and_versions_that_break_the_rules_are_refused() {
             code: Some("TEXTURE_INVALID_IMAGE_MIME_TYPE"),
         },
         Refusal {
+            label: "a PNG cut off inside its header",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                json["bufferViews"][5]["byteLength"] = json!(20);
+            }),
+            expected: vec!["/images/0/bufferView", "the image data ends before its header does"],
+            code: Some("IMAGE_UNEXPECTED_EOS"),
+        },
+        Refusal {
+            label: "a PNG whose IHDR is 12 bytes",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                let offset = json["bufferViews"][5]["byteOffset"].as_u64().unwrap() as usize;
+                // The length of the first chunk, which is IHDR.
+                bin[offset + 11] = 12;
+            }),
+            expected: vec!["/images/0/bufferView", "not a valid image: Wrong chunk length."],
+            code: Some("IMAGE_DATA_INVALID"),
+        },
+        Refusal {
             label: "a texture transform on a node",
             glb: triangle_glb(|json, _| {
                 json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_texture_transform"));
@@ -231,5 +251,46 @@ fn documents_that_keep_the_rules_are_accepted() {
     ];
     for (label, glb) in cases {
         accepted(label, &glb);
+    }
+}
+
+/// An image in a file beside a `.gltf` is checked as an embedded one is: a PNG cut off
+/// inside its header is refused at its `uri`, whole or not, and the same PNG whole is
+/// accepted.
+#[test]
+fn image_files_beside_a_gltf_are_read_to_the_end_of_their_header() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut json, bin) = fixtures::triangle(crate::load_checks::TRIANGLE);
+    let uv_bytes = vec![0u8; 24];
+    let mut bin = bin;
+    let uv = fixtures::append_view(&mut json, &mut bin, &uv_bytes);
+    json["accessors"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"bufferView": uv, "componentType": 5126, "count": 3, "type": "VEC2"}));
+    let uv_accessor = json["accessors"].as_array().unwrap().len() - 1;
+    json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(uv_accessor);
+    json["images"] = json!([{"uri": "skin.png"}]);
+    json["textures"] = json!([{"source": 0}]);
+    json["materials"] = json!([{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]);
+    json["meshes"][0]["primitives"][0]["material"] = json!(0);
+    let gltf = dir.path().join("in.gltf");
+    std::fs::write(&gltf, fixtures::triangle_gltf(&json, &bin)).unwrap();
+    let png = png_bytes();
+    let out = dir.path().join("out.glb");
+    for (label, bytes, refused) in [("cut off", &png[..20], true), ("whole", &png[..], false)] {
+        std::fs::write(dir.path().join("skin.png"), bytes).unwrap();
+        if let Some(reports) = crate::common::validator::validate(&[&gltf]) {
+            assert_eq!(reports[0].has_code("IMAGE_UNEXPECTED_EOS"), refused, "{label}: {:?}", reports[0]);
+        }
+        let (code, stderr, _) = crate::load_checks::run(&crate::load_checks::os(&[&"copy", &gltf, &out]));
+        match refused {
+            true => {
+                assert_eq!(code, Some(1), "{label}: {stderr}");
+                assert!(stderr.contains("/images/0/uri: the image data ends before its header does"), "{stderr}");
+                assert!(!out.exists(), "{label}: written");
+            }
+            false => assert_eq!(code, Some(0), "{label}: {stderr}"),
+        }
     }
 }
