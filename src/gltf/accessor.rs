@@ -252,11 +252,14 @@ fn place(index: usize) -> String {
     format!("/accessors/{index}")
 }
 
-fn get_usize(v: &Value, key: &str, place: &str, default: Option<usize>) -> Result<usize> {
+/// `key` of `v` as a usize. `place` names `v` in an error; it is a closure because a
+/// load reads thousands of these, and formatting each place would cost more than the
+/// reads.
+fn get_usize(v: &Value, key: &str, place: &dyn Fn() -> String, default: Option<usize>) -> Result<usize> {
     match v.get(key) {
-        None => default.ok_or_else(|| Error::invalid(place, format!("missing required \"{key}\""))),
+        None => default.ok_or_else(|| Error::invalid(place(), format!("missing required \"{key}\""))),
         Some(x) => x.as_u64().and_then(|n| usize::try_from(n).ok()).ok_or_else(|| {
-            Error::invalid(format!("{place}/{key}"), format!("\"{key}\" is not a non-negative integer: {x}"))
+            Error::invalid(format!("{}/{key}", place()), format!("\"{key}\" is not a non-negative integer: {x}"))
         }),
     }
 }
@@ -264,14 +267,14 @@ fn get_usize(v: &Value, key: &str, place: &str, default: Option<usize>) -> Resul
 /// Reads and validates an accessor's header.
 pub fn info(asset: &Asset, index: usize, referenced_from: &str) -> Result<AccessorInfo> {
     let acc = asset.element("accessors", index, referenced_from)?;
-    let p = place(index);
+    let p = || place(index);
     let count = get_usize(acc, "count", &p, None)?;
     let ct_code = get_usize(acc, "componentType", &p, None)?;
     let component_type = ComponentType::from_gl(ct_code as u64)
-        .ok_or_else(|| Error::invalid(format!("{p}/componentType"), format!("unknown componentType {ct_code}")))?;
+        .ok_or_else(|| Error::invalid(format!("{}/componentType", p()), format!("unknown componentType {ct_code}")))?;
     let type_name = acc.get("type").and_then(Value::as_str).unwrap_or("");
     let element_type = ElementType::parse(type_name)
-        .ok_or_else(|| Error::invalid(format!("{p}/type"), format!("unknown accessor type {type_name:?}")))?;
+        .ok_or_else(|| Error::invalid(format!("{}/type", p()), format!("unknown accessor type {type_name:?}")))?;
     let normalized = acc.get("normalized").and_then(Value::as_bool).unwrap_or(false);
     let buffer_view = match acc.get("bufferView") {
         None => None,
@@ -293,7 +296,7 @@ pub fn info(asset: &Asset, index: usize, referenced_from: &str) -> Result<Access
 /// A bufferView's bytes and stride, bounds-checked against its buffer.
 fn view_bytes<'a>(asset: &'a Asset, view_index: usize, referenced_from: &str) -> Result<(&'a [u8], Option<usize>)> {
     let view = asset.element("bufferViews", view_index, referenced_from)?;
-    let p = format!("/bufferViews/{view_index}");
+    let p = || format!("/bufferViews/{view_index}");
     let buffer_index = get_usize(view, "buffer", &p, None)?;
     let offset = get_usize(view, "byteOffset", &p, Some(0))?;
     let length = get_usize(view, "byteLength", &p, None)?;
@@ -309,10 +312,10 @@ fn view_bytes<'a>(asset: &'a Asset, view_index: usize, referenced_from: &str) ->
     let buffer = asset
         .buffers()
         .get(buffer_index)
-        .ok_or_else(|| Error::invalid(format!("{p}/buffer"), format!("buffer {buffer_index} does not exist")))?;
+        .ok_or_else(|| Error::invalid(format!("{}/buffer", p()), format!("buffer {buffer_index} does not exist")))?;
     let bytes = offset.checked_add(length).and_then(|end| buffer.get(offset..end)).ok_or_else(|| {
         Error::invalid(
-            &p,
+            p(),
             format!(
                 "bytes {offset}..{} run past the end of buffer {buffer_index} ({} bytes)",
                 offset.saturating_add(length),
@@ -670,7 +673,7 @@ fn sparse_parts(asset: &Asset, info: &AccessorInfo) -> Result<(Vec<u32>, usize, 
     let p = format!("{}/sparse", place(info.index));
     let acc = asset.element("accessors", info.index, &p)?;
     let sparse = &acc["sparse"];
-    let count = get_usize(sparse, "count", &p, None)?;
+    let count = get_usize(sparse, "count", &|| p.clone(), None)?;
     if count == 0 || count > info.count {
         return Err(Error::invalid(
             format!("{p}/count"),
@@ -679,9 +682,9 @@ fn sparse_parts(asset: &Asset, info: &AccessorInfo) -> Result<(Vec<u32>, usize, 
     }
     let ip = format!("{p}/indices");
     let idx = &sparse["indices"];
-    let iview = get_usize(idx, "bufferView", &ip, None)?;
-    let ioffset = get_usize(idx, "byteOffset", &ip, Some(0))?;
-    let ict_code = get_usize(idx, "componentType", &ip, None)?;
+    let iview = get_usize(idx, "bufferView", &|| ip.clone(), None)?;
+    let ioffset = get_usize(idx, "byteOffset", &|| ip.clone(), Some(0))?;
+    let ict_code = get_usize(idx, "componentType", &|| ip.clone(), None)?;
     let ict = match ComponentType::from_gl(ict_code as u64) {
         Some(c @ (ComponentType::U8 | ComponentType::U16 | ComponentType::U32)) => c,
         _ => {
@@ -723,8 +726,8 @@ fn sparse_parts(asset: &Asset, info: &AccessorInfo) -> Result<(Vec<u32>, usize, 
     }
     let vp = format!("{p}/values");
     let values = &sparse["values"];
-    let vview = get_usize(values, "bufferView", &vp, None)?;
-    let voffset = get_usize(values, "byteOffset", &vp, Some(0))?;
+    let vview = get_usize(values, "bufferView", &|| vp.clone(), None)?;
+    let voffset = get_usize(values, "byteOffset", &|| vp.clone(), Some(0))?;
     Ok((indices, vview, voffset))
 }
 
