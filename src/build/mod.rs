@@ -247,7 +247,7 @@ impl Unchecked {
     /// in order to fail gives the error.
     fn check(&self, asset: &Asset) -> Result<()> {
         self.0.iter().try_for_each(|mesh| match mesh {
-            UncheckedMesh::Planned(model) => model.check_values(),
+            UncheckedMesh::Planned(model) => model.check_values(asset),
             UncheckedMesh::Untouched(m) => crate::mesh::check_mesh(asset, *m).map(drop),
         })
     }
@@ -294,7 +294,7 @@ fn plan_pending(
             Err(err) => {
                 // Checked in full, an earlier mesh would have failed first.
                 for earlier in meshes.iter().filter_map(|m| models.get(m)) {
-                    earlier.check_values()?;
+                    earlier.check_values(asset)?;
                 }
                 return Err(err);
             }

@@ -334,14 +334,15 @@ impl MeshModel {
     /// fully checked once this passes, and one built with [`MeshModel::build_with`]
     /// always is. A pass is kept; a failure is scanned again when asked (it ends the run
     /// anyway).
-    pub(crate) fn check_values(&self) -> Result<()> {
-        self.later.finish()
+    /// `asset` is the one the model was decoded from (or a copy with accessors appended).
+    pub(crate) fn check_values(&self, asset: &Asset) -> Result<()> {
+        self.later.finish(asset)
     }
 
     /// The accessors whose declared bounds [`MeshModel::check_values`] compares with
     /// their values.
     pub(crate) fn bounds_checked_with_values(&self) -> impl Iterator<Item = usize> + '_ {
-        self.later.scans.iter().filter(|scan| scan.declared.is_some()).map(|scan| scan.accessor)
+        self.later.scans.iter().filter(|scan| scan.bounds).map(|scan| scan.accessor)
     }
 
     /// Whether the values of every target in `terms` have been checked: nothing reads
@@ -694,19 +695,21 @@ struct LaterScan {
     target: usize,
     what: String,
     values: Vec3Array,
-    /// The bounds the accessor declares, compared here while its bytes are in the cache
-    /// (`None` when it declares none, or the load compared them).
-    declared: Option<crate::gltf::validate::DeclaredBounds>,
+    /// Whether the bounds the accessor declares (if any) are compared here, while its
+    /// bytes are in the cache: unless the load compared them. They are read from the
+    /// document only then, which keeps thousands of lookups off the build's critical path.
+    bounds: bool,
 }
 
 impl LaterScan {
     /// The error when a value is not finite, or else when a declared bound is not the
     /// values' bound.
-    fn scan(&self) -> Result<()> {
+    fn scan(&self, asset: &Asset) -> Result<()> {
         if let Some(v) = self.values.find_non_finite() {
             return Err(non_finite(self.accessor, &self.what, v, self.values.get(v)));
         }
-        let Some(declared) = &self.declared else { return Ok(()) };
+        let declared = self.bounds.then(|| crate::gltf::validate::DeclaredBounds::of(asset, self.accessor)).flatten();
+        let Some(declared) = declared else { return Ok(()) };
         let (lo, hi) = self.values.bounds();
         let widen = |v: [f32; 3]| v.into_iter().map(f64::from).collect();
         let problems = declared.contradicted_by(&accessor::StoredBounds { min: widen(lo), max: widen(hi) });
@@ -734,9 +737,9 @@ impl LaterScans {
     /// Makes the scans in parallel, once they pass. The error is the first in
     /// decoding's order, which is the one decoding with the scans in place gives, since
     /// every other check passed before these were left.
-    fn finish(&self) -> Result<()> {
+    fn finish(&self, asset: &Asset) -> Result<()> {
         if self.passed.get().is_none() {
-            let results: Vec<Result<()>> = self.scans.par_iter().map(LaterScan::scan).collect();
+            let results: Vec<Result<()>> = self.scans.par_iter().map(|scan| scan.scan(asset)).collect();
             results.into_iter().collect::<Result<()>>()?;
             // Two callers may both have scanned; either's pass is the same.
             let _ = self.passed.set(());
@@ -1024,11 +1027,7 @@ fn decode_targets(
                 let Some(values) = undecoded else { return vec3(asset, keep, accessor, &place, n, &what) };
                 check_count(&place, &what, values.count(), n)?;
                 let kept = keep.then(|| values.clone());
-                let declared = asset
-                    .values_unchecked()
-                    .then(|| crate::gltf::validate::DeclaredBounds::of(asset, accessor))
-                    .flatten();
-                later.push(LaterScan { accessor, target: t, what, values, declared });
+                later.push(LaterScan { accessor, target: t, what, values, bounds: asset.values_unchecked() });
                 Ok(kept)
             };
             let position = read("POSITION")?;
