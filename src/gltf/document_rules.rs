@@ -17,7 +17,7 @@
 //! | input times with `min` and `max`; a cubic spline of two keys at least | `ANIMATION_SAMPLER_INPUT_ACCESSOR_WITHOUT_BOUNDS`, `…_TOO_FEW_ELEMENTS` |
 //! | `weights` animated only on a node whose mesh has morph targets | `ANIMATION_CHANNEL_TARGET_NODE_WEIGHTS_NO_MORPHS` |
 //! | a perspective camera's `zfar` beyond `znear`, an orthographic one's `xmag`, `ymag` not 0 | `CAMERA_ZFAR_LEQUAL_ZNEAR`, `CAMERA_XMAG_YMAG_ZERO` |
-//! | materials' factors within their ranges, of their lengths | `VALUE_NOT_IN_RANGE`, `ARRAY_LENGTH_NOT_IN_LIST` |
+//! | materials' factors within their ranges, of their lengths, those of the material extensions the validator reads too ([`FACTORS`]) | `VALUE_NOT_IN_RANGE`, `ARRAY_LENGTH_NOT_IN_LIST` |
 //! | names are strings | `TYPE_MISMATCH` |
 //! | `normalized` only on byte and short components | `ACCESSOR_NORMALIZED_INVALID` |
 //! | every extension object named in `extensionsUsed` | `UNDECLARED_EXTENSION` |
@@ -298,18 +298,60 @@ fn check_camera(camera: &Value, cp: &str, problem: &mut impl FnMut(String, Strin
     }
 }
 
-/// A material's factors: each a number (or that many numbers) within its range.
+/// How a material factor is bounded: its count of numbers and its range; `above` makes
+/// the minimum exclusive, and `or` is one more value allowed outside the range.
+struct Factor {
+    pointer: &'static str,
+    len: usize,
+    lo: f64,
+    hi: f64,
+    above: bool,
+    or: Option<f64>,
+}
+
+const fn factor(pointer: &'static str, len: usize, lo: f64, hi: f64) -> Factor {
+    Factor { pointer, len, lo, hi, above: false, or: None }
+}
+
+/// A material's factors, and those of the material extensions the validator reads, with
+/// the validator's ranges.
+const FACTORS: &[Factor] = &[
+    factor("/pbrMetallicRoughness/baseColorFactor", 4, 0.0, 1.0),
+    factor("/pbrMetallicRoughness/metallicFactor", 1, 0.0, 1.0),
+    factor("/pbrMetallicRoughness/roughnessFactor", 1, 0.0, 1.0),
+    factor("/emissiveFactor", 3, 0.0, 1.0),
+    factor("/occlusionTexture/strength", 1, 0.0, 1.0),
+    factor("/alphaCutoff", 1, 0.0, f64::INFINITY),
+    factor("/normalTexture/scale", 1, f64::NEG_INFINITY, f64::INFINITY),
+    factor("/extensions/KHR_materials_anisotropy/anisotropyStrength", 1, 0.0, 1.0),
+    factor("/extensions/KHR_materials_anisotropy/anisotropyRotation", 1, f64::NEG_INFINITY, f64::INFINITY),
+    factor("/extensions/KHR_materials_clearcoat/clearcoatFactor", 1, 0.0, 1.0),
+    factor("/extensions/KHR_materials_clearcoat/clearcoatRoughnessFactor", 1, 0.0, 1.0),
+    factor("/extensions/KHR_materials_dispersion/dispersion", 1, 0.0, f64::INFINITY),
+    factor("/extensions/KHR_materials_emissive_strength/emissiveStrength", 1, 0.0, f64::INFINITY),
+    // 0 is glTF's way of saying "no refraction".
+    Factor { or: Some(0.0), ..factor("/extensions/KHR_materials_ior/ior", 1, 1.0, f64::INFINITY) },
+    factor("/extensions/KHR_materials_iridescence/iridescenceFactor", 1, 0.0, 1.0),
+    factor("/extensions/KHR_materials_iridescence/iridescenceIor", 1, 1.0, f64::INFINITY),
+    factor("/extensions/KHR_materials_iridescence/iridescenceThicknessMinimum", 1, 0.0, f64::INFINITY),
+    factor("/extensions/KHR_materials_iridescence/iridescenceThicknessMaximum", 1, 0.0, f64::INFINITY),
+    factor("/extensions/KHR_materials_pbrSpecularGlossiness/diffuseFactor", 4, 0.0, 1.0),
+    factor("/extensions/KHR_materials_pbrSpecularGlossiness/specularFactor", 3, 0.0, 1.0),
+    factor("/extensions/KHR_materials_pbrSpecularGlossiness/glossinessFactor", 1, 0.0, 1.0),
+    factor("/extensions/KHR_materials_sheen/sheenColorFactor", 3, 0.0, 1.0),
+    factor("/extensions/KHR_materials_sheen/sheenRoughnessFactor", 1, 0.0, 1.0),
+    factor("/extensions/KHR_materials_specular/specularFactor", 1, 0.0, 1.0),
+    factor("/extensions/KHR_materials_specular/specularColorFactor", 3, 0.0, f64::INFINITY),
+    factor("/extensions/KHR_materials_transmission/transmissionFactor", 1, 0.0, 1.0),
+    factor("/extensions/KHR_materials_volume/attenuationColor", 3, 0.0, 1.0),
+    Factor { above: true, ..factor("/extensions/KHR_materials_volume/attenuationDistance", 1, 0.0, f64::INFINITY) },
+    factor("/extensions/KHR_materials_volume/thicknessFactor", 1, 0.0, f64::INFINITY),
+];
+
+/// A material's factors ([`FACTORS`]): each a number (or that many numbers) within its
+/// range.
 fn check_material(material: &Value, mp: &str, problem: &mut impl FnMut(String, String)) {
-    let factors: [(&str, usize, f64, f64); 7] = [
-        ("/pbrMetallicRoughness/baseColorFactor", 4, 0.0, 1.0),
-        ("/pbrMetallicRoughness/metallicFactor", 1, 0.0, 1.0),
-        ("/pbrMetallicRoughness/roughnessFactor", 1, 0.0, 1.0),
-        ("/emissiveFactor", 3, 0.0, 1.0),
-        ("/occlusionTexture/strength", 1, 0.0, 1.0),
-        ("/alphaCutoff", 1, 0.0, f64::INFINITY),
-        ("/normalTexture/scale", 1, f64::NEG_INFINITY, f64::INFINITY),
-    ];
-    for (pointer, len, lo, hi) in factors {
+    for &Factor { pointer, len, lo, hi, above, or } in FACTORS {
         let Some(value) = material.pointer(pointer) else { continue };
         let numbers: Option<Vec<f64>> = match (len, value.as_array()) {
             (1, _) => value.as_f64().map(|x| vec![x]),
@@ -317,11 +359,17 @@ fn check_material(material: &Value, mp: &str, problem: &mut impl FnMut(String, S
             _ => None,
         };
         let shape = if len == 1 { "a number".to_owned() } else { format!("an array of {len} numbers") };
+        let within = |x: f64| Some(x) == or || (if above { x > lo } else { x >= lo }) && x <= hi;
         match numbers {
             None => problem(format!("{mp}{pointer}"), format!("must be {shape}, not {value}")),
-            Some(numbers) if numbers.iter().any(|x| !(lo..=hi).contains(x)) => {
-                let range = if hi.is_finite() { format!("within {lo}..{hi}") } else { format!("at least {lo}") };
-                problem(format!("{mp}{pointer}"), format!("{value} is not {range}"));
+            Some(numbers) if !numbers.iter().all(|&x| within(x)) => {
+                let range = match (above, hi.is_finite()) {
+                    (_, true) => format!("within {lo}..{hi}"),
+                    (true, false) => format!("more than {lo}"),
+                    (false, false) => format!("at least {lo}"),
+                };
+                let or = or.map_or(String::new(), |v| format!(" (or {v})"));
+                problem(format!("{mp}{pointer}"), format!("{value} is not {range}{or}"));
             }
             Some(_) => {}
         }

@@ -19,6 +19,7 @@
 //! | image data in WebP only with `EXT_texture_webp` | `IMAGE_NON_ENABLED_MIME_TYPE` |
 //! | a PNG, JPEG or WebP header that reads to its end by its format's rules ([`image_header`]) | `IMAGE_UNEXPECTED_EOS`, `IMAGE_DATA_INVALID` |
 //! | an object of an extension the validator knows only on the kinds of object it extends | `UNEXPECTED_EXTENSION_OBJECT` |
+//! | `KHR_lights_punctual`: a type; colour, intensity and range in range; a spot light's cone angles, outer beyond inner; nodes naming lights that exist | `UNDEFINED_PROPERTY`, `VALUE_NOT_IN_RANGE`, `KHR_LIGHTS_PUNCTUAL_LIGHT_SPOT_ANGLES`, `UNRESOLVED_REFERENCE` |
 //! | `asset.version` and `asset.minVersion` are `major.minor`, the second no later | `PATTERN_MISMATCH`, `ASSET_MIN_VERSION_GREATER_THAN_VERSION` |
 
 use std::collections::BTreeSet;
@@ -64,6 +65,77 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
     check_materials(json, problem);
     check_image_types(json, problem);
     check_extension_homes(json, problem);
+    check_lights(json, nodes, problem);
+}
+
+/// `KHR_lights_punctual`'s lights, as the validator reads them, and the nodes that place
+/// them.
+fn check_lights(json: &Value, nodes: &[Value], problem: &mut impl FnMut(String, String)) {
+    const RIGHT_ANGLE: f64 = std::f64::consts::FRAC_PI_2;
+    let lights = items(json.pointer("/extensions/KHR_lights_punctual").unwrap_or(&Value::Null), "lights");
+    for (l, light) in lights.iter().enumerate() {
+        let lp = format!("/extensions/KHR_lights_punctual/lights/{l}");
+        let number = |key: &str| light.get(key).map(|v| (v, v.as_f64()));
+        if let Some(color) = light.get("color") {
+            let rgb: Option<Vec<f64>> =
+                color.as_array().filter(|c| c.len() == 3).and_then(|c| c.iter().map(Value::as_f64).collect());
+            if !rgb.is_some_and(|rgb| rgb.iter().all(|c| (0.0..=1.0).contains(c))) {
+                problem(format!("{lp}/color"), format!("color must be 3 numbers within 0..1, not {color}"));
+            }
+        }
+        if let Some((value, x)) = number("intensity") {
+            if !x.is_some_and(|x| x >= 0.0) {
+                problem(format!("{lp}/intensity"), format!("intensity must be a number of at least 0, not {value}"));
+            }
+        }
+        if let Some((value, x)) = number("range") {
+            if !x.is_some_and(|x| x > 0.0) {
+                problem(format!("{lp}/range"), format!("range must be a number more than 0, not {value}"));
+            }
+        }
+        match light.get("type") {
+            None => problem(lp.clone(), "a light needs a type (directional, point or spot)".into()),
+            Some(t) if t == "spot" => {
+                let Some(spot) = light.get("spot").filter(|s| s.is_object()) else {
+                    problem(lp.clone(), "a spot light needs a spot object".into());
+                    continue;
+                };
+                let angle = |key: &str, default: f64| spot.get(key).map_or(Some(default), Value::as_f64);
+                let (inner, outer) = (angle("innerConeAngle", 0.0), angle("outerConeAngle", RIGHT_ANGLE / 2.0));
+                match (inner, outer) {
+                    (Some(inner), _) if !(0.0..RIGHT_ANGLE).contains(&inner) => problem(
+                        format!("{lp}/spot/innerConeAngle"),
+                        format!("innerConeAngle {inner} is not within 0..π/2 (π/2 excluded)"),
+                    ),
+                    (_, Some(outer)) if !(outer > 0.0 && outer <= RIGHT_ANGLE) => problem(
+                        format!("{lp}/spot/outerConeAngle"),
+                        format!("outerConeAngle {outer} is not within 0..π/2 (0 excluded)"),
+                    ),
+                    (Some(inner), Some(outer)) if outer <= inner => problem(
+                        format!("{lp}/spot"),
+                        format!("outerConeAngle {outer} is not more than innerConeAngle {inner}"),
+                    ),
+                    (None, _) | (_, None) => problem(format!("{lp}/spot"), "cone angles must be numbers".into()),
+                    _ => {}
+                }
+            }
+            Some(_) => {}
+        }
+    }
+    for (i, node) in nodes.iter().enumerate() {
+        let Some(placed) = node.pointer("/extensions/KHR_lights_punctual") else { continue };
+        match placed.get("light").and_then(Value::as_u64) {
+            Some(l) if (l as usize) < lights.len() => {}
+            Some(l) => problem(
+                format!("/nodes/{i}/extensions/KHR_lights_punctual/light"),
+                format!("light {l} does not exist ({} lights)", lights.len()),
+            ),
+            None => problem(
+                format!("/nodes/{i}/extensions/KHR_lights_punctual"),
+                "light must be the index of a light".into(),
+            ),
+        }
+    }
 }
 
 /// The kinds of object that each extension the validator reads may extend (none: it

@@ -195,6 +195,64 @@ fn materials_images_and_versions_that_break_the_rules_are_refused() {
     refuse_all("Materials, images and versions", cases);
 }
 
+/// The triangle with `KHR_lights_punctual` used, one `light` and node 0 placing light
+/// `placed`.
+fn lit(json: &mut Value, light: Value, placed: usize) {
+    json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_lights_punctual"));
+    json["extensions"] = json!({"KHR_lights_punctual": {"lights": [light]}});
+    json["nodes"][0]["extensions"] = json!({"KHR_lights_punctual": {"light": placed}});
+}
+
+/// The triangle's material (with its texture) extended by `name` with `content`.
+fn material_extension(json: &mut Value, bin: &mut Vec<u8>, name: &str, content: Value) {
+    textured(json, bin);
+    json["extensionsUsed"].as_array_mut().unwrap().push(json!(name));
+    json["materials"][0]["extensions"] = json!({ name: content });
+}
+
+#[test]
+fn lights_and_material_extensions_out_of_range_are_refused() {
+    let cases = vec![
+        Refusal {
+            label: "a spot light whose outer cone is inside its inner one",
+            glb: triangle_glb(|json, _| {
+                lit(json, json!({"type": "spot", "spot": {"innerConeAngle": 0.5, "outerConeAngle": 0.4}}), 0)
+            }),
+            expected: vec![
+                "/extensions/KHR_lights_punctual/lights/0/spot",
+                "outerConeAngle 0.4 is not more than innerConeAngle 0.5",
+            ],
+            code: Some("KHR_LIGHTS_PUNCTUAL_LIGHT_SPOT_ANGLES"),
+        },
+        Refusal {
+            label: "a node placing a light that does not exist",
+            glb: triangle_glb(|json, _| lit(json, json!({"type": "point"}), 3)),
+            expected: vec!["/nodes/0/extensions/KHR_lights_punctual/light", "light 3 does not exist (1 lights)"],
+            code: Some("UNRESOLVED_REFERENCE"),
+        },
+        Refusal {
+            label: "an emissive strength of -1",
+            glb: triangle_glb(|json, bin| {
+                material_extension(json, bin, "KHR_materials_emissive_strength", json!({"emissiveStrength": -1}))
+            }),
+            expected: vec![
+                "/materials/0/extensions/KHR_materials_emissive_strength/emissiveStrength",
+                "-1 is not at least 0",
+            ],
+            code: Some("VALUE_NOT_IN_RANGE"),
+        },
+        Refusal {
+            label: "an attenuation distance of 0",
+            glb: triangle_glb(|json, bin| {
+                material_extension(json, bin, "KHR_materials_volume", json!({"attenuationDistance": 0}))
+            }),
+            expected: vec!["/materials/0/extensions/KHR_materials_volume/attenuationDistance", "0 is not more than 0"],
+            code: Some("VALUE_NOT_IN_RANGE"),
+        },
+    ];
+    refuse_all("Lights and material extensions", cases);
+}
+
 /// What keeps the rules passes both: a matrix that splits (mirrored too), TRS channels
 /// on a node with TRS, a skeleton at the joints' root, every scene of a skinned node
 /// holding its joints, textures on the sets the primitive has (through a texture
@@ -246,6 +304,24 @@ fn documents_that_keep_the_rules_are_accepted() {
                 let webp = image(json, bin, WEBP, "image/webp");
                 json["textures"][0]["source"] = json!(png);
                 json["textures"][0]["extensions"] = json!({"EXT_texture_webp": {"source": webp}});
+            }),
+        ),
+        (
+            "a spot light with its cone angles in order",
+            triangle_glb(|json, _| {
+                let light = json!({"type": "spot", "color": [1, 0.5, 0], "range": 5,
+                    "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.4}});
+                lit(json, light, 0);
+            }),
+        ),
+        (
+            "an ior of 0 (no refraction)",
+            triangle_glb(|json, bin| material_extension(json, bin, "KHR_materials_ior", json!({"ior": 0}))),
+        ),
+        (
+            "a specular colour factor of 2",
+            triangle_glb(|json, bin| {
+                material_extension(json, bin, "KHR_materials_specular", json!({"specularColorFactor": [2, 2, 2]}))
             }),
         ),
     ];
