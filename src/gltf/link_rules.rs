@@ -19,6 +19,7 @@
 //! | image data in WebP only with `EXT_texture_webp` | `IMAGE_NON_ENABLED_MIME_TYPE` |
 //! | a PNG, JPEG or WebP header that reads to its end by its format's rules ([`image_header`]) | `IMAGE_UNEXPECTED_EOS`, `IMAGE_DATA_INVALID` |
 //! | an object of an extension the validator knows only on the kinds of object it extends | `UNEXPECTED_EXTENSION_OBJECT` |
+//! | `KHR_materials_variants`: named variants; each primitive mapping a variant once, to variants and materials that exist | `UNDEFINED_PROPERTY`, `KHR_MATERIALS_VARIANTS_NON_UNIQUE_VARIANT`, `UNRESOLVED_REFERENCE`, `UNSATISFIED_DEPENDENCY` |
 //! | `KHR_lights_punctual`: a type; colour, intensity and range in range; a spot light's cone angles, outer beyond inner; nodes naming lights that exist | `UNDEFINED_PROPERTY`, `VALUE_NOT_IN_RANGE`, `KHR_LIGHTS_PUNCTUAL_LIGHT_SPOT_ANGLES`, `UNRESOLVED_REFERENCE` |
 //! | `asset.version` and `asset.minVersion` are `major.minor`, the second no later | `PATTERN_MISMATCH`, `ASSET_MIN_VERSION_GREATER_THAN_VERSION` |
 
@@ -66,6 +67,59 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
     check_image_types(json, problem);
     check_extension_homes(json, problem);
     check_lights(json, nodes, problem);
+    check_variants(json, problem);
+}
+
+/// `KHR_materials_variants`: the document's variants, and each primitive's mappings.
+fn check_variants(json: &Value, problem: &mut impl FnMut(String, String)) {
+    let root = json.pointer("/extensions/KHR_materials_variants");
+    let variants = items(root.unwrap_or(&Value::Null), "variants");
+    for (v, variant) in variants.iter().enumerate() {
+        if variant.get("name").is_none() {
+            problem(format!("/extensions/KHR_materials_variants/variants/{v}"), "a variant needs a name".into());
+        }
+    }
+    let materials = items(json, "materials").len();
+    for (m, mesh) in items(json, "meshes").iter().enumerate() {
+        for (p, primitive) in items(mesh, "primitives").iter().enumerate() {
+            let Some(mapped) = primitive.pointer("/extensions/KHR_materials_variants") else { continue };
+            let pp = format!("/meshes/{m}/primitives/{p}/extensions/KHR_materials_variants");
+            if root.is_none() {
+                problem(pp.clone(), "the document defines no variants (its own KHR_materials_variants)".into());
+                continue;
+            }
+            let mut seen = BTreeSet::new();
+            for (k, mapping) in items(mapped, "mappings").iter().enumerate() {
+                let kp = format!("{pp}/mappings/{k}");
+                let Some(list) = mapping.get("variants").and_then(Value::as_array) else {
+                    problem(kp, "a mapping needs its variants".into());
+                    continue;
+                };
+                for (i, variant) in list.iter().enumerate() {
+                    let Some(variant) = variant.as_u64() else { continue };
+                    if !seen.insert(variant) {
+                        problem(
+                            format!("{kp}/variants/{i}"),
+                            format!("variant {variant} is mapped twice on this primitive"),
+                        );
+                    } else if variant as usize >= variants.len() {
+                        problem(
+                            format!("{kp}/variants/{i}"),
+                            format!("variant {variant} does not exist ({} variants)", variants.len()),
+                        );
+                    }
+                }
+                if let Some(material) = mapping.get("material").and_then(Value::as_u64) {
+                    if material as usize >= materials {
+                        problem(
+                            format!("{kp}/material"),
+                            format!("material {material} does not exist ({materials} materials)"),
+                        );
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// `KHR_lights_punctual`'s lights, as the validator reads them, and the nodes that place

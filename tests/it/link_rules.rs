@@ -210,6 +210,14 @@ fn material_extension(json: &mut Value, bin: &mut Vec<u8>, name: &str, content: 
     json["materials"][0]["extensions"] = json!({ name: content });
 }
 
+/// The triangle with variants `a` and `b` and its primitive's variant `mappings`.
+fn with_variants(json: &mut Value, mappings: Value) {
+    json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_materials_variants"));
+    json["extensions"] = json!({"KHR_materials_variants": {"variants": [{"name": "a"}, {"name": "b"}]}});
+    json["materials"] = json!([{}]);
+    json["meshes"][0]["primitives"][0]["extensions"] = json!({"KHR_materials_variants": {"mappings": mappings}});
+}
+
 #[test]
 fn lights_and_material_extensions_out_of_range_are_refused() {
     let cases = vec![
@@ -250,7 +258,26 @@ fn lights_and_material_extensions_out_of_range_are_refused() {
             code: Some("VALUE_NOT_IN_RANGE"),
         },
     ];
-    refuse_all("Lights and material extensions", cases);
+    let cases = cases.into_iter().chain([
+        Refusal {
+            label: "a variant mapped twice on one primitive",
+            glb: triangle_glb(|json, _| {
+                with_variants(json, json!([{"material": 0, "variants": [0]}, {"material": 0, "variants": [1, 0]}]))
+            }),
+            expected: vec![
+                "/meshes/0/primitives/0/extensions/KHR_materials_variants/mappings/1/variants/1",
+                "variant 0 is mapped twice on this primitive",
+            ],
+            code: Some("KHR_MATERIALS_VARIANTS_NON_UNIQUE_VARIANT"),
+        },
+        Refusal {
+            label: "a variant mapped to a material that does not exist",
+            glb: triangle_glb(|json, _| with_variants(json, json!([{"material": 4, "variants": [0]}]))),
+            expected: vec!["/mappings/0/material", "material 4 does not exist (1 materials)"],
+            code: Some("UNRESOLVED_REFERENCE"),
+        },
+    ]);
+    refuse_all("Lights and material extensions", cases.collect());
 }
 
 /// What keeps the rules passes both: a matrix that splits (mirrored too), TRS channels
@@ -312,6 +339,12 @@ fn documents_that_keep_the_rules_are_accepted() {
                 let light = json!({"type": "spot", "color": [1, 0.5, 0], "range": 5,
                     "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.4}});
                 lit(json, light, 0);
+            }),
+        ),
+        (
+            "two variants, each mapped once",
+            triangle_glb(|json, _| {
+                with_variants(json, json!([{"material": 0, "variants": [0]}, {"material": 0, "variants": [1]}]))
             }),
         ),
         (
