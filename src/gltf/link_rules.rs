@@ -19,6 +19,8 @@
 //! | image data in WebP only with `EXT_texture_webp` | `IMAGE_NON_ENABLED_MIME_TYPE` |
 //! | a PNG, JPEG or WebP header that reads to its end by its format's rules ([`image_header`]) | `IMAGE_UNEXPECTED_EOS`, `IMAGE_DATA_INVALID` |
 //! | an object of an extension the validator knows only on the kinds of object it extends | `UNEXPECTED_EXTENSION_OBJECT` |
+//! | `KHR_texture_transform` of two-number offsets and scales, a number rotation, an unsigned `texCoord` | `ARRAY_LENGTH_NOT_IN_LIST`, `TYPE_MISMATCH`, `VALUE_NOT_IN_RANGE` |
+//! | `KHR_animation_pointer` on a target of path `pointer` and no node, its pointer a JSON pointer | `KHR_ANIMATION_POINTER_ANIMATION_CHANNEL_TARGET_NODE`, `…_PATH`, `UNDEFINED_PROPERTY`, `PATTERN_MISMATCH` |
 //! | `KHR_materials_variants`: named variants; each primitive mapping a variant once, to variants and materials that exist | `UNDEFINED_PROPERTY`, `KHR_MATERIALS_VARIANTS_NON_UNIQUE_VARIANT`, `UNRESOLVED_REFERENCE`, `UNSATISFIED_DEPENDENCY` |
 //! | `KHR_lights_punctual`: a type; colour, intensity and range in range; a spot light's cone angles, outer beyond inner; nodes naming lights that exist | `UNDEFINED_PROPERTY`, `VALUE_NOT_IN_RANGE`, `KHR_LIGHTS_PUNCTUAL_LIGHT_SPOT_ANGLES`, `UNRESOLVED_REFERENCE` |
 //! | `asset.version` and `asset.minVersion` are `major.minor`, the second no later | `PATTERN_MISMATCH`, `ASSET_MIN_VERSION_GREATER_THAN_VERSION` |
@@ -68,6 +70,65 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
     check_extension_homes(json, problem);
     check_lights(json, nodes, problem);
     check_variants(json, problem);
+    check_small_extensions(json, problem);
+}
+
+/// The contents of `KHR_texture_transform` (on every texture info a material has) and
+/// `KHR_animation_pointer`.
+fn check_small_extensions(json: &Value, problem: &mut impl FnMut(String, String)) {
+    let two_numbers = |v: &Value| v.as_array().is_some_and(|a| a.len() == 2 && a.iter().all(Value::is_number));
+    for (m, material) in items(json, "materials").iter().enumerate() {
+        for (slot, _) in texture_sets(material) {
+            let Some(info) = slot.strip_suffix("Texture/texCoord").map(|s| format!("{s}Texture")) else { continue };
+            let place = format!("/materials/{m}{info}/extensions/KHR_texture_transform");
+            let Some(transform) = material.pointer(&format!("{info}/extensions/KHR_texture_transform")) else {
+                continue;
+            };
+            for key in ["offset", "scale"] {
+                if let Some(value) = transform.get(key).filter(|v| !two_numbers(v)) {
+                    problem(format!("{place}/{key}"), format!("{key} must be 2 numbers, not {value}"));
+                }
+            }
+            if let Some(value) = transform.get("rotation").filter(|v| !v.is_number()) {
+                problem(format!("{place}/rotation"), format!("rotation must be a number, not {value}"));
+            }
+            if let Some(value) = transform.get("texCoord").filter(|v| v.as_u64().is_none()) {
+                problem(format!("{place}/texCoord"), format!("texCoord must be a non-negative integer, not {value}"));
+            }
+        }
+    }
+    for (a, animation) in items(json, "animations").iter().enumerate() {
+        for (c, channel) in items(animation, "channels").iter().enumerate() {
+            let Some(target) = channel.get("target") else { continue };
+            let Some(pointer) = target.pointer("/extensions/KHR_animation_pointer") else { continue };
+            let tp = format!("/animations/{a}/channels/{c}/target");
+            if target.get("node").is_some() {
+                problem(format!("{tp}/node"), "a channel animating a pointer has no node".into());
+            }
+            if let Some(path) = target.get("path").filter(|p| *p != "pointer") {
+                problem(
+                    format!("{tp}/path"),
+                    format!("a channel animating a pointer has path \"pointer\", not {path}"),
+                );
+            }
+            match pointer.get("pointer") {
+                None => problem(format!("{tp}/extensions/KHR_animation_pointer"), "the pointer is missing".into()),
+                Some(p) if !p.as_str().is_some_and(is_json_pointer) => problem(
+                    format!("{tp}/extensions/KHR_animation_pointer/pointer"),
+                    format!("{p} is not a JSON pointer (\"/meshes/0/weights\", ~0 for ~ and ~1 for /)"),
+                ),
+                Some(_) => {}
+            }
+        }
+    }
+}
+
+/// Whether `s` is a JSON pointer (RFC 6901): empty, or `/`-led segments in which `~` is
+/// only `~0` or `~1`.
+fn is_json_pointer(s: &str) -> bool {
+    let bytes = s.as_bytes();
+    (bytes.is_empty() || bytes[0] == b'/')
+        && bytes.iter().enumerate().all(|(i, &b)| b != b'~' || matches!(bytes.get(i + 1), Some(b'0' | b'1')))
 }
 
 /// `KHR_materials_variants`: the document's variants, and each primitive's mappings.
@@ -739,6 +800,16 @@ mod tests {
         let mut singular = shear;
         singular[10] = 0.0;
         assert!(!splits_into_trs(&singular));
+    }
+
+    #[test]
+    fn json_pointers_escape_tildes() {
+        for good in ["", "/", "/meshes/0/weights", "/a~0b/c~1d", "//"] {
+            assert!(is_json_pointer(good), "{good:?}");
+        }
+        for bad in ["meshes/0", "/a~2", "/a~", "~0"] {
+            assert!(!is_json_pointer(bad), "{bad:?}");
+        }
     }
 
     #[test]

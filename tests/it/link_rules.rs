@@ -260,6 +260,32 @@ fn lights_and_material_extensions_out_of_range_are_refused() {
     ];
     let cases = cases.into_iter().chain([
         Refusal {
+            label: "a texture transform offset of three numbers",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_texture_transform"));
+                json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
+                    json!({"KHR_texture_transform": {"offset": [0, 0, 0]}});
+            }),
+            expected: vec!["/baseColorTexture/extensions/KHR_texture_transform/offset", "offset must be 2 numbers"],
+            code: Some("ARRAY_LENGTH_NOT_IN_LIST"),
+        },
+        Refusal {
+            label: "a pointer channel that also names a node",
+            glb: triangle_glb(|json, _| json["animations"][0]["channels"][0]["target"]["node"] = json!(0)),
+            expected: vec!["/animations/0/channels/0/target/node", "a channel animating a pointer has no node"],
+            code: Some("KHR_ANIMATION_POINTER_ANIMATION_CHANNEL_TARGET_NODE"),
+        },
+        Refusal {
+            label: "an animation pointer that is not a JSON pointer",
+            glb: triangle_glb(|json, _| {
+                json["animations"][0]["channels"][0]["target"]["extensions"]["KHR_animation_pointer"]["pointer"] =
+                    json!("meshes/0/weights");
+            }),
+            expected: vec!["/target/extensions/KHR_animation_pointer/pointer", "is not a JSON pointer"],
+            code: Some("PATTERN_MISMATCH"),
+        },
+        Refusal {
             label: "a variant mapped twice on one primitive",
             glb: triangle_glb(|json, _| {
                 with_variants(json, json!([{"material": 0, "variants": [0]}, {"material": 0, "variants": [1, 0]}]))
