@@ -36,6 +36,11 @@ fn image(json: &mut Value, bin: &mut Vec<u8>, bytes: &[u8], mime: &str) -> usize
     images.len() - 1
 }
 
+/// Lists extension `name` in `extensionsUsed`.
+fn uses(json: &mut Value, name: &str) {
+    json["extensionsUsed"].as_array_mut().unwrap().push(json!(name));
+}
+
 /// A 1×1 lossless WebP.
 const WEBP: &[u8] =
     b"RIFF\x1a\x00\x00\x00WEBPVP8L\x0d\x00\x00\x00\x2f\x00\x00\x00\x10\x07\x10\x11\x11\x88\x88\xfe\x07\x00";
@@ -117,7 +122,7 @@ fn materials_images_and_versions_that_break_the_rules_are_refused() {
             label: "an anisotropy texture without a normal map or tangents",
             glb: triangle_glb(|json, bin| {
                 textured(json, bin);
-                json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_materials_anisotropy"));
+                uses(json, "KHR_materials_anisotropy");
                 json["materials"][0]["extensions"] =
                     json!({"KHR_materials_anisotropy": {"anisotropyTexture": {"index": 0}}});
             }),
@@ -146,7 +151,7 @@ fn materials_images_and_versions_that_break_the_rules_are_refused() {
             label: "a texture whose core source is a WebP",
             glb: triangle_glb(|json, bin| {
                 textured(json, bin);
-                json["extensionsUsed"].as_array_mut().unwrap().push(json!("EXT_texture_webp"));
+                uses(json, "EXT_texture_webp");
                 let webp = image(json, bin, WEBP, "image/webp");
                 json["textures"][0]["source"] = json!(webp);
             }),
@@ -176,7 +181,7 @@ fn materials_images_and_versions_that_break_the_rules_are_refused() {
         Refusal {
             label: "a texture transform on a node",
             glb: triangle_glb(|json, _| {
-                json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_texture_transform"));
+                uses(json, "KHR_texture_transform");
                 json["nodes"][0]["extensions"] = json!({"KHR_texture_transform": {"offset": [0.5, 0.0]}});
             }),
             expected: vec![
@@ -198,7 +203,7 @@ fn materials_images_and_versions_that_break_the_rules_are_refused() {
 /// The triangle with `KHR_lights_punctual` used, one `light` and node 0 placing light
 /// `placed`.
 fn lit(json: &mut Value, light: Value, placed: usize) {
-    json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_lights_punctual"));
+    uses(json, "KHR_lights_punctual");
     json["extensions"] = json!({"KHR_lights_punctual": {"lights": [light]}});
     json["nodes"][0]["extensions"] = json!({"KHR_lights_punctual": {"light": placed}});
 }
@@ -206,13 +211,13 @@ fn lit(json: &mut Value, light: Value, placed: usize) {
 /// The triangle's material (with its texture) extended by `name` with `content`.
 fn material_extension(json: &mut Value, bin: &mut Vec<u8>, name: &str, content: Value) {
     textured(json, bin);
-    json["extensionsUsed"].as_array_mut().unwrap().push(json!(name));
+    uses(json, name);
     json["materials"][0]["extensions"] = json!({ name: content });
 }
 
 /// The triangle with variants `a` and `b` and its primitive's variant `mappings`.
 fn with_variants(json: &mut Value, mappings: Value) {
-    json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_materials_variants"));
+    uses(json, "KHR_materials_variants");
     json["extensions"] = json!({"KHR_materials_variants": {"variants": [{"name": "a"}, {"name": "b"}]}});
     json["materials"] = json!([{}]);
     json["meshes"][0]["primitives"][0]["extensions"] = json!({"KHR_materials_variants": {"mappings": mappings}});
@@ -263,7 +268,7 @@ fn lights_and_material_extensions_out_of_range_are_refused() {
             label: "a texture transform offset of three numbers",
             glb: triangle_glb(|json, bin| {
                 textured(json, bin);
-                json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_texture_transform"));
+                uses(json, "KHR_texture_transform");
                 json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
                     json!({"KHR_texture_transform": {"offset": [0, 0, 0]}});
             }),
@@ -343,7 +348,7 @@ fn documents_that_keep_the_rules_are_accepted() {
                 textured(json, bin);
                 let uv = zeros(json, bin, "VEC2", 5126, 3);
                 json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = json!(uv);
-                json["extensionsUsed"].as_array_mut().unwrap().push(json!("KHR_texture_transform"));
+                uses(json, "KHR_texture_transform");
                 json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
                     json!({"KHR_texture_transform": {"texCoord": 1}});
             }),
@@ -352,7 +357,7 @@ fn documents_that_keep_the_rules_are_accepted() {
             "a PNG and a WebP with EXT_texture_webp",
             triangle_glb(|json, bin| {
                 textured(json, bin);
-                json["extensionsUsed"].as_array_mut().unwrap().push(json!("EXT_texture_webp"));
+                uses(json, "EXT_texture_webp");
                 let png = image(json, bin, &png_bytes(), "image/png");
                 let webp = image(json, bin, WEBP, "image/webp");
                 json["textures"][0]["source"] = json!(png);
