@@ -23,6 +23,7 @@
 //! | `KHR_animation_pointer` on a target of path `pointer` and no node, its pointer a JSON pointer | `KHR_ANIMATION_POINTER_ANIMATION_CHANNEL_TARGET_NODE`, `…_PATH`, `UNDEFINED_PROPERTY`, `PATTERN_MISMATCH` |
 //! | `KHR_materials_variants`: named variants; each primitive mapping a variant once, to variants and materials that exist | `UNDEFINED_PROPERTY`, `KHR_MATERIALS_VARIANTS_NON_UNIQUE_VARIANT`, `UNRESOLVED_REFERENCE`, `UNSATISFIED_DEPENDENCY` |
 //! | `KHR_lights_punctual`: a type; colour, intensity and range in range; a spot light's cone angles, outer beyond inner; nodes naming lights that exist | `UNDEFINED_PROPERTY`, `VALUE_NOT_IN_RANGE`, `KHR_LIGHTS_PUNCTUAL_LIGHT_SPOT_ANGLES`, `UNRESOLVED_REFERENCE` |
+//! | no repeats in `extensionsUsed`, `extensionsRequired`, a scene's nodes, a node's children or a skin's joints | `DUPLICATE_ELEMENTS` |
 //! | `asset.version` and `asset.minVersion` are `major.minor`, the second no later | `PATTERN_MISMATCH`, `ASSET_MIN_VERSION_GREATER_THAN_VERSION` |
 
 use std::collections::BTreeSet;
@@ -71,6 +72,33 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
     check_lights(json, nodes, problem);
     check_variants(json, problem);
     check_small_extensions(json, problem);
+    check_repeats(json, problem);
+}
+
+/// The lists the validator reads as sets: each item once.
+fn check_repeats(json: &Value, problem: &mut impl FnMut(String, String)) {
+    let mut once = |list: &Value, place: String| {
+        // Indices or names; an item of another type is another rule's problem.
+        let mut first: std::collections::HashMap<(Option<u64>, Option<&str>), usize> = Default::default();
+        for (i, item) in list.as_array().into_iter().flatten().enumerate() {
+            let key = (item.as_u64(), item.as_str());
+            if key == (None, None) {
+                continue;
+            }
+            if let Some(at) = first.insert(key, i) {
+                first.insert(key, at);
+                problem(format!("{place}/{i}"), format!("{item} is listed already, at {at}"));
+            }
+        }
+    };
+    for key in ["extensionsUsed", "extensionsRequired"] {
+        once(json.get(key).unwrap_or(&Value::Null), format!("/{key}"));
+    }
+    for (key, list) in [("scenes", "nodes"), ("nodes", "children"), ("skins", "joints")] {
+        for (i, object) in items(json, key).iter().enumerate() {
+            once(object.get(list).unwrap_or(&Value::Null), format!("/{key}/{i}/{list}"));
+        }
+    }
 }
 
 /// The contents of `KHR_texture_transform` (on every texture info a material has) and

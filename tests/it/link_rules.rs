@@ -191,6 +191,18 @@ fn materials_images_and_versions_that_break_the_rules_are_refused() {
             code: Some("UNEXPECTED_EXTENSION_OBJECT"),
         },
         Refusal {
+            label: "an extension listed twice in extensionsUsed",
+            glb: triangle_glb(|json, _| uses(json, "KHR_animation_pointer")),
+            expected: vec!["/extensionsUsed/2", "\"KHR_animation_pointer\" is listed already, at 0"],
+            code: Some("DUPLICATE_ELEMENTS"),
+        },
+        Refusal {
+            label: "a scene listing its root twice",
+            glb: triangle_glb(|json, _| json["scenes"][0]["nodes"] = json!([0, 0])),
+            expected: vec!["/scenes/0/nodes/1", "0 is listed already, at 0"],
+            code: Some("DUPLICATE_ELEMENTS"),
+        },
+        Refusal {
             label: "minVersion 2.1 for version 2.0",
             glb: triangle_glb(|json, _| json["asset"]["minVersion"] = json!("2.1")),
             expected: vec!["/asset/minVersion", "minVersion \"2.1\" is later than version \"2.0\""],
