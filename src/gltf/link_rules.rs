@@ -605,7 +605,7 @@ fn check_skins(json: &Value, nodes: &[Value], problem: &mut impl FnMut(String, S
 }
 
 /// The texture slots of each material extension the validator reads textures of.
-const EXTENSION_TEXTURES: &[(&str, &[&str])] = &[
+pub(super) const EXTENSION_TEXTURES: &[(&str, &[&str])] = &[
     ("KHR_materials_anisotropy", &["anisotropyTexture"]),
     ("KHR_materials_clearcoat", &["clearcoatTexture", "clearcoatRoughnessTexture", "clearcoatNormalTexture"]),
     ("KHR_materials_iridescence", &["iridescenceTexture", "iridescenceThicknessTexture"]),

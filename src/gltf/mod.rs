@@ -11,6 +11,7 @@ pub mod glb;
 mod image_header;
 mod link_rules;
 pub mod meshopt;
+mod property_rules;
 mod save;
 pub mod uri;
 mod usage_rules;

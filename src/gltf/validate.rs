@@ -21,7 +21,7 @@ use serde_json::Value;
 
 use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::gltf::value_rules::UNIT_QUATERNION_TOLERANCE;
-use crate::gltf::{accessor, document_rules, link_rules, usage_rules, Asset, LoadOptions};
+use crate::gltf::{accessor, document_rules, link_rules, property_rules, usage_rules, Asset, LoadOptions};
 
 /// The root arrays of glTF 2.0, each of which must not be empty when present.
 pub(super) const ROOT_ARRAYS: &[&str] = &[
@@ -244,6 +244,7 @@ pub fn written_rules(json: &Value) -> Vec<Problem> {
     document_rules::check(json, &facts, &mut problem);
     usage_rules::check(json, &facts, &mut problem);
     link_rules::check(json, &mut problem);
+    property_rules::check(json, &mut problem);
     problems
 }
 

@@ -3,7 +3,8 @@
 //! rotation and scale, no TRS channel on a node with a matrix, skins under one root
 //! that their skeleton and scenes hold, the texture coordinates and tangents materials
 //! read, images whose data is the format they declare, extensions on the objects they
-//! extend, and the asset's version. Each is
+//! extend, the asset's version, and the types and required properties of the objects
+//! written through unread. Each is
 //! refused through the CLI as the load checks are (exit 1 within a second, the pointer
 //! named, nothing written, written with a warning under `--allow-invalid`), and
 //! documents that keep the rules are accepted by both.
@@ -323,6 +324,67 @@ fn lights_and_material_extensions_out_of_range_are_refused() {
     refuse_all("Lights and material extensions", cases.collect());
 }
 
+/// The triangle's node 0 with camera `camera`.
+fn with_camera(json: &mut Value, camera: Value) {
+    json["cameras"] = json!([camera]);
+    json["nodes"][0]["camera"] = json!(0);
+}
+
+/// Properties of objects morphmix writes through without reading them: their types,
+/// the ones they require, and cameras' numbers.
+#[test]
+fn properties_of_objects_written_through_are_refused() {
+    let cases = vec![
+        Refusal {
+            label: "a texture slot without its index",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({"texCoord": 0});
+            }),
+            expected: vec!["/materials/0/pbrMetallicRoughness/baseColorTexture", "needs the index of its texture"],
+            code: Some("UNDEFINED_PROPERTY"),
+        },
+        Refusal {
+            label: "doubleSided as a string",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                json["materials"][0]["doubleSided"] = json!("yes");
+            }),
+            expected: vec!["/materials/0/doubleSided", "must be true or false, not \"yes\""],
+            code: Some("TYPE_MISMATCH"),
+        },
+        Refusal {
+            label: "a sampler's magFilter as a string",
+            glb: triangle_glb(|json, bin| {
+                textured(json, bin);
+                json["samplers"] = json!([{"magFilter": "linear"}]);
+                json["textures"][0]["sampler"] = json!(0);
+            }),
+            expected: vec!["/samplers/0/magFilter", "must be a non-negative integer"],
+            code: Some("TYPE_MISMATCH"),
+        },
+        Refusal {
+            label: "a perspective camera without yfov",
+            glb: triangle_glb(|json, _| {
+                with_camera(json, json!({"type": "perspective", "perspective": {"znear": 0.1}}))
+            }),
+            expected: vec!["/cameras/0/perspective", "a perspective projection needs yfov"],
+            code: Some("UNDEFINED_PROPERTY"),
+        },
+        Refusal {
+            label: "a camera with both projections",
+            glb: triangle_glb(|json, _| {
+                let both = json!({"type": "perspective", "perspective": {"yfov": 1, "znear": 0.1},
+                    "orthographic": {"xmag": 1, "ymag": 1, "zfar": 2, "znear": 0}});
+                with_camera(json, both);
+            }),
+            expected: vec!["/cameras/0", "a perspective or an orthographic projection, not both"],
+            code: Some("ONE_OF_MISMATCH"),
+        },
+    ];
+    refuse_all("Properties of objects written through", cases);
+}
+
 /// What keeps the rules passes both: a matrix that splits (mirrored too), TRS channels
 /// on a node with TRS, a skeleton at the joints' root, every scene of a skinned node
 /// holding its joints, textures on the sets the primitive has (through a texture
@@ -388,6 +450,18 @@ fn documents_that_keep_the_rules_are_accepted() {
             "two variants, each mapped once",
             triangle_glb(|json, _| {
                 with_variants(json, json!([{"material": 0, "variants": [0]}, {"material": 0, "variants": [1]}]))
+            }),
+        ),
+        (
+            "a perspective camera, and an orthographic one with a negative xmag",
+            triangle_glb(|json, _| {
+                with_camera(
+                    json,
+                    json!({"type": "perspective", "perspective": {"yfov": 1, "znear": 0.1, "zfar": 100}}),
+                );
+                json["cameras"].as_array_mut().unwrap().push(
+                    json!({"type": "orthographic", "orthographic": {"xmag": -1, "ymag": 1, "zfar": 2, "znear": 0}}),
+                );
             }),
         ),
         (
