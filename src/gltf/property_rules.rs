@@ -1,14 +1,15 @@
 //! The types, required properties and ranges of the objects morphmix writes through
 //! without reading them otherwise, as glTF's schema gives them and the Khronos
 //! glTF-Validator reports them as errors: the asset's strings, materials' flags and
-//! texture slots, samplers' filters and wraps, images' strings, and cameras. Objects
-//! that decoding reads (accessors, bufferViews, buffers, meshes, nodes, skins,
-//! animations) have their own, more precise checks elsewhere.
+//! texture slots, samplers' filters and wraps, images' strings, cameras, and the few
+//! properties of read objects that reading does not look at (an accessor's `normalized`
+//! where it is not decoded, animation paths and interpolations). Objects that decoding
+//! reads have their own, more precise checks elsewhere.
 //!
 //! | rule | validator code |
 //! |---|---|
 //! | each property listed here of its type | `TYPE_MISMATCH`, `INVALID_INDEX` |
-//! | a texture slot's `index`; a camera's `type` and the projection it names, with its required numbers | `UNDEFINED_PROPERTY` |
+//! | a texture slot's `index`; an animation channel target's `path`; a camera's `type` and the projection it names, with its required numbers | `UNDEFINED_PROPERTY` |
 //! | a camera with both projections | `ONE_OF_MISMATCH` |
 //! | a camera's `yfov`, `znear` and `zfar` (`aspectRatio`) more than 0; an orthographic `znear` at least 0 | `VALUE_NOT_IN_RANGE` |
 
@@ -121,6 +122,23 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
     }
     for (c, camera) in items(json, "cameras").iter().enumerate() {
         check_camera(camera, &format!("/cameras/{c}"), problem);
+    }
+    for (a, accessor) in items(json, "accessors").iter().enumerate() {
+        check_kinds(accessor, &format!("/accessors/{a}"), &[("normalized", Kind::Bool)], problem);
+    }
+    for (a, animation) in items(json, "animations").iter().enumerate() {
+        for (c, channel) in items(animation, "channels").iter().enumerate() {
+            let Some(target) = channel.get("target") else { continue };
+            let tp = format!("/animations/{a}/channels/{c}/target");
+            match target.get("path") {
+                None => problem(tp, "a channel's target needs a path".into()),
+                Some(_) => check_kinds(target, &tp, &[("path", Kind::String)], problem),
+            }
+        }
+        for (s, sampler) in items(animation, "samplers").iter().enumerate() {
+            let place = format!("/animations/{a}/samplers/{s}");
+            check_kinds(sampler, &place, &[("interpolation", Kind::String)], problem);
+        }
     }
 }
 

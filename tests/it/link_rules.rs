@@ -382,7 +382,21 @@ fn properties_of_objects_written_through_are_refused() {
             code: Some("ONE_OF_MISMATCH"),
         },
     ];
-    refuse_all("Properties of objects written through", cases);
+    let cases = cases.into_iter().chain([
+        Refusal {
+            label: "an interpolation that is a number",
+            glb: triangle_glb(|json, _| json["animations"][0]["samplers"][0]["interpolation"] = json!(5)),
+            expected: vec!["/animations/0/samplers/0/interpolation", "must be a string, not 5"],
+            code: Some("TYPE_MISMATCH"),
+        },
+        Refusal {
+            label: "normalized as a string",
+            glb: triangle_glb(|json, _| json["accessors"][4]["normalized"] = json!("yes")),
+            expected: vec!["/accessors/4/normalized", "must be true or false"],
+            code: Some("TYPE_MISMATCH"),
+        },
+    ]);
+    refuse_all("Properties of objects written through", cases.collect());
 }
 
 /// What keeps the rules passes both: a matrix that splits (mirrored too), TRS channels
