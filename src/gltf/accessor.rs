@@ -293,8 +293,13 @@ pub fn info(asset: &Asset, index: usize, referenced_from: &str) -> Result<Access
     })
 }
 
-/// A bufferView's bytes and stride, bounds-checked against its buffer.
-fn view_bytes<'a>(asset: &'a Asset, view_index: usize, referenced_from: &str) -> Result<(&'a [u8], Option<usize>)> {
+/// A bufferView's bytes (decoded, for a compressed one) and stride, bounds-checked
+/// against its buffer.
+pub(crate) fn view_bytes<'a>(
+    asset: &'a Asset,
+    view_index: usize,
+    referenced_from: &str,
+) -> Result<(&'a [u8], Option<usize>)> {
     let view = asset.element("bufferViews", view_index, referenced_from)?;
     let p = || format!("/bufferViews/{view_index}");
     let buffer_index = get_usize(view, "buffer", &p, None)?;

@@ -17,6 +17,7 @@
 //! | input times with `min` and `max`; a cubic spline of two keys at least | `ANIMATION_SAMPLER_INPUT_ACCESSOR_WITHOUT_BOUNDS`, `…_TOO_FEW_ELEMENTS` |
 //! | `weights` animated only on a node whose mesh has morph targets | `ANIMATION_CHANNEL_TARGET_NODE_WEIGHTS_NO_MORPHS` |
 //! | a perspective camera's `zfar` beyond `znear`, an orthographic one's `xmag`, `ymag` not 0 | `CAMERA_ZFAR_LEQUAL_ZNEAR`, `CAMERA_XMAG_YMAG_ZERO` |
+//! | a camera's `type` and the one projection it names, with its required numbers; `yfov`, `znear` and `zfar` (`aspectRatio`) more than 0, an orthographic `znear` at least 0 | `UNDEFINED_PROPERTY`, `ONE_OF_MISMATCH`, `VALUE_NOT_IN_RANGE` |
 //! | materials' factors within their ranges, of their lengths, those of the material extensions the validator reads too ([`FACTORS`]) | `VALUE_NOT_IN_RANGE`, `ARRAY_LENGTH_NOT_IN_LIST` |
 //! | names are strings | `TYPE_MISMATCH` |
 //! | `normalized` only on byte and short components | `ACCESSOR_NORMALIZED_INVALID` |
@@ -275,6 +276,8 @@ fn check_animation(
     }
 }
 
+/// A camera: `zfar` beyond `znear` and non-zero magnifications, then its projection
+/// ([`check_camera_projection`]).
 fn check_camera(camera: &Value, cp: &str, problem: &mut impl FnMut(String, String)) {
     let number = |v: &Value, key: &str| v.get(key).and_then(Value::as_f64);
     if let Some(perspective) = camera.get("perspective") {
@@ -294,6 +297,56 @@ fn check_camera(camera: &Value, cp: &str, problem: &mut impl FnMut(String, Strin
             if zfar <= znear {
                 problem(format!("{cp}/orthographic/zfar"), format!("zfar {zfar} is not beyond znear {znear}"));
             }
+        }
+    }
+    check_camera_projection(camera, cp, problem);
+}
+
+/// A camera's `type`, the one projection that type names, and that projection's
+/// required numbers and their ranges.
+fn check_camera_projection(camera: &Value, cp: &str, problem: &mut impl FnMut(String, String)) {
+    if camera.get("perspective").is_some() && camera.get("orthographic").is_some() {
+        problem(cp.to_owned(), "a camera has a perspective or an orthographic projection, not both".into());
+    }
+    let projection = match camera.get("type") {
+        None => {
+            problem(cp.to_owned(), "a camera needs a type (perspective or orthographic)".into());
+            return;
+        }
+        Some(t) if t == "perspective" || t == "orthographic" => t.as_str().unwrap_or_default(),
+        // Another type is only a warning to the validator, which then reads no projection.
+        Some(t) if t.is_string() => return,
+        Some(t) => {
+            problem(format!("{cp}/type"), format!("type must be a string, not {t}"));
+            return;
+        }
+    };
+    let Some(numbers) = camera.get(projection) else {
+        problem(cp.to_owned(), format!("a {projection} camera needs its {projection} object"));
+        return;
+    };
+    let pp = format!("{cp}/{projection}");
+    // (key, required, whether 0 is allowed)
+    let rules: &[(&str, bool, bool)] = match projection {
+        "perspective" => {
+            &[("yfov", true, false), ("znear", true, false), ("zfar", false, false), ("aspectRatio", false, false)]
+        }
+        _ => &[("xmag", true, true), ("ymag", true, true), ("zfar", true, false), ("znear", true, true)],
+    };
+    for &(key, required, zero) in rules {
+        match numbers.get(key) {
+            None if required => problem(pp.clone(), format!("a {projection} projection needs {key}")),
+            None => {}
+            Some(value) => match value.as_f64() {
+                None => problem(format!("{pp}/{key}"), format!("{key} must be a number, not {value}")),
+                // xmag and ymag may be negative (a warning); only 0, another rule's, is not.
+                Some(_) if matches!(key, "xmag" | "ymag") => {}
+                Some(x) if x < 0.0 || (!zero && x == 0.0) => {
+                    let bound = if zero { "at least 0" } else { "more than 0" };
+                    problem(format!("{pp}/{key}"), format!("{key} {x} is not {bound}"));
+                }
+                Some(_) => {}
+            },
         }
     }
 }

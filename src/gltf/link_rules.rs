@@ -26,14 +26,15 @@
 //! | no repeats in `extensionsUsed`, `extensionsRequired`, a scene's nodes, a node's children or a skin's joints | `DUPLICATE_ELEMENTS` |
 //! | `asset.version` and `asset.minVersion` are `major.minor`, the second no later | `PATTERN_MISMATCH`, `ASSET_MIN_VERSION_GREATER_THAN_VERSION` |
 
-use std::collections::BTreeSet;
+use std::collections::hash_map::Entry;
+use std::collections::{BTreeSet, HashMap};
 use std::path::Path;
 
 use serde_json::Value;
 
 use crate::gltf::image_header::{self, Header};
 use crate::gltf::validate::{items, Problem};
-use crate::gltf::{uri, Asset};
+use crate::gltf::{accessor, uri, Asset};
 
 /// Reports each broken rule of the table above that the JSON alone tells (all but the
 /// images' data) to `problem` (place, message), in document order.
@@ -79,15 +80,19 @@ pub(super) fn check(json: &Value, problem: &mut impl FnMut(String, String)) {
 fn check_repeats(json: &Value, problem: &mut impl FnMut(String, String)) {
     let mut once = |list: &Value, place: String| {
         // Indices or names; an item of another type is another rule's problem.
-        let mut first: std::collections::HashMap<(Option<u64>, Option<&str>), usize> = Default::default();
+        let mut first: HashMap<(Option<u64>, Option<&str>), usize> = HashMap::new();
         for (i, item) in list.as_array().into_iter().flatten().enumerate() {
             let key = (item.as_u64(), item.as_str());
             if key == (None, None) {
                 continue;
             }
-            if let Some(at) = first.insert(key, i) {
-                first.insert(key, at);
-                problem(format!("{place}/{i}"), format!("{item} is listed already, at {at}"));
+            match first.entry(key) {
+                Entry::Occupied(at) => {
+                    problem(format!("{place}/{i}"), format!("{item} is listed already, at {}", at.get()))
+                }
+                Entry::Vacant(slot) => {
+                    slot.insert(i);
+                }
             }
         }
     };
@@ -106,12 +111,9 @@ fn check_repeats(json: &Value, problem: &mut impl FnMut(String, String)) {
 fn check_small_extensions(json: &Value, problem: &mut impl FnMut(String, String)) {
     let two_numbers = |v: &Value| v.as_array().is_some_and(|a| a.len() == 2 && a.iter().all(Value::is_number));
     for (m, material) in items(json, "materials").iter().enumerate() {
-        for (slot, _) in texture_sets(material) {
-            let Some(info) = slot.strip_suffix("Texture/texCoord").map(|s| format!("{s}Texture")) else { continue };
-            let place = format!("/materials/{m}{info}/extensions/KHR_texture_transform");
-            let Some(transform) = material.pointer(&format!("{info}/extensions/KHR_texture_transform")) else {
-                continue;
-            };
+        for (slot, info) in texture_slots(material) {
+            let Some(transform) = info.pointer("/extensions/KHR_texture_transform") else { continue };
+            let place = format!("/materials/{m}{slot}/extensions/KHR_texture_transform");
             for key in ["offset", "scale"] {
                 if let Some(value) = transform.get(key).filter(|v| !two_numbers(v)) {
                     problem(format!("{place}/{key}"), format!("{key} must be 2 numbers, not {value}"));
@@ -362,12 +364,8 @@ fn check_extension_homes(json: &Value, problem: &mut impl FnMut(String, String))
                 }
                 "materials" => {
                     part("/pbrMetallicRoughness", "metallic-roughness model");
-                    // Each texture info gives its own `texCoord` (a texture transform's
-                    // comes after it, inside its extension object).
-                    for (slot, _) in texture_sets(object) {
-                        if let Some(info) = slot.strip_suffix("Texture/texCoord") {
-                            part(&format!("{info}Texture"), "texture info");
-                        }
+                    for (slot, _) in texture_slots(object) {
+                        part(&slot, "texture info");
                     }
                 }
                 "animations" => {
@@ -530,6 +528,10 @@ fn determinant(m: &[f32; 16]) -> f64 {
 /// Skins: joints under one common root, a `skeleton` that is one, and every scene that
 /// shows a skinned node holding the topmost common root.
 fn check_skins(json: &Value, nodes: &[Value], problem: &mut impl FnMut(String, String)) {
+    let skins = items(json, "skins");
+    if skins.is_empty() {
+        return;
+    }
     let node_index = |v: &Value| v.as_u64().map(|n| n as usize).filter(|&n| n < nodes.len());
     // A node listed as a child twice has the later parent, as the validator links them.
     let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
@@ -549,7 +551,6 @@ fn check_skins(json: &Value, nodes: &[Value], problem: &mut impl FnMut(String, S
         }
         chain
     };
-    let skins = items(json, "skins");
     // Per skin, its joints' common ancestors, nearest the first joint first.
     let roots: Vec<Vec<usize>> = skins
         .iter()
@@ -616,28 +617,30 @@ pub(super) const EXTENSION_TEXTURES: &[(&str, &[&str])] = &[
     ("KHR_materials_volume", &["thicknessTexture"]),
 ];
 
+/// The texture slots of `material`, core and of the extensions the validator reads
+/// ([`EXTENSION_TEXTURES`]): (place inside the material, the slot's value).
+pub(super) fn texture_slots(material: &Value) -> Vec<(String, &Value)> {
+    let core = [
+        "/pbrMetallicRoughness/baseColorTexture",
+        "/pbrMetallicRoughness/metallicRoughnessTexture",
+        "/normalTexture",
+        "/occlusionTexture",
+        "/emissiveTexture",
+    ];
+    let extensions = EXTENSION_TEXTURES
+        .iter()
+        .flat_map(|(extension, keys)| keys.iter().map(move |key| format!("/extensions/{extension}/{key}")));
+    core.into_iter()
+        .map(str::to_owned)
+        .chain(extensions)
+        .filter_map(|pointer| material.pointer(&pointer).map(|slot| (pointer, slot)))
+        .collect()
+}
+
 /// Every texture coordinate set `material` reads: (place inside the material, set).
 fn texture_sets(material: &Value) -> Vec<(String, u64)> {
-    let mut slots: Vec<(String, &Value)> = Vec::new();
-    for key in ["baseColorTexture", "metallicRoughnessTexture"] {
-        if let Some(info) = material.pointer(&format!("/pbrMetallicRoughness/{key}")) {
-            slots.push((format!("/pbrMetallicRoughness/{key}"), info));
-        }
-    }
-    for key in ["normalTexture", "occlusionTexture", "emissiveTexture"] {
-        if let Some(info) = material.get(key) {
-            slots.push((format!("/{key}"), info));
-        }
-    }
-    for (extension, keys) in EXTENSION_TEXTURES {
-        for key in *keys {
-            if let Some(info) = material.pointer(&format!("/extensions/{extension}/{key}")) {
-                slots.push((format!("/extensions/{extension}/{key}"), info));
-            }
-        }
-    }
     let mut sets = Vec::new();
-    for (place, info) in slots.into_iter().filter(|(_, info)| info.is_object()) {
+    for (place, info) in texture_slots(material).into_iter().filter(|(_, info)| info.is_object()) {
         sets.push((format!("{place}/texCoord"), info.get("texCoord").and_then(Value::as_u64).unwrap_or(0)));
         let transform = info.pointer("/extensions/KHR_texture_transform/texCoord").and_then(Value::as_u64);
         if let Some(set) = transform {
@@ -779,15 +782,9 @@ const HEAD: usize = 64 * 1024;
 /// the image whole.
 fn image_header_of(asset: &Asset, i: usize, image: &Value) -> Option<(Header, String)> {
     if let Some(v) = image.get("bufferView").and_then(Value::as_u64) {
-        let view = asset.array("bufferViews").get(v as usize)?;
         let place = format!("/images/{i}/bufferView");
-        if let Some(decoded) = asset.decoded_view(v as usize) {
-            return Some((image_header::read(decoded), place));
-        }
-        let buffer = asset.buffers().get(view.get("buffer")?.as_u64()? as usize)?;
-        let offset = view.get("byteOffset").map_or(Some(0), Value::as_u64)? as usize;
-        let length = view.get("byteLength")?.as_u64()? as usize;
-        return Some((image_header::read(buffer.get(offset..offset.checked_add(length)?)?), place));
+        let (bytes, _) = accessor::view_bytes(asset, v as usize, &place).ok()?;
+        return Some((image_header::read(bytes), place));
     }
     let place = format!("/images/{i}/uri");
     let header = match uri::parse(image.get("uri")?.as_str()?, &place, asset.allows_outside_uris()).ok()? {

@@ -339,8 +339,8 @@ impl MeshModel {
         self.later.finish(asset)
     }
 
-    /// The accessors whose declared bounds [`MeshModel::check_values`] compares with
-    /// their values.
+    /// The accessors whose declared bounds, if they declare any, [`MeshModel::check_values`]
+    /// compares with their values (the save need not).
     pub(crate) fn bounds_checked_with_values(&self) -> impl Iterator<Item = usize> + '_ {
         self.later.scans.iter().filter(|scan| scan.bounds).map(|scan| scan.accessor)
     }
