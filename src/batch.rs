@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 use crate::build::{build_loaded, BuildOptions, ModelCache};
 use crate::error::{Error, ErrorKind, Result};
 use crate::gltf::{Asset, LoadOptions, SaveOptions};
+use crate::recipe::Located;
 
 /// One build: asset + recipe → output.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -42,48 +43,126 @@ struct Manifest {
     jobs: Vec<Entry>,
 }
 
+/// One job, or a glob of them: `asset` or `assets`. One struct rather than an untagged
+/// enum, so that a misspelt key is named (with a "did you mean") at its line and column
+/// instead of "did not match any variant".
 #[derive(Debug, Deserialize)]
-#[serde(untagged, deny_unknown_fields)]
-enum Entry {
-    One { asset: PathBuf, recipe: PathBuf, output: PathBuf },
-    Glob { assets: String, recipe: PathBuf, output: String },
+#[serde(deny_unknown_fields)]
+struct Entry {
+    asset: Option<Located<PathBuf>>,
+    assets: Option<Located<String>>,
+    recipe: Located<PathBuf>,
+    output: Located<String>,
 }
 
-/// Reads a manifest and expands its globs.
+/// Keys people write for the manifest's own, which spelling distance alone would not
+/// find (`input` is four edits from `asset`).
+const KEY_SYNONYMS: &[(&str, &str)] = &[
+    ("input", "asset"),
+    ("in", "asset"),
+    ("file", "asset"),
+    ("model", "asset"),
+    ("inputs", "assets"),
+    ("files", "assets"),
+    ("glob", "assets"),
+    ("out", "output"),
+    ("outputs", "output"),
+    ("recipes", "recipe"),
+    ("job", "jobs"),
+];
+
+/// Reads a manifest and expands its globs. It must be a regular file of at most
+/// [`crate::recipe::MAX_RECIPE_BYTES`]; it is read as YAML (JSON is YAML too), so every
+/// error has its line and column.
 pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read the manifest", e))?;
-    let manifest: Manifest = if text.trim_start().starts_with('{') {
-        serde_json::from_str(&text).map_err(|e| {
-            Error::new(ErrorKind::Manifest, format!("invalid manifest: {e}"))
-                .in_file(path)
-                .at_line_column(e.line() as u32, e.column() as u32)
-        })?
-    } else {
-        serde_saphyr::from_str(&text)
-            .map_err(|e| Error::new(ErrorKind::Manifest, format!("invalid manifest: {e}")).in_file(path))?
-    };
+    let bytes = crate::io::read_text_file(path, "the manifest", ErrorKind::Manifest)?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        Error::new(ErrorKind::Manifest, format!("the manifest is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()))
+            .in_file(path)
+    })?;
+    let manifest = parse_manifest(&text, path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
+    let at = |position: Option<crate::recipe::Position>, e: Error| match position {
+        Some(p) => e.in_file(path).at_line_column(p.line, p.column),
+        None => e.in_file(path),
+    };
     let mut jobs = Vec::new();
     for entry in manifest.jobs {
-        match entry {
-            Entry::One { asset, recipe, output } => {
-                jobs.push(Job { asset: dir.join(asset), recipe: dir.join(recipe), output: dir.join(output) })
+        let recipe = dir.join(&entry.recipe.value);
+        match (entry.asset, entry.assets) {
+            (Some(asset), None) => {
+                jobs.push(Job { asset: dir.join(&asset.value), recipe, output: dir.join(&entry.output.value) })
             }
-            Entry::Glob { assets, recipe, output } => {
-                let matches = glob(&dir.join(&assets)).map_err(|e| e.in_file(path))?;
+            (None, Some(assets)) => {
+                let matches = glob(&dir.join(&assets.value)).map_err(|e| at(assets.position, e))?;
                 if matches.is_empty() {
-                    return Err(Error::new(ErrorKind::Manifest, format!("{assets:?} matches no file")).in_file(path));
+                    let e = Error::new(ErrorKind::Manifest, format!("{:?} matches no file", assets.value));
+                    return Err(at(assets.position, e));
                 }
                 for asset in matches {
                     let stem = asset.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
                     let name = asset.file_name().and_then(|s| s.to_str()).unwrap_or_default();
-                    let out = output.replace("{stem}", stem).replace("{name}", name);
-                    jobs.push(Job { asset, recipe: dir.join(&recipe), output: dir.join(out) });
+                    let out = entry.output.value.replace("{stem}", stem).replace("{name}", name);
+                    jobs.push(Job { asset, recipe: recipe.clone(), output: dir.join(out) });
                 }
+            }
+            (asset, assets) => {
+                let both = asset.is_some() && assets.is_some();
+                let message = if both {
+                    "a job has `asset` (one file) or `assets` (a glob), not both"
+                } else {
+                    "a job needs `asset` (one file) or `assets` (a glob)"
+                };
+                let e = Error::new(ErrorKind::Manifest, message)
+                    .hint("e.g. `- { asset: heads/anna.glb, recipe: face.yaml, output: out/anna.glb }`");
+                return Err(at(entry.recipe.position, e));
             }
         }
     }
+    check_job_files(path, &jobs)?;
     Ok(jobs)
+}
+
+fn parse_manifest(text: &str, path: &Path) -> Result<Manifest> {
+    let name = path.to_string_lossy();
+    serde_saphyr::from_str_with_options::<Manifest>(text, crate::recipe::yaml_options()).map_err(|err| {
+        let recipe_error = crate::recipe::RecipeError::from_yaml(&err, &name);
+        let mut e = Error::new(ErrorKind::Manifest, format!("invalid manifest: {}", recipe_error.message())).in_file(path);
+        if let Some(p) = recipe_error.position() {
+            e = e.at_line_column(p.line, p.column);
+        }
+        let synonym = unknown_key(recipe_error.message())
+            .and_then(|key| KEY_SYNONYMS.iter().find(|(said, _)| said.eq_ignore_ascii_case(key)))
+            .map(|(_, meant)| format!("did you mean `{meant}`?"));
+        match synonym.as_deref().or(recipe_error.hint()) {
+            Some(hint) => e.hint(hint),
+            None => e,
+        }
+    })
+}
+
+/// The key of an "unknown field `KEY`, expected …" message.
+fn unknown_key(message: &str) -> Option<&str> {
+    message.split("unknown field `").nth(1)?.split('`').next()
+}
+
+/// Refuses a manifest whose jobs would write one file twice, or write a file that a job
+/// (or the batch) reads — an asset, a recipe, the manifest — before any job runs: the
+/// jobs run at once, so one would destroy another's input or output. Files are compared
+/// by identity ([`crate::identity`]), not by how their paths are spelt.
+fn check_job_files(manifest: &Path, jobs: &[Job]) -> Result<()> {
+    let mut reads = crate::identity::ReadFiles::new();
+    reads.add(manifest, "the manifest");
+    for job in jobs {
+        reads.add(&job.asset, format!("the asset of the job on {}", job.asset.display()));
+        reads.add(&job.recipe, "a recipe of the batch");
+    }
+    for job in jobs {
+        reads.check_write(&job.output, "the output").map_err(|e| e.in_file(manifest))?;
+    }
+    let whats: Vec<String> = jobs.iter().map(|j| format!("the output of the job on {}", j.asset.display())).collect();
+    crate::identity::check_distinct(jobs.iter().zip(&whats).map(|(j, w)| (j.output.as_path(), w.as_str())))
+        .map_err(|e| e.in_file(manifest))
 }
 
 /// Files matching a pattern with one `*` in its last component, sorted.

@@ -104,9 +104,9 @@ enum Command {
         build: BuildFlags,
         #[command(flatten)]
         load: LoadFlags,
-        /// Worker threads (default: one per core).
-        #[arg(long)]
-        threads: Option<usize>,
+        /// Worker threads, 1 to 256 (default: one per core).
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=MAX_THREADS))]
+        threads: Option<u16>,
     },
     /// Write only the recipe's masks (vertex attributes and UV-space textures), no new
     /// target: the asset goes to OUT, non-embedded textures beside it.
@@ -236,6 +236,10 @@ enum Command {
     },
 }
 
+/// The most worker threads `batch --threads` starts: each holds a stack and a build's
+/// working memory, and beyond a few per core they only wait for each other.
+const MAX_THREADS: i64 = 256;
+
 /// `serve` and `view` listen here unless told otherwise.
 const DEFAULT_PORT: u16 = 8370;
 
@@ -331,6 +335,10 @@ struct BuildFlags {
     /// Also write each region's weights as a _MASK_<TARGET>_<REGION> float attribute.
     #[arg(long)]
     emit_weights: bool,
+    /// The most memory a build's new targets may take, estimated from the recipe and
+    /// the meshes before any is made; past it the build fails with the estimate.
+    #[arg(long, value_name = "BYTES", default_value_t = build::DEFAULT_MAX_MEMORY)]
+    max_memory: u64,
 }
 
 impl BuildFlags {
@@ -341,6 +349,7 @@ impl BuildFlags {
             emit_weights: self.emit_weights,
             masks_only: false,
             skip_quality: false,
+            max_memory: self.max_memory,
         }
     }
 }
@@ -359,7 +368,7 @@ struct OutputFlags {
 
 impl OutputFlags {
     fn options(&self) -> SaveOptions {
-        SaveOptions { overwrite_input: self.in_place, create_dirs: false, fsync: self.fsync }
+        SaveOptions { overwrite_input: self.in_place, create_dirs: false, fsync: self.fsync, reads: Vec::new() }
     }
 
     /// For commands that build (`build`, `mask`): the output's folder is created, as
@@ -554,10 +563,10 @@ fn build_command(
     Ok(())
 }
 
-fn batch(manifest: &Path, build: &BuildFlags, load: &LoadFlags, threads: Option<usize>, out: Reporter) -> Result<()> {
+fn batch(manifest: &Path, build: &BuildFlags, load: &LoadFlags, threads: Option<u16>, out: Reporter) -> Result<()> {
     if let Some(n) = threads {
         rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
+            .num_threads(usize::from(n))
             .build_global()
             .map_err(|e| Error::new(ErrorKind::Usage, format!("--threads {n}: {e}")))?;
     }
@@ -623,13 +632,16 @@ fn preview_command(
     out: Reporter,
 ) -> Result<()> {
     check_output_path(output)?;
-    let image = match input {
+    let (image, reads) = match input {
         Some(asset_path) => {
             let (asset, recipe, textures) = read_recipe_and_asset(file, asset_path, load, out)?;
+            let mut reads: Vec<(PathBuf, String)> =
+                asset.input_files().into_iter().map(|(p, what)| (p, what.to_owned())).collect();
+            reads.extend(io::recipe_files(file, &recipe));
             let name = file.to_string_lossy();
             let plan = build::plan(&asset, RecipeSource { recipe: &recipe, name: &name }, &textures)
                 .map_err(|e| e.in_file(asset_path))?;
-            preview::recipe_sheet(&plan, &SheetOptions { only_target: target, ..options })?
+            (preview::recipe_sheet(&plan, &SheetOptions { only_target: target, ..options })?, reads)
         }
         None => {
             let Some(target) = target else {
@@ -638,9 +650,11 @@ fn preview_command(
             };
             let asset = Asset::load(file, &load.options())?;
             out.warn_all(asset.load_warnings());
-            preview::target_sheet(&asset, &target, &options).map_err(|e| e.in_file(file))?
+            let reads = asset.input_files().into_iter().map(|(p, what)| (p, what.to_owned())).collect();
+            (preview::target_sheet(&asset, &target, &options).map_err(|e| e.in_file(file))?, reads)
         }
     };
+    gltf::check_not_read(output, "the preview", &reads)?;
     gltf::write_file_atomically(output, &preview::encode_png(&image)?)
 }
 

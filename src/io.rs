@@ -14,10 +14,28 @@ use crate::recipe::{self, Format, Recipe, Selector};
 use crate::select::{MaskImage, Textures};
 use crate::timings::{self, Phase};
 
+/// Reads a recipe or manifest file (`what`: "the recipe"; `kind`: its errors' kind) as
+/// an asset is read: a regular file only (a FIFO, a device or a folder is refused, and
+/// opening cannot block), at most [`recipe::MAX_RECIPE_BYTES`].
+pub fn read_text_file(path: &Path, what: &str, kind: ErrorKind) -> Result<Vec<u8>> {
+    let (file, len) = uri::open_regular(path, what)?;
+    let cap = recipe::MAX_RECIPE_BYTES as u64;
+    if len > cap {
+        return Err(Error::new(
+            kind,
+            format!("{what} {} is {len} bytes, more than the {cap} bytes morphmix reads", path.display()),
+        )
+        .hint("is this the right file? Recipes and manifests are text of a few kilobytes"));
+    }
+    let bytes = uri::read_from(&file, path, len, what)?;
+    uri::expect_end(&file, path, what)?;
+    Ok(bytes)
+}
+
 /// Reads and parses a recipe file (YAML or JSON by its extension or content).
 pub fn read_recipe(path: &Path) -> Result<Recipe> {
     let read = timings::span(Phase::Read);
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, "read the recipe", e))?;
+    let bytes = read_text_file(path, "the recipe", ErrorKind::Recipe)?;
     drop(read);
     let text = String::from_utf8(bytes).map_err(|e| {
         Error::new(ErrorKind::Recipe, format!("the recipe is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()))
@@ -55,6 +73,15 @@ fn texture_selector_paths(recipe: &Recipe) -> Vec<&recipe::Located<String>> {
 /// the recipe's folder): what `morphmix serve` watches beside the recipe.
 pub fn texture_paths(recipe: &Recipe) -> Vec<PathBuf> {
     texture_selector_paths(recipe).into_iter().map(|p| PathBuf::from(&p.value)).collect()
+}
+
+/// The files a build of `recipe` (read from `recipe_path`) reads besides the asset: the
+/// recipe and the painted masks its `texture` selectors name, each with what it is.
+pub fn recipe_files(recipe_path: &Path, recipe: &Recipe) -> Vec<(PathBuf, String)> {
+    let dir = recipe_path.parent().unwrap_or(Path::new("."));
+    let mut files = vec![(recipe_path.to_path_buf(), "the recipe".to_owned())];
+    files.extend(texture_paths(recipe).into_iter().map(|p| (dir.join(p), "a painted mask of the recipe".to_owned())));
+    files
 }
 
 /// Loads every PNG that the recipe's `texture` selectors name, relative to the

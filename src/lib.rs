@@ -63,6 +63,7 @@ pub mod error;
 pub mod face;
 pub mod falloff;
 pub mod gltf;
+mod identity;
 pub mod inspect;
 pub mod io;
 pub mod mesh;

@@ -77,6 +77,21 @@ fn vec3_json(v: Vec3) -> Value {
 }
 
 /// Appends one VEC3 float attribute accessor (dense or sparse) and returns its index.
+/// Refuses a value that is not finite, which glTF's floats must be (the validator reports
+/// each, and loaders morph to nothing or to infinity): `what` ("the POSITION deltas of
+/// target \"scream\"") names them.
+fn check_finite(values: &[Vec3], what: &str, place: &str) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(Error::new(
+            ErrorKind::Failed,
+            format!("{what} are not finite numbers (vertex {i}: {:?}); nothing is written", values[i].to_array()),
+        )
+        .at(place)
+        .hint("the recipe's weights or strengths are too large for 32-bit floats")),
+    }
+}
+
 fn push_vec3(asset: &mut Asset, values: &[Vec3], with_bounds: bool, sparse: SparseMode) -> usize {
     let count = values.len();
     let changed: Vec<u32> = (0..count as u32).filter(|&i| values[i as usize] != Vec3::ZERO).collect();
@@ -172,6 +187,13 @@ pub fn append_targets(
             )
             .at(format!("{mp}/extras/targetNames"))
             .hint("rename the recipe target, or pass --replace to overwrite the existing one"));
+        }
+        for (p, deltas) in target.primitives.iter().enumerate() {
+            let place = format!("{mp}/primitives/{p}");
+            let of = |attribute: &str| format!("the {attribute} deltas of target {:?}", target.name);
+            check_finite(&deltas.position, &of("POSITION"), &place)?;
+            check_finite(deltas.normal.as_deref().unwrap_or_default(), &of("NORMAL"), &place)?;
+            check_finite(deltas.tangent.as_deref().unwrap_or_default(), &of("TANGENT"), &place)?;
         }
         let mut refs = Vec::with_capacity(n_prims);
         for deltas in target.primitives {

@@ -24,12 +24,12 @@ use std::sync::{Arc, Mutex};
 use rayon::prelude::*;
 
 use crate::compose::{self, Blend, Overlap, PrimitiveDeltas, RegionMix};
-use crate::error::{Result, Warning};
+use crate::error::{Error, Result, Warning};
 use crate::face::Face;
 use crate::falloff::{self, RegionFalloff, RingRule};
 use crate::gltf::Asset;
 use crate::mesh::{diameter, mesh_indices, DecodeNeeds, Expression, MeshModel, TargetAttributes, TargetIndex};
-use crate::recipe::Recipe;
+use crate::recipe::{Located, Recipe};
 use crate::select::{self, Placement, SelectContext, Textures};
 use crate::timings::{self, Phase};
 use crate::vrm;
@@ -40,7 +40,7 @@ pub use resolve::{falloff_params, overlap};
 pub use splits::{PlannedSplit, SplitReport};
 
 /// Options of a build.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct BuildOptions {
     /// Sparse or dense target accessors.
     pub sparse: SparseMode,
@@ -54,6 +54,27 @@ pub struct BuildOptions {
     /// `reach_half` and `reach_any`) at zero instead of measuring them: for a caller
     /// that does not show them, as `build` without `-v` or `--json`.
     pub skip_quality: bool,
+    /// The most memory the new targets may take, in bytes, as estimated from the recipe
+    /// and the meshes before any is made ([`DEFAULT_MAX_MEMORY`] by default): past it
+    /// the build fails with the estimate instead of running out of memory.
+    pub max_memory: u64,
+}
+
+/// The default [`BuildOptions::max_memory`]: 2 GiB, hundreds of ARKit sets on a
+/// 50k-vertex head, and well inside what a build machine or a CI job has.
+pub const DEFAULT_MAX_MEMORY: u64 = 2 << 30;
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions {
+            sparse: SparseMode::default(),
+            replace: false,
+            emit_weights: false,
+            masks_only: false,
+            skip_quality: false,
+            max_memory: DEFAULT_MAX_MEMORY,
+        }
+    }
 }
 
 /// A mask texture to write beside the output: (path relative to the output's folder,
@@ -224,7 +245,19 @@ pub fn plan(asset: &Asset, src: RecipeSource<'_>, textures: &Textures) -> Result
 /// Like [`plan`], taking mesh models and diameters from `cache` (and adding those it
 /// builds), for many recipes on one asset.
 pub fn plan_with(asset: &Asset, src: RecipeSource<'_>, textures: &Textures, cache: &ModelCache) -> Result<Plan> {
-    let (mut plan, pending, unchecked) = plan_pending(asset, src, textures, cache)?;
+    plan_within(asset, src, textures, cache, DEFAULT_MAX_MEMORY)
+}
+
+/// Like [`plan_with`], refusing a plan whose new targets would take more than
+/// `max_memory` bytes (see [`BuildOptions::max_memory`]).
+pub fn plan_within(
+    asset: &Asset,
+    src: RecipeSource<'_>,
+    textures: &Textures,
+    cache: &ModelCache,
+    max_memory: u64,
+) -> Result<Plan> {
+    let (mut plan, pending, unchecked) = plan_pending(asset, src, textures, cache, max_memory)?;
     let (checked, measured) = rayon::join(|| unchecked.check(asset), || measure_quality(&pending, &plan.targets));
     checked?;
     fill_quality(&mut plan.report, measured);
@@ -269,6 +302,7 @@ fn plan_pending(
     src: RecipeSource<'_>,
     textures: &Textures,
     cache: &ModelCache,
+    max_memory: u64,
 ) -> Result<(Plan, Vec<Vec<QualityInputs>>, Unchecked)> {
     let mut warnings = Vec::new();
     let indices: HashMap<usize, TargetIndex> =
@@ -307,11 +341,73 @@ fn plan_pending(
             })
             .collect(),
     );
+    check_memory(&src, &meshes, &models, max_memory)?;
     match plan_models(asset, src, textures, cache, &indices, &expressions, &meshes, models, warnings) {
         Ok((plan, pending)) => Ok((plan, pending, unchecked)),
         // Checked in full before planning, a bad value would have been the error.
         Err(err) => unchecked.check(asset).and(Err(err)),
     }
+}
+
+/// An upper estimate of the bytes a plan's new targets take while they are made and
+/// written, from the recipe and the decoded meshes alone: per new target on a mesh, its
+/// deltas three times over (composed, carried by the model for later entries, and
+/// encoded for the output) and each region's weights and target positions per node;
+/// per split half, its deltas twice. `all_symmetric` counts every target of the mesh.
+fn estimate_memory(src: &RecipeSource<'_>, meshes: &[usize], models: &HashMap<usize, Arc<MeshModel>>) -> u128 {
+    let recipe = src.recipe;
+    let mut total: u128 = 0;
+    for model in meshes.iter().filter_map(|m| models.get(m)) {
+        let delta_bytes: u128 = model
+            .primitives()
+            .iter()
+            .map(|p| {
+                let attributes = 1 + u128::from(p.normals.is_some()) + u128::from(p.has_tangents);
+                p.n_vertices() as u128 * 12 * attributes
+            })
+            .sum();
+        let node_bytes = model.n_nodes() as u128 * (4 + 12);
+        for entry in &recipe.targets.value {
+            total += 3 * delta_bytes + entry.regions.value.len() as u128 * node_bytes;
+        }
+        for split in &recipe.splits {
+            let targets = match &split.targets.value {
+                crate::recipe::SplitTargets::List(list) => list.len(),
+                crate::recipe::SplitTargets::AllSymmetric => model.n_targets(),
+            };
+            total += targets as u128 * 2 * 2 * delta_bytes;
+        }
+    }
+    total
+}
+
+/// Refuses a plan that [`estimate_memory`] puts above `max_memory`, before any of it is
+/// made: a recipe of 20,000 targets would otherwise grow until the allocator aborts.
+fn check_memory(
+    src: &RecipeSource<'_>,
+    meshes: &[usize],
+    models: &HashMap<usize, Arc<MeshModel>>,
+    max_memory: u64,
+) -> Result<()> {
+    let estimate = estimate_memory(src, meshes, models);
+    if estimate <= u128::from(max_memory) {
+        return Ok(());
+    }
+    let mib = |bytes: u128| bytes.div_ceil(1 << 20);
+    let targets = src.recipe.targets.value.len();
+    Err(Error::new(
+        crate::error::ErrorKind::Failed,
+        format!(
+            "the recipe's {} and {} on {} would need about {} MiB of memory, more than the limit of {} MiB",
+            crate::names::count(targets, "target", "targets"),
+            crate::names::count(src.recipe.splits.len(), "split", "splits"),
+            crate::names::count(meshes.len(), "mesh", "meshes"),
+            mib(estimate),
+            mib(u128::from(max_memory)),
+        ),
+    )
+    .in_file(Path::new(src.name))
+    .hint("build fewer targets per run (several recipes), or raise the limit with --max-memory BYTES"))
 }
 
 /// The rest of [`plan_pending`], on the decoded `models` of `meshes`.
@@ -516,6 +612,21 @@ fn selects_somewhere(src: &RecipeSource<'_>, reports: &[TargetReport]) -> Result
     Ok(())
 }
 
+fn all_finite(values: &[glam::Vec3]) -> bool {
+    values.iter().all(|v| v.is_finite())
+}
+
+/// The error for recipe numbers that scale an asset's displacements past what its
+/// 32-bit floats hold (each number fits, their product does not): at the field whose
+/// numbers did it, `what`.
+fn overflow<T>(src: &RecipeSource<'_>, at: &Located<T>, what: &str, model: &MeshModel) -> Error {
+    src.error(
+        at,
+        format!("{what} moves the vertices of mesh {} beyond the range of 32-bit floats", model.label()),
+    )
+    .hint("use smaller weights and strengths: 1 is all the way to a target, a little above 1 exaggerates it")
+}
+
 /// Plans recipe entry `e` on `model`. With `shared` (the recipe applies to several
 /// meshes) a region that selects nothing here is a note, not an error: a character's
 /// eyes need not have a mouth.
@@ -535,6 +646,9 @@ fn plan_target(
     let entry = &recipe.targets.value[e];
     let base = resolve::expression(src, model, vrm, &entry.base)?;
     let p_in = model.shared_expression_positions(&base);
+    if !all_finite(&p_in) {
+        return Err(overflow(src, &entry.base, &format!("target {:?}: its `base`", entry.name.value), model));
+    }
     let d = match diameters.get(&base_key(model.mesh_index(), &base)) {
         Some(&d) => d,
         None => diameter(&p_in),
@@ -578,6 +692,10 @@ fn plan_target(
             Blend::Replace => model.shared_expression_positions(&target),
             Blend::Add => model.shared_expression_positions(&base.plus(&target)),
         };
+        if !all_finite(&p_t) {
+            let what = format!("target {:?}, region {label:?}: its `target`", entry.name.value);
+            return Err(overflow(src, &region_use.target, &what, model));
+        }
         let params = falloff_params(&recipe.falloff_for(region_use))
             .map_err(|err| src.error(&region_use.region, err.to_string()).caused_by(err))?;
         let result = falloff::region_falloff(model.graph(), &p_in, &p_t, &selected, mesh, &params);
@@ -616,6 +734,15 @@ fn plan_target(
         }
     }
     let deltas = compose::compose(model, &base, &planned_mixes(&regions), overlap);
+    let finite = |d: &PrimitiveDeltas| {
+        all_finite(&d.position)
+            && d.normal.as_deref().is_none_or(all_finite)
+            && d.tangent.as_deref().is_none_or(all_finite)
+    };
+    if !deltas.iter().all(finite) {
+        let what = format!("target {:?}: its regions' `strength` times their targets", entry.name.value);
+        return Err(overflow(src, &entry.name, &what, model));
+    }
     let mut target_warnings = Vec::new();
     let selects = reports.iter().any(|r| r.selected > 0);
     if selects && deltas.iter().all(|p| p.position.iter().all(|d| *d == glam::Vec3::ZERO)) {
@@ -964,7 +1091,11 @@ fn build_parsed(
 ) -> Result<BuildReport> {
     let name = recipe_path.to_string_lossy();
     let src = RecipeSource { recipe, name: &name };
-    let (plan, pending, unchecked) = plan_pending(&asset, src, textures, cache).map_err(|e| e.in_file(input))?;
+    let mut save = save.clone();
+    save.reads.extend(crate::io::recipe_files(recipe_path, recipe));
+    let save = &save;
+    let (plan, pending, unchecked) =
+        plan_pending(&asset, src, textures, cache, options.max_memory).map_err(|e| e.in_file(input))?;
     let applied = apply(&mut asset, &plan, src, options).map_err(|e| e.in_file(input))?;
     let Plan { targets, mut report, .. } = plan;
     report.warnings.extend(applied.warnings);

@@ -581,6 +581,28 @@ impl Asset {
         self.source.as_deref()
     }
 
+    /// Every file the asset was read from: its own file, then the external buffers and
+    /// images its URIs name (data URIs and `http:` references name none), each with what
+    /// it is, for the rule that no output replaces a file the run reads.
+    pub fn input_files(&self) -> Vec<(PathBuf, &'static str)> {
+        let mut files: Vec<(PathBuf, &'static str)> = Vec::new();
+        if let Some(source) = &self.source {
+            files.push((source.clone(), "the input asset"));
+        }
+        for buffer in &self.buffers {
+            if let BufferOrigin::External(rel) = &buffer.origin {
+                files.push((self.base_dir().join(rel), "a buffer of the input asset"));
+            }
+        }
+        for (i, image) in self.array("images").iter().enumerate() {
+            let Some(text) = image.get("uri").and_then(Value::as_str) else { continue };
+            if let Ok(uri::Uri::Relative(rel)) = uri::parse(text, &format!("/images/{i}/uri"), true) {
+                files.push((self.base_dir().join(rel), "an image of the input asset"));
+            }
+        }
+        files
+    }
+
     /// How the asset was packaged when loaded.
     pub fn container(&self) -> Container {
         self.container

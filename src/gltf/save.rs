@@ -21,6 +21,7 @@ use serde_json::{json, Value};
 use crate::error::{Error, ErrorKind, Result};
 use crate::gltf::asset::{Buffer, BufferOrigin, Container};
 use crate::gltf::{glb, uri, Asset};
+use crate::identity;
 use crate::timings::{self, Phase};
 
 /// Options for [`save`].
@@ -36,6 +37,10 @@ pub struct SaveOptions {
     /// and failures from ever seeing a partial file, and the flush costs about as long
     /// as writing the bytes.
     pub fsync: bool,
+    /// Other files the run reads (the recipe, its painted masks, a manifest), each with
+    /// what it is ("the recipe"): no file of the save may replace one. The asset's own
+    /// files are always protected; see [`SaveOptions::overwrite_input`].
+    pub reads: Vec<(PathBuf, String)>,
 }
 
 /// One file to write: its final path and its bytes, in parts so that a large buffer can
@@ -107,9 +112,10 @@ pub fn save_with_files_when(
         let mut files = render(asset, path)?;
         let out_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         for (rel, bytes) in extra {
+            identity::check_beside(&out_dir, rel, "the mask texture")?;
             files.push(PendingFile::borrowed(beside(&out_dir, rel, "mask texture")?, bytes));
         }
-        guard_input(asset, &files, options)?;
+        guard_reads(asset, &files, extra.len(), options)?;
         write_temps(&files, options)
     };
     let checked = || {
@@ -128,6 +134,17 @@ pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     commit(&[PendingFile::borrowed(path.to_path_buf(), bytes)], &SaveOptions::default())
 }
 
+/// Refuses to write `path` (`what`: "the preview") onto any of `reads` (path, what it
+/// is): a usage error naming both. For outputs that are not assets, written with
+/// [`write_file_atomically`].
+pub fn check_not_read(path: &Path, what: &str, reads: &[(PathBuf, String)]) -> Result<()> {
+    let mut files = identity::ReadFiles::new();
+    for (read, read_what) in reads {
+        files.add(read, read_what.as_str());
+    }
+    files.check_write(path, what)
+}
+
 /// The asset as one GLB file in memory: what [`save`] writes to a `.glb` path when every
 /// resource can be embedded.
 pub fn glb_bytes(asset: &Asset) -> Result<Vec<u8>> {
@@ -144,10 +161,6 @@ fn render<'a>(asset: &'a Asset, path: &Path) -> Result<Vec<PendingFile<'a>>> {
         Container::Glb => Ok(vec![render_glb(asset, path)?]),
         Container::Gltf => render_gltf(asset, path),
     }
-}
-
-fn source_dir(asset: &Asset) -> PathBuf {
-    asset.base_dir().to_path_buf()
 }
 
 /// Reads an external image of the asset by its relative path, by the load's rules.
@@ -377,43 +390,47 @@ fn beside(out_dir: &Path, rel: &Path, place: &str) -> Result<PathBuf> {
     Ok(out_dir.join(rel))
 }
 
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
+/// Refuses any file of the save that would replace a file the run reads — the asset
+/// (unless `overwrite_input`, and then only by the output itself), its external files
+/// (unless the save would write them with the bytes they already hold, as a `.gltf`
+/// copied into its own folder does), or `options.reads` — and any two files of the save
+/// that are one file. The last `extra` files are the caller's (mask textures), the
+/// others the document's own.
+fn guard_reads(asset: &Asset, files: &[PendingFile<'_>], extra: usize, options: &SaveOptions) -> Result<()> {
+    let mut reads = identity::ReadFiles::new();
+    let asset_files = asset.input_files();
+    for (path, what) in &asset_files {
+        reads.add(path, *what);
     }
-}
-
-/// Refuses to replace the input (or its resources with other bytes) unless allowed.
-fn guard_input(asset: &Asset, files: &[PendingFile<'_>], options: &SaveOptions) -> Result<()> {
-    let Some(source) = asset.source() else { return Ok(()) };
-    if options.overwrite_input {
-        return Ok(());
+    for (path, what) in &options.reads {
+        reads.add(path, what.as_str());
     }
-    if same_file(&files[0].path, source) {
-        return Err(Error::new(ErrorKind::Usage, format!("the output {} is the input file", files[0].path.display()))
-            .hint("choose another output path, or pass --in-place to replace the input"));
-    }
-    let dir = source_dir(asset);
-    let input_resources: Vec<PathBuf> = asset
-        .buffers()
-        .iter()
-        .filter_map(|b| match &b.origin {
-            BufferOrigin::External(rel) => Some(dir.join(rel)),
-            _ => None,
+    let first_extra = files.len() - extra;
+    let whats: Vec<&str> = (0..files.len())
+        .map(|i| match i {
+            0 => "the output",
+            i if i >= first_extra => "the mask texture",
+            _ => "the output's resource",
         })
         .collect();
-    for file in &files[1..] {
-        let clobbers = input_resources.iter().any(|r| same_file(r, &file.path));
-        if clobbers && std::fs::read(&file.path).is_ok_and(|old| !file.same_as(&old)) {
-            return Err(Error::new(
-                ErrorKind::Usage,
-                format!("writing {} would change a file of the input asset", file.path.display()),
-            )
-            .hint("write the output to another folder, or pass --in-place"));
+    for (i, file) in files.iter().enumerate() {
+        let Some(id) = identity::FileId::of(&file.path) else { continue };
+        let Some((read, read_what)) = reads.find(&id) else { continue };
+        let is_source = asset.source().and_then(identity::FileId::of).is_some_and(|s| s == id);
+        let allowed = if i == 0 {
+            is_source && options.overwrite_input
+        } else {
+            // A resource copied onto itself: nothing is written.
+            i < first_extra
+                && !is_source
+                && asset_files.iter().any(|(p, _)| identity::FileId::of(p).as_ref() == Some(&id))
+                && std::fs::read(&file.path).is_ok_and(|old| file.same_as(&old))
+        };
+        if !allowed {
+            return Err(identity::overwrite_error(&file.path, whats[i], read, read_what));
         }
     }
-    Ok(())
+    identity::check_distinct(files.iter().zip(&whats).map(|(f, w)| (f.path.as_path(), *w)))
 }
 
 /// Writes every file to a temporary sibling, then renames them all into place.
@@ -477,44 +494,50 @@ fn write_temps(files: &[PendingFile<'_>], options: &SaveOptions) -> Result<Vec<(
 }
 
 /// A temporary file removed on drop unless persisted.
+///
+/// Where the file system has them (Linux's `O_TMPFILE`), the bytes are written to a file
+/// with no name, which the kernel removes however the process ends — even by `SIGKILL`;
+/// it gets a name (`.NAME.PID.N.tmp` beside the output) only to be renamed into place a
+/// moment later. Elsewhere it is written under that name from the start. A process
+/// killed in between leaves the name behind; every later save of the same output
+/// removes such names whose process is gone.
 mod tempfile_path {
     use super::*;
 
     pub struct TempPath {
-        path: PathBuf,
+        file: std::fs::File,
+        /// The temporary file's name, once it has one.
+        path: Option<PathBuf>,
+        dir: PathBuf,
         target: PathBuf,
         armed: bool,
     }
 
     impl TempPath {
         pub fn create(dir: &Path, target: &Path) -> Result<TempPath> {
-            let name = target.file_name().and_then(|n| n.to_str()).unwrap_or("output");
-            for attempt in 0..1000u32 {
-                let path = dir.join(format!(".{name}.{}.{attempt}.tmp", std::process::id()));
-                match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
-                    Ok(_) => return Ok(TempPath { path, target: target.to_path_buf(), armed: true }),
-                    Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-                    Err(e) => return Err(Error::io(target, "write the output", e)),
-                }
+            remove_stale(dir, target);
+            let temp = |file, path| TempPath { file, path, dir: dir.to_path_buf(), target: target.to_path_buf(), armed: true };
+            if let Some(file) = unnamed(dir) {
+                return Ok(temp(file, None));
             }
-            Err(Error::new(ErrorKind::Io, "cannot find a free temporary file name").in_file(target))
+            let (file, path) = create_named(dir, target)?;
+            Ok(temp(file, Some(path)))
         }
 
         pub fn write_all(&self, parts: &[Cow<'_, [u8]>], fsync: bool) -> Result<()> {
             let write = || -> std::io::Result<()> {
-                // The file is new and empty (`create` made it). Not `truncate`: on ext4,
-                // truncating a file to zero makes closing it start writing its data to
-                // disk (`auto_da_alloc`), which costs about as much as the write and
-                // makes replacing the output later wait for that I/O.
-                let mut f = std::fs::OpenOptions::new().write(true).open(&self.path)?;
-                let mut w = std::io::BufWriter::with_capacity(1 << 20, &mut f);
+                // The file is new and empty. Not truncated: on ext4, truncating a file to
+                // zero makes closing it start writing its data to disk (`auto_da_alloc`),
+                // which costs about as much as the write and makes replacing the output
+                // later wait for that I/O.
+                let mut w = std::io::BufWriter::with_capacity(1 << 20, &self.file);
                 for part in parts {
                     w.write_all(part)?;
                 }
                 w.flush()?;
                 drop(w);
                 if fsync {
-                    f.sync_all()?;
+                    self.file.sync_all()?;
                 }
                 Ok(())
             };
@@ -523,17 +546,123 @@ mod tempfile_path {
         }
 
         pub fn persist(mut self, target: &Path) -> Result<()> {
-            if exchange(&self.path, target) {
+            let path = match self.path.clone() {
+                Some(path) => path,
+                None => {
+                    let path = link_unnamed(&self.file, &self.dir, target)?;
+                    self.path = Some(path.clone());
+                    path
+                }
+            };
+            if exchange(&path, target) {
                 // The temporary name now holds the replaced output.
                 self.armed = false;
-                return std::fs::remove_file(&self.path)
-                    .map_err(|e| Error::io(&self.path, "remove the replaced output", e));
+                return std::fs::remove_file(&path).map_err(|e| Error::io(&path, "remove the replaced output", e));
             }
-            std::fs::rename(&self.path, target)
-                .map_err(|e| Error::io(target, "move the finished output into place", e))?;
+            std::fs::rename(&path, target).map_err(|e| Error::io(target, "move the finished output into place", e))?;
             self.armed = false;
             Ok(())
         }
+    }
+
+    /// `.NAME.PID.` — the start of this process's temporary names for `target`.
+    fn prefix(target: &Path) -> String {
+        let name = target.file_name().and_then(|n| n.to_str()).unwrap_or("output");
+        format!(".{name}.")
+    }
+
+    fn create_named(dir: &Path, target: &Path) -> Result<(std::fs::File, PathBuf)> {
+        let prefix = prefix(target);
+        for attempt in 0..1000u32 {
+            let path = dir.join(format!("{prefix}{}.{attempt}.tmp", std::process::id()));
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(file) => return Ok((file, path)),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => return Err(Error::io(target, "write the output", e)),
+            }
+        }
+        Err(Error::new(ErrorKind::Io, "cannot find a free temporary file name").in_file(target))
+    }
+
+    /// Removes temporary files of `target` left in `dir` by processes that no longer
+    /// run (killed between naming a temporary file and renaming it). A file whose
+    /// process runs, or whose name does not parse, is left alone.
+    fn remove_stale(dir: &Path, target: &Path) {
+        let prefix = prefix(target);
+        let Ok(entries) = std::fs::read_dir(dir) else { return };
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(&prefix)) else { continue };
+            let Some(pid) = rest.strip_suffix(".tmp").and_then(|r| r.split_once('.')).map(|(pid, _)| pid) else {
+                continue;
+            };
+            let Ok(pid) = pid.parse::<u32>() else { continue };
+            if pid != std::process::id() && process_is_gone(pid) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+
+    #[cfg(unix)]
+    fn process_is_gone(pid: u32) -> bool {
+        let Ok(pid) = libc::pid_t::try_from(pid) else { return false };
+        // SAFETY: signal 0 only asks whether the process exists; nothing is sent.
+        let rc = unsafe { libc::kill(pid, 0) };
+        rc != 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH)
+    }
+
+    #[cfg(not(unix))]
+    fn process_is_gone(_: u32) -> bool {
+        false
+    }
+
+    /// A new file in `dir` with no name (`O_TMPFILE`), or `None` where the file system
+    /// or kernel cannot make one, or where it could not be named later (no `/proc`).
+    #[cfg(target_os = "linux")]
+    fn unnamed(dir: &Path) -> Option<std::fs::File> {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        if !Path::new("/proc/self/fd").is_dir() {
+            return None;
+        }
+        std::fs::OpenOptions::new().write(true).mode(0o666).custom_flags(libc::O_TMPFILE).open(dir).ok()
+    }
+
+    #[cfg(not(target_os = "linux"))]
+    fn unnamed(_: &Path) -> Option<std::fs::File> {
+        None
+    }
+
+    /// Gives the unnamed `file` a temporary name in `dir`, to be renamed onto `target`.
+    #[cfg(target_os = "linux")]
+    fn link_unnamed(file: &std::fs::File, dir: &Path, target: &Path) -> Result<PathBuf> {
+        use std::ffi::CString;
+        use std::os::unix::ffi::OsStrExt as _;
+        use std::os::unix::io::AsRawFd as _;
+        let proc_path = CString::new(format!("/proc/self/fd/{}", file.as_raw_fd()))
+            .map_err(|_| Error::new(ErrorKind::Io, "a descriptor path with a NUL byte"))?;
+        let prefix = prefix(target);
+        for attempt in 0..1000u32 {
+            let path = dir.join(format!("{prefix}{}.{attempt}.tmp", std::process::id()));
+            let to = CString::new(path.as_os_str().as_bytes())
+                .map_err(|_| Error::new(ErrorKind::Io, "the output path has a NUL byte").in_file(target))?;
+            // SAFETY: both paths are NUL-terminated strings that outlive the call.
+            let rc = unsafe {
+                libc::linkat(libc::AT_FDCWD, proc_path.as_ptr(), libc::AT_FDCWD, to.as_ptr(), libc::AT_SYMLINK_FOLLOW)
+            };
+            if rc == 0 {
+                return Ok(path);
+            }
+            let err = std::io::Error::last_os_error();
+            if err.kind() != std::io::ErrorKind::AlreadyExists {
+                return Err(Error::io(target, "move the finished output into place", err));
+            }
+        }
+        Err(Error::new(ErrorKind::Io, "cannot find a free temporary file name").in_file(target))
+    }
+
+    #[cfg(not(target_os = "linux"))]
+    fn link_unnamed(_: &std::fs::File, _: &Path, target: &Path) -> Result<PathBuf> {
+        Err(Error::new(ErrorKind::Io, "unnamed temporary files are Linux's").in_file(target))
     }
 
     /// Atomically swaps `temp` with an existing `target`; false when there is nothing to
@@ -570,8 +699,9 @@ mod tempfile_path {
 
     impl Drop for TempPath {
         fn drop(&mut self) {
-            if self.armed {
-                let _ = std::fs::remove_file(&self.path);
+            // An unnamed file goes with its descriptor.
+            if let (true, Some(path)) = (self.armed, &self.path) {
+                let _ = std::fs::remove_file(path);
             }
         }
     }

@@ -37,6 +37,7 @@ pub use model::{
     TargetEntry, TextureBits, DEFAULT_GUTTER, DEFAULT_TEXTURE_SIZE, SUPPORTED_VERSION,
 };
 pub use parse::{parse_recipe, Format, MAX_RECIPE_BYTES};
+pub(crate) use parse::yaml_options;
 pub use selector::{
     Aabb, AttributeSelector, HalfSpace, JointSelector, Mirror, Moving, MovingBound, Plane, RingsOf, Selector, Space,
     TextureSelector, Vec3, VertexSet, Vertices, SELECTOR_NAMES,

@@ -50,8 +50,27 @@ struct Checker<'a> {
 
 type Checked = Result<(), RecipeError>;
 
+/// Finite, and within what the 32-bit floats of a glTF can hold: the numbers a recipe
+/// gives become `f32` (a strength of 1e39 would be infinite, and every delta it scales
+/// NaN), so larger ones are refused where they are written.
+trait FitsF32 {
+    fn fits_f32(&self) -> bool;
+}
+
+impl FitsF32 for f64 {
+    fn fits_f32(&self) -> bool {
+        self.is_finite() && self.abs() <= f64::from(f32::MAX)
+    }
+}
+
+impl FitsF32 for f32 {
+    fn fits_f32(&self) -> bool {
+        self.is_finite()
+    }
+}
+
 fn finite3(v: &Vec3) -> bool {
-    v.iter().all(|c| c.is_finite())
+    v.iter().all(|c| c.fits_f32())
 }
 
 fn format3(v: &Vec3) -> String {
@@ -102,7 +121,7 @@ impl Checker<'_> {
     }
 
     fn strength(&self, strength: &Located<f64>, context: &str) -> Checked {
-        if strength.is_finite() && strength.value >= 0.0 {
+        if strength.fits_f32() && strength.value >= 0.0 {
             return Ok(());
         }
         self.fail(
@@ -115,7 +134,7 @@ impl Checker<'_> {
 
     fn falloff(&self, falloff: &FalloffOverride, context: &str) -> Checked {
         if let Some(scale) = &falloff.scale {
-            if !(scale.is_finite() && scale.value > 0.0) {
+            if !(scale.fits_f32() && scale.value > 0.0) {
                 return self.fail(
                     RecipeErrorKind::Value,
                     scale.position,
@@ -125,7 +144,7 @@ impl Checker<'_> {
             }
         }
         if let Some(gamma) = &falloff.gamma {
-            if !(gamma.is_finite() && gamma.value >= 0.0) {
+            if !(gamma.fits_f32() && gamma.value >= 0.0) {
                 return self.fail(
                     RecipeErrorKind::Value,
                     gamma.position,
@@ -135,7 +154,7 @@ impl Checker<'_> {
             }
         }
         if let Some(reach) = &falloff.max_reach {
-            if !(reach.value().is_finite() && reach.value() >= 0.0) {
+            if !(reach.value().fits_f32() && reach.value() >= 0.0) {
                 return self.fail(
                     RecipeErrorKind::Value,
                     reach.position,
@@ -148,7 +167,7 @@ impl Checker<'_> {
         if let Some(Located { value: Curve::Mix(mix), position }) = &falloff.curve {
             let raw = mix.raw();
             let sum: f64 = raw.iter().sum();
-            if raw.iter().any(|c| !c.is_finite() || *c < 0.0) || !(sum > 0.0 && sum.is_finite()) {
+            if raw.iter().any(|c| !c.fits_f32() || *c < 0.0) || !(sum > 0.0 && sum.fits_f32()) {
                 return self.fail(
                     RecipeErrorKind::Value,
                     *position,
@@ -282,7 +301,7 @@ impl Checker<'_> {
             Selector::Sphere(sphere) => {
                 self.point(&sphere.center, context, "sphere center")?;
                 let r = &sphere.radius;
-                if !(r.is_finite() && r.value >= 0.0) {
+                if !(r.fits_f32() && r.value >= 0.0) {
                     return value(
                         r.position,
                         format!("sphere radius {} is not allowed", r.value),
@@ -339,7 +358,7 @@ impl Checker<'_> {
                     return value(joint.name.position, "empty joint name".into(), "give the joint node's name");
                 }
                 let w = &joint.min_weight;
-                if !(w.is_finite() && (0.0..=1.0).contains(&w.value)) {
+                if !(w.fits_f32() && (0.0..=1.0).contains(&w.value)) {
                     return value(
                         w.position,
                         format!("min_weight {} is not allowed", w.value),
@@ -372,7 +391,7 @@ impl Checker<'_> {
                         )
                     }
                 };
-                if !(bound.is_finite() && bound.value >= 0.0) {
+                if !(bound.fits_f32() && bound.value >= 0.0) {
                     return value(
                         bound.position,
                         format!("moving bound {} is not allowed", bound.value),
@@ -461,7 +480,7 @@ impl Checker<'_> {
     }
 
     fn threshold(&self, threshold: &Located<f64>, context: &str) -> Checked {
-        if threshold.is_finite() {
+        if threshold.fits_f32() {
             return Ok(());
         }
         self.fail(
@@ -484,7 +503,7 @@ impl Checker<'_> {
                 "name at least one target and its weight, e.g. `{jawOpen: 1}`, or write `neutral`",
             );
         }
-        if let Some(term) = terms.iter().find(|t| !t.weight.is_finite()) {
+        if let Some(term) = terms.iter().find(|t| !t.weight.fits_f32()) {
             return self.fail(
                 RecipeErrorKind::Value,
                 expression.position,

@@ -45,13 +45,15 @@ pub(super) fn build(
     let textures = crate::io::load_textures_with(recipe, dir, &options.load).map_err(|e| e.in_file(recipe_path))?;
     let name = recipe_path.to_string_lossy();
     let src = RecipeSource { recipe, name: &name };
-    let plan = build::plan_with(asset, src, &textures, cache).map_err(|e| e.in_file(input))?;
+    let plan = build::plan_within(asset, src, &textures, cache, options.build.max_memory).map_err(|e| e.in_file(input))?;
     let written = match &options.out {
         None => Ok(()),
         Some(out) => {
             let mut user = asset.clone();
+            let mut save = options.save.clone();
+            save.reads.extend(crate::io::recipe_files(recipe_path, recipe));
             build::apply(&mut user, &plan, src, &options.build)
-                .and_then(|applied| gltf::save_with_files(&user, out, &applied.files, &options.save))
+                .and_then(|applied| gltf::save_with_files(&user, out, &applied.files, &save))
         }
     };
     let served_recipe = with_float_masks(recipe);

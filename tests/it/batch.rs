@@ -56,3 +56,25 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
     }
     assert_eq!(outputs[..3], outputs[3..], "1 thread and 2 threads give the same bytes");
 }
+
+#[test]
+fn manifest_mistakes_are_named_at_their_place_with_a_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = dir.path().join("jobs.yaml");
+    for (jobs, expected) in [
+        (
+            "  - { input: a.glb, recipe: r.yaml, output: o.glb }\n",
+            &["jobs.yaml:2:", "unknown field `input`", "did you mean `asset`?"][..],
+        ),
+        ("  - { asset: a.glb, recipe: r.yaml, ouput: o.glb }\n", &["jobs.yaml:2:", "did you mean `output`?"][..]),
+        ("  - { recipe: r.yaml, output: o.glb }\n", &["jobs.yaml:2:", "needs `asset`"][..]),
+        ("  - { asset: a.glb, assets: \"*.glb\", recipe: r.yaml, output: o.glb }\n", &["not both"][..]),
+    ] {
+        std::fs::write(&manifest, format!("jobs:\n{jobs}")).unwrap();
+        let err = assets::morphmix_fails(args!["batch", manifest]);
+        for part in expected {
+            assert!(err.contains(part), "{jobs}: expected {part:?} in {err}");
+        }
+        assert!(!err.contains("untagged"), "{err}");
+    }
+}

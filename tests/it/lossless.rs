@@ -60,7 +60,7 @@ fn copy_refuses_to_overwrite_its_input_unless_in_place() {
     let out = assets::morphmix(args!["copy", input, input]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("is the input file") && err.contains("--in-place"), "{err}");
+    assert!(err.contains("is the input asset") && err.contains("--in-place"), "{err}");
     assert_eq!(std::fs::read(&input).unwrap(), bytes, "the input is untouched");
     assets::morphmix_ok(args!["copy", input, input, "--in-place"]);
     assert!(Asset::load(&input, &LoadOptions::default()).is_ok());
