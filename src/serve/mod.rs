@@ -33,6 +33,16 @@ use crate::gltf::{Asset, LoadOptions, SaveOptions};
 
 pub use snapshot::Snapshot;
 
+/// For the fuzz target `http_head`: the status of each response that a connection which
+/// sends `bytes`, read `read_size` bytes at a time, would get, up to the one that closes
+/// it, from the request reader and connection loop of the server without a socket or a
+/// build (a request that routes counts as 200). The server's port is taken to be 8080.
+/// It never panics, and `read_size` changes nothing.
+#[doc(hidden)]
+pub fn fuzz_request_head(bytes: &[u8], read_size: usize) -> Vec<u16> {
+    conn::exchange(bytes, read_size)
+}
+
 /// What a server shows.
 #[derive(Debug, Clone)]
 pub enum Source {

@@ -3,6 +3,7 @@
 //! a clean stop on Ctrl-C. The page itself is checked in a browser by `serve_browser`.
 
 use std::path::Path;
+use std::time::{Duration, Instant};
 
 use crate::common::assets::{args, root};
 use crate::common::serve::Served;
@@ -265,20 +266,159 @@ fn refuses_hosts_other_than_the_loopback_and_heads_that_are_not_http() {
     assert!(text.starts_with("HTTP/1.1 405"), "{text}");
 }
 
-#[test]
-fn too_many_connections_are_told_to_come_back_and_served_once_others_close() {
-    let (_dir, recipe) = recipe_copy("scream.yaml");
-    let served = Served::start(&args!["serve", recipe, "-i", head()]);
-    served.wait_for("the first build", |s| s["build"] == 1);
-    let silent: Vec<std::net::TcpStream> =
-        (0..64).map(|_| std::net::TcpStream::connect(&served.addr).expect("connect")).collect();
-    assert_eq!(served.get("/").status, 503, "the 65th connection is refused");
-    drop(silent);
-    let started = std::time::Instant::now();
-    // The server sees the closes in its own time; a minute bounds a hang.
-    while served.get("/").status == 503 {
-        assert!(started.elapsed() < std::time::Duration::from_secs(60), "still refused after the others closed");
-        std::thread::sleep(std::time::Duration::from_millis(50));
+/// Connections that trickle request heads, one header line every [`TRICKLE_EVERY`] per
+/// connection, from one thread over `clients` nonblocking sockets: each sends the
+/// request line and an unfinished header line, then a line at a time, never the empty
+/// line that ends a head. A connection the server closes (or answers, 408 or 503) is
+/// opened again a second later, as an attacker would. Ends when `stop` is set, or after
+/// `limit` in any case. Returns how many connections it opened.
+fn trickle(addr: std::net::SocketAddr, clients: usize, stop: &std::sync::atomic::AtomicBool, limit: Duration) -> usize {
+    use std::io::{Read as _, Write as _};
+    struct Client {
+        stream: Option<std::net::TcpStream>,
+        next: Instant,
     }
-    assert_eq!(served.get("/state.json").status, 200);
+    let started = Instant::now();
+    let mut clients: Vec<Client> = (0..clients)
+        .map(|i| Client { stream: None, next: started + TRICKLE_EVERY.mul_f64(i as f64 / clients as f64) / 4 })
+        .collect();
+    let mut opened = 0;
+    while !stop.load(std::sync::atomic::Ordering::SeqCst) && started.elapsed() < limit {
+        let now = Instant::now();
+        for client in &mut clients {
+            if now < client.next {
+                continue;
+            }
+            match client.stream.take() {
+                None => {
+                    let Ok(mut stream) = std::net::TcpStream::connect_timeout(&addr, Duration::from_secs(1)) else {
+                        client.next = now + Duration::from_secs(1);
+                        continue;
+                    };
+                    opened += 1;
+                    let sent = stream.write_all(b"GET /state.json HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: a");
+                    if sent.is_ok() && stream.set_nonblocking(true).is_ok() {
+                        client.stream = Some(stream);
+                    }
+                    client.next = now + TRICKLE_EVERY;
+                }
+                Some(mut stream) => {
+                    let mut byte = [0u8; 512];
+                    let open = matches!(stream.read(&mut byte), Err(e) if e.kind() == std::io::ErrorKind::WouldBlock);
+                    if open && stream.write_all(b"a\r\nX-Slow: a").is_ok() {
+                        client.stream = Some(stream);
+                        client.next = now + TRICKLE_EVERY;
+                    } else {
+                        client.next = now + Duration::from_secs(1);
+                    }
+                }
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    opened
+}
+
+/// How often each trickling connection sends a header line: far inside the 30 s a read
+/// may stall.
+const TRICKLE_EVERY: Duration = Duration::from_secs(2);
+
+#[test]
+fn clients_that_trickle_their_request_heads_lock_no_one_out() {
+    let served = Served::start(&args!["view", head()]);
+    served.wait_for("the load", |s| s["build"] == 1);
+    let addr: std::net::SocketAddr = served.addr.parse().expect("an address");
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let trickling = {
+        let stop = stop.clone();
+        std::thread::spawn(move || trickle(addr, 200, &stop, Duration::from_secs(40)))
+    };
+    // Time for the trickling connections to take every place the server has.
+    std::thread::sleep(Duration::from_secs(2));
+    let mut answers = Vec::new();
+    for _ in 0..10 {
+        answers.push(served.get_within("/state.json", Duration::from_secs(2)).map(|r| r.status));
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    let opened = trickling.join().expect("the trickling thread");
+    assert!(opened >= 200, "all the trickling clients connected ({opened})");
+    let good = answers.iter().filter(|a| matches!(a, Ok(200))).count();
+    assert_eq!(good, answers.len(), "{good} of {} answered 200 within 2 s: {answers:?}", answers.len());
+}
+
+#[test]
+fn silent_connections_lock_no_one_out() {
+    let served = Served::start(&args!["view", head()]);
+    served.wait_for("the load", |s| s["build"] == 1);
+    let mut silent: Vec<std::net::TcpStream> =
+        (0..100).map(|_| std::net::TcpStream::connect(&served.addr).expect("connect")).collect();
+    for _ in 0..5 {
+        let reply = served.get_within("/state.json", Duration::from_secs(2));
+        assert!(matches!(reply, Ok(ref r) if r.status == 200), "{reply:?}");
+    }
+    // The oldest were shut down to make room, and soon.
+    let first = &mut silent[0];
+    first.set_read_timeout(Some(Duration::from_secs(2))).expect("set a read timeout");
+    let mut byte = [0u8; 1];
+    let read = std::io::Read::read(first, &mut byte);
+    assert!(
+        matches!(read, Ok(0)) || read.as_ref().is_err_and(|e| e.kind() == std::io::ErrorKind::ConnectionReset),
+        "{read:?}"
+    );
+}
+
+#[test]
+fn a_request_head_has_a_deadline_that_trickling_does_not_move() {
+    let served = Served::start(&args!["view", head()]);
+    served.wait_for("the load", |s| s["build"] == 1);
+    let started = Instant::now();
+    let mut stream = std::net::TcpStream::connect(&served.addr).expect("connect");
+    stream.set_read_timeout(Some(Duration::from_millis(500))).expect("set a read timeout");
+    std::io::Write::write_all(&mut stream, b"GET /state.json HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: a").expect("send");
+    let mut answer = Vec::new();
+    // A line every half second, for at most 15 s: the server's answer ends it.
+    while started.elapsed() < Duration::from_secs(15) {
+        let mut chunk = [0u8; 1024];
+        match std::io::Read::read(&mut stream, &mut chunk) {
+            Ok(0) => break,
+            Ok(n) => answer.extend_from_slice(&chunk[..n]),
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+                if std::io::Write::write_all(&mut stream, b"a\r\nX-Slow: a").is_err() {
+                    break;
+                }
+            }
+            Err(_) => break,
+        }
+    }
+    let elapsed = started.elapsed();
+    let text = String::from_utf8_lossy(&answer);
+    assert!(text.starts_with("HTTP/1.1 408"), "after {elapsed:?}: {text:?}");
+    assert!(elapsed < Duration::from_secs(8), "the head's deadline is a few seconds: {elapsed:?}");
+}
+
+#[test]
+fn refuses_malformed_host_ports_and_ambiguous_lengths() {
+    let served = Served::start(&args!["view", head()]);
+    let port = served.addr.rsplit(':').next().expect("a port");
+    for (why, fields) in [
+        ("a port that is not a number", "Host: localhost:http\r\n".to_owned()),
+        ("a port with a tail", format!("Host: localhost:{port}x\r\n")),
+        ("a port too large", format!("Host: 127.0.0.1:{port}0000\r\n")),
+        ("two Hosts", format!("Host: localhost:{port}\r\nHost: evil.example\r\n")),
+        ("two Content-Lengths", format!("Host: localhost:{port}\r\nContent-Length: 0\r\nContent-Length: 0\r\n")),
+        ("a Content-Length that is not a number", format!("Host: localhost:{port}\r\nContent-Length: zero\r\n")),
+        ("a signed Content-Length", format!("Host: localhost:{port}\r\nContent-Length: +0\r\n")),
+        (
+            "Content-Length and Transfer-Encoding",
+            format!("Host: localhost:{port}\r\nContent-Length: 0\r\nTransfer-Encoding: chunked\r\n"),
+        ),
+    ] {
+        let reply = served.raw(&format!("GET /state.json HTTP/1.1\r\n{fields}Connection: close\r\n\r\n"));
+        assert_eq!(reply.status, 400, "{why}: {}", String::from_utf8_lossy(&reply.body));
+    }
+    let fine = served.raw(&format!(
+        "GET /state.json HTTP/1.1\r\nHost: localhost:{port}\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
+    ));
+    assert_eq!(fine.status, 200);
 }

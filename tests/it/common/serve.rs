@@ -115,6 +115,36 @@ impl Served {
         self.request("GET", target)
     }
 
+    /// `GET TARGET` with `Connection: close` on a new connection, answered whole (to the
+    /// server's close) within `limit` of the connect, or why not. For the tests whose
+    /// point is how soon an answer comes, where [`Served::get`]'s generous bound on a
+    /// hang would hide a lockout.
+    pub fn get_within(&self, target: &str, limit: Duration) -> Result<Reply, String> {
+        let started = Instant::now();
+        let addr = self.addr.parse().map_err(|e| format!("{}: {e}", self.addr))?;
+        let mut stream = TcpStream::connect_timeout(&addr, limit).map_err(|e| format!("connect: {e}"))?;
+        let request = format!("GET {target} HTTP/1.1\r\nHost: {}\r\nConnection: close\r\n\r\n", self.addr);
+        stream.write_all(request.as_bytes()).map_err(|e| format!("send: {e}"))?;
+        let mut bytes = Vec::new();
+        let mut chunk = [0u8; 65536];
+        loop {
+            let left = limit.saturating_sub(started.elapsed());
+            if left.is_zero() {
+                return Err(format!("no whole answer within {limit:?}; {} bytes", bytes.len()));
+            }
+            stream.set_read_timeout(Some(left)).map_err(|e| format!("set a read timeout: {e}"))?;
+            match stream.read(&mut chunk) {
+                Ok(0) => break,
+                Ok(n) => bytes.extend_from_slice(&chunk[..n]),
+                Err(e) => return Err(format!("read after {:?}, {} bytes: {e}", started.elapsed(), bytes.len())),
+            }
+        }
+        if !bytes.windows(4).any(|w| w == b"\r\n\r\n") {
+            return Err(format!("closed after {} bytes without a response head", bytes.len()));
+        }
+        Ok(parse(&bytes))
+    }
+
     /// `/state.json`, parsed.
     pub fn state(&self) -> serde_json::Value {
         let reply = self.get("/state.json");
