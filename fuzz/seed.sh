@@ -11,7 +11,8 @@ fuzz="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(cd "$fuzz/.." && pwd)"
 shared="${1:-$repo/../shared/assets}"
 
-mkdir -p "$fuzz/corpus/load_asset" "$fuzz/corpus/accessor" "$fuzz/corpus/recipe" "$fuzz/corpus/meshopt"
+mkdir -p "$fuzz/corpus/load_asset" "$fuzz/corpus/accessor" "$fuzz/corpus/recipe" "$fuzz/corpus/meshopt" \
+  "$fuzz/corpus/http_head"
 
 # Copies FILE into corpus/TARGET under its SHA-1 (libFuzzer's own naming).
 add() {
@@ -92,6 +93,24 @@ cat >"$tmp/scream.json" <<'JSON'
 JSON
 add recipe "$tmp/scream.json"
 
-for t in load_asset accessor recipe meshopt; do
+# --- http_head: what a client sends on one connection, after one byte that picks the
+# size of each read -----------------------------------------------------------------
+# The page's requests (kept alive, pipelined), a refused method with a body, and heads
+# the server refuses: another Host, a Host port that is not a number, two lengths.
+n=0
+for request in \
+  'GET / HTTP/1.1\r\nHost: 127.0.0.1:8080\r\nConnection: keep-alive\r\n\r\nGET /state.json HTTP/1.1\r\nHost: 127.0.0.1:8080\r\n\r\n' \
+  'GET /asset.glb?build=3 HTTP/1.1\r\nHost: localhost:8080\r\nAccept: */*\r\nConnection: close\r\n\r\n' \
+  'GET /files/masks/face.png HTTP/1.0\r\nConnection: keep-alive\r\n\r\nGET /../etc/passwd HTTP/1.1\r\n\r\n' \
+  'POST / HTTP/1.1\r\nHost: localhost\r\nContent-Length: 5\r\n\r\nhello' \
+  'GET / HTTP/1.1\r\nHost: evil.example\r\n\r\n' \
+  'GET / HTTP/1.1\r\nHost: localhost:http\r\n\r\n' \
+  'GET / HTTP/1.1\r\nContent-Length: 0\r\nContent-Length: 0\r\nTransfer-Encoding: chunked\r\n\r\n'; do
+  n=$((n + 1))
+  printf '%b%b' "\\x$(printf '%02x' $((n * 37 % 256)))" "$request" >"$tmp/request"
+  add http_head "$tmp/request"
+done
+
+for t in load_asset accessor recipe meshopt http_head; do
   echo "corpus/$t: $(find "$fuzz/corpus/$t" -type f | wc -l) files"
 done
