@@ -77,8 +77,11 @@ const KEY_SYNONYMS: &[(&str, &str)] = &[
 pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
     let bytes = crate::io::read_text_file(path, "the manifest", ErrorKind::Manifest)?;
     let text = String::from_utf8(bytes).map_err(|e| {
-        Error::new(ErrorKind::Manifest, format!("the manifest is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()))
-            .in_file(path)
+        Error::new(
+            ErrorKind::Manifest,
+            format!("the manifest is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        )
+        .in_file(path)
     })?;
     let manifest = parse_manifest(&text, path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
@@ -127,7 +130,8 @@ fn parse_manifest(text: &str, path: &Path) -> Result<Manifest> {
     let name = path.to_string_lossy();
     serde_saphyr::from_str_with_options::<Manifest>(text, crate::recipe::yaml_options()).map_err(|err| {
         let recipe_error = crate::recipe::RecipeError::from_yaml(&err, &name);
-        let mut e = Error::new(ErrorKind::Manifest, format!("invalid manifest: {}", recipe_error.message())).in_file(path);
+        let mut e =
+            Error::new(ErrorKind::Manifest, format!("invalid manifest: {}", recipe_error.message())).in_file(path);
         if let Some(p) = recipe_error.position() {
             e = e.at_line_column(p.line, p.column);
         }

@@ -620,11 +620,8 @@ fn all_finite(values: &[glam::Vec3]) -> bool {
 /// 32-bit floats hold (each number fits, their product does not): at the field whose
 /// numbers did it, `what`.
 fn overflow<T>(src: &RecipeSource<'_>, at: &Located<T>, what: &str, model: &MeshModel) -> Error {
-    src.error(
-        at,
-        format!("{what} moves the vertices of mesh {} beyond the range of 32-bit floats", model.label()),
-    )
-    .hint("use smaller weights and strengths: 1 is all the way to a target, a little above 1 exaggerates it")
+    src.error(at, format!("{what} moves the vertices of mesh {} beyond the range of 32-bit floats", model.label()))
+        .hint("use smaller weights and strengths: 1 is all the way to a target, a little above 1 exaggerates it")
 }
 
 /// Plans recipe entry `e` on `model`. With `shared` (the recipe applies to several

@@ -21,5 +21,6 @@ pub mod value_rules;
 pub use asset::{Asset, Buffer, BufferOrigin, Container, LoadOptions};
 pub use bytes::{Bytes, Vec3Array, MAP_THRESHOLD};
 pub use save::{
-    check_not_read, glb_bytes, render_files, save, save_with_files, save_with_files_when, write_file_atomically, SaveOptions,
+    check_not_read, glb_bytes, render_files, save, save_with_files, save_with_files_when, write_file_atomically,
+    SaveOptions,
 };

@@ -516,7 +516,8 @@ mod tempfile_path {
     impl TempPath {
         pub fn create(dir: &Path, target: &Path) -> Result<TempPath> {
             remove_stale(dir, target);
-            let temp = |file, path| TempPath { file, path, dir: dir.to_path_buf(), target: target.to_path_buf(), armed: true };
+            let temp =
+                |file, path| TempPath { file, path, dir: dir.to_path_buf(), target: target.to_path_buf(), armed: true };
             if let Some(file) = unnamed(dir) {
                 return Ok(temp(file, None));
             }

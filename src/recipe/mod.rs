@@ -36,8 +36,8 @@ pub use model::{
     Defaults, Mask, MaskAttribute, MaskPer, NameMatching, Recipe, RegionDef, RegionDefs, RegionSource, RegionUse,
     TargetEntry, TextureBits, DEFAULT_GUTTER, DEFAULT_TEXTURE_SIZE, SUPPORTED_VERSION,
 };
-pub use parse::{parse_recipe, Format, MAX_RECIPE_BYTES};
 pub(crate) use parse::yaml_options;
+pub use parse::{parse_recipe, Format, MAX_RECIPE_BYTES};
 pub use selector::{
     Aabb, AttributeSelector, HalfSpace, JointSelector, Mirror, Moving, MovingBound, Plane, RingsOf, Selector, Space,
     TextureSelector, Vec3, VertexSet, Vertices, SELECTOR_NAMES,

@@ -45,7 +45,8 @@ pub(super) fn build(
     let textures = crate::io::load_textures_with(recipe, dir, &options.load).map_err(|e| e.in_file(recipe_path))?;
     let name = recipe_path.to_string_lossy();
     let src = RecipeSource { recipe, name: &name };
-    let plan = build::plan_within(asset, src, &textures, cache, options.build.max_memory).map_err(|e| e.in_file(input))?;
+    let plan =
+        build::plan_within(asset, src, &textures, cache, options.build.max_memory).map_err(|e| e.in_file(input))?;
     let written = match &options.out {
         None => Ok(()),
         Some(out) => {

@@ -4,10 +4,12 @@
 //! file or the complete new one (never a partial file), and the message says what
 //! happened.
 //!
-//! Tests run as root in CI, where file permissions do not apply; a read-only folder is
-//! then made with a read-only tmpfs mount, and a full disk with a 64 KiB tmpfs. Where
-//! `mount` is refused (not root, or no CAP_SYS_ADMIN), those cases say so on stderr
-//! and check only what they can.
+//! Tests run as root in CI, where file permissions do not apply: the permission case
+//! then runs morphmix as an unprivileged user (`setpriv`), a read-only folder is a
+//! read-only tmpfs mount, and a full disk a 64 KiB tmpfs. Where one of these is not
+//! possible (not root, no CAP_SYS_ADMIN, no `setpriv`), the case says so on stderr and
+//! checks only what it can — unless `MORPHMIX_REQUIRE_FAULTS=1` (which `.ci/run` sets),
+//! where a case that cannot run fails instead of passing untested.
 //!
 //! Every test prints a table `fault → outcome` (see it with `--nocapture`).
 
@@ -37,6 +39,19 @@ fn headline(stderr: &str, dir: &Path) -> String {
 fn tmp_files(dir: &Path) -> Vec<String> {
     let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
     entries.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.ends_with(".tmp")).collect()
+}
+
+/// Records a case that cannot run here, or fails under `MORPHMIX_REQUIRE_FAULTS=1`.
+fn not_tested(rows: &mut Vec<(String, String)>, case: &str, why: &str) {
+    if std::env::var_os("MORPHMIX_REQUIRE_FAULTS").is_some_and(|v| v == "1") {
+        panic!("{case}: not tested ({why}), and MORPHMIX_REQUIRE_FAULTS=1 requires it");
+    }
+    rows.push((case.to_owned(), format!("not tested: {why}")));
+}
+
+/// `setpriv`, to run a command as the unprivileged `nobody` where this test is root.
+fn setpriv() -> Option<&'static str> {
+    ["/usr/bin/setpriv", "/bin/setpriv"].into_iter().find(|p| Path::new(p).exists())
 }
 
 /// True when permission bits bind this process: it cannot create a file in a 0o555
@@ -178,19 +193,37 @@ fn output_folder_that_cannot_be_written() {
         rows.push((format!("{command}: the output's parent is a file"), message));
     }
 
-    // A 0o555 folder, where permissions apply (not root).
+    // A 0o555 folder: as this user where permissions apply, else (as root) as `nobody`.
+    let locked = tempfile::tempdir().unwrap();
+    std::fs::set_permissions(locked.path(), std::fs::Permissions::from_mode(0o555)).unwrap();
+    let out = locked.path().join("out.glb");
     if permissions_apply() {
-        let locked = tempfile::tempdir().unwrap();
-        std::fs::set_permissions(locked.path(), std::fs::Permissions::from_mode(0o555)).unwrap();
-        let out = locked.path().join("out.glb");
         for (command, args) in [("build", inputs.build_args(&out)), ("copy", inputs.copy_args(&out))] {
             let message = fails_cleanly(&inputs, &args, &out, None, &["out.glb", "Permission denied"]);
             rows.push((format!("{command}: output folder chmod 0o555"), message));
         }
-        std::fs::set_permissions(locked.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+    } else if let Some(setpriv) = setpriv() {
+        // `nobody` must be able to read the inputs and reach the binary.
+        std::fs::set_permissions(inputs.dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+        for (command, args) in [("build", inputs.build_args(&out)), ("copy", inputs.copy_args(&out))] {
+            let before = inputs.snapshot();
+            let run = Command::new(setpriv)
+                .args(["--reuid=65534", "--regid=65534", "--clear-groups", "--"])
+                .arg(env!("CARGO_BIN_EXE_morphmix"))
+                .args(&args)
+                .output()
+                .unwrap();
+            let stderr = String::from_utf8_lossy(&run.stderr);
+            assert_eq!(run.status.code(), Some(1), "{command} as nobody: {stderr}");
+            assert!(stderr.contains("out.glb") && stderr.contains("Permission denied"), "{stderr}");
+            assert!(inputs.snapshot() == before, "the inputs changed");
+            assert!(std::fs::symlink_metadata(&out).is_err() && tmp_files(locked.path()).is_empty());
+            rows.push((format!("{command} as nobody: output folder chmod 0o555"), headline(&stderr, locked.path())));
+        }
     } else {
-        rows.push(("output folder chmod 0o555".into(), "not tested: running as root, permissions do not apply".into()));
+        not_tested(&mut rows, "output folder chmod 0o555", "running as root without setpriv");
     }
+    std::fs::set_permissions(locked.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
 
     // A read-only file system: binds root too.
     match Tmpfs::mount("ro,size=64k") {
@@ -201,7 +234,7 @@ fn output_folder_that_cannot_be_written() {
                 rows.push((format!("{command}: output folder on a read-only tmpfs"), message));
             }
         }
-        None => rows.push(("output folder on a read-only tmpfs".into(), "not tested: mount refused".into())),
+        None => not_tested(&mut rows, "output folder on a read-only tmpfs", "mount refused"),
     }
     print_table("Output folder that cannot be written", &rows);
 }
@@ -212,7 +245,8 @@ fn disk_full() {
     let mut rows = Vec::new();
     // 64 KiB of space; the outputs are ~430 KB.
     let Some(tiny) = Tmpfs::mount("size=64k") else {
-        print_table("Disk full", &[("64 KiB tmpfs".into(), "not tested: mount refused".into())]);
+        not_tested(&mut rows, "64 KiB tmpfs", "mount refused");
+        print_table("Disk full", &rows);
         return;
     };
     for (command, args) in [
@@ -239,12 +273,11 @@ fn disk_full() {
     print_table("Disk full", &rows);
 }
 
-/// Found while planning the disk-full case: `/dev/full` as OUT is no disk-full test,
-/// because morphmix writes a temporary file beside OUT and renames it over OUT. So a
-/// device node at OUT is *replaced* by a regular file — as root, `morphmix copy a.glb
-/// /dev/null` would replace /dev/null. This runs on a node made in a temporary folder
-/// (never the real /dev) and reports what happens; it asserts only the invariants
-/// (no panic, input unchanged, OUT is the complete output or untouched).
+/// `/dev/full` as OUT is no disk-full test: morphmix writes a temporary file beside OUT
+/// and renames it over OUT, so renaming would *replace* a device node (as root, `copy
+/// a.glb /dev/null` would replace /dev/null). Anything at OUT that is not a regular
+/// file is refused instead: this makes a node in a temporary folder (never the real
+/// /dev) and checks that it is still that node afterwards.
 #[test]
 fn device_node_as_output() {
     let inputs = Inputs::new();
@@ -252,28 +285,40 @@ fn device_node_as_output() {
     let node = dir.path().join("full");
     let made = Command::new("mknod").arg(&node).args(["c", "1", "7"]).status().is_ok_and(|s| s.success());
     if !made {
-        print_table("Device node as output", &[("char device 1:7 at OUT".into(), "not tested: mknod refused".into())]);
+        let mut rows = Vec::new();
+        not_tested(&mut rows, "char device 1:7 at OUT", "mknod refused");
+        print_table("Device node as output", &rows);
         return;
     }
+    use std::os::unix::fs::{FileTypeExt as _, MetadataExt as _};
+    let device_of = |path: &Path| {
+        let meta = std::fs::symlink_metadata(path).unwrap();
+        (meta.file_type().is_char_device(), meta.rdev())
+    };
+    let node_before = device_of(&node);
+    assert!(node_before.0);
     let before = inputs.snapshot();
     let out = assets::morphmix(args!["copy", inputs.path("tri.glb"), node]);
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(2), "a device node at OUT is a usage error: {stderr}");
+    assert!(stderr.contains("not a regular file"), "{stderr}");
+    assert_eq!(device_of(&node), node_before, "the node is still the same device");
     assert!(inputs.snapshot() == before, "the inputs changed");
-    let meta = std::fs::symlink_metadata(&node).unwrap();
-    let outcome = if meta.file_type().is_file() {
-        assert_eq!(std::fs::read(&node).unwrap(), fixtures::triangle_glb(), "OUT is not the complete output");
-        format!("exit {:?}: the device node was REPLACED by a regular file holding the output", out.status.code())
-    } else {
-        format!("exit {:?}, node kept: {}", out.status.code(), headline(&stderr, dir.path()))
-    };
     assert!(tmp_files(dir.path()).is_empty(), "temporary files left: {:?}", tmp_files(dir.path()));
-    print_table("Device node as output", &[("`copy tri.glb DIR/full` (mknod c 1 7)".into(), outcome)]);
+    print_table(
+        "Device node as output",
+        &[(
+            "`copy tri.glb DIR/full` (mknod c 1 7)".into(),
+            format!("exit 2, node kept: {}", headline(&stderr, dir.path())),
+        )],
+    );
 }
 
-/// SIGKILL during `build` on the 100k head, at several moments. Nothing can clean up
-/// after SIGKILL, so a `.out.glb.PID.N.tmp` may remain (reported, allowed); but OUT is
-/// always either the old file or the complete new one, and the input is unchanged.
+/// SIGKILL during `build` on the 100k head, at several moments. The temporary file has
+/// no name until just before its rename, but a kill in that moment leaves
+/// `.out.glb.PID.N.tmp` (reported here; the next save of OUT removes it, which
+/// `no_clobber.rs` tests); OUT is always either the old file or the complete new one,
+/// and the input is unchanged.
 #[test]
 fn interrupted_build() {
     let dir = tempfile::tempdir().unwrap();

@@ -34,9 +34,17 @@ fn numbers_beyond_32_bit_floats_are_recipe_errors_at_their_place() {
     let mouth = "regions:\n  mouth: { sphere: { center: [0.0, -0.04, 0.085], radius: 0.035 } }\n";
     for (targets, place, field) in [
         // Each number alone is beyond f32.
-        ("  - { name: t, regions: [ { region: mouth, target: disgust, strength: 1e39 } ] }\n", "recipe.yaml:5:", "strength"),
+        (
+            "  - { name: t, regions: [ { region: mouth, target: disgust, strength: 1e39 } ] }\n",
+            "recipe.yaml:5:",
+            "strength",
+        ),
         ("  - { name: t, regions: [ { region: mouth, target: {disgust: 1e308} } ] }\n", "recipe.yaml:5:", "disgust"),
-        ("  - { name: t, base: {yawn: -1e39}, regions: [ { region: mouth, target: disgust } ] }\n", "recipe.yaml:5:", "yawn"),
+        (
+            "  - { name: t, base: {yawn: -1e39}, regions: [ { region: mouth, target: disgust } ] }\n",
+            "recipe.yaml:5:",
+            "yawn",
+        ),
         // Each fits; their product does not: blamed on the recipe's numbers, not the asset.
         (
             "  - { name: t, regions: [ { region: mouth, target: {disgust: 3e38}, strength: 3e38 } ] }\n",
@@ -72,7 +80,13 @@ fn under_address_space_cap(args: &[&std::ffi::OsStr]) -> std::process::Output {
             c.arg("--as=4000000000").arg(env!("CARGO_BIN_EXE_morphmix"));
             c
         }
-        None => std::process::Command::new(env!("CARGO_BIN_EXE_morphmix")),
+        None if std::env::var_os("MORPHMIX_REQUIRE_FAULTS").is_some_and(|v| v == "1") => {
+            panic!("prlimit is missing, and MORPHMIX_REQUIRE_FAULTS=1 requires it")
+        }
+        None => {
+            eprintln!("prlimit is missing: running without an address-space cap");
+            std::process::Command::new(env!("CARGO_BIN_EXE_morphmix"))
+        }
     };
     command.args(args).output().unwrap()
 }

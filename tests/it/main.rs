@@ -43,6 +43,7 @@ mod preview;
 mod preview_character;
 mod preview_names;
 mod preview_show;
+mod promises;
 mod readme;
 mod recipe_schema;
 mod roundtrip;

@@ -146,7 +146,9 @@ fn mask_textures_stay_inside_the_output_folder() {
         std::fs::write(&recipe, format!("{RECIPE}{}", mask_of_t(bad))).unwrap();
         let err = assets::morphmix(args!["build", recipe, "-i", head, "-o", out]);
         assert!(!err.status.success(), "{bad}");
-        assert!(!Path::new("/tmp/morphmix-mask-x.png").exists() && !dir.path().parent().unwrap().join("x.png").exists());
+        assert!(
+            !Path::new("/tmp/morphmix-mask-x.png").exists() && !dir.path().parent().unwrap().join("x.png").exists()
+        );
     }
 }
 
