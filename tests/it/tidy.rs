@@ -282,3 +282,35 @@ fn library_proptest_regressions_belong_to_a_source_file() {
     }
     assert!(seen > 0, "no library regression file: the check would pass vacuously");
 }
+
+/// Every runtime dependency in Cargo.toml is used by the library or the binary: a
+/// declared crate that nothing calls costs build time and review for nothing (tests may
+/// use dev-dependencies of their own).
+#[test]
+fn every_runtime_dependency_is_used() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let manifest = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    let mut names = Vec::new();
+    let mut in_dependencies = false;
+    for line in manifest.lines() {
+        let line = line.trim();
+        if line.starts_with('[') {
+            in_dependencies = line == "[dependencies]" || line.ends_with(".dependencies]") && !line.contains("dev-");
+            continue;
+        }
+        if in_dependencies && !line.starts_with('#') {
+            if let Some((name, _)) = line.split_once('=') {
+                names.push(name.trim().replace('-', "_"));
+            }
+        }
+    }
+    assert!(names.len() > 10, "read the [dependencies] table: {names:?}");
+    let mut files = Vec::new();
+    rust_files(&root.join("src"), &mut files);
+    let sources: Vec<String> = files.iter().map(|f| std::fs::read_to_string(f).unwrap()).collect();
+    let unused: Vec<&String> = names
+        .iter()
+        .filter(|name| !sources.iter().any(|text| text.contains(&format!("{name}::")) || text.contains(&format!("use {name}"))))
+        .collect();
+    assert!(unused.is_empty(), "declared in [dependencies] but used by no file in src/: {unused:?}");
+}
