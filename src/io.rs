@@ -2,9 +2,9 @@
 //! selectors. (The asset itself is read by [`crate::gltf`].)
 //!
 //! Mask textures follow the asset's rules for the files it names: a path stays inside
-//! the recipe's folder (by its text and by its canonical path, so a symlink cannot lead
-//! out) unless outside paths are allowed, only regular files are read, and never more
-//! than the image cap.
+//! the recipe's folder (by its text, and by opening it from the folder without following
+//! a symlink out) unless outside paths are allowed, only regular files are read, and
+//! never more than the image cap.
 
 use std::path::{Path, PathBuf};
 
@@ -87,8 +87,12 @@ pub fn load_textures_with(recipe: &Recipe, recipe_dir: &Path, options: &LoadOpti
             )
             .hint("keep painted masks beside the recipe, or pass --allow-outside-uris if you trust this recipe")));
         }
-        let full: PathBuf = jail.resolve(rel, "path", "the mask texture").map_err(at)?;
-        textures.insert(p.to_owned(), read_mask_png_with(&full, options.max_image_bytes).map_err(at)?);
+        let read = timings::span(Phase::Read);
+        let limit = uri::ReadLimit::AtMost(options.max_image_bytes, "--max-image-bytes");
+        let file = jail.open(rel, "path", "the mask texture").map_err(at)?;
+        let bytes = file.read(limit, "the mask texture").map_err(at)?;
+        drop(read);
+        textures.insert(p.to_owned(), decode_mask_png(&bytes, &file.path).map_err(at)?);
     }
     Ok(textures)
 }
@@ -104,7 +108,12 @@ pub fn read_mask_png_with(path: &Path, max_bytes: u64) -> Result<MaskImage> {
     let limit = uri::ReadLimit::AtMost(max_bytes, "--max-image-bytes");
     let bytes = uri::read_regular(path, limit, "the mask texture")?;
     drop(read);
-    let image = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
+    decode_mask_png(&bytes, path)
+}
+
+/// Decodes the bytes of the PNG at `path` (which names it in errors).
+fn decode_mask_png(bytes: &[u8], path: &Path) -> Result<MaskImage> {
+    let image = image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
         .map_err(|e| Error::new(ErrorKind::Recipe, format!("cannot decode the PNG: {e}")).in_file(path))?;
     let (width, height) = (image.width(), image.height());
     let channels = image.color().channel_count();

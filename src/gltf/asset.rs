@@ -423,12 +423,13 @@ impl Asset {
                         }
                         uri::Uri::Relative(rel) => {
                             let _read = timings::span(Phase::Read);
-                            let full = self.jail.resolve(&rel, &uri_place, "the external buffer")?;
+                            let what = "the external buffer";
+                            let file = self.jail.open(&rel, &uri_place, what)?;
                             // Never more than the declared length: a longer file is read
                             // only that far, a shorter one is an error.
                             let limit = uri::ReadLimit::Exact(byte_length as u64);
-                            let bytes = uri::load_regular(&full, limit, self.options.map_files, "the external buffer")
-                                .map_err(|e| e.at(uri_place.clone()))?;
+                            let bytes =
+                                file.load(limit, self.options.map_files, what).map_err(|e| e.at(uri_place.clone()))?;
                             (bytes, BufferOrigin::External(rel))
                         }
                     }
@@ -455,8 +456,7 @@ impl Asset {
             let Some(u) = image.get("uri").and_then(Value::as_str) else { continue };
             let place = format!("/images/{i}/uri");
             if let uri::Uri::Relative(rel) = uri::parse(u, &place, self.jail.allows_outside())? {
-                let full = self.jail.resolve(&rel, &place, "the image")?;
-                let len = std::fs::metadata(&full).map_err(|e| Error::io(&full, "read the image", e).at(&place))?.len();
+                let len = self.jail.open(&rel, &place, "the image")?.len;
                 if len > self.options.max_image_bytes {
                     return Err(Error::new(
                         ErrorKind::Unsupported,
@@ -479,17 +479,16 @@ impl Asset {
     /// most the image cap.
     pub fn read_resource(&self, rel: &Path, place: &str) -> Result<Vec<u8>> {
         let _read = timings::span(Phase::Read);
-        let full = self.jail.resolve(rel, place, "the image")?;
+        let file = self.jail.open(rel, place, "the image")?;
         let limit = uri::ReadLimit::AtMost(self.options.max_image_bytes, "--max-image-bytes");
-        uri::read_regular(&full, limit, "the image").map_err(|e| e.at(place))
+        file.read(limit, "the image").map_err(|e| e.at(place))
     }
 
     /// The first `n` bytes (or fewer, in a shorter file) of a file the document names by
     /// the relative path `rel` (an image), found by the rules of [`Asset::read_resource`].
     pub(crate) fn read_resource_head(&self, rel: &Path, place: &str, n: usize) -> Result<Vec<u8>> {
-        let full = self.jail.resolve(rel, place, "the image")?;
-        let (file, len) = uri::open_regular(&full, "the image").map_err(|e| e.at(place))?;
-        uri::read_from(&file, &full, len.min(n as u64), "the image").map_err(|e| e.at(place))
+        let file = self.jail.open(rel, place, "the image")?;
+        uri::read_from(&file.file, &file.path, file.len.min(n as u64), "the image").map_err(|e| e.at(place))
     }
 
     /// Warnings met while loading (what `--allow-invalid` or `--allow-unknown-extensions`

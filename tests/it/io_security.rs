@@ -3,7 +3,9 @@
 //! to `/dev/zero`), a FIFO, a folder or an oversized image is refused with exit 1 within
 //! a second, the JSON pointer (or texture path) named, no output written and nothing of
 //! the outside file in any output. `--allow-outside-uris` lifts the folder rule, never
-//! the regular-file rule; `--max-image-bytes` raises the image cap.
+//! the regular-file rule; `--max-image-bytes` raises the image cap. A file swapped to and
+//! fro between a regular file and a symlink out of the folder while it is loaded again
+//! and again is never read from outside: the check and the open are one step.
 //!
 //! Every test prints its rows as `input → message` (run with `--nocapture`).
 
@@ -434,4 +436,199 @@ fn painted_mask_textures_follow_the_same_rules() {
         }
     }
     print_table("Painted mask textures", &rows);
+}
+
+/// How long a race test may run before it gives up on seeing both outcomes.
+const RACE_BUDGET: Duration = Duration::from_secs(30);
+/// Loads each race test makes at least; it goes on (to [`RACE_BUDGET`]) until it has seen
+/// both a load of the inside file and a refusal of the outside one.
+const RACE_LOADS: usize = 3000;
+/// The swapping thread stops after this many swaps whatever happens.
+const MAX_SWAPS: usize = 2_000_000;
+
+/// What a race test saw.
+#[derive(Debug, Default)]
+struct RaceCounts {
+    loads: usize,
+    inside: usize,
+    refused: usize,
+    leaked: usize,
+    other: Vec<String>,
+    swaps: usize,
+}
+
+/// What a race swaps: `dir/name` is in turn a regular file holding `file` and a symlink
+/// to `outside`; a load returns `inside_seen` from the one and `outside_seen` from the
+/// other.
+struct Swap<'a> {
+    dir: &'a Path,
+    name: &'a str,
+    file: &'a [u8],
+    outside: &'a Path,
+    inside_seen: &'a [u8],
+    outside_seen: &'a [u8],
+}
+
+/// Swaps the file (each version put in place by an exchange of names or a rename, so the
+/// name always exists) while `load` runs, and sorts what each load returned: the inside
+/// bytes, a refusal naming the folder rule, the outside bytes (a leak), or anything else.
+fn race(swap: &Swap<'_>, load: &dyn Fn() -> Result<Vec<u8>, String>) -> RaceCounts {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let Swap { dir, name, file: inside, outside, inside_seen, outside_seen } = *swap;
+    let target = dir.join(name);
+    std::fs::write(&target, inside).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let swapper = {
+        let (stop, inside, outside) = (Arc::clone(&stop), inside.to_vec(), outside.to_path_buf());
+        let (file_tmp, link_tmp) = (dir.join(format!(".{name}.file")), dir.join(format!(".{name}.link")));
+        symlink(&outside, &link_tmp).unwrap();
+        std::thread::spawn(move || {
+            let mut swaps = 0;
+            while !stop.load(Ordering::Relaxed) && swaps < MAX_SWAPS {
+                // One exchange of the two names where there is one, as fast as it gets;
+                // elsewhere each version is made anew and renamed into place.
+                if !exchange(&target, &link_tmp) {
+                    if swaps.is_multiple_of(2) {
+                        let _ = std::fs::remove_file(&link_tmp);
+                        symlink(&outside, &link_tmp).unwrap();
+                        std::fs::rename(&link_tmp, &target).unwrap();
+                    } else {
+                        std::fs::write(&file_tmp, &inside).unwrap();
+                        std::fs::rename(&file_tmp, &target).unwrap();
+                    }
+                }
+                swaps += 1;
+            }
+            swaps
+        })
+    };
+    let mut counts = RaceCounts::default();
+    let started = Instant::now();
+    while counts.loads < RACE_LOADS || ((counts.inside == 0 || counts.refused == 0) && started.elapsed() < RACE_BUDGET)
+    {
+        counts.loads += 1;
+        match load() {
+            Ok(bytes) if bytes == inside_seen => counts.inside += 1,
+            Ok(bytes) if bytes == outside_seen => counts.leaked += 1,
+            Ok(bytes) => counts.other.push(format!("{} unexpected bytes", bytes.len())),
+            Err(message) if message.contains("outside the folder") => counts.refused += 1,
+            Err(message) => counts.other.push(message),
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    counts.swaps = swapper.join().unwrap();
+    eprintln!("{name}: {counts:?}");
+    counts
+}
+
+/// Swaps the entries at `a` and `b` in one step (`renameat2(RENAME_EXCHANGE)`); false
+/// where that is not available.
+fn exchange(a: &Path, b: &Path) -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        let a = std::ffi::CString::new(a.as_os_str().as_encoded_bytes()).unwrap();
+        let b = std::ffi::CString::new(b.as_os_str().as_encoded_bytes()).unwrap();
+        // SAFETY: both are NUL-terminated paths, alive for the call.
+        let r =
+            unsafe { libc::renameat2(libc::AT_FDCWD, a.as_ptr(), libc::AT_FDCWD, b.as_ptr(), libc::RENAME_EXCHANGE) };
+        r == 0
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = (a, b);
+        false
+    }
+}
+
+/// Checks a race's counts: nothing read from outside, nothing but the two outcomes, and
+/// both of them seen (or the race was not run).
+fn assert_race_held(what: &str, counts: &RaceCounts) {
+    assert_eq!(
+        counts.leaked, 0,
+        "{what}: {} of {} loads read the outside file: {counts:?}",
+        counts.leaked, counts.loads
+    );
+    assert!(counts.other.is_empty(), "{what}: unexpected outcomes: {:?}", &counts.other[..counts.other.len().min(5)]);
+    assert!(counts.inside > 0 && counts.refused > 0, "{what}: the race did not run both ways: {counts:?}");
+}
+
+#[test]
+fn a_buffer_swapped_for_an_outside_symlink_is_never_read() {
+    let setup = Setup::new();
+    let (_, inside) = fixtures::triangle(TRIANGLE);
+    // The same triangle with two corners swapped: as valid, as long, same bounds, other
+    // bytes.
+    let (_, outside) = fixtures::triangle([TRIANGLE[1], TRIANGLE[0], TRIANGLE[2]]);
+    assert_ne!(inside, outside);
+    let host_file = setup.host.join("other.bin");
+    std::fs::write(&host_file, &outside).unwrap();
+    let input = setup.gltf(Some("geometry.bin"), None);
+    let options = morphmix::gltf::LoadOptions::default();
+    let swap = Swap {
+        dir: &setup.dir,
+        name: "geometry.bin",
+        file: &inside,
+        outside: &host_file,
+        inside_seen: &inside,
+        outside_seen: &outside,
+    };
+    let counts = race(&swap, &|| {
+        morphmix::gltf::Asset::load(&input, &options).map(|a| a.buffers()[0].to_vec()).map_err(|e| e.to_string())
+    });
+    assert_race_held("Asset::load", &counts);
+}
+
+#[test]
+fn an_image_swapped_for_an_outside_symlink_is_never_read() {
+    let setup = Setup::new();
+    let inside = crate::load_checks::png_bytes();
+    let mut outside = inside.clone();
+    outside.extend_from_slice(b"outside");
+    let host_file = setup.host.join("other.png");
+    std::fs::write(&host_file, &outside).unwrap();
+    std::fs::write(setup.dir.join("tex.png"), &inside).unwrap();
+    let input = setup.gltf(None, Some("tex.png"));
+    let asset = morphmix::gltf::Asset::load(&input, &Default::default()).unwrap();
+    let swap = Swap {
+        dir: &setup.dir,
+        name: "tex.png",
+        file: &inside,
+        outside: &host_file,
+        inside_seen: &inside,
+        outside_seen: &outside,
+    };
+    let counts = race(&swap, &|| asset.read_resource(Path::new("tex.png"), "/images/0/uri").map_err(|e| e.to_string()));
+    assert_race_held("Asset::read_resource", &counts);
+}
+
+/// A grey PNG of `side × side` texels of `value`.
+fn grey_png(side: u32, value: u8) -> Vec<u8> {
+    let image = image::GrayImage::from_pixel(side, side, image::Luma([value]));
+    let mut out = std::io::Cursor::new(Vec::new());
+    image.write_to(&mut out, image::ImageFormat::Png).unwrap();
+    out.into_inner()
+}
+
+#[test]
+fn a_painted_mask_swapped_for_an_outside_symlink_is_never_read() {
+    let setup = Setup::new();
+    let (inside, outside) = (grey_png(2, 0), grey_png(3, 255));
+    let host_file = setup.host.join("mask.png");
+    std::fs::write(&host_file, &outside).unwrap();
+    let recipe = morphmix::io::read_recipe(&texture_recipe(&setup.dir, "mask.png")).unwrap();
+    // Loads report the decoded mask by its width: 2 inside, 3 outside.
+    let swap = Swap {
+        dir: &setup.dir,
+        name: "mask.png",
+        file: &inside,
+        outside: &host_file,
+        inside_seen: &[2],
+        outside_seen: &[3],
+    };
+    let counts = race(&swap, &|| {
+        let textures = morphmix::io::load_textures(&recipe, &setup.dir).map_err(|e| e.to_string())?;
+        Ok(vec![textures["mask.png"].width as u8])
+    });
+    assert_race_held("io::load_textures", &counts);
 }
