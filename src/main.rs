@@ -28,9 +28,7 @@ fn main() -> ExitCode {
 /// graph, the new targets' bytes); by default glibc hands freed memory at the top of
 /// each heap back to the kernel at once, and the next buffer is faulted in again page by
 /// page. Keeping up to 256 MiB of it, and growing heaps 64 MiB at a time, reuses the
-/// pages instead: a one-region build of the ICT head makes a quarter fewer page faults
-/// (5030 → 3750) at the same peak memory, and took 0.7–3.5 ms less in three runs of
-/// alternating rounds with and without it.
+/// pages instead, at the same peak memory (docs/performance.md has the measurements).
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn keep_freed_memory() {
     // SAFETY: mallopt only sets the allocator's parameters, before any thread starts.

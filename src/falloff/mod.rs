@@ -13,22 +13,16 @@
 //! d(b) and D are in model units; Nr and ring indices count graph edges; weights have no
 //! unit. [`region_quality`] (`quality.rs`) measures the result: seam, E_T and reach.
 //!
-//! | eq. | what | function | file |
-//! |---|---|---|---|
-//! | 1 | energy E_v(w) = w·‖p_in − p_t‖ | [`energy`] | `energy.rs` |
-//! | 2 | total energy E_T outside S | [`total_energy`] | `energy.rs` |
-//! | 3 | Hausdorff distance HD(A, B) | [`hausdorff`] | `energy.rs` |
-//! | 4 | two-sided Hausdorff HD_s | [`hausdorff_two_sided`] | `energy.rs` |
-//! | 5 | transition curves T_l, T_s, T_c | [`linear`], [`sine`], [`cosine`], [`Curve::weight`] | `curves.rs` |
-//! | 6 | border displacement d(b) | [`border_displacement`] | `rings.rs` |
-//! | 7 | ring count Nr | [`ring_count_paper`], [`ring_count_paper_literal`] | `rings.rs` |
-//! | 8 | σ(τ) = 1 + ⌊τ/10⁴⌋ | [`sigma`] | `rings.rs` |
-//! | 9 | refinement condition | [`refined_weight`], `refine_weights` | `refine.rs` |
+//! docs/method.md's "Equation → code" table names the function of each equation (and
+//! tests/it/tidy.rs checks that every function it names exists): eqs. 1–4 live in
+//! `energy.rs`, eq. 5 in `curves.rs`, eqs. 6–8 in `rings.rs`, eq. 9 in `refine.rs`.
 //!
-//! The submodules depend only downward (`energy` ← `rings`, `curves` ← `refine` ← this
-//! file; `geodesic` ← `quality`; `smooth` on the graph alone), and nothing here imports
-//! the recipe: [`FalloffParams`] is the falloff's own vocabulary, which the build resolves
-//! recipes into. The smooth refinement sits beside the paper's as a sibling file and a
+//! Among the files, `energy` ← `rings`, `refine`, `quality`; `geodesic` ← `rings`,
+//! `quality`; `rings` ← `refine`; `curves` and `smooth` import none of the others. The
+//! parameter vocabulary ([`FalloffParams`], [`Curve`], [`Refine`], [`MeshScale`]) is
+//! declared here, and `rings` and `refine` import it. Nothing here imports the recipe:
+//! [`FalloffParams`] is the falloff's own vocabulary, which the build resolves recipes
+//! into. The smooth refinement sits beside the paper's as a sibling file and a
 //! [`Refine`] variant, without touching it.
 //!
 //! Degenerate input never panics (only slices whose length differs from the graph's node
