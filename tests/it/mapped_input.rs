@@ -3,7 +3,7 @@
 //! the same assets and the same bytes either way, a reader of the old output undisturbed,
 //! and a `SIGBUS` (what a mapped file that shrinks raises) reported as an error.
 
-use std::io::{BufRead as _, BufReader, Read as _};
+use std::io::Read as _;
 use std::path::Path;
 use std::process::Stdio;
 
@@ -88,33 +88,69 @@ fn replacing_an_output_leaves_its_old_readers_the_old_bytes() {
     assert_eq!(names, ["out.glb"], "the replaced output is gone, and no temporary file is left");
 }
 
-#[cfg(unix)]
+/// Whether `/proc/PID/maps` shows a map of `file`.
+#[cfg(target_os = "linux")]
+fn maps_file(pid: u32, file: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt as _;
+    let inode = std::fs::metadata(file).unwrap().ino().to_string();
+    let name = file.file_name().unwrap().to_str().unwrap();
+    // "address perms offset dev inode path": the inode is the fifth field; the name
+    // keeps another file system's file of the same inode number out.
+    std::fs::read_to_string(format!("/proc/{pid}/maps")).is_ok_and(|maps| {
+        maps.lines().any(|line| line.split_whitespace().nth(4) == Some(&inode) && line.ends_with(name))
+    })
+}
+
+#[cfg(target_os = "linux")]
 #[test]
-fn sigbus_ends_the_run_with_an_error_that_names_the_cause() {
-    // A mapped input that shrinks raises SIGBUS at an unpredictable moment; the signal
-    // itself, sent to a server waiting for requests, takes the same path.
-    let mut child = morphmix_cmd(args![
-        "serve",
-        root().join("samples/scream.yaml"),
-        "-i",
-        root().join("samples/head_10k.glb"),
-        "--port",
-        "0"
-    ])
-    .stdout(Stdio::piped())
-    .stderr(Stdio::piped())
-    .spawn()
-    .expect("start morphmix");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
-    assert!(line.starts_with("http://127.0.0.1:"), "{line}");
-    let status = std::process::Command::new("kill").args(["-BUS", &child.id().to_string()]).status().unwrap();
-    assert!(status.success());
-    let status = child.wait().unwrap();
-    let mut stderr = String::new();
-    child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
-    assert_eq!(status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("shrank while morphmix was reading it") && stderr.contains("--no-mmap"), "{stderr}");
+fn an_input_that_shrinks_while_mapped_ends_the_run_with_an_error_that_names_the_cause() {
+    use std::os::unix::process::ExitStatusExt as _;
+    // The run is stopped as soon as its input shows among its maps, the file is cut to
+    // nothing, and the run goes on: the next read of the map faults. Stopping it makes
+    // the window as wide as the rest of the run (seconds), where a truncation at a
+    // guessed moment would race it. A run stopped only as it writes its output (which
+    // sends the mapped bytes to write(2), and so fails with EFAULT, not SIGBUS) or one
+    // that ends before its map shows is tried again.
+    const ATTEMPTS: usize = 5;
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("head.glb");
+    let recipe = root().join("samples/brows_and_mouth.yaml");
+    let mut outcomes = Vec::new();
+    for _ in 0..ATTEMPTS {
+        std::fs::copy(root().join("samples/head_100k.glb"), &input).unwrap();
+        let mut child = morphmix_cmd(args!["build", "-q", recipe, "-i", input, "-o", dir.path().join("out.glb")])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start morphmix");
+        let pid = child.id();
+        let stopped = loop {
+            if maps_file(pid, &input) {
+                // SAFETY: kill(2) on our own child, which is not yet reaped.
+                break unsafe { libc::kill(pid as libc::pid_t, libc::SIGSTOP) } == 0;
+            }
+            if child.try_wait().unwrap().is_some() {
+                break false;
+            }
+            std::thread::yield_now();
+        };
+        if stopped {
+            std::fs::OpenOptions::new().write(true).open(&input).unwrap().set_len(0).unwrap();
+            // SAFETY: as above.
+            assert_eq!(unsafe { libc::kill(pid as libc::pid_t, libc::SIGCONT) }, 0);
+        }
+        let status = child.wait().unwrap();
+        let mut stderr = String::new();
+        child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
+        assert_eq!(status.signal(), None, "the run ended by a signal: {stderr}");
+        let message = stderr.contains("error: an input file shrank while morphmix was reading it")
+            && stderr.contains("pass --no-mmap");
+        if stopped && status.code() == Some(1) && message {
+            return;
+        }
+        outcomes.push(format!("stopped: {stopped}, exit {:?}: {stderr}", status.code()));
+    }
+    panic!("no run read its input after it shrank:\n{}", outcomes.join("\n"));
 }
 
 /// A build's output of head_100k whose new targets are dense floats, large enough to map.
