@@ -328,7 +328,7 @@ pub fn region_falloff(
 
 #[cfg(test)]
 mod tests {
-    use super::testing::{along_x, at, close, grid, params, path, select};
+    use super::testing::{along_x, at, close, grid, grid_neighbours, params, path, select};
     use super::*;
     use proptest::prelude::*;
     use std::collections::VecDeque;
@@ -644,14 +644,15 @@ mod tests {
         assert!(f.ring_counts().iter().all(|&nr| nr == 0));
     }
 
-    /// Distances from `b` through unselected nodes, by a plain queue: the oracle.
-    fn distances_from(g: &NodeGraph, sel: &[bool], b: u32) -> Vec<Option<u32>> {
-        let mut dist = vec![None; g.n_nodes()];
+    /// Distances from `b` through unselected nodes of the `w × h` grid, by a plain queue
+    /// over the grid's coordinates (not the graph): the oracle.
+    fn distances_from(w: u32, h: u32, sel: &[bool], b: u32) -> Vec<Option<u32>> {
+        let mut dist = vec![None; (w * h) as usize];
         dist[b as usize] = Some(0);
         let mut queue = VecDeque::from([b]);
         while let Some(u) = queue.pop_front() {
             let du = dist[u as usize].unwrap_or(0);
-            for &v in g.neighbors(u) {
+            for v in grid_neighbours(w, h, u) {
                 if !sel[v as usize] && dist[v as usize].is_none() {
                     dist[v as usize] = Some(du + 1);
                     queue.push_back(v);
@@ -686,6 +687,60 @@ mod tests {
         }
     }
 
+    /// The minimiser on the free nodes `free` of E(w) = Σ (w − ŵ)² + γ Σ ((L w)_i)², w = 1
+    /// on the selection and 0 elsewhere off `free`, with L the umbrella Laplacian of the
+    /// `w × h` grid taken from its coordinates; by Gaussian elimination of the normal
+    /// equations (I + γ LᵀL)_FF w_F = ŵ_F − γ (LᵀL 1_S)_F, built as dense matrices. Also
+    /// returns ‖b‖ of those equations. Independent of `smooth.rs` but for the definition.
+    fn dense_smooth(w: u32, h: u32, sel: &[bool], w_hat: &[f32], free: &[usize], gamma: f64) -> (Vec<f64>, f64) {
+        let n = (w * h) as usize;
+        let mut l = vec![vec![0.0f64; n]; n];
+        for (i, row) in l.iter_mut().enumerate() {
+            let neighbours: Vec<u32> = grid_neighbours(w, h, i as u32).collect();
+            if neighbours.is_empty() {
+                continue;
+            }
+            row[i] = 1.0;
+            for &j in &neighbours {
+                row[j as usize] -= 1.0 / neighbours.len() as f64;
+            }
+        }
+        // (LᵀL)_jk = Σ_i L_ij L_ik.
+        let ltl = |j: usize, k: usize| (0..n).map(|i| l[i][j] * l[i][k]).sum::<f64>();
+        let selected: Vec<usize> = (0..n).filter(|&v| sel[v]).collect();
+        let m = free.len();
+        let mut a: Vec<Vec<f64>> = free
+            .iter()
+            .enumerate()
+            .map(|(r, &j)| (0..m).map(|c| f64::from(u8::from(r == c)) + gamma * ltl(j, free[c])).collect())
+            .collect();
+        let mut b: Vec<f64> = free
+            .iter()
+            .map(|&j| f64::from(w_hat[j]) - gamma * selected.iter().map(|&s| ltl(j, s)).sum::<f64>())
+            .collect();
+        let b_norm = b.iter().map(|x| x * x).sum::<f64>().sqrt();
+        for col in 0..m {
+            let pivot = (col..m).max_by(|&p, &q| a[p][col].abs().total_cmp(&a[q][col].abs())).unwrap_or(col);
+            a.swap(col, pivot);
+            b.swap(col, pivot);
+            let (upper, lower) = a.split_at_mut(col + 1);
+            let (pivot_row, pivot_b) = (&upper[col], b[col]);
+            for (row, b_row) in lower.iter_mut().zip(&mut b[col + 1..]) {
+                let f = row[col] / pivot_row[col];
+                for (x, &p) in row[col..].iter_mut().zip(&pivot_row[col..]) {
+                    *x -= f * p;
+                }
+                *b_row -= f * pivot_b;
+            }
+        }
+        let mut x = vec![0.0; m];
+        for row in (0..m).rev() {
+            let sum: f64 = (row + 1..m).map(|k| a[row][k] * x[k]).sum();
+            x[row] = (b[row] - sum) / a[row][row];
+        }
+        (x, b_norm)
+    }
+
     fn vec3() -> impl Strategy<Value = Vec3> {
         (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0).prop_map(|(x, y, z)| Vec3::new(x, y, z))
     }
@@ -711,24 +766,35 @@ mod tests {
             Refine::None,
             Refine::Smooth { gamma: DEFAULT_GAMMA },
         ]);
-        (2u32..10, 2u32..10)
-            .prop_flat_map(move |(w, h)| {
+        // Mostly small grids with dense selections, where every tie and overlap rule
+        // shows in a few nodes; one case in four a grid of over 4096 triangles (2·46·46 =
+        // 4232 at the least), which the graph is built from in pieces on more than one
+        // thread (`mesh/graph.rs`), with a few scattered selected nodes whose rings of
+        // many hops fit. (A dense selection there has a thousand borders, each searched
+        // alone by the oracle: a minute a test.)
+        let small = (2u32..10, 2u32..10, proptest::sample::select(vec![0.3, 0.1]));
+        let large = (47u32..64, 47u32..64, proptest::sample::select(vec![0.02, 0.002]));
+        prop_oneof![3 => small, 1 => large]
+            .prop_flat_map(move |(w, h, density)| {
                 let n = (w * h) as usize;
                 (
                     Just(w),
                     Just(h),
-                    proptest::collection::vec(proptest::bool::weighted(0.3), n),
+                    proptest::collection::vec(proptest::bool::weighted(density), n),
                     proptest::collection::vec(vec3(), n),
                     proptest::collection::vec(vec3(), n),
                     0.5f32..40.0,
-                    1u32..3,
+                    // σ(τ) up to that of 150k triangles (the 100k sample has 11).
+                    1u32..16,
                     rule.clone(),
                     curve.clone(),
                     refine.clone(),
                     0.5f32..2.0,
+                    // max_rings: from capping every border to past a large grid's width.
+                    1u32..48,
                 )
             })
-            .prop_map(|(w, h, sel, p_in, delta, diameter, sigma, rings, curve, refine, scale)| {
+            .prop_map(|(w, h, sel, p_in, delta, diameter, sigma, rings, curve, refine, scale, max_rings)| {
                 let p_t = p_in.iter().zip(&delta).map(|(p, d)| *p + 0.3 * *d).collect();
                 Case {
                     w,
@@ -738,7 +804,7 @@ mod tests {
                     p_t,
                     diameter,
                     sigma,
-                    params: FalloffParams { rings, scale, max_rings: 8, curve, refine, max_reach: None },
+                    params: FalloffParams { rings, scale, max_rings, curve, refine, max_reach: None },
                 }
             })
     }
@@ -766,7 +832,7 @@ mod tests {
                         (dist > 0.0 && dist.is_finite() && w > 0.0).then_some((hops, w, dist))
                     }).collect()
                 } else {
-                    distances_from(&g, &c.sel, b).into_iter().map(|dist| {
+                    distances_from(c.w, c.h, &c.sel, b).into_iter().map(|dist| {
                         let k = dist.filter(|&k| k >= 1 && k <= nr)?;
                         Some((k, c.params.curve.weight(k, nr), f64::from(k)))
                     }).collect()
@@ -824,12 +890,32 @@ mod tests {
 
         #[test]
         fn smooth_refines_the_rings_weights(c in case()) {
+            let gamma = 2.0;
             let raw = c.run(&FalloffParams { refine: Refine::None, ..c.params });
-            let smooth = c.run(&FalloffParams { refine: Refine::Smooth { gamma: 2.0 }, ..c.params });
-            let want = smooth_weights(&grid(c.w, c.h), &c.sel, raw.weights(), 2.0).weights;
-            prop_assert_eq!(smooth.weights(), want.as_slice());
+            let smooth = c.run(&FalloffParams { refine: Refine::Smooth { gamma }, ..c.params });
             prop_assert_eq!(smooth.energy_unrefined(), raw.energy());
             prop_assert_eq!(smooth.border(), raw.border());
+            let (w_hat, got) = (raw.weights(), smooth.weights());
+            let free: Vec<usize> = (0..w_hat.len()).filter(|&v| !c.sel[v] && w_hat[v] > 0.0).collect();
+            for (v, (&s, &r)) in got.iter().zip(w_hat).enumerate() {
+                prop_assert!((0.0..=1.0).contains(&s));
+                if c.sel[v] || r == 0.0 {
+                    prop_assert_eq!(s, r, "node {} is not free", v);
+                }
+            }
+            // The dense system is cubic in |F|: the large grids are left to the checks above.
+            if free.is_empty() || free.len() > 100 {
+                return Ok(());
+            }
+            let (want, b_norm) = dense_smooth(c.w, c.h, &c.sel, w_hat, &free, f64::from(gamma));
+            // A = I + γ LᵀL has no eigenvalue below 1, so the solve's stopping rule,
+            // ‖r‖ ≤ TOLERANCE · ‖b‖, bounds the error the same way: ‖x − x*‖ ≤ ‖A⁻¹‖ ‖r‖.
+            // Clamping moves no two values further apart; the f32 result adds a rounding.
+            let tolerance = TOLERANCE * b_norm + 1e-7;
+            for (&v, &x) in free.iter().zip(&want) {
+                let x = x.clamp(0.0, 1.0);
+                prop_assert!((f64::from(got[v]) - x).abs() <= tolerance, "node {}: {} against {} (±{})", v, got[v], x, tolerance);
+            }
         }
 
         #[test]
