@@ -516,47 +516,81 @@ fn out_of_range_and_nan_values_are_clamped_per_vertex() {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
-    /// One triangle with a constant value: every point of it lies in a covered texel with
-    /// that value, every texel whose centre it contains is covered, nothing else is set,
-    /// and no covered texel lies outside its bounding box.
+    /// A mesh of many triangles over shared vertices, some overlapping and some
+    /// degenerate (a repeated index), on a texture of several bands of rows: every point
+    /// of a triangle lies in a covered texel; a texel whose centre a triangle contains is
+    /// covered, with the largest of those triangles' interpolated values; any other
+    /// covered texel touches a triangle's bounding box and takes a value between its
+    /// triangles' vertex values; nothing else is set; and the order of the triangles
+    /// changes nothing.
     #[test]
-    fn a_triangle_covers_what_it_overlaps(
-        corners in prop::array::uniform3(prop::array::uniform2(0.0f32..1.0)),
-        value in 0.01f32..1.0,
+    fn a_mesh_covers_what_its_triangles_overlap_with_the_largest_value(
+        (uvs, values, tris) in (3usize..40).prop_flat_map(|n| (
+            prop::collection::vec(prop::array::uniform2(0.0f32..1.0), n),
+            prop::collection::vec(0.01f32..1.0, n),
+            prop::collection::vec(prop::array::uniform3(0..n as u32), 1..40),
+        )),
+        (w, h) in (1usize..40, 1usize..40),
     ) {
-        let (w, h) = (16usize, 16usize);
-        let baked = bake_one(&corners, &[[0, 1, 2]], &[value; 3], &options(w as u32, h as u32, 0, UvWrap::Clamp));
-        let p = corners.map(|[u, v]| [u as f64 * w as f64, v as f64 * h as f64]);
+        let opts = options(w as u32, h as u32, 0, UvWrap::Clamp);
+        let baked = bake_one(&uvs, &tris, &values, &opts);
+        let reversed: Vec<[u32; 3]> = tris.iter().rev().copied().collect();
+        prop_assert!(bake_one(&uvs, &reversed, &values, &opts) == baked, "the order of the triangles matters");
+        let corners: Vec<[[f64; 2]; 3]> =
+            tris.iter().map(|t| t.map(|i| [uvs[i as usize][0] as f64 * w as f64, uvs[i as usize][1] as f64 * h as f64])).collect();
+        let vertex_values: Vec<[f64; 3]> = tris.iter().map(|t| t.map(|i| f64::from(values[i as usize]))).collect();
         let cross = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-        for s in 0..=24 {
-            for t in 0..=(24 - s) {
-                let (a, b) = (s as f64 / 24.0, t as f64 / 24.0);
-                let x = p[0][0] + a * (p[1][0] - p[0][0]) + b * (p[2][0] - p[0][0]);
-                let y = p[0][1] + a * (p[1][1] - p[0][1]) + b * (p[2][1] - p[0][1]);
-                if (x - x.round()).abs() < 1e-9 || (y - y.round()).abs() < 1e-9 {
-                    continue; // on a texel boundary: either side is right
+        for p in &corners {
+            for s in 0..=24 {
+                for t in 0..=(24 - s) {
+                    let (a, b) = (s as f64 / 24.0, t as f64 / 24.0);
+                    let x = p[0][0] + a * (p[1][0] - p[0][0]) + b * (p[2][0] - p[0][0]);
+                    let y = p[0][1] + a * (p[1][1] - p[0][1]) + b * (p[2][1] - p[0][1]);
+                    if (x - x.round()).abs() < 1e-9 || (y - y.round()).abs() < 1e-9 {
+                        continue; // on a texel boundary: either side is right
+                    }
+                    let i = (y as usize).min(h - 1) * w + (x as usize).min(w - 1);
+                    prop_assert!(baked.covered[i], "point ({x}, {y}) of {p:?} is in an uncovered texel");
                 }
-                let i = (y as usize).min(h - 1) * w + (x as usize).min(w - 1);
-                prop_assert!(baked.covered[i], "point ({x}, {y}) of the triangle is in an uncovered texel");
             }
         }
-        let area = cross(p[0], p[1], p[2]);
-        let (lo, hi) = (
-            [0, 1].map(|k| p.iter().map(|c| c[k]).fold(f64::INFINITY, f64::min)),
-            [0, 1].map(|k| p.iter().map(|c| c[k]).fold(f64::NEG_INFINITY, f64::max)),
-        );
         for y in 0..h {
             for x in 0..w {
                 let i = y * w + x;
                 let c = [x as f64 + 0.5, y as f64 + 0.5];
-                let e = [cross(p[1], p[2], c), cross(p[2], p[0], c), cross(p[0], p[1], c)].map(|e| e * area.signum());
-                if area.abs() > 1e-9 && e.iter().all(|&e| e > 1e-9) {
-                    prop_assert!(baked.covered[i], "centre of ({x}, {y}) is inside");
+                // The interpolated value of each triangle that contains the centre: surely
+                // (inside by a margin) or perhaps (within rounding of an edge).
+                let (mut surely, mut perhaps) = (None::<f64>, None::<f64>);
+                let (mut lo, mut hi, mut touched) = (f64::INFINITY, f64::NEG_INFINITY, false);
+                for (p, v) in corners.iter().zip(&vertex_values) {
+                    let area = cross(p[0], p[1], p[2]);
+                    if area.abs() > 1e-9 {
+                        let e = [cross(p[1], p[2], c), cross(p[2], p[0], c), cross(p[0], p[1], c)].map(|e| e / area);
+                        let value = e[0] * v[0] + e[1] * v[1] + e[2] * v[2];
+                        if e.iter().all(|&e| e > 1e-9) {
+                            surely = Some(surely.map_or(value, |s| s.max(value)));
+                        }
+                        if e.iter().all(|&e| e > -1e-9) {
+                            perhaps = Some(perhaps.map_or(value, |s| s.max(value)));
+                        }
+                    }
+                    let (min, max) = ([0, 1].map(|k| p.iter().map(|q| q[k]).fold(f64::INFINITY, f64::min)),
+                        [0, 1].map(|k| p.iter().map(|q| q[k]).fold(f64::NEG_INFINITY, f64::max)));
+                    if x as f64 + 1.0 >= min[0] && x as f64 <= max[0] && y as f64 + 1.0 >= min[1] && y as f64 <= max[1] {
+                        touched = true;
+                        lo = lo.min(v.iter().copied().fold(f64::INFINITY, f64::min));
+                        hi = hi.max(v.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+                    }
                 }
-                if baked.covered[i] {
-                    prop_assert!((baked.values[i] - value).abs() < 1e-6);
-                    prop_assert!(x as f64 + 1.0 >= lo[0] && x as f64 <= hi[0] && y as f64 + 1.0 >= lo[1] && y as f64 <= hi[1],
-                        "({x}, {y}) is outside the triangle's bounding box");
+                let got = f64::from(baked.values[i]);
+                if let Some(want) = surely {
+                    prop_assert!(baked.covered[i], "the centre of ({x}, {y}) is inside a triangle");
+                    let most = perhaps.unwrap_or(want);
+                    prop_assert!(got >= want - 1e-6 && got <= most + 1e-6,
+                        "({x}, {y}) = {got}, the largest value of the triangles there is {want} (up to {most})");
+                } else if baked.covered[i] {
+                    prop_assert!(touched, "({x}, {y}) is outside every triangle's bounding box");
+                    prop_assert!(got >= lo - 1e-6 && got <= hi + 1e-6, "({x}, {y}) = {got}, not in [{lo}, {hi}]");
                 } else {
                     prop_assert_eq!(baked.values[i], 0.0);
                 }
@@ -567,18 +601,19 @@ proptest! {
     /// Wild input never panics and stays in range.
     #[test]
     fn wild_input_stays_in_range(
-        uvs in prop::collection::vec(prop::array::uniform2(prop_oneof![
-            -3.0f32..3.0, Just(f32::NAN), Just(f32::INFINITY), Just(1e30f32), Just(1.0f32), Just(0.0f32),
-        ]), 3..12),
-        values in prop::collection::vec(prop_oneof![-2.0f32..2.0, Just(f32::NAN)], 12),
-        tris in prop::collection::vec(prop::array::uniform3(0u32..3), 1..6),
-        size in (1u32..24, 1u32..24),
+        (uvs, values, tris) in (3usize..64).prop_flat_map(|n| (
+            prop::collection::vec(prop::array::uniform2(prop_oneof![
+                -3.0f32..3.0, Just(f32::NAN), Just(f32::INFINITY), Just(1e30f32), Just(1.0f32), Just(0.0f32),
+            ]), n),
+            prop::collection::vec(prop_oneof![-2.0f32..2.0, Just(f32::NAN)], n),
+            prop::collection::vec(prop::array::uniform3(0..n as u32), 1..64),
+        )),
+        size in (1u32..48, 1u32..48),
         gutter in 0u32..4,
         repeat in any::<bool>(),
     ) {
-        let n = uvs.len();
         let wrap = if repeat { UvWrap::Repeat } else { UvWrap::Clamp };
-        let prim = UvPrimitive { uvs: &uvs, triangles: &tris, values: &values[..n] };
+        let prim = UvPrimitive { uvs: &uvs, triangles: &tris, values: &values };
         let baked = bake::bake(&[prim], &options(size.0, size.1, gutter, wrap)).unwrap();
         prop_assert_eq!(baked.values.len(), (size.0 * size.1) as usize);
         prop_assert!(baked.values.iter().all(|v| (0.0..=1.0).contains(v)));
