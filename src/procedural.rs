@@ -1472,14 +1472,11 @@ mod tests {
     }
 
     #[test]
-    fn generator_is_deterministic() {
-        let params = HeadParams { target_triangles: 20_000 };
-        assert_eq!(head_glb(&params), head_glb(&params));
-    }
-
-    #[test]
     fn committed_samples_are_what_the_generator_builds() {
-        // A change here without `cargo run --release --example make_samples` fails.
+        // A change here without `cargo run --release --example make_samples` fails. The
+        // committed bytes were built by another process at another time, and by a release
+        // build: matching them is what "the same HeadParams give the same bytes" claims,
+        // which calling the generator twice in one process could not show.
         type Generator = fn(&HeadParams) -> Vec<u8>;
         let samples: [(&str, usize, Generator); 3] = [
             ("head_10k.glb", 10_000, head_glb),
