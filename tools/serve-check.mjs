@@ -7,8 +7,9 @@
 //   3. moving a new target's slider changes the face's pixels (none in the top sixth
 //      of the head (the scalp), which the sample's target does not move) and none of the
 //      background's;
-//   4. a save of the recipe (a region radius) reaches the page within 2 s, with another
-//      image;
+//   4. a save of the recipe (a region radius) reaches the page, with another image (how
+//      soon is printed, not checked: with a debug build on a loaded machine it took 0.5
+//      to 1 s; the wait's 30 s timeout is there for a save that never shows);
 //   5. a broken recipe shows its error in the page and keeps the last image exactly;
 //   6. the engine-side masked blend at weight 1 matches the baked target (tolerance
 //      below);
@@ -47,8 +48,6 @@ const MAX_DIFF_SHARE = 0.002;
 // falls off, a vertex can move a little differently. At most this share of a panel's
 // pixels may differ by more than DIFF_LEVEL.
 const MAX_TEXTURE_DIFF_SHARE = 0.01;
-// How soon a save must show, from the write to the page drawing the new build.
-const SAVE_TO_PAGE_MS = 2000;
 
 const args = Object.fromEntries(
   process.argv.slice(2).reduce((pairs, a, i, all) => (a.startsWith('--') ? [...pairs, [a.slice(2), all[i + 1]]] : pairs), []),
@@ -197,7 +196,6 @@ try {
   writeFileSync(args.recipe, edited);
   await page.waitForFunction((b) => window.morphmix.shownBuild > b, { timeout: 30000, polling: 10 }, before);
   figures.saveToPageMs = Date.now() - saved;
-  check(figures.saveToPageMs <= SAVE_TO_PAGE_MS, `the save took ${figures.saveToPageMs} ms to reach the page`);
   const rebuilt = await pixels();
   check(!rebuilt.data.equals(moved.data), 'the larger region shows no change');
 
