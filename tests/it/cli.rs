@@ -69,13 +69,97 @@ fn quiet_keeps_errors_only_and_verbose_adds_the_report() {
     assert!(err.starts_with("error: "), "{err}");
 }
 
+/// The subcommands `morphmix --help` lists (but `help`), each with the long flags its own
+/// `--help` lists: what the completions must offer, read from the help rather than from
+/// the scripts.
+fn commands_and_flags() -> Vec<(String, Vec<String>)> {
+    let help = assets::morphmix_ok(args!["--help"]);
+    let listed = help.split("Commands:\n").nth(1).expect("a Commands section").split("\n\n").next().unwrap_or("");
+    // "  name   description", with wrapped descriptions indented further.
+    let commands: Vec<String> = listed
+        .lines()
+        .filter(|l| l.starts_with("  ") && !l.starts_with("   "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|&c| c != "help")
+        .map(str::to_owned)
+        .collect();
+    assert!(commands.len() >= 10, "too few commands in the help: {commands:?}");
+    commands
+        .into_iter()
+        .map(|command| {
+            let help = assets::morphmix_ok(args![command, "--help"]);
+            // "  -i, --input <INPUT>" or "      --replace"; descriptions are indented further.
+            let flags: Vec<String> = help
+                .lines()
+                .filter_map(|l| {
+                    l.strip_prefix("  -")
+                        .and_then(|l| l.get(1..).and_then(|l| l.strip_prefix(", --")))
+                        .or_else(|| l.strip_prefix("      --"))
+                })
+                .map(|l| l.split([' ', '=', '[']).next().unwrap_or("").to_owned())
+                .collect();
+            assert!(flags.iter().any(|f| f == "help"), "no flags read from `{command} --help`: {help}");
+            (command, flags)
+        })
+        .collect()
+}
+
+/// Whether `text` holds `word` not followed by more of a flag's name.
+fn has_word(text: &str, word: &str) -> bool {
+    text.match_indices(word)
+        .any(|(i, _)| !text[i + word.len()..].starts_with(|c: char| c.is_ascii_alphanumeric() || c == '-' || c == '_'))
+}
+
+/// The part of `shell`'s completion script that completes `command`'s arguments, and
+/// the text that offers `command` itself among the subcommands.
+fn completion_of<'a>(shell: &str, script: &'a str, command: &str) -> (Option<std::borrow::Cow<'a, str>>, String) {
+    let between = |start: &str, end: &str| -> Option<std::borrow::Cow<'a, str>> {
+        let from = script.find(start)? + start.len();
+        let to = from + script[from..].find(end)?;
+        Some(script[from..to].into())
+    };
+    match shell {
+        "bash" => (between(&format!("\n        morphmix__subcmd__{command})\n"), "\n"), format!("morphmix,{command})")),
+        "zsh" => (between(&format!("({command})\n_arguments"), "\n;;\n"), format!("\n'{command}:")),
+        "fish" => {
+            let mark = format!("\"__fish_morphmix_using_subcommand {command}\"");
+            let lines: Vec<&str> = script.lines().filter(|l| l.contains(&mark)).collect();
+            ((!lines.is_empty()).then(|| lines.join("\n").into()), format!("-a \"{command}\""))
+        }
+        "powershell" => (
+            between(&format!("'morphmix;{command}' {{"), "\n            break"),
+            format!("[CompletionResult]::new('{command}', '{command}'"),
+        ),
+        "elvish" => (between(&format!("&'morphmix;{command}'= {{"), "\n        }"), format!("cand {command} '")),
+        _ => unreachable!("{shell}"),
+    }
+}
+
 #[test]
-fn completions_name_every_command() {
+fn completions_offer_every_command_and_its_flags() {
+    let commands = commands_and_flags();
     for shell in ["bash", "zsh", "fish", "powershell", "elvish"] {
         let script = assets::morphmix_ok(args!["completions", shell]);
-        for command in ["inspect", "copy", "build", "batch", "mask", "preview", "check", "schema", "completions"] {
-            assert!(script.contains(command), "{shell} completions lack {command}");
+        for (command, flags) in &commands {
+            let (section, offered) = completion_of(shell, &script, command);
+            assert!(script.contains(&offered), "{shell} completions do not offer {command} ({offered:?})");
+            let section =
+                section.unwrap_or_else(|| panic!("{shell} completions do not complete {command}'s arguments"));
+            for flag in flags {
+                let word = if shell == "fish" { format!("-l {flag}") } else { format!("--{flag}") };
+                assert!(has_word(&section, &word), "{shell} completions of {command} lack {word}");
+            }
         }
-        assert!(script.contains("allow-outside-uris"), "{shell} completions lack the flags");
+    }
+    // The scripts parse, in each shell that is installed here.
+    let dir = tempfile::tempdir().unwrap();
+    for (shell, check) in [("bash", "-n"), ("zsh", "-n"), ("fish", "--no-execute")] {
+        let path = dir.path().join(shell);
+        std::fs::write(&path, assets::morphmix_ok(args!["completions", shell])).unwrap();
+        match std::process::Command::new(shell).arg(check).arg(&path).output() {
+            Ok(out) => assert!(out.status.success(), "{shell} {check}: {}", String::from_utf8_lossy(&out.stderr)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => eprintln!("{shell} is not installed: not checked"),
+            Err(e) => panic!("{shell}: {e}"),
+        }
     }
 }
