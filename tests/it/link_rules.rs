@@ -523,7 +523,7 @@ fn image_files_beside_a_gltf_are_read_to_the_end_of_their_header() {
         if let Some(reports) = crate::common::validator::validate(&[&gltf]) {
             assert_eq!(reports[0].has_code("IMAGE_UNEXPECTED_EOS"), refused, "{label}: {:?}", reports[0]);
         }
-        let (code, stderr, _) = crate::load_checks::run(&crate::load_checks::os(&[&"copy", &gltf, &out]));
+        let (code, stderr) = crate::load_checks::run(&crate::load_checks::os(&[&"copy", &gltf, &out]));
         match refused {
             true => {
                 assert_eq!(code, Some(1), "{label}: {stderr}");

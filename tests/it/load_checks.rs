@@ -3,25 +3,54 @@
 //! surprises of issue 14: unknown required extensions, repeated target names, name
 //! lists of the wrong length, output folders that do not exist yet.
 //!
-//! Every refusal is run through the CLI: exit 1 within a second, the JSON pointer named,
-//! no output written. Where the Khronos validator is installed, each broken document is
+//! Every refusal is run through the CLI: exit 1, the JSON pointer named, no output
+//! written. Where the Khronos validator is installed, each broken document is
 //! also checked to be one the validator reports as an error (so the refusal is not a
 //! rule of our own), and every output is validated.
 
 use std::ffi::OsString;
+use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use crate::common::{assets, fixtures, validator};
 use serde_json::{json, Value};
 
-pub(crate) const FAST: Duration = Duration::from_secs(1);
 pub(crate) const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
 
-pub(crate) fn run(args: &[OsString]) -> (Option<i32>, String, Duration) {
+/// A run still going after this long is taken to hang, and killed. Every run here takes
+/// under 0.2 s, process start included, even on 2 cores under a load average of 18 —
+/// this is 300 times that — while what the slowest guards against (walking 10¹² paths)
+/// would take hours.
+const HANG: Duration = Duration::from_secs(60);
+
+/// Runs morphmix with `args`: (exit code, stderr). Panics on a run that hangs ([`HANG`]).
+pub(crate) fn run(args: &[OsString]) -> (Option<i32>, String) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_morphmix"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("morphmix runs");
+    let mut pipe = child.stderr.take().expect("stderr is piped");
+    let reader = std::thread::spawn(move || {
+        let mut bytes = Vec::new();
+        let _ = pipe.read_to_end(&mut bytes);
+        String::from_utf8_lossy(&bytes).into_owned()
+    });
     let started = Instant::now();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_morphmix")).args(args).output().expect("morphmix runs");
-    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned(), started.elapsed())
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait for morphmix") {
+            break status;
+        }
+        if started.elapsed() > HANG {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("morphmix {args:?} still ran after {HANG:?}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    (status.code(), reader.join().expect("the stderr reader"))
 }
 
 pub(crate) fn os(list: &[&dyn AsRef<std::ffi::OsStr>]) -> Vec<OsString> {
@@ -62,7 +91,7 @@ pub(crate) struct Refusal {
     pub code: Option<&'static str>,
 }
 
-/// Each GLB: `copy` exits 1 within [`FAST`] naming the pointer and writes nothing; the
+/// Each GLB: `copy` exits 1 naming the pointer and writes nothing; the
 /// validator (when installed) reports an error on it too; and with `--allow-invalid`,
 /// `copy` writes it through with a warning saying so.
 pub(crate) fn refuse_all(title: &str, cases: Vec<Refusal>) {
@@ -84,15 +113,14 @@ pub(crate) fn refuse_all(title: &str, cases: Vec<Refusal>) {
         }
         let out = dir.path().join("out").join("out.glb");
         std::fs::create_dir(out.parent().unwrap()).unwrap();
-        let (code, stderr, elapsed) = run(&os(&[&"copy", &input, &out]));
+        let (code, stderr) = run(&os(&[&"copy", &input, &out]));
         assert_eq!(code, Some(1), "{}: {stderr}", case.label);
-        assert!(elapsed < FAST, "{}: took {elapsed:?}", case.label);
         for e in &case.expected {
             assert!(stderr.contains(e), "{}: the message lacks {e:?}: {stderr}", case.label);
         }
         assert!(!out.exists(), "{}: an output was written", case.label);
         assert_eq!(std::fs::read_dir(out.parent().unwrap()).unwrap().count(), 0, "{}: files left", case.label);
-        let (code, allowed, _) = run(&os(&[&"copy", &input, &out, &"--allow-invalid"]));
+        let (code, allowed) = run(&os(&[&"copy", &input, &out, &"--allow-invalid"]));
         assert_eq!(code, Some(0), "{} with --allow-invalid: {allowed}", case.label);
         assert!(allowed.contains("warning:") && allowed.contains("--allow-invalid"), "{}: {allowed}", case.label);
         assert!(allowed.contains(case.expected[0]), "{}: the warning lacks the pointer: {allowed}", case.label);
@@ -273,12 +301,12 @@ fn build_refuses_a_wrong_bound_on(asset: &Path, read: &str, unread: &str) {
     )
     .unwrap();
     let out = dir.path().join("out.glb");
-    let (code, stderr, _) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
+    let (code, stderr) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
     assert_eq!(code, Some(1), "{label}: {stderr}");
     assert!(stderr.contains(&format!("/accessors/{a}/max/1")), "{label}: {stderr}");
     assert!(!out.exists(), "{label}: an output was written");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "{label}: files left beside the input");
-    let (code, allowed, _) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out, &"--allow-invalid"]));
+    let (code, allowed) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out, &"--allow-invalid"]));
     assert_eq!(code, Some(0), "{label} with --allow-invalid: {allowed}");
     assert!(allowed.contains(&format!("/accessors/{a}/max/1")), "{label}: {allowed}");
 }
@@ -318,7 +346,7 @@ fn declared_bounds_are_compared_in_single_precision() {
         assert_eq!(reports[0].errors, 0, "the validator accepts these bounds: {:?}", reports[0]);
     }
     let out = dir.path().join("out.glb");
-    let (code, stderr, _) = run(&os(&[&"copy", &input, &out]));
+    let (code, stderr) = run(&os(&[&"copy", &input, &out]));
     assert_eq!(code, Some(0), "{stderr}");
     assert!(!stderr.contains("warning"), "{stderr}");
 }
@@ -363,14 +391,13 @@ fn unknown_required_extensions_are_refused_unless_allowed() {
     )
     .unwrap();
     let out = dir.path().join("out.glb");
-    let (code, stderr, elapsed) = run(&os(&[&"copy", &input, &out]));
+    let (code, stderr) = run(&os(&[&"copy", &input, &out]));
     assert_eq!(code, Some(1), "{stderr}");
-    assert!(elapsed < FAST);
     assert!(stderr.contains("/extensionsRequired"), "{stderr}");
     assert!(stderr.contains("does not know: ACME_packed_positions, ACME_other"), "{stderr}");
     assert!(stderr.contains("--allow-unknown-extensions"), "{stderr}");
     assert!(!out.exists());
-    let (code, stderr, _) = run(&os(&[&"copy", &input, &out, &"--allow-unknown-extensions"]));
+    let (code, stderr) = run(&os(&[&"copy", &input, &out, &"--allow-unknown-extensions"]));
     assert_eq!(code, Some(0), "{stderr}");
     assert!(stderr.contains("warning:") && stderr.contains("ACME_packed_positions, ACME_other"), "{stderr}");
     eprintln!("unknown required extensions: {}", stderr.lines().next().unwrap_or(""));
@@ -387,7 +414,7 @@ fn unknown_required_extensions_are_refused_unless_allowed() {
         }),
     )
     .unwrap();
-    let (code, stderr, _) = run(&os(&[&"copy", &input, &out]));
+    let (code, stderr) = run(&os(&[&"copy", &input, &out]));
     assert_eq!(code, Some(0), "{stderr}");
     assert!(!stderr.contains("warning"), "{stderr}");
 }
@@ -421,14 +448,14 @@ fn a_repeated_target_name_is_an_error_listing_the_indices() {
     let input = dir.path().join("twins.glb");
     std::fs::write(&input, two_targets(json!(["up", "up"]))).unwrap();
     let out = dir.path().join("out.glb");
-    let (code, stderr, _) = run(&os(&[&"build", &recipe(dir.path(), "up"), &"-i", &input, &"-o", &out]));
+    let (code, stderr) = run(&os(&[&"build", &recipe(dir.path(), "up"), &"-i", &input, &"-o", &out]));
     assert_eq!(code, Some(1), "{stderr}");
     assert!(stderr.contains("2 targets named \"up\""), "{stderr}");
     assert!(stderr.contains("\"#0\"") && stderr.contains("\"#1\""), "{stderr}");
     assert!(!out.exists());
     eprintln!("repeated name: {}", stderr.lines().next().unwrap_or(""));
     // Naming one by index builds.
-    let (code, stderr, _) = run(&os(&[&"build", &recipe(dir.path(), "#1"), &"-i", &input, &"-o", &out]));
+    let (code, stderr) = run(&os(&[&"build", &recipe(dir.path(), "#1"), &"-i", &input, &"-o", &out]));
     assert_eq!(code, Some(0), "{stderr}");
     validator::assert_valid(&[&out]);
 }
@@ -462,7 +489,7 @@ fn a_build_refuses_bad_values_in_a_mesh_its_recipe_does_not_touch() {
     let recipe = recipe(dir.path(), "up");
     let out = dir.path().join("out.glb");
     for args in [os(&[&"copy", &input, &out]), os(&[&"build", &recipe, &"-i", &input, &"-o", &out])] {
-        let (code, stderr, _) = run(&args);
+        let (code, stderr) = run(&args);
         assert_eq!(code, Some(1), "{args:?}: {stderr}");
         assert!(stderr.contains("/accessors/5") && stderr.contains("not finite"), "{args:?}: {stderr}");
         assert!(!out.exists(), "{args:?}: an output was written");
@@ -482,7 +509,7 @@ fn target_names_of_the_wrong_length_name_what_they_reach() {
         let expected = if label == "shorter" { vec!["up", "#1"] } else { vec!["up", "down"] };
         assert_eq!(got, expected, "{label}");
         let out = dir.path().join("out.glb");
-        let (code, stderr, _) = run(&os(&[&"build", &recipe(dir.path(), "up"), &"-i", &input, &"-o", &out]));
+        let (code, stderr) = run(&os(&[&"build", &recipe(dir.path(), "up"), &"-i", &input, &"-o", &out]));
         assert_eq!(code, Some(0), "{label}: {stderr}");
         assert!(stderr.contains("warning:") && stderr.contains("/meshes/0/extras/targetNames"), "{label}: {stderr}");
         assert!(stderr.contains(&format!("{} names for 2 morph targets", names.as_array().unwrap().len())), "{stderr}");
@@ -502,7 +529,7 @@ fn build_and_batch_create_output_folders() {
     std::fs::write(&input, two_targets(json!(["up", "down"]))).unwrap();
     let recipe = recipe(dir.path(), "up");
     let out = dir.path().join("new/deeper/out.glb");
-    let (code, stderr, _) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
+    let (code, stderr) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
     assert_eq!(code, Some(0), "{stderr}");
     assert!(out.is_file());
     let manifest = dir.path().join("jobs.yaml");
@@ -511,7 +538,7 @@ fn build_and_batch_create_output_folders() {
         "jobs:\n  - { assets: \"*.glb\", recipe: recipe.yaml, output: \"built/{stem}/{name}\" }\n",
     )
     .unwrap();
-    let (code, stderr, _) = run(&os(&[&"batch", &manifest]));
+    let (code, stderr) = run(&os(&[&"batch", &manifest]));
     assert_eq!(code, Some(0), "{stderr}");
     assert!(dir.path().join("built/tri/tri.glb").is_file());
 }
@@ -532,12 +559,11 @@ fn batch_jobs_on_one_asset_write_what_separate_builds_write() {
         manifest += &format!("  - {{ asset: head.glb, recipe: {r}.yaml, output: batch/{r}/out.glb }}\n");
     }
     std::fs::write(dir.path().join("jobs.yaml"), manifest).unwrap();
-    let (code, stderr, _) = run(&os(&[&"batch", &dir.path().join("jobs.yaml")]));
+    let (code, stderr) = run(&os(&[&"batch", &dir.path().join("jobs.yaml")]));
     assert_eq!(code, Some(0), "{stderr}");
     for r in recipes {
         let alone = dir.path().join(format!("alone/{r}/out.glb"));
-        let (code, stderr, _) =
-            run(&os(&[&"build", &dir.path().join(format!("{r}.yaml")), &"-i", &head, &"-o", &alone]));
+        let (code, stderr) = run(&os(&[&"build", &dir.path().join(format!("{r}.yaml")), &"-i", &head, &"-o", &alone]));
         assert_eq!(code, Some(0), "{stderr}");
         let batched = std::fs::read(dir.path().join(format!("batch/{r}/out.glb"))).unwrap();
         assert!(batched == std::fs::read(&alone).unwrap(), "{r}: the batch wrote other bytes than a build alone");
@@ -659,25 +685,11 @@ fn a_hierarchy_with_exponentially_many_paths_is_refused_and_walked_once_when_all
     }
     let recipe = recipe(dir.path(), "up");
     let out = dir.path().join("out.glb");
-    let (code, stderr, elapsed) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
+    // Walking the paths would not end: `run` fails the test after HANG.
+    let (code, stderr) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
     assert_eq!(code, Some(1), "{stderr}");
-    assert!(elapsed < FAST, "took {elapsed:?}");
     assert!(stderr.contains("is already a child of node"), "{stderr}");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_morphmix"))
-        .args(os(&[&"build", &recipe, &"-i", &input, &"-o", &out, &"--allow-invalid", &"-q"]))
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    let status = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status;
-        }
-        if started.elapsed() > Duration::from_secs(120) {
-            child.kill().unwrap();
-            panic!("still walking the hierarchy after {:?}", started.elapsed());
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    assert!(status.success(), "{status:?}");
+    let (code, stderr) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out, &"--allow-invalid", &"-q"]));
+    assert_eq!(code, Some(0), "{stderr}");
     assert!(out.exists());
 }

@@ -310,7 +310,7 @@ pub(crate) fn accepted(label: &str, glb: &[u8]) {
         assert_eq!(reports[0].errors, 0, "{label}: the validator refuses it: {:?}", reports[0]);
     }
     let out = dir.path().join("out.glb");
-    let (code, stderr, _) = run(&os(&[&"copy", &input, &out]));
+    let (code, stderr) = run(&os(&[&"copy", &input, &out]));
     assert_eq!(code, Some(0), "{label}: {stderr}");
     assert!(!stderr.contains("warning"), "{label}: {stderr}");
     assert!(Path::new(&out).exists(), "{label}: nothing written");
@@ -368,7 +368,7 @@ fn a_build_refuses_values_that_break_a_rule_of_their_use() {
     )
     .unwrap();
     let out = dir.path().join("out.glb");
-    let (code, stderr, _) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
+    let (code, stderr) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out]));
     assert_eq!(code, Some(1), "{stderr}");
     assert!(
         stderr.contains("/meshes/0/primitives/0/attributes/WEIGHTS_0") && stderr.contains("sum to 0.5"),
@@ -376,7 +376,7 @@ fn a_build_refuses_values_that_break_a_rule_of_their_use() {
     );
     assert!(!out.exists(), "an output was written");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "files left beside the input");
-    let (code, allowed, _) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out, &"--allow-invalid"]));
+    let (code, allowed) = run(&os(&[&"build", &recipe, &"-i", &input, &"-o", &out, &"--allow-invalid"]));
     assert_eq!(code, Some(0), "{allowed}");
     assert!(allowed.contains("WEIGHTS_0") && allowed.contains("--allow-invalid"), "{allowed}");
 }
