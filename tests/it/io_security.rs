@@ -21,8 +21,10 @@ use std::time::{Duration, Instant};
 use crate::common::fixtures;
 use serde_json::json;
 
-/// A refusal must come this fast: nothing is read before the checks.
-const FAST: Duration = Duration::from_secs(1);
+/// A bound on a refusal that reads what it should not (a device, a FIFO, a huge file)
+/// before its checks: a refusal takes about 0.2 s even on a loaded 2-core machine,
+/// reading `/dev/zero` to a cap takes far longer, and this leaves 25× for the load.
+const FAST: Duration = Duration::from_secs(5);
 /// A run still going after this is killed (and fails the test).
 const KILL_AFTER: Duration = Duration::from_secs(20);
 

@@ -310,7 +310,9 @@ fn every_runtime_dependency_is_used() {
     let sources: Vec<String> = files.iter().map(|f| std::fs::read_to_string(f).unwrap()).collect();
     let unused: Vec<&String> = names
         .iter()
-        .filter(|name| !sources.iter().any(|text| text.contains(&format!("{name}::")) || text.contains(&format!("use {name}"))))
+        .filter(|name| {
+            !sources.iter().any(|text| text.contains(&format!("{name}::")) || text.contains(&format!("use {name}")))
+        })
         .collect();
     assert!(unused.is_empty(), "declared in [dependencies] but used by no file in src/: {unused:?}");
 }
