@@ -21,11 +21,9 @@ pub fn read_text_file(path: &Path, what: &str, kind: ErrorKind) -> Result<Vec<u8
     let (file, len) = uri::open_regular(path, what)?;
     let cap = recipe::MAX_RECIPE_BYTES as u64;
     if len > cap {
-        return Err(Error::new(
-            kind,
-            format!("{what} {} is {len} bytes, more than the {cap} bytes morphmix reads", path.display()),
-        )
-        .hint("is this the right file? Recipes and manifests are text of a few kilobytes"));
+        return Err(Error::new(kind, format!("{what} is {len} bytes, more than the {cap} this reads"))
+            .in_file(path)
+            .hint("is this the right file? Recipes and manifests are text of a few kilobytes"));
     }
     let bytes = uri::read_from(&file, path, len, what)?;
     uri::expect_end(&file, path, what)?;
