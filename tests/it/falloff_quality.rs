@@ -1,7 +1,8 @@
 //! The falloff's quality numbers (seam, E_T, reach; docs/method.md §10) as `check`
 //! reports them: in the text and in `--json`, on the bundled head, and (with
-//! `--features shared-assets`) the reference figures of paper + Hausdorff on the ICT
-//! head, which an independent computation gave before morphmix measured them.
+//! `--features shared-assets`) paper + Hausdorff's seam and E_T on the four ICT cases
+//! against the plain reference implementation (`crate::reference`), and the figures
+//! docs/method.md §10 quotes for them against what `check` prints.
 
 use std::path::{Path, PathBuf};
 
@@ -118,21 +119,68 @@ targets:
 ";
 
     #[test]
-    fn paper_and_hausdorff_on_ict_match_the_reference_figures() {
+    fn paper_and_hausdorff_on_ict_match_the_reference_and_the_quoted_figures() {
+        use crate::falloff_oracle::SEAM_TOLERANCE;
+        use crate::reference::falloff::{diameter_of, falloff, select, Params, Refine, Rings, Selector, Shape};
+
         let dir = tempfile::tempdir().unwrap();
-        let falloff = "{ rings: paper, curve: sine, refine: hausdorff }";
-        let recipe = write_recipe(dir.path(), &ICT_CASES.replace("FALLOFF", falloff));
-        let got = numbers(&check_json(&recipe, &assets::shared("ict-facekit/ict_facekit.glb")));
-        // (seam, E_T) as docs/method.md §10 prints them; each must round to the printed
-        // digits. Owner ties go by position (§2, §3); the independent computation that
-        // broke them by file order gave 0.0085 / 107.7, 0.044 / 6.10, 0.015 / 0.73 and
-        // 0.0077 / 0.64.
-        let want =
-            [((0.0084, 4), (107.6, 1)), ((0.045, 3), (6.10, 2)), ((0.018, 3), (0.73, 2)), ((0.0076, 4), (0.65, 2))];
-        for (i, (g, ((seam, seam_places), (energy, energy_places)))) in got.iter().zip(want).enumerate() {
-            let half_unit = |places: i32| 0.5 * 10f64.powi(-places);
-            assert!((g[0] - seam).abs() <= half_unit(seam_places), "case {i}: seam {} vs {seam}", g[0]);
-            assert!((g[1] - energy).abs() <= half_unit(energy_places), "case {i}: E_T {} vs {energy}", g[1]);
+        let falloff_yaml = "{ rings: paper, curve: sine, refine: hausdorff }";
+        let recipe = write_recipe(dir.path(), &ICT_CASES.replace("FALLOFF", falloff_yaml));
+        let ict = assets::shared("ict-facekit/ict_facekit.glb");
+        let got = numbers(&check_json(&recipe, &ict));
+
+        // ICT_CASES as the reference reads them.
+        let mesh = crate::reference::mesh_of(&ict);
+        let mouth = Selector::Sphere { center: [0.0, -0.07, 0.11], radius: 0.03 };
+        let cases = [
+            (mouth, vec!["jawOpen"]),
+            (mouth, vec!["mouthSmile_L"]),
+            (Selector::Sphere { center: [0.03, 0.05, 0.115], radius: 0.02 }, vec!["browInnerUp_L"]),
+            (Selector::HalfSpace { point: [0.0; 3], normal: [1.0, 0.0, 0.0] }, vec!["eyeBlink_L", "mouthSmile_L"]),
+        ];
+        let params = Params { rings: Rings::Paper, curve: vec![(Shape::Sine, 1.0)], refine: Refine::Hausdorff };
+        let neutral = Vec::new();
+        let big_d = diameter_of(&mesh, &neutral);
+        for (i, (selector, targets)) in cases.iter().enumerate() {
+            let target: Vec<(usize, f64)> = targets.iter().map(|t| (mesh.target(t), 1.0)).collect();
+            let want = falloff(&mesh, &select(&mesh, selector), &neutral, big_d, &target, &params);
+            let (seam, energy) = (got[i][0], got[i][1]);
+            // The tolerances of falloff_oracle, which compares the weights themselves.
+            let seam_allowed = SEAM_TOLERANCE.0 * want.seam + SEAM_TOLERANCE.1;
+            assert!((seam - want.seam).abs() <= seam_allowed, "case {i}: seam {seam} vs the reference's {}", want.seam);
+            let energy_allowed = 1e-5 * want.energy + want.affected as f64 * big_d * f32::EPSILON as f64;
+            assert!(
+                (energy - want.energy).abs() <= energy_allowed,
+                "case {i}: E_T {energy} vs the reference's {}",
+                want.energy
+            );
+        }
+
+        // §10 quotes (seam, E_T) of each case to some decimals: they must be these
+        // figures, rounded so.
+        let method = std::fs::read_to_string(assets::root().join("docs/method.md")).unwrap();
+        let text: String = method.split_whitespace().collect::<Vec<_>>().join(" ");
+        let from = "On the ICT head, paper + Hausdorff gives seam / E_T = ";
+        let sentence = text.split(from).nth(1).and_then(|t| t.split(", which a test holds").next());
+        let sentence = sentence.unwrap_or_else(|| panic!("docs/method.md §10 no longer says `{from}…`"));
+        let quoted: Vec<(&str, &str)> = sentence
+            .match_indices(" / ")
+            .map(|(at, _)| {
+                let before = sentence[..at].rsplit([' ', '(']).next().unwrap();
+                let after = sentence[at + 3..].split([' ', ',', ')']).next().unwrap();
+                (before, after)
+            })
+            .collect();
+        assert_eq!(quoted.len(), got.len(), "§10 quotes one seam / E_T per case: {sentence}");
+        for (i, ((seam, energy), g)) in quoted.iter().zip(&got).enumerate() {
+            let rounded = |x: f64, like: &str| format!("{x:.*}", like.split('.').nth(1).map_or(0, str::len));
+            assert_eq!(
+                (rounded(g[0], seam), rounded(g[1], energy)),
+                (seam.to_string(), energy.to_string()),
+                "case {i}: docs/method.md §10 quotes {seam} / {energy}, check prints {} / {}",
+                g[0],
+                g[1]
+            );
         }
     }
 
