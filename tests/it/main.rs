@@ -27,6 +27,7 @@ mod face;
 mod falloff_density;
 mod falloff_oracle;
 mod falloff_quality;
+mod falloff_tables;
 mod faults;
 mod interop_hashes;
 mod io_security;

@@ -48,9 +48,11 @@ fn split_block(readme: &str) -> (&str, &str, &str) {
 #[test]
 fn readme_check_excerpt_is_the_real_output() {
     let path = assets::root().join("README.md");
+    let fresh = check_output();
+    // Other tests rewrite README.md too.
+    let _lock = assets::DOCS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     let readme = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let (before, body, after) = split_block(&readme);
-    let fresh = check_output();
     if std::env::var_os("MORPHMIX_BLESS").is_some_and(|v| v == "1") {
         std::fs::write(&path, format!("{before}{fresh}{after}")).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         return;

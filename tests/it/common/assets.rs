@@ -11,6 +11,10 @@ use std::ffi::{OsStr, OsString};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// Held by the tests that rewrite README.md or docs/method.md under MORPHMIX_BLESS=1,
+/// which run in one process and read a file, change their block and write it back.
+pub static DOCS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// The repository root.
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
