@@ -530,7 +530,15 @@ fn copy(input: &Path, output: &Path, load: &LoadFlags, output_flags: &OutputFlag
     let asset = Asset::load(input, &load.options())?;
     out.warn_all(asset.load_warnings());
     out.warn_all(&morphmix::mesh::check_meshes(&asset).map_err(|e| e.in_file(input))?);
-    gltf::save(&asset, output, &output_flags.options())
+    // What the input holds that the output cannot is the input's to name; the save's
+    // other errors name their own files.
+    gltf::save(&asset, output, &output_flags.options()).map_err(|e| {
+        if e.kind() == morphmix::ErrorKind::CannotCopy {
+            e.in_file(input)
+        } else {
+            e
+        }
+    })
 }
 
 #[allow(clippy::too_many_arguments)]

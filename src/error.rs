@@ -24,6 +24,11 @@ pub enum ErrorKind {
     /// The asset uses something morphmix cannot read (mesh compression, a URI outside the
     /// asset's folder, …).
     Unsupported,
+    /// The asset is valid glTF, but morphmix cannot carry it into the output it was asked
+    /// for: bytes it must read are not there (a buffer without data), or an image it must
+    /// embed is of a format it cannot name. Shown as "cannot copy: …", apart from the
+    /// "invalid: …" of [`ErrorKind::InvalidAsset`] and [`ErrorKind::Container`].
+    CannotCopy,
     /// The recipe is malformed or does not fit the asset.
     Recipe,
     /// A batch manifest is malformed or names no file.
@@ -147,6 +152,13 @@ impl Error {
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // A refused input either breaks glTF's rules or is valid glTF that morphmix
+        // cannot carry over; the first word tells a user which, before any detail.
+        match self.0.kind {
+            ErrorKind::InvalidAsset | ErrorKind::Container => f.write_str("invalid: ")?,
+            ErrorKind::CannotCopy => f.write_str("cannot copy: ")?,
+            _ => {}
+        }
         match (&self.0.file, self.0.line_column) {
             (Some(file), Some((l, c))) => write!(f, "{}:{l}:{c}: ", file.display())?,
             (Some(file), None) => write!(f, "{}: ", file.display())?,
@@ -180,8 +192,14 @@ mod tests {
             .hint("re-export the asset")
             .in_file(Path::new("a.gltf"))
             .in_file(Path::new("outer.gltf"));
-        assert_eq!(e.to_string(), "a.gltf: /accessors/2: count 9 runs past bufferView 1\n  hint: re-export the asset");
+        assert_eq!(
+            e.to_string(),
+            "invalid: a.gltf: /accessors/2: count 9 runs past bufferView 1\n  hint: re-export the asset"
+        );
         assert_eq!(e.kind(), ErrorKind::InvalidAsset);
+        let e = Error::new(ErrorKind::CannotCopy, "buffer 0 has no data").at("/buffers/0");
+        assert_eq!(e.to_string(), "cannot copy: /buffers/0: buffer 0 has no data");
+        assert_eq!(Error::new(ErrorKind::Io, "x").to_string(), "x");
     }
 }
 

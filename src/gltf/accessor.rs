@@ -8,8 +8,8 @@
 
 use serde_json::Value;
 
-use crate::error::{Error, Result};
-use crate::gltf::{gl, Asset, Bytes, Vec3Array};
+use crate::error::{Error, ErrorKind, Result};
+use crate::gltf::{gl, Asset, BufferOrigin, Bytes, Vec3Array};
 
 /// A component type (`componentType`) of an accessor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -248,6 +248,15 @@ fn packed_element_size(ct: ComponentType, et: ElementType) -> usize {
     }
 }
 
+/// The bytes one element spans: its packed size without the padding after its last
+/// column (a byte MAT2 spans 6 of its 8). An accessor's last element needs only these,
+/// which is how glTF (and the Khronos validator) measures an accessor's length.
+fn element_extent(ct: ComponentType, et: ElementType) -> usize {
+    let (columns, rows) = et.columns_rows();
+    let column = rows * ct.size();
+    (columns - 1) * column.next_multiple_of(4) + column
+}
+
 fn place(index: usize) -> String {
     format!("/accessors/{index}")
 }
@@ -318,6 +327,14 @@ pub(crate) fn view_bytes<'a>(
         .buffers()
         .get(buffer_index)
         .ok_or_else(|| Error::invalid(format!("{}/buffer", p()), format!("buffer {buffer_index} does not exist")))?;
+    if buffer.origin == BufferOrigin::Fallback {
+        return Err(Error::new(
+            ErrorKind::CannotCopy,
+            format!("its bytes lie in buffer {buffer_index}, which has no data (no uri)"),
+        )
+        .at(p())
+        .hint("give the buffer a uri to its data; a .gltf output keeps the document as it is, with nothing read"));
+    }
     let bytes = offset.checked_add(length).and_then(|end| buffer.get(offset..end)).ok_or_else(|| {
         Error::invalid(
             p(),
@@ -342,23 +359,52 @@ fn dense_range<'a>(
     p: &str,
 ) -> Result<(&'a [u8], usize, usize)> {
     let (bytes, stride) = view_bytes(asset, view_index, p)?;
+    let (stride, elem) = dense_layout(info, view_index, bytes.len(), stride, byte_offset, count, p)?;
+    Ok((bytes, stride, elem))
+}
+
+/// The stride and element size of `count` elements from `byte_offset` in a bufferView
+/// of `view_len` bytes and byteStride `stride`, checked to fit it: the last element
+/// needs only its [`element_extent`].
+fn dense_layout(
+    info: &AccessorInfo,
+    view_index: usize,
+    view_len: usize,
+    stride: Option<usize>,
+    byte_offset: usize,
+    count: usize,
+    p: &str,
+) -> Result<(usize, usize)> {
     let elem = packed_element_size(info.component_type, info.element_type);
     let stride = stride.unwrap_or(elem);
     if stride < elem {
         return Err(Error::invalid(p, format!("byteStride {stride} is smaller than one element ({elem} bytes)")));
     }
     if count == 0 {
-        return Ok((bytes, stride, elem));
+        return Ok((stride, elem));
     }
+    let extent = element_extent(info.component_type, info.element_type);
     let needed =
-        (count - 1).checked_mul(stride).and_then(|x| x.checked_add(byte_offset)).and_then(|x| x.checked_add(elem));
+        (count - 1).checked_mul(stride).and_then(|x| x.checked_add(byte_offset)).and_then(|x| x.checked_add(extent));
     match needed {
-        Some(n) if n <= bytes.len() => Ok((bytes, stride, elem)),
+        Some(n) if n <= view_len => Ok((stride, elem)),
         _ => Err(Error::invalid(p, format!(
-            "{count} elements of {elem} bytes (stride {stride}) from offset {byte_offset} run past bufferView {view_index} ({} bytes)",
-            bytes.len()
+            "{count} elements of {elem} bytes (stride {stride}) from offset {byte_offset} run past bufferView {view_index} ({view_len} bytes)"
         ))),
     }
+}
+
+/// A bufferView's declared byteLength and byteStride, for a view whose bytes cannot be
+/// read (its buffer has no data).
+fn declared_view(asset: &Asset, view_index: usize, p: &str) -> Result<(usize, Option<usize>)> {
+    let view = asset.element("bufferViews", view_index, p)?;
+    let vp = || format!("/bufferViews/{view_index}");
+    let length = get_usize(view, "byteLength", &vp, None)?;
+    let stride = match view.get("byteStride") {
+        None => None,
+        Some(_) => Some(get_usize(view, "byteStride", &vp, None)?),
+    };
+    Ok((length, stride))
 }
 
 /// Calls `f(element, component_bytes)` for every element of a dense (non-sparse) range.
@@ -371,10 +417,11 @@ fn for_each_dense(
     p: &str,
     mut f: impl FnMut(usize, &[u8]),
 ) -> Result<()> {
-    let (bytes, stride, elem) = dense_range(asset, info, view_index, byte_offset, count, p)?;
+    let (bytes, stride, _) = dense_range(asset, info, view_index, byte_offset, count, p)?;
+    let extent = element_extent(info.component_type, info.element_type);
     for i in 0..count {
         let start = byte_offset + i * stride;
-        f(i, &bytes[start..start + elem]);
+        f(i, &bytes[start..start + extent]);
     }
     Ok(())
 }
@@ -386,7 +433,15 @@ fn for_each_dense(
 /// POSITION takes 4 bytes per vertex even quantized), with a floor for tiny assets.
 pub(crate) fn check_bounded(asset: &Asset, info: &AccessorInfo, p: &str) -> Result<()> {
     match info.buffer_view {
-        Some(view) => dense_range(asset, info, view, info.byte_offset, info.count, p).map(|_| ()),
+        Some(view) => match dense_range(asset, info, view, info.byte_offset, info.count, p) {
+            // Bytes that are not there are measured by the view's declared length, as the
+            // validator measures them.
+            Err(e) if e.kind() == ErrorKind::CannotCopy => {
+                let (view_len, stride) = declared_view(asset, view, p)?;
+                dense_layout(info, view, view_len, stride, info.byte_offset, info.count, p).map(drop)
+            }
+            other => other.map(drop),
+        },
         None => {
             let data: usize = asset.buffers().iter().map(|b| b.len()).sum();
             let cap = (data / 4).max(1 << 16);
@@ -873,6 +928,28 @@ mod tests {
         });
         let options = LoadOptions { allow_invalid: true, ..LoadOptions::default() };
         Asset::from_bytes(doc.to_string().as_bytes(), None, std::path::Path::new("."), &options).unwrap()
+    }
+
+    #[test]
+    fn a_small_matrix_needs_no_padding_after_its_last_column() {
+        // Byte MAT2 columns are padded to 4 bytes, but an accessor's last element ends
+        // with its last component: two of them fit 14 bytes, not 16.
+        let bytes = [1u8, 2, 0, 0, 3, 4, 0, 0, 5, 6, 0, 0, 7, 8];
+        let a = asset(
+            &bytes,
+            serde_json::json!([{"buffer": 0, "byteLength": 14}]),
+            serde_json::json!([{"bufferView": 0, "componentType": 5121, "count": 2, "type": "MAT2"}]),
+        );
+        assert_eq!(read_f64(&a, 0, "t").unwrap().1, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
+        assert_eq!(stored_bounds(&a, 0, "t").unwrap().max, [5.0, 6.0, 7.0, 8.0]);
+        assert_eq!(find_f32(&a, 0, "t", |e| e[0] == 5.0).unwrap().1, Some((1, vec![5.0, 6.0, 7.0, 8.0])));
+        // One byte fewer is one too few.
+        let short = asset(
+            &bytes[..13],
+            serde_json::json!([{"buffer": 0, "byteLength": 13}]),
+            serde_json::json!([{"bufferView": 0, "componentType": 5121, "count": 2, "type": "MAT2"}]),
+        );
+        assert!(read_f64(&short, 0, "t").unwrap_err().to_string().contains("run past bufferView 0 (13 bytes)"));
     }
 
     #[test]

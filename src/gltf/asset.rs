@@ -46,9 +46,11 @@ pub enum BufferOrigin {
     DataUri,
     /// Created by morphmix for appended data.
     New,
-    /// An `EXT_meshopt_compression` fallback buffer without a `uri`: it has a
-    /// `byteLength` but no bytes, since every view into it is compressed elsewhere.
-    /// Nothing is ever written into it.
+    /// A buffer without a `uri` and without data: an `EXT_meshopt_compression`
+    /// fallback buffer (every view into it is compressed elsewhere), or, outside a GLB's
+    /// first buffer, a placeholder whose bytes an application provides. It has a
+    /// `byteLength` but no bytes; reading them is an [`ErrorKind::CannotCopy`] error,
+    /// nothing is ever written into it, and saving keeps it as it is.
     Fallback,
 }
 
@@ -221,7 +223,7 @@ impl Asset {
             Some(u32::from_le_bytes([byte(at)?, byte(at + 1)?, byte(at + 2)?, byte(at + 3)?]))
         };
         let layout = glb::layout(len as usize, at).map_err(|e| e.in_file(path))?;
-        let bin = match layout.bin {
+        let bin = match layout.bin.clone() {
             Some(r) if r.start == head.len() => {
                 tail.truncate(r.len());
                 Some(tail)
@@ -231,8 +233,8 @@ impl Asset {
             Some(r) => Some([head.as_slice(), tail.as_slice()].concat()[r].to_vec()),
             None => None,
         };
-        let json = head.get(layout.json).unwrap_or_default();
-        Asset::from_parts(json, bin.map(Bytes::from), Container::Glb, Some(path), &base_dir, options)
+        let json = head.get(layout.json.clone()).unwrap_or_default();
+        Asset::from_parts(json, bin.map(Bytes::from), Container::Glb, &layout, Some(path), &base_dir, options)
             .map_err(|e| e.in_file(path))
     }
 
@@ -242,8 +244,8 @@ impl Asset {
             return Asset::from_vec(whole.to_vec(), Some(path), base_dir, options);
         }
         let layout = glb::layout_of(&whole)?;
-        let bin = layout.bin.and_then(|r| whole.slice(r));
-        Asset::from_parts(&whole[layout.json], bin, Container::Glb, Some(path), base_dir, options)
+        let bin = layout.bin.clone().and_then(|r| whole.slice(r));
+        Asset::from_parts(&whole[layout.json.clone()], bin, Container::Glb, &layout, Some(path), base_dir, options)
     }
 
     /// Parses an asset from bytes (GLB when they start with the GLB magic, else JSON).
@@ -256,35 +258,36 @@ impl Asset {
     /// Like [`Asset::from_bytes`], taking the bytes by value: a GLB's BIN chunk then
     /// becomes buffer 0 in place, without a second copy of the file in memory.
     pub fn from_vec(bytes: Vec<u8>, source: Option<&Path>, base_dir: &Path, options: &LoadOptions) -> Result<Asset> {
-        let (json_range, bin_range, container) = if glb::is_glb(&bytes) {
-            let layout = glb::layout_of(&bytes)?;
-            (layout.json, layout.bin, Container::Glb)
+        let (layout, container) = if glb::is_glb(&bytes) {
+            (glb::layout_of(&bytes)?, Container::Glb)
         } else if !bytes.trim_ascii_start().starts_with(b"{")
             && source.is_some_and(|s| Container::for_path(s) == Container::Glb)
         {
             // A .glb/.vrm that is not GLB: the GLB parser explains what is wrong.
             return Err(glb::parse(&bytes).err().unwrap_or_else(|| Error::new(ErrorKind::Container, "not a GLB file")));
         } else {
-            (0..bytes.len(), None, Container::Gltf)
+            (glb::GlbLayout { json: 0..bytes.len(), bin: None, unaligned: None }, Container::Gltf)
         };
-        let Some(r) = bin_range else {
-            return Asset::from_parts(&bytes[json_range], None, container, source, base_dir, options);
+        let Some(r) = layout.bin.clone() else {
+            return Asset::from_parts(&bytes[layout.json.clone()], None, container, &layout, source, base_dir, options);
         };
         // The JSON is copied (it is small) so that the file's bytes can become the BIN
         // buffer in place.
-        let json = bytes[json_range].to_vec();
+        let json = bytes[layout.json.clone()].to_vec();
         let mut bin = bytes;
         bin.truncate(r.end);
         bin.drain(..r.start);
-        Asset::from_parts(&json, Some(bin.into()), container, source, base_dir, options)
+        Asset::from_parts(&json, Some(bin.into()), container, &layout, source, base_dir, options)
     }
 
     /// The asset from its JSON text and, for a GLB, its BIN chunk's data (which becomes
-    /// buffer 0 as it is).
+    /// buffer 0 as it is); `layout` tells of a GLB chunk that breaks the container's
+    /// alignment, a problem the load refuses with the document's own.
     fn from_parts(
         json_bytes: &[u8],
         bin: Option<Bytes>,
         container: Container,
+        layout: &glb::GlbLayout,
         source: Option<&Path>,
         base_dir: &Path,
         options: &LoadOptions,
@@ -329,6 +332,20 @@ impl Asset {
         }
         let check = timings::span(Phase::ParseJson);
         let mut problems = validate::check_document(&asset);
+        if let Some((at, chunk)) = layout.unaligned {
+            // A GLB written from the document pads every chunk again, but the validator
+            // refuses the input, and so does morphmix (as it refuses other inputs the
+            // validator does), unless invalid input is allowed.
+            problems.insert(
+                0,
+                validate::Problem {
+                    place: format!("byte {at}"),
+                    message: format!(
+                        "the {chunk} chunk's length is not a multiple of 4, as GLB requires of every chunk"
+                    ),
+                },
+            );
+        }
         // Comparing declared bounds with values reads every POSITION and target delta,
         // which saving does while it writes, with the rules of the values' uses; a
         // document let through is told in full now.
@@ -411,15 +428,15 @@ impl Asset {
                         .ok_or_else(|| Error::invalid(&place, "buffer 0 has no uri but the GLB has no BIN chunk"))?;
                     (bin, BufferOrigin::GlbBin)
                 }
-                None if meshopt::is_fallback(buffer) => (Bytes::default(), BufferOrigin::Fallback),
-                None => {
-                    return Err(Error::invalid(&place, "buffer without uri (only a GLB's first buffer may omit it)"))
-                }
+                // A buffer without data (a meshopt fallback, or a placeholder that an
+                // application fills): valid glTF, kept as it is; reading its bytes is
+                // what cannot be done.
+                None => (Bytes::default(), BufferOrigin::Fallback),
                 Some(Value::String(u)) => {
                     let uri_place = format!("{place}/uri");
                     match uri::parse(u, &uri_place, self.jail.allows_outside())? {
-                        uri::Uri::Data { payload, .. } => {
-                            (uri::decode_data(payload, &uri_place)?.into(), BufferOrigin::DataUri)
+                        uri::Uri::Data { payload, base64, .. } => {
+                            (uri::decode_payload(payload, base64, &uri_place)?.into(), BufferOrigin::DataUri)
                         }
                         uri::Uri::Relative(rel) => {
                             let _read = timings::span(Phase::Read);

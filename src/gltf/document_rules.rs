@@ -22,12 +22,14 @@
 //! | names are strings | `TYPE_MISMATCH` |
 //! | `normalized` only on byte and short components | `ACCESSOR_NORMALIZED_INVALID` |
 //! | every extension object named in `extensionsUsed` | `UNDECLARED_EXTENSION` |
+//! | every `extensions` an object, of objects | `TYPE_MISMATCH` |
+//! | a skin's joints, an animation's channels and samplers present | `UNDEFINED_PROPERTY` |
 //! | every required extension used; `KHR_mesh_quantization` required | `UNUSED_EXTENSION_REQUIRED`, `NON_REQUIRED_EXTENSION` |
 //! | joints, scene nodes, targets, channels and samplers not empty | `EMPTY_ENTITY` |
 
 use serde_json::Value;
 
-use crate::gltf::validate::{items, target_count, AccessorFacts, ROOT_ARRAYS};
+use crate::gltf::validate::{items, kind_of, target_count, AccessorFacts, ROOT_ARRAYS};
 
 /// Reports each broken rule (the table above) to `problem` (place, message), in
 /// document order.
@@ -60,12 +62,20 @@ pub(super) fn check(json: &Value, facts: &[AccessorFacts], problem: &mut impl Fn
         problem(format!("/extensionsUsed/{i}"), "KHR_mesh_quantization must also be in extensionsRequired".into());
     }
     undeclared_extensions(json, &mut String::new(), &used, problem);
-    for (key, inner) in
-        [("skins", "joints"), ("scenes", "nodes"), ("animations", "channels"), ("animations", "samplers")]
-    {
+    // (object, its list, whether the list is required)
+    for (key, inner, required) in [
+        ("skins", "joints", true),
+        ("scenes", "nodes", false),
+        ("animations", "channels", true),
+        ("animations", "samplers", true),
+    ] {
         for (i, object) in items(json, key).iter().enumerate() {
-            if object.get(inner).and_then(Value::as_array).is_some_and(Vec::is_empty) {
-                problem(format!("/{key}/{i}/{inner}"), format!("{inner} is an empty array (leave it out instead)"));
+            match object.get(inner) {
+                None if required => problem(format!("/{key}/{i}"), format!("{inner} is missing; it is required")),
+                Some(list) if list.as_array().is_some_and(Vec::is_empty) => {
+                    problem(format!("/{key}/{i}/{inner}"), format!("{inner} is an empty array (leave it out instead)"));
+                }
+                _ => {}
             }
         }
     }
@@ -98,7 +108,20 @@ fn undeclared_extensions(value: &Value, pointer: &mut String, used: &[&str], pro
                     continue;
                 }
                 if key == "extensions" {
-                    for name in inner.as_object().into_iter().flat_map(|e| e.keys()) {
+                    let Some(extensions) = inner.as_object() else {
+                        problem(
+                            format!("{pointer}/extensions"),
+                            format!("extensions must be an object, not {}", kind_of(inner)),
+                        );
+                        continue;
+                    };
+                    for (name, extension) in extensions {
+                        if !extension.is_object() {
+                            problem(
+                                format!("{pointer}/extensions/{name}"),
+                                format!("an extension's value is an object, not {}", kind_of(extension)),
+                            );
+                        }
                         if !used.contains(&name.as_str()) {
                             problem(
                                 format!("{pointer}/extensions/{name}"),

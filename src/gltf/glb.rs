@@ -42,6 +42,11 @@ pub struct GlbLayout {
     pub json: std::ops::Range<usize>,
     /// The BIN chunk's data, padding included, if the file has one.
     pub bin: Option<std::ops::Range<usize>>,
+    /// The first chunk whose length is not a multiple of 4, as glTF 2.0 §4.4.3 requires:
+    /// the byte offset of its header and its type (`JSON`, `BIN`, or `unknown`). The
+    /// file still reads; the Khronos validator reports it as an error
+    /// (`GLB_CHUNK_LENGTH_UNALIGNED`), which the loader refuses as a problem of its own.
+    pub unaligned: Option<(usize, &'static str)>,
 }
 
 /// The byte offset where a GLB file's BIN chunk data starts when the JSON chunk is
@@ -92,6 +97,7 @@ pub fn layout(len: usize, u32_at: impl Fn(usize) -> Option<u32>) -> Result<GlbLa
     let mut json = None;
     let mut bin = None;
     let mut index = 0usize;
+    let mut unaligned = None;
     while at < body_len {
         let length = body_u32(at).ok_or_else(|| container_error(at, "truncated chunk header"))? as usize;
         let kind = body_u32(at + 4).ok_or_else(|| container_error(at + 4, "truncated chunk header"))?;
@@ -102,6 +108,14 @@ pub fn layout(len: usize, u32_at: impl Fn(usize) -> Option<u32>) -> Result<GlbLa
                 format!("chunk {index} declares {length} bytes but only {} remain", body_len.saturating_sub(start)),
             )
         })?;
+        if !length.is_multiple_of(4) && unaligned.is_none() {
+            let name = match kind {
+                CHUNK_JSON => "JSON",
+                CHUNK_BIN => "BIN",
+                _ => "unknown",
+            };
+            unaligned = Some((at, name));
+        }
         let data = start..end;
         match (index, kind) {
             (0, CHUNK_JSON) => json = Some(data),
@@ -115,7 +129,7 @@ pub fn layout(len: usize, u32_at: impl Fn(usize) -> Option<u32>) -> Result<GlbLa
         index += 1;
     }
     let json = json.ok_or_else(|| container_error(12, "no JSON chunk"))?;
-    Ok(GlbLayout { json, bin })
+    Ok(GlbLayout { json, bin, unaligned })
 }
 
 /// Writes a GLB file from JSON text and BIN bytes (BIN omitted when `None`).
@@ -209,6 +223,22 @@ mod tests {
             let (head, tail) = write_around(b"{\"a\":1}", bin.len()).unwrap();
             assert_eq!([head, bin.to_vec(), tail].concat(), write(b"{\"a\":1}", Some(bin)).unwrap());
         }
+    }
+
+    #[test]
+    fn a_chunk_of_a_length_not_a_multiple_of_4_is_told() {
+        let good = write(b"{}", Some(&[1, 2, 3])).unwrap();
+        assert_eq!(layout_of(&good).unwrap().unaligned, None);
+        // The JSON chunk of 2 bytes, unpadded: the file still reads.
+        let mut glb = Vec::new();
+        glb.extend_from_slice(&MAGIC.to_le_bytes());
+        glb.extend_from_slice(&2u32.to_le_bytes());
+        glb.extend_from_slice(&22u32.to_le_bytes());
+        glb.extend_from_slice(&2u32.to_le_bytes());
+        glb.extend_from_slice(&CHUNK_JSON.to_le_bytes());
+        glb.extend_from_slice(b"{}");
+        let layout = layout_of(&glb).unwrap();
+        assert_eq!((layout.json, layout.unaligned), (20..22, Some((12, "JSON"))));
     }
 
     #[test]

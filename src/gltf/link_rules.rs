@@ -13,7 +13,7 @@
 //! | a skin's `skeleton` is such a common root | `SKIN_SKELETON_INVALID` |
 //! | a skinned node's scenes all hold its skeleton's root | `NODE_SKIN_NO_SCENE` |
 //! | every texture a material reads names a `TEXCOORD_n` the primitive has | `MESH_PRIMITIVE_TOO_FEW_TEXCOORDS` |
-//! | an anisotropy texture without a normal map on a primitive with NORMAL and TANGENT | `MESH_PRIMITIVE_NO_TANGENT_SPACE` |
+//! | an anisotropy or clearcoat normal texture without a normal map only on a primitive with NORMAL and TANGENT | `MESH_PRIMITIVE_NO_TANGENT_SPACE` |
 //! | a texture's `source` is a PNG or a JPEG | `TEXTURE_INVALID_IMAGE_MIME_TYPE` |
 //! | an image's data is the format its `mimeType` says | `IMAGE_MIME_TYPE_INVALID` |
 //! | image data in WebP only with `EXT_texture_webp` | `IMAGE_NON_ENABLED_MIME_TYPE` |
@@ -21,8 +21,10 @@
 //! | an object of an extension the validator knows only on the kinds of object it extends | `UNEXPECTED_EXTENSION_OBJECT` |
 //! | `KHR_texture_transform` of two-number offsets and scales, a number rotation, an unsigned `texCoord` | `ARRAY_LENGTH_NOT_IN_LIST`, `TYPE_MISMATCH`, `VALUE_NOT_IN_RANGE` |
 //! | `KHR_animation_pointer` on a target of path `pointer` and no node, its pointer a JSON pointer | `KHR_ANIMATION_POINTER_ANIMATION_CHANNEL_TARGET_NODE`, `…_PATH`, `UNDEFINED_PROPERTY`, `PATTERN_MISMATCH` |
-//! | `KHR_materials_variants`: named variants; each primitive mapping a variant once, to variants and materials that exist | `UNDEFINED_PROPERTY`, `KHR_MATERIALS_VARIANTS_NON_UNIQUE_VARIANT`, `UNRESOLVED_REFERENCE`, `UNSATISFIED_DEPENDENCY` |
-//! | `KHR_lights_punctual`: a type; colour, intensity and range in range; a spot light's cone angles, outer beyond inner; nodes naming lights that exist | `UNDEFINED_PROPERTY`, `VALUE_NOT_IN_RANGE`, `KHR_LIGHTS_PUNCTUAL_LIGHT_SPOT_ANGLES`, `UNRESOLVED_REFERENCE` |
+//! | `KHR_materials_variants`: variants, at least one, each named by a string; each primitive mapping a variant once, to variants and materials that exist | `UNDEFINED_PROPERTY`, `EMPTY_ENTITY`, `TYPE_MISMATCH`, `KHR_MATERIALS_VARIANTS_NON_UNIQUE_VARIANT`, `UNRESOLVED_REFERENCE`, `UNSATISFIED_DEPENDENCY` |
+//! | `KHR_lights_punctual`: lights, at least one, each of a type; colour, intensity and range in range; a spot light's cone angles, outer beyond inner; nodes naming lights that exist | `UNDEFINED_PROPERTY`, `EMPTY_ENTITY`, `VALUE_NOT_IN_RANGE`, `KHR_LIGHTS_PUNCTUAL_LIGHT_SPOT_ANGLES`, `UNRESOLVED_REFERENCE` |
+//! | an `EXT_texture_webp` source that is an image of the asset | `UNRESOLVED_REFERENCE` |
+//! | an image's data URI that parses and decodes | `INVALID_URI` |
 //! | no repeats in `extensionsUsed`, `extensionsRequired`, a scene's nodes, a node's children or a skin's joints | `DUPLICATE_ELEMENTS` |
 //! | `asset.version` and `asset.minVersion` are `major.minor`, the second no later | `PATTERN_MISMATCH`, `ASSET_MIN_VERSION_GREATER_THAN_VERSION` |
 
@@ -33,7 +35,7 @@ use std::path::Path;
 use serde_json::Value;
 
 use crate::gltf::image_header::{self, Header};
-use crate::gltf::validate::{items, Problem};
+use crate::gltf::validate::{items, kind_of, Problem};
 use crate::gltf::{accessor, uri, Asset};
 
 /// Reports each broken rule of the table above that the JSON alone tells (all but the
@@ -164,10 +166,16 @@ fn is_json_pointer(s: &str) -> bool {
 /// `KHR_materials_variants`: the document's variants, and each primitive's mappings.
 fn check_variants(json: &Value, problem: &mut impl FnMut(String, String)) {
     let root = json.pointer("/extensions/KHR_materials_variants");
+    required_list(root, "/extensions/KHR_materials_variants", "variants", problem);
     let variants = items(root.unwrap_or(&Value::Null), "variants");
     for (v, variant) in variants.iter().enumerate() {
-        if variant.get("name").is_none() {
-            problem(format!("/extensions/KHR_materials_variants/variants/{v}"), "a variant needs a name".into());
+        let vp = format!("/extensions/KHR_materials_variants/variants/{v}");
+        match variant.get("name") {
+            None => problem(vp, "a variant needs a name".into()),
+            Some(name) if !name.is_string() => {
+                problem(format!("{vp}/name"), format!("a variant's name is a string, not {}", kind_of(name)))
+            }
+            Some(_) => {}
         }
     }
     let materials = items(json, "materials").len();
@@ -213,11 +221,26 @@ fn check_variants(json: &Value, problem: &mut impl FnMut(String, String)) {
     }
 }
 
+/// The list `key` that an extension's root object (at `place`, when it has one) must
+/// hold, with at least one item.
+fn required_list(root: Option<&Value>, place: &str, key: &str, problem: &mut impl FnMut(String, String)) {
+    let Some(root) = root.filter(|r| r.is_object()) else { return };
+    match root.get(key) {
+        None => problem(place.to_owned(), format!("{key} is missing; the extension's object requires it")),
+        Some(list) if list.as_array().is_some_and(Vec::is_empty) => {
+            problem(format!("{place}/{key}"), format!("{key} is an empty array (leave the extension out instead)"))
+        }
+        Some(_) => {}
+    }
+}
+
 /// `KHR_lights_punctual`'s lights, as the validator reads them, and the nodes that place
 /// them.
 fn check_lights(json: &Value, nodes: &[Value], problem: &mut impl FnMut(String, String)) {
     const RIGHT_ANGLE: f64 = std::f64::consts::FRAC_PI_2;
-    let lights = items(json.pointer("/extensions/KHR_lights_punctual").unwrap_or(&Value::Null), "lights");
+    let root = json.pointer("/extensions/KHR_lights_punctual");
+    required_list(root, "/extensions/KHR_lights_punctual", "lights", problem);
+    let lights = items(root.unwrap_or(&Value::Null), "lights");
     for (l, light) in lights.iter().enumerate() {
         let lp = format!("/extensions/KHR_lights_punctual/lights/{l}");
         let number = |key: &str| light.get(key).map(|v| (v, v.as_f64()));
@@ -687,12 +710,20 @@ fn check_materials(json: &Value, problem: &mut impl FnMut(String, String)) {
                         );
                     }
                 }
-                let anisotropy = material.pointer("/extensions/KHR_materials_anisotropy/anisotropyTexture").is_some();
-                if anisotropy && material.get("normalTexture").is_none() && !(has("NORMAL") && has("TANGENT")) {
-                    problem(
-                        place.clone(),
-                        format!("material {index} has an anisotropy texture and no normal map, so it needs the primitive's NORMAL and TANGENT"),
-                    );
+                // The textures that need a tangent space, which only the material's own
+                // normal map could give in the primitive's stead.
+                let tangent_users = [
+                    ("/extensions/KHR_materials_anisotropy/anisotropyTexture", "an anisotropy texture"),
+                    ("/extensions/KHR_materials_clearcoat/clearcoatNormalTexture", "a clearcoat normal texture"),
+                ];
+                let needs = tangent_users.iter().find(|(pointer, _)| material.pointer(pointer).is_some());
+                if let Some((_, what)) = needs {
+                    if material.get("normalTexture").is_none() && !(has("NORMAL") && has("TANGENT")) {
+                        problem(
+                            place.clone(),
+                            format!("material {index} has {what} and no normal map, so it needs the primitive's NORMAL and TANGENT"),
+                        );
+                    }
                 }
             }
         }
@@ -704,6 +735,14 @@ fn check_materials(json: &Value, problem: &mut impl FnMut(String, String)) {
 fn check_image_types(json: &Value, problem: &mut impl FnMut(String, String)) {
     let images = items(json, "images");
     for (t, texture) in items(json, "textures").iter().enumerate() {
+        if let Some(source) = texture.pointer("/extensions/EXT_texture_webp/source") {
+            if source.as_u64().is_none_or(|s| (s as usize) >= images.len()) {
+                problem(
+                    format!("/textures/{t}/extensions/EXT_texture_webp/source"),
+                    format!("{source} is not an image of the asset ({} images)", images.len()),
+                );
+            }
+        }
         let image = texture.get("source").and_then(Value::as_u64).and_then(|s| images.get(s as usize));
         let mime = image.and_then(|i| i.get("mimeType")).and_then(Value::as_str);
         if let Some(mime) = mime.filter(|m| !["image/jpeg", "image/png"].contains(m)) {
@@ -728,11 +767,20 @@ pub(super) fn image_problems(asset: &Asset) -> Vec<Problem> {
     let images = asset.array("images");
     let mut found: Vec<Option<&'static str>> = vec![None; images.len()];
     for (i, image) in images.iter().enumerate() {
-        // An image with extensions is read by them; the validator leaves its data alone.
+        // An image with extensions is read by them; the validator leaves its data alone,
+        // but not a data URI it cannot parse.
         if image.get("extensions").and_then(Value::as_object).is_some_and(|e| !e.is_empty()) {
+            problems.extend(data_uri_bytes(image, i).err());
             continue;
         }
-        let Some((header, place)) = image_header_of(asset, i, image) else { continue };
+        let (header, place) = match image_header_of(asset, i, image) {
+            Ok(Some(found)) => found,
+            Ok(None) => continue,
+            Err(problem) => {
+                problems.push(problem);
+                continue;
+            }
+        };
         let mut problem = |message: String| problems.push(Problem { place: place.clone(), message });
         let format = match header {
             Header::Read(format) => format,
@@ -779,27 +827,43 @@ const HEAD: usize = 64 * 1024;
 
 /// The header of image `i` and the place of its data (its bufferView or uri), or `None`
 /// when its data cannot be read: what stops that is reported by the checks that read
-/// the image whole.
-fn image_header_of(asset: &Asset, i: usize, image: &Value) -> Option<(Header, String)> {
+/// the image whole. A data URI that does not parse or decode is the problem returned
+/// (`INVALID_URI` to the validator).
+fn image_header_of(asset: &Asset, i: usize, image: &Value) -> Result<Option<(Header, String)>, Problem> {
     if let Some(v) = image.get("bufferView").and_then(Value::as_u64) {
         let place = format!("/images/{i}/bufferView");
-        let (bytes, _) = accessor::view_bytes(asset, v as usize, &place).ok()?;
-        return Some((image_header::read(bytes), place));
+        let Ok((bytes, _)) = accessor::view_bytes(asset, v as usize, &place) else { return Ok(None) };
+        return Ok(Some((image_header::read(bytes), place)));
+    }
+    if let Some(bytes) = data_uri_bytes(image, i)? {
+        return Ok(Some((image_header::read(&bytes), format!("/images/{i}/uri"))));
     }
     let place = format!("/images/{i}/uri");
-    let header = match uri::parse(image.get("uri")?.as_str()?, &place, asset.allows_outside_uris()).ok()? {
-        uri::Uri::Data { payload, .. } => image_header::read(&uri::decode_data(payload, &place).ok()?),
-        uri::Uri::Relative(rel) => {
-            let head = asset.read_resource_head(Path::new(&rel), &place, HEAD).ok()?;
-            match image_header::read(&head) {
-                Header::Truncated if head.len() == HEAD => {
-                    image_header::read(&asset.read_resource(Path::new(&rel), &place).ok()?)
-                }
-                header => header,
-            }
+    let Some(text) = image.get("uri").and_then(Value::as_str) else { return Ok(None) };
+    let Ok(uri::Uri::Relative(rel)) = uri::parse(text, &place, asset.allows_outside_uris()) else { return Ok(None) };
+    let Ok(head) = asset.read_resource_head(Path::new(&rel), &place, HEAD) else { return Ok(None) };
+    let header = match image_header::read(&head) {
+        Header::Truncated if head.len() == HEAD => {
+            let Ok(whole) = asset.read_resource(Path::new(&rel), &place) else { return Ok(None) };
+            image_header::read(&whole)
         }
+        header => header,
     };
-    Some((header, place))
+    Ok(Some((header, place)))
+}
+
+/// The bytes of image `i`'s data URI (`None` when its uri is not one), or the problem
+/// when the URI does not parse or its payload does not decode.
+fn data_uri_bytes(image: &Value, i: usize) -> Result<Option<Vec<u8>>, Problem> {
+    let Some(text) = image.get("uri").and_then(Value::as_str).filter(|u| u.starts_with("data:")) else {
+        return Ok(None);
+    };
+    let place = format!("/images/{i}/uri");
+    let bytes = uri::parse(text, &place, true).and_then(|parsed| match parsed {
+        uri::Uri::Data { payload, base64, .. } => uri::decode_payload(payload, base64, &place),
+        uri::Uri::Relative(_) => Ok(Vec::new()),
+    });
+    bytes.map(Some).map_err(|e| Problem { place, message: e.message().to_owned() })
 }
 
 #[cfg(test)]

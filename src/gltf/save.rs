@@ -192,6 +192,14 @@ fn render_glb<'a>(asset: &'a Asset, path: &Path) -> Result<PendingFile<'a>> {
         merge_buffers(&mut doc)?;
     }
     embed_images(&mut doc)?;
+    if doc.buffers().first().is_some_and(Buffer::is_empty) {
+        return Err(Error::new(
+            ErrorKind::CannotCopy,
+            "no buffer holds data for the GLB's BIN chunk, which its first buffer must be",
+        )
+        .at("/buffers/0")
+        .hint("copy into a .gltf instead, which keeps buffers without data as they are"));
+    }
     if let Some(b0) = doc.json_mut().get_mut("buffers").and_then(|b| b.get_mut(0)).and_then(Value::as_object_mut) {
         b0.remove("uri");
     }
@@ -287,14 +295,15 @@ fn embed_images(doc: &mut Asset) -> Result<()> {
     for (i, u, mime) in images {
         let place = format!("/images/{i}/uri");
         let bytes = match uri::parse(&u, &place, doc.allows_outside_uris())? {
-            uri::Uri::Data { payload, .. } => uri::decode_data(payload, &place)?,
+            uri::Uri::Data { payload, base64, .. } => uri::decode_payload(payload, base64, &place)?,
             uri::Uri::Relative(rel) => read_resource(doc, &rel, &place)?,
         };
         let mime = match mime.or_else(|| uri::sniff_image_mime(&bytes).map(str::to_owned)) {
             Some(m) => m,
             None => {
-                return Err(Error::invalid(&place, "cannot tell the image's MIME type to embed it")
-                    .hint("add \"mimeType\" to the image"))
+                return Err(Error::new(ErrorKind::CannotCopy, "cannot tell the image's MIME type to embed it")
+                    .at(&place)
+                    .hint("add \"mimeType\" to the image, or copy into a .gltf, which keeps the image's uri"))
             }
         };
         let view = doc.append_buffer_view(&bytes, None, None);

@@ -22,12 +22,14 @@ use crate::gltf::bytes::{Bytes, MAP_THRESHOLD};
 /// A URI as a glTF document may hold it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Uri<'a> {
-    /// `data:[mime];base64,…` with its MIME type.
+    /// `data:[mime][;name=value]*[;base64],…` with its MIME type.
     Data {
         /// The MIME type, possibly empty.
         mime: &'a str,
-        /// The base64 payload.
+        /// The payload as written: base64, or percent-encoded bytes ([`decode_payload`]).
         payload: &'a str,
+        /// Whether the payload is base64 (`;base64` ends the header).
+        base64: bool,
     },
     /// A relative reference, percent-decoded, as a path relative to the asset's folder.
     Relative(PathBuf),
@@ -39,10 +41,13 @@ pub fn parse<'a>(uri: &'a str, place: &str, allow_outside: bool) -> Result<Uri<'
         let (header, payload) = rest
             .split_once(',')
             .ok_or_else(|| Error::invalid(place, "data URI without a ',' between header and payload"))?;
-        let mime = header
-            .strip_suffix(";base64")
-            .ok_or_else(|| Error::new(ErrorKind::Unsupported, "data URI is not base64-encoded").at(place))?;
-        return Ok(Uri::Data { mime, payload });
+        let (mime, base64) = data_header(header).ok_or_else(|| {
+            Error::invalid(
+                place,
+                format!("data URI header {header:?} is not a MIME type, name=value parameters and an optional ;base64"),
+            )
+        })?;
+        return Ok(Uri::Data { mime, payload, base64 });
     }
     let has_scheme = uri.split_once(':').is_some_and(|(scheme, _)| {
         !scheme.is_empty() && scheme.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c)) && scheme.len() > 1
@@ -303,6 +308,47 @@ pub fn decode_data(payload: &str, place: &str) -> Result<Vec<u8>> {
         .map_err(|e| Error::invalid(place, format!("data URI payload is not valid base64: {e}")))
 }
 
+/// The MIME type of a data URI's header and whether its payload is base64, as RFC 2397
+/// (and the Khronos validator's URI parser) reads it: an empty type or one with exactly
+/// one `/`, then `;name=value` parameters, then `;base64` last if at all; `None` when
+/// the header is not of that form.
+fn data_header(header: &str) -> Option<(&str, bool)> {
+    let (header, base64) = match header.strip_suffix(";base64") {
+        Some(rest) => (rest, true),
+        None => (header, false),
+    };
+    let mut parts = header.split(';');
+    let mime = parts.next().unwrap_or_default();
+    if !mime.is_empty() && mime.matches('/').count() != 1 {
+        return None;
+    }
+    parts.all(|parameter| parameter.contains('=')).then_some((mime, base64))
+}
+
+/// Decodes a data URI's payload ([`Uri::Data`]): base64 when `base64`, otherwise bytes
+/// as written with `%XX` escapes decoded.
+pub fn decode_payload(payload: &str, base64: bool, place: &str) -> Result<Vec<u8>> {
+    if base64 {
+        return decode_data(payload, place);
+    }
+    let bytes = payload.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let byte = payload.get(i + 1..i + 3).and_then(|hex| u8::from_str_radix(hex, 16).ok()).ok_or_else(|| {
+                Error::invalid(place, format!("data URI payload has a malformed %-escape at character {i}"))
+            })?;
+            out.push(byte);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    Ok(out)
+}
+
 /// Encodes bytes as a base64 data URI.
 pub fn encode_data(mime: &str, bytes: &[u8]) -> String {
     format!("data:{mime};base64,{}", base64::engine::general_purpose::STANDARD.encode(bytes))
@@ -390,12 +436,20 @@ mod tests {
     fn data_uris_decode() {
         let uri = encode_data("application/octet-stream", &[1, 2, 3, 250]);
         match parse(&uri, "/buffers/0/uri", false).unwrap() {
-            Uri::Data { mime, payload } => {
-                assert_eq!(mime, "application/octet-stream");
+            Uri::Data { mime, payload, base64 } => {
+                assert_eq!((mime, base64), ("application/octet-stream", true));
                 assert_eq!(decode_data(payload, "x").unwrap(), vec![1, 2, 3, 250]);
             }
             other => panic!("not a data URI: {other:?}"),
         }
-        assert!(parse("data:text/plain,hello", "p", false).is_err());
+        // Percent-encoded payloads, and headers with parameters.
+        let plain = parse("data:application/gltf-buffer;x=y,0%FF", "p", false).unwrap();
+        assert_eq!(plain, Uri::Data { mime: "application/gltf-buffer", payload: "0%FF", base64: false });
+        assert_eq!(decode_payload("0%FFa", false, "p").unwrap(), b"0\xFFa");
+        assert!(decode_payload("0%F", false, "p").is_err());
+        assert!(parse("data:,", "p", false).is_ok());
+        for malformed in ["data:application/octet-stream;;base64,AA==", "data:octet;base64,AA==", "data:a/b/c,0"] {
+            assert!(parse(malformed, "p", false).is_err(), "{malformed}");
+        }
     }
 }

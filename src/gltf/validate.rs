@@ -21,7 +21,7 @@ use serde_json::Value;
 
 use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::gltf::value_rules::UNIT_QUATERNION_TOLERANCE;
-use crate::gltf::{accessor, document_rules, link_rules, property_rules, usage_rules, Asset, LoadOptions};
+use crate::gltf::{accessor, document_rules, link_rules, property_rules, uri, usage_rules, Asset, LoadOptions};
 
 /// The root arrays of glTF 2.0, each of which must not be empty when present.
 pub(super) const ROOT_ARRAYS: &[&str] = &[
@@ -104,10 +104,13 @@ pub fn check_extensions(json: &Value, options: &LoadOptions) -> Result<Vec<Warni
     .hint("a required extension may encode geometry differently; remove it with your exporter, or pass --allow-unknown-extensions to read the asset as plain glTF"))
 }
 
-/// Every structural problem of a loaded asset's document, in document order (buffers,
-/// bufferViews, accessors and the shape of their bounds, the bounds POSITION needs,
-/// images, references between objects, then the node hierarchy and transforms). The
-/// rules that matter only to what is written are [`written_rules`]. Bounds against values are
+/// Every structural problem of a loaded asset's document, in document order (root
+/// collections, buffers and the media types of their data URIs, bufferViews, accessors
+/// and the shape of their bounds, the bounds POSITION needs, images, references between
+/// objects, then the node hierarchy and transforms). An accessor of a type or component
+/// type glTF does not list is passed over, as the validator passes it over, and so is
+/// what lies in a buffer without data, beyond the lengths its JSON declares. The rules
+/// that matter only to what is written are [`written_rules`]. Bounds against values are
 /// [`declared_bounds`].
 pub fn check_document(asset: &Asset) -> Vec<Problem> {
     let mut problems = Vec::new();
@@ -115,15 +118,45 @@ pub fn check_document(asset: &Asset) -> Vec<Problem> {
     let len = |key: &str| asset.array(key).len();
     let mut problem = |place: String, message: String| problems.push(Problem { place, message });
 
-    // Every root array of glTF's schema has at least one item.
+    // Every root array of glTF's schema is an array of at least one item, of objects (of
+    // names, for the extension lists).
     for (key, value) in json.as_object().into_iter().flatten() {
-        if ROOT_ARRAYS.contains(&key.as_str()) && value.as_array().is_some_and(Vec::is_empty) {
-            problem(format!("/{key}"), format!("{key} is an empty array (leave it out instead)"));
+        if !ROOT_ARRAYS.contains(&key.as_str()) {
+            continue;
+        }
+        let names = key.starts_with("extensions");
+        match value.as_array() {
+            None => problem(format!("/{key}"), format!("{key} must be an array, not {}", kind_of(value))),
+            Some(list) if list.is_empty() => {
+                problem(format!("/{key}"), format!("{key} is an empty array (leave it out instead)"))
+            }
+            Some(list) => {
+                for (i, item) in list.iter().enumerate() {
+                    if names && !item.is_string() {
+                        problem(
+                            format!("/{key}/{i}"),
+                            format!("an extension's name is a string, not {}", kind_of(item)),
+                        );
+                    } else if !names && !item.is_object() {
+                        problem(format!("/{key}/{i}"), format!("{key} holds objects, not {}", kind_of(item)));
+                    }
+                }
+            }
         }
     }
     for (i, buffer) in asset.array("buffers").iter().enumerate() {
         if buffer.get("byteLength").and_then(Value::as_u64).is_none_or(|n| n < 1) {
             problem(format!("/buffers/{i}/byteLength"), "byteLength must be an integer of at least 1".into());
+        }
+        let data = buffer.get("uri").and_then(Value::as_str).and_then(|u| uri::parse(u, "", true).ok());
+        if let Some(uri::Uri::Data { mime, .. }) = data {
+            if !BUFFER_MEDIA_TYPES.contains(&mime.to_ascii_lowercase().as_str()) {
+                let given = if mime.is_empty() { "none (text/plain)".to_owned() } else { format!("{mime:?}") };
+                problem(
+                    format!("/buffers/{i}/uri"),
+                    format!("a buffer's data URI has the media type application/octet-stream or application/gltf-buffer, not {given}"),
+                );
+            }
         }
     }
     let buffer_lengths: Vec<Option<u64>> =
@@ -169,6 +202,20 @@ pub fn check_document(asset: &Asset) -> Vec<Problem> {
     }
     for (i, acc) in asset.array("accessors").iter().enumerate() {
         let p = format!("/accessors/{i}");
+        if acc.get("byteOffset").is_some() && acc.get("bufferView").is_none() {
+            problem(
+                format!("{p}/byteOffset"),
+                "byteOffset without a bufferView (an accessor without one holds zeros, from no offset)".into(),
+            );
+        }
+        if unlisted_format(acc) {
+            // Only a warning to the validator: nothing can read such an accessor, and a
+            // use of it is an error of that use. It is written through as it is.
+            if acc.get("count").and_then(Value::as_u64).is_none_or(|n| n < 1) {
+                problem(format!("{p}/count"), "count must be an integer of at least 1".into());
+            }
+            continue;
+        }
         let info = match accessor::info(asset, i, &p) {
             Ok(info) => info,
             Err(e) => {
@@ -195,9 +242,14 @@ pub fn check_document(asset: &Asset) -> Vec<Problem> {
             continue;
         }
         if acc.get("sparse").is_some() {
-            if let Err(e) = accessor::check_sparse(asset, &info) {
-                problem(e.place().unwrap_or(&p).to_owned(), e.message().to_owned());
-                continue;
+            // Sparse parts in a buffer without data cannot be read, here or by the
+            // validator.
+            match accessor::check_sparse(asset, &info) {
+                Err(e) if e.kind() != ErrorKind::CannotCopy => {
+                    problem(e.place().unwrap_or(&p).to_owned(), e.message().to_owned());
+                    continue;
+                }
+                _ => {}
             }
         }
         if let Err((place, message)) = declared_bounds_shape(acc, &info) {
@@ -355,9 +407,13 @@ pub struct DeclaredBounds {
 
 impl DeclaredBounds {
     /// The bounds accessor `index` declares, to compare with its values: `None` when it
-    /// declares neither, has a structural problem of its own, or reads a compressed view.
+    /// declares neither, has a structural problem of its own, holds only zeros (no
+    /// bufferView, no sparse values: [`holds_only_zeros`]) or reads a compressed view.
     pub fn of(asset: &Asset, index: usize) -> Option<DeclaredBounds> {
         let acc = asset.array("accessors").get(index)?;
+        if holds_only_zeros(acc) {
+            return None;
+        }
         let info = accessor::info(asset, index, "/accessors").ok()?;
         if declared_bounds_shape(acc, &info) != Ok(true) {
             return None;
@@ -473,6 +529,38 @@ fn check_position_bounds(asset: &Asset, problem: &mut impl FnMut(String, String)
             }
         }
     }
+}
+
+/// The media types a buffer's data URI may declare (compared in lower case, as the
+/// validator compares them).
+const BUFFER_MEDIA_TYPES: &[&str] = &["application/octet-stream", "application/gltf-buffer"];
+
+/// What kind of JSON value `value` is, for a message (the value itself may be large).
+pub(super) fn kind_of(value: &Value) -> &'static str {
+    match value {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+/// Whether accessor `acc` has a `type` or `componentType` that glTF does not list,
+/// which the validator takes for a warning and reads nothing of.
+fn unlisted_format(acc: &Value) -> bool {
+    let kind = acc.get("type").and_then(Value::as_str).is_some_and(|t| accessor::ElementType::parse(t).is_none());
+    let component =
+        acc.get("componentType").and_then(Value::as_u64).is_some_and(|c| accessor::ComponentType::from_gl(c).is_none());
+    kind || component
+}
+
+/// Whether accessor `acc` has neither a bufferView nor sparse values: zeros, whose
+/// values the validator does not check (its `min` and `max` neither), and neither does
+/// morphmix.
+pub(crate) fn holds_only_zeros(acc: &Value) -> bool {
+    acc.get("bufferView").is_none() && acc.get("sparse").is_none()
 }
 
 /// The array `value[key]`, empty when it is absent or not an array.

@@ -18,7 +18,9 @@
 //! integers divided there. The finite check leaves out what decoding a mesh scans
 //! already (its POSITION and NORMAL, every morph target attribute), which is most of an
 //! asset's data: [`problems`] reads only the rest. Accessors over views decoded from
-//! `EXT_meshopt_compression` are let be, as the validator cannot read them either.
+//! `EXT_meshopt_compression` are let be, as the validator cannot read them either, and
+//! so are accessors that hold only zeros (no bufferView and no sparse values), whose
+//! values the validator does not check.
 //! Accessors with a structural problem are left to [`super::validate::check_document`].
 
 use std::collections::BTreeSet;
@@ -213,13 +215,21 @@ fn skinned(asset: &Asset, pp: &str, attributes: Option<&Value>, last_joint: usiz
         let a = attributes.get(name)?.as_u64()? as usize;
         Some((a, accessor::info(asset, a, pp).ok()?.count))
     };
+    // The validator checks no influences of a primitive with joints or weights of zeros.
+    let zeros = |name: &str| {
+        attributes
+            .get(name)
+            .and_then(Value::as_u64)
+            .and_then(|a| asset.array("accessors").get(a as usize))
+            .is_some_and(validate::holds_only_zeros)
+    };
     let (_, vertices) = count("POSITION")?;
     let mut sets = Vec::new();
     while attributes.get(format!("JOINTS_{}", sets.len())).is_some() {
         let n = sets.len();
         let (joints, j) = count(&format!("JOINTS_{n}"))?;
         let (weights, w) = count(&format!("WEIGHTS_{n}"))?;
-        if j != vertices || w != vertices {
+        if j != vertices || w != vertices || zeros(&format!("JOINTS_{n}")) || zeros(&format!("WEIGHTS_{n}")) {
             return None;
         }
         sets.push((joints, weights));
@@ -255,7 +265,7 @@ impl Check {
     /// The problem of this check, if any element breaks its rule.
     fn run(&self, asset: &Asset) -> Vec<Problem> {
         let Some(acc) = asset.array("accessors").get(self.accessor) else { return Vec::new() };
-        if validate::reads_compressed_view(asset, acc) {
+        if validate::reads_compressed_view(asset, acc) || validate::holds_only_zeros(acc) {
             return Vec::new();
         }
         // Read failures are the structural problems `check_document` reports.

@@ -22,7 +22,7 @@ use serde_json::Value;
 pub use diameter::diameter;
 pub use graph::NodeGraph;
 
-use crate::error::{Error, Result, Warning};
+use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::gltf::{accessor, Asset, Vec3Array};
 use crate::timings::{self, Phase};
 
@@ -805,17 +805,27 @@ pub fn check_meshes(asset: &Asset) -> Result<Vec<Warning>> {
     let mut warnings = Vec::new();
     let _decode = timings::span(Phase::Decode);
     for m in mesh_indices(asset) {
-        decode_mesh(asset, m, &DecodeNeeds::check_only(), &mut warnings)?;
+        warnings.extend(check_mesh(asset, m)?);
     }
     Ok(warnings)
 }
 
 /// Checks mesh `mesh_index` as [`check_meshes`] checks every mesh, and returns the
-/// warnings met.
+/// warnings met. A mesh whose data lies in a buffer without any (a placeholder, valid
+/// glTF) cannot be checked; it is written through as it is, with a warning.
 pub fn check_mesh(asset: &Asset, mesh_index: usize) -> Result<Vec<Warning>> {
     let mut warnings = Vec::new();
-    decode_mesh(asset, mesh_index, &DecodeNeeds::check_only(), &mut warnings)?;
-    Ok(warnings)
+    match decode_mesh(asset, mesh_index, &DecodeNeeds::check_only(), &mut warnings) {
+        Ok(_) => Ok(warnings),
+        Err(e) if e.kind() == ErrorKind::CannotCopy => {
+            let place = e.place().unwrap_or_default();
+            Ok(vec![Warning::new(
+                format!("/meshes/{mesh_index}"),
+                format!("written through unchecked: {place}: {}", e.message()),
+            )])
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// The target names of mesh `mesh_index` as its document gives them: `mesh.extras.targetNames`,
@@ -907,6 +917,15 @@ fn non_finite(index: usize, what: &str, v: usize, value: Vec3) -> Error {
         .hint("re-export the asset: positions and deltas must be finite numbers")
 }
 
+/// The vertex count of a primitive without POSITION: the count of its first attribute
+/// (every attribute has one count, a rule of its own), or 0 when it has none.
+fn vertex_count(asset: &Asset, attrs: &Value, ap: &str) -> Result<usize> {
+    let Some((name, index)) = attrs.as_object().and_then(|a| a.iter().next()) else { return Ok(0) };
+    let index =
+        index.as_u64().ok_or_else(|| Error::invalid(format!("{ap}/{name}"), "attribute is not an accessor index"))?;
+    Ok(accessor::info(asset, index as usize, &format!("{ap}/{name}"))?.count)
+}
+
 /// Decodes (or checks) one primitive's geometry; its targets are left empty for
 /// [`decode_targets`]. Returns it with its vertex count.
 fn decode_geometry(
@@ -927,16 +946,25 @@ fn decode_geometry(
         .filter(|a| a.is_object())
         .ok_or_else(|| Error::invalid(pp, "primitive without attributes"))?;
     let ap = format!("{pp}/attributes");
-    let pos_index = attribute_index(attrs, "POSITION", &ap)?.ok_or_else(|| {
-        Error::invalid(&ap, "primitive without POSITION")
-            .hint("every primitive of a morphable mesh needs vertex positions")
-    })?;
-    let (positions, n) = if needs.geometry {
-        let positions = read_checked_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?.into_vec();
-        let n = positions.len();
-        (positions, n)
-    } else {
-        (Vec::new(), check_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?)
+    let (positions, n) = match attribute_index(attrs, "POSITION", &ap)? {
+        Some(pos_index) if needs.geometry => {
+            let positions =
+                read_checked_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?.into_vec();
+            let n = positions.len();
+            (positions, n)
+        }
+        Some(pos_index) => (Vec::new(), check_vec3(asset, pos_index, &format!("{ap}/POSITION"), None, "POSITION")?),
+        // glTF 2.0 lets a primitive go without positions (a renderer skips it): its other
+        // attributes are still checked, by the count they share.
+        None if !needs.geometry => (Vec::new(), vertex_count(asset, attrs, &ap)?),
+        None => {
+            return Err(Error::new(
+                ErrorKind::Unsupported,
+                "primitive without POSITION: it has no vertices to move, and glTF gives every primitive of a mesh the same morph targets",
+            )
+            .at(&ap)
+            .hint("give the primitive positions, or move it to a mesh of its own"))
+        }
     };
     let normals = match attribute_index(attrs, "NORMAL", &ap)? {
         Some(i) => vec3(asset, needs.geometry, i, &format!("{ap}/NORMAL"), Some(n), "NORMAL")?.map(Vec3Array::into_vec),

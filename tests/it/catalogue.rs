@@ -454,10 +454,13 @@ fn document_catalogue() {
     ));
     // Structure.
     cases.push(bad(
-        "primitive without POSITION",
+        // A primitive may go without POSITION, but not a target that moves it.
+        "target moving the POSITION of a primitive without one",
         "no_position.glb",
         triangle_glb(|json, _| json["meshes"][0]["primitives"][0]["attributes"] = json!({"NORMAL": 1})),
-        &["/meshes/0/primitives/0/attributes", "primitive without POSITION"],
+        // `copy` names the target (a rule of the document), `inspect` the primitive (it
+        // decodes geometry, and there is none).
+        &["/meshes/0/primitives/0/", "POSITION"],
     ));
     cases.push(bad(
         "targets differ between primitives (1 vs 0)",

@@ -7,7 +7,8 @@
 //! with a warning under `--allow-invalid`), and the validator reports each one too.
 
 use crate::common::fixtures;
-use crate::load_checks::{refuse_all, triangle_glb, Refusal};
+use crate::common::validator;
+use crate::load_checks::{os, refuse_all, run, triangle_glb, with_image, Refusal};
 use serde_json::{json, Value};
 
 /// Appends an accessor of `count` elements of `kind` and `component_type` over zeros,
@@ -429,4 +430,163 @@ fn accessor_formats_and_layouts_that_break_the_rules_are_refused() {
         },
     ];
     refuse_all("Accessor formats and layouts", cases);
+}
+
+/// Objects the validator's own test suite finds lacking and morphmix once wrote through
+/// (issue 39): extension values that are not objects, and a skin without joints or an
+/// animation without channels, which glTF requires.
+#[test]
+fn extension_values_and_required_lists_that_break_the_rules_are_refused() {
+    let cases = vec![
+        Refusal {
+            label: "an extension's value that is a number",
+            glb: triangle_glb(|json, _| json["extensions"] = json!({"EXT_unknown_thing": 42})),
+            expected: vec!["/extensions/EXT_unknown_thing", "an extension's value is an object, not a number"],
+            code: Some("TYPE_MISMATCH"),
+        },
+        Refusal {
+            label: "a node's extensions that are an array",
+            glb: triangle_glb(|json, _| json["nodes"][0]["extensions"] = json!([])),
+            expected: vec!["/nodes/0/extensions", "extensions must be an object, not an array"],
+            code: Some("TYPE_MISMATCH"),
+        },
+        Refusal {
+            label: "a skin without joints",
+            glb: triangle_glb(|json, _| json["skins"] = json!([{}])),
+            expected: vec!["/skins/0", "joints is missing"],
+            code: Some("UNDEFINED_PROPERTY"),
+        },
+        Refusal {
+            label: "an animation without channels",
+            glb: triangle_glb(|json, _| {
+                json["animations"][0].as_object_mut().unwrap().remove("channels");
+            }),
+            expected: vec!["/animations/0", "channels is missing"],
+            code: Some("UNDEFINED_PROPERTY"),
+        },
+    ];
+    refuse_all("Extension values and required lists", cases);
+}
+
+/// The formats, strides and counts of the code table (docs/validator.md) that no other
+/// test asserted the validator's code for: each refused, each reported by the validator
+/// under its code.
+#[test]
+fn formats_strides_and_counts_of_the_code_table_are_refused() {
+    let cases = vec![
+        Refusal {
+            label: "animation times of VEC2",
+            glb: triangle_glb(|json, bin| {
+                let times = floats(json, bin, "VEC2", &[0.0, 0.0, 1.0, 1.0]);
+                json["accessors"][times]["min"] = json!([0.0, 0.0]);
+                json["accessors"][times]["max"] = json!([1.0, 1.0]);
+                json["animations"][0]["samplers"][0]["input"] = json!(times);
+            }),
+            expected: vec!["/animations/0/samplers/0/input", "(VEC2 of float) is not float scalars"],
+            code: Some("ANIMATION_SAMPLER_INPUT_ACCESSOR_INVALID_FORMAT"),
+        },
+        Refusal {
+            label: "sparse indices in a bufferView with byteStride",
+            glb: triangle_glb(|json, bin| {
+                let indices = fixtures::append_view(json, bin, &[0, 0, 0, 0]);
+                json["bufferViews"][indices]["byteStride"] = json!(4);
+                let values = fixtures::append_view(json, bin, &fixtures::f32_bytes(&[0.0; 3]));
+                let accessors = json["accessors"].as_array_mut().unwrap();
+                accessors.push(json!({"componentType": 5126, "count": 3, "type": "VEC3", "sparse": {
+                    "count": 1,
+                    "indices": {"bufferView": indices, "componentType": 5125},
+                    "values": {"bufferView": values}
+                }}));
+            }),
+            expected: vec!["/accessors/5/sparse/indices/bufferView", "the bufferView of sparse data has a byteStride"],
+            code: Some("BUFFER_VIEW_INVALID_BYTE_STRIDE"),
+        },
+        Refusal {
+            label: "a texture slot of index -1",
+            glb: triangle_glb(|json, bin| {
+                with_image(json, bin);
+                json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["index"] = json!(-1);
+            }),
+            expected: vec![
+                "/materials/0/pbrMetallicRoughness/baseColorTexture/index",
+                "-1 is not an index into textures",
+            ],
+            code: Some("INVALID_INDEX"),
+        },
+        Refusal {
+            label: "a pointer channel of path weights",
+            glb: triangle_glb(|json, _| json["animations"][0]["channels"][0]["target"]["path"] = json!("weights")),
+            expected: vec!["/animations/0/channels/0/target/path", "has path \"pointer\", not \"weights\""],
+            code: Some("KHR_ANIMATION_POINTER_ANIMATION_CHANNEL_TARGET_PATH"),
+        },
+        Refusal {
+            label: "indices in a bufferView with byteStride",
+            glb: triangle_glb(|json, bin| {
+                let view = fixtures::append_view(json, bin, &[0; 12]);
+                json["bufferViews"][view]["byteStride"] = json!(4);
+                let accessors = json["accessors"].as_array_mut().unwrap();
+                accessors.push(json!({"bufferView": view, "componentType": 5123, "count": 3, "type": "SCALAR"}));
+                let indices = accessors.len() - 1;
+                primitive(json)["indices"] = json!(indices);
+            }),
+            expected: vec!["/meshes/0/primitives/0/indices", "has a byteStride, which indices must not"],
+            code: Some("MESH_PRIMITIVE_INDICES_ACCESSOR_WITH_BYTESTRIDE"),
+        },
+        Refusal {
+            label: "inverse bind matrices in a bufferView with byteStride",
+            glb: triangle_glb(|json, bin| {
+                let matrices = floats(json, bin, "MAT4", &IDENTITY);
+                let view = json["accessors"][matrices]["bufferView"].as_u64().unwrap() as usize;
+                json["bufferViews"][view]["byteStride"] = json!(64);
+                json["skins"] = json!([{"joints": [0], "inverseBindMatrices": matrices}]);
+            }),
+            expected: vec!["/skins/0/inverseBindMatrices", "has a byteStride, which inverse bind matrices must not"],
+            code: Some("SKIN_IBM_ACCESSOR_WITH_BYTESTRIDE"),
+        },
+    ];
+    refuse_all("Formats, strides and counts", cases);
+    // Geometry that a copy decodes is refused even with --allow-invalid.
+    let decoded = vec![
+        Refusal {
+            label: "indices of floats",
+            glb: triangle_glb(|json, bin| {
+                let indices = zeros(json, bin, "SCALAR", 5126, 3);
+                primitive(json)["indices"] = json!(indices);
+            }),
+            expected: vec!["/accessors/5", "indices must be SCALAR of 5121, 5123 or 5125"],
+            code: Some("MESH_PRIMITIVE_INDICES_ACCESSOR_INVALID_FORMAT"),
+        },
+        Refusal {
+            label: "a target POSITION of 2 elements for 3 vertices",
+            glb: triangle_glb(|json, bin| {
+                let deltas = zeros(json, bin, "VEC3", 5126, 2);
+                json["accessors"][deltas]["min"] = json!([0.0, 0.0, 0.0]);
+                json["accessors"][deltas]["max"] = json!([0.0, 0.0, 0.0]);
+                primitive(json)["targets"][0]["POSITION"] = json!(deltas);
+            }),
+            expected: vec!["/meshes/0/primitives/0/targets/0/POSITION", "2 elements"],
+            code: Some("MESH_PRIMITIVE_MORPH_TARGET_INVALID_ATTRIBUTE_COUNT"),
+        },
+    ];
+    for case in decoded {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("in.glb");
+        std::fs::write(&input, &case.glb).unwrap();
+        if let Some(reports) = validator::validate(&[&input]) {
+            let code = case.code.unwrap_or_default();
+            assert!(reports[0].has_code(code), "{}: the validator does not report {code}: {}", case.label, reports[0]);
+        }
+        for allow in [false, true] {
+            let out = dir.path().join("out.glb");
+            let mut args = os(&[&"copy", &input, &out]);
+            if allow {
+                args.push("--allow-invalid".into());
+            }
+            let (code, stderr, _) = run(&args);
+            assert_eq!(code, Some(1), "{}: {stderr}", case.label);
+            for e in &case.expected {
+                assert!(stderr.contains(e), "{}: the message lacks {e:?}: {stderr}", case.label);
+            }
+        }
+    }
 }

@@ -534,3 +534,75 @@ fn image_files_beside_a_gltf_are_read_to_the_end_of_their_header() {
         }
     }
 }
+
+/// What the validator requires of the extensions' own objects that morphmix once wrote
+/// through (issue 39): lights and variants present and not empty, variants' names
+/// strings, an `EXT_texture_webp` source that exists, and the tangent space a clearcoat
+/// normal texture needs.
+#[test]
+fn extension_objects_that_break_the_rules_are_refused() {
+    let root = |name: &'static str, content: Value| {
+        triangle_glb(move |json, _| {
+            uses(json, name);
+            json["extensions"] = json!({ name: content });
+        })
+    };
+    let cases = vec![
+        Refusal {
+            label: "KHR_lights_punctual without lights",
+            glb: root("KHR_lights_punctual", json!({})),
+            expected: vec!["/extensions/KHR_lights_punctual", "lights is missing"],
+            code: Some("UNDEFINED_PROPERTY"),
+        },
+        Refusal {
+            label: "KHR_lights_punctual with no lights",
+            glb: root("KHR_lights_punctual", json!({"lights": []})),
+            expected: vec!["/extensions/KHR_lights_punctual/lights", "lights is an empty array"],
+            code: Some("EMPTY_ENTITY"),
+        },
+        Refusal {
+            label: "KHR_materials_variants without variants",
+            glb: root("KHR_materials_variants", json!({})),
+            expected: vec!["/extensions/KHR_materials_variants", "variants is missing"],
+            code: Some("UNDEFINED_PROPERTY"),
+        },
+        Refusal {
+            label: "KHR_materials_variants with no variants",
+            glb: root("KHR_materials_variants", json!({"variants": []})),
+            expected: vec!["/extensions/KHR_materials_variants/variants", "variants is an empty array"],
+            code: Some("EMPTY_ENTITY"),
+        },
+        Refusal {
+            label: "a variant named by a number",
+            glb: root("KHR_materials_variants", json!({"variants": [{"name": 0}]})),
+            expected: vec!["/extensions/KHR_materials_variants/variants/0/name", "a variant's name is a string"],
+            code: Some("TYPE_MISMATCH"),
+        },
+        Refusal {
+            label: "an EXT_texture_webp source that does not exist",
+            glb: triangle_glb(|json, _| {
+                uses(json, "EXT_texture_webp");
+                json["textures"] = json!([{"extensions": {"EXT_texture_webp": {"source": 3}}}]);
+            }),
+            expected: vec![
+                "/textures/0/extensions/EXT_texture_webp/source",
+                "3 is not an image of the asset (0 images)",
+            ],
+            code: Some("UNRESOLVED_REFERENCE"),
+        },
+        Refusal {
+            label: "a clearcoat normal texture without a normal map or tangents",
+            glb: triangle_glb(|json, bin| {
+                material_extension(
+                    json,
+                    bin,
+                    "KHR_materials_clearcoat",
+                    json!({"clearcoatNormalTexture": {"index": 0}}),
+                )
+            }),
+            expected: vec!["/meshes/0/primitives/0/material", "a clearcoat normal texture and no normal map"],
+            code: Some("MESH_PRIMITIVE_NO_TANGENT_SPACE"),
+        },
+    ];
+    refuse_all("Extension objects", cases);
+}

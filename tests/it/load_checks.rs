@@ -403,7 +403,7 @@ fn two_targets(names: Value) -> Vec<u8> {
     })
 }
 
-fn recipe(dir: &Path, target: &str) -> PathBuf {
+pub(crate) fn recipe(dir: &Path, target: &str) -> PathBuf {
     let path = dir.join("recipe.yaml");
     std::fs::write(
         &path,
@@ -680,4 +680,123 @@ fn a_hierarchy_with_exponentially_many_paths_is_refused_and_walked_once_when_all
     };
     assert!(status.success(), "{status:?}");
     assert!(out.exists());
+}
+
+/// The triangle GLB with its JSON chunk left one byte short of a multiple of 4 (a
+/// space less than the padding GLB requires), its BIN chunk right after.
+fn unaligned_glb() -> Vec<u8> {
+    let (json, bin) = fixtures::triangle(TRIANGLE);
+    let mut text = json.to_string().into_bytes();
+    while text.len() % 4 != 3 {
+        text.push(b' ');
+    }
+    let total = 12 + 8 + text.len() + 8 + bin.len();
+    let mut glb = Vec::new();
+    for word in [0x4654_6C67u32, 2, total as u32, text.len() as u32, 0x4E4F_534A] {
+        glb.extend_from_slice(&word.to_le_bytes());
+    }
+    glb.extend_from_slice(&text);
+    glb.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    glb.extend_from_slice(&0x004E_4942u32.to_le_bytes());
+    glb.extend_from_slice(&bin);
+    glb
+}
+
+/// Shapes the validator's own test suite refuses and morphmix once wrote through
+/// (issue 39): root collections that are not arrays of objects, a byteOffset without a
+/// bufferView, a buffer's data URI of another media type, a GLB chunk of a length that
+/// is not a multiple of 4.
+#[test]
+fn collections_offsets_media_types_and_chunks_of_the_wrong_shape_are_refused() {
+    let cases = vec![
+        Refusal {
+            label: "samplers that are an object",
+            glb: triangle_glb(|json, _| json["samplers"] = json!({})),
+            expected: vec!["/samplers", "samplers must be an array, not an object"],
+            code: Some("TYPE_MISMATCH"),
+        },
+        Refusal {
+            label: "a material that is a string",
+            glb: triangle_glb(|json, _| json["materials"] = json!(["material"])),
+            expected: vec!["/materials/0", "materials holds objects, not a string"],
+            code: Some("TYPE_MISMATCH"),
+        },
+        Refusal {
+            label: "a byteOffset on an accessor without a bufferView",
+            glb: triangle_glb(|json, _| {
+                let accessors = json["accessors"].as_array_mut().unwrap();
+                accessors.push(json!({"byteOffset": 0, "componentType": 5126, "count": 3, "type": "VEC3"}));
+            }),
+            expected: vec!["/accessors/5/byteOffset", "byteOffset without a bufferView"],
+            code: Some("UNSATISFIED_DEPENDENCY"),
+        },
+        Refusal {
+            label: "a buffer's data URI of media type application/octet-stream2",
+            glb: triangle_glb(|json, _| {
+                let buffers = json["buffers"].as_array_mut().unwrap();
+                buffers.push(json!({"uri": "data:application/octet-stream2;base64,AA==", "byteLength": 1}));
+            }),
+            expected: vec!["/buffers/1/uri", "application/octet-stream or application/gltf-buffer"],
+            code: Some("BUFFER_DATA_URI_MIME_TYPE_INVALID"),
+        },
+        Refusal {
+            label: "a JSON chunk of 4n + 3 bytes",
+            glb: unaligned_glb(),
+            expected: vec!["byte 12", "the JSON chunk's length is not a multiple of 4"],
+            code: Some("GLB_CHUNK_LENGTH_UNALIGNED"),
+        },
+    ];
+    refuse_all("Collections, offsets, media types and chunks", cases);
+}
+
+/// Data URIs that do not parse or decode (`INVALID_URI`): a buffer's is refused even
+/// with `--allow-invalid`, having no bytes to give; an image's is a problem of its own,
+/// which a `.gltf` written with `--allow-invalid` keeps. A buffer's media type is read
+/// without regard to case, as the validator reads it.
+#[test]
+fn data_uris_that_do_not_parse_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (json, bin) = fixtures::triangle(TRIANGLE);
+    let with = |edit: &dyn Fn(&mut Value)| {
+        let mut json: Value = serde_json::from_str(&fixtures::triangle_gltf(&json, &bin)).unwrap();
+        edit(&mut json);
+        json.to_string()
+    };
+    let buffer = with(&|json| {
+        json["buffers"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"uri": "data:application/octet-stream;;base64,AA==", "byteLength": 1}))
+    });
+    let image = with(&|json| json["images"] = json!([{"uri": "data:image/png;base64,`"}]));
+    let upper = with(&|json| {
+        json["buffers"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"uri": "data:application/OCTET-STREAM;base64,AA==", "byteLength": 1}))
+    });
+    for (name, text, code, place, allowed) in [
+        ("buffer.gltf", &buffer, "INVALID_URI", "/buffers/1/uri", false),
+        ("image.gltf", &image, "INVALID_URI", "/images/0/uri", true),
+    ] {
+        let input = dir.path().join(name);
+        std::fs::write(&input, text).unwrap();
+        if let Some(reports) = validator::validate(&[&input]) {
+            assert!(reports[0].has_code(code), "{name}: {}", reports[0]);
+        }
+        let out = dir.path().join(format!("out-{name}"));
+        let (status, stderr, _) = run(&os(&[&"copy", &input, &out]));
+        assert_eq!(status, Some(1), "{name}: {stderr}");
+        assert!(stderr.contains(place) && stderr.contains("error: invalid:"), "{name}: {stderr}");
+        assert!(!out.exists(), "{name}: written");
+        let (status, stderr, _) = run(&os(&[&"copy", &input, &out, &"--allow-invalid"]));
+        assert_eq!(status == Some(0), allowed, "{name} with --allow-invalid: {stderr}");
+    }
+    let input = dir.path().join("upper.gltf");
+    std::fs::write(&input, &upper).unwrap();
+    if let Some(reports) = validator::validate(&[&input]) {
+        assert_eq!(reports[0].errors, 0, "{}", reports[0]);
+    }
+    let (status, stderr, _) = run(&os(&[&"copy", &input, &dir.path().join("upper-out.gltf")]));
+    assert_eq!(status, Some(0), "{stderr}");
 }

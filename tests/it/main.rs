@@ -49,6 +49,8 @@ mod roundtrip;
 mod serve;
 mod serve_browser;
 mod tidy;
+#[cfg(feature = "validator-corpus")]
+mod validator_corpus;
 mod validator_selftest;
 mod value_rules;
 mod vertex_order;

@@ -2,7 +2,8 @@
 //! with a `//!` paragraph giving its contract, the library never prints, every proptest
 //! regression file lies where proptest reads it, the top-level modules form no import
 //! cycle (and the paper's method knows nothing of recipes or glTF), the repository cites
-//! only its own documents, and docs/method.md names a function for every equation.
+//! only its own documents, docs/method.md names a function for every equation, and
+//! docs/validator.md names a test for every validator code the tests assert.
 
 use std::path::{Path, PathBuf};
 
@@ -281,4 +282,64 @@ fn library_proptest_regressions_belong_to_a_source_file() {
         }
     }
     assert!(seen > 0, "no library regression file: the check would pass vacuously");
+}
+
+/// The code table of docs/validator.md: every test it names exists, every code a test
+/// asserts the validator reports (`code: Some("…")`, `has_code("…")`) is listed with that
+/// test, and the count it gives is its count of codes.
+#[test]
+fn the_validator_code_table_names_real_tests_and_every_asserted_code() {
+    use std::collections::{BTreeMap, BTreeSet};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let doc = std::fs::read_to_string(root.join("docs/validator.md")).unwrap();
+    let section = doc.split("## Codes, rules and tests").nth(1).expect("docs/validator.md has a code table");
+    let mut listed: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for row in section.lines().filter(|l| l.starts_with('|') && !l.starts_with("|---")) {
+        let cells: Vec<&str> = row.trim_matches('|').split('|').map(str::trim).collect();
+        let tests: Vec<&str> = cells.last().unwrap().split(", ").map(|t| t.trim_matches('`')).collect();
+        for test in tests.iter().filter(|t| t.contains("::")) {
+            let (file, function) = test.split_once("::").unwrap();
+            let source = std::fs::read_to_string(root.join(format!("tests/it/{file}.rs")))
+                .unwrap_or_else(|e| panic!("docs/validator.md names {test}, but tests/it/{file}.rs: {e}"));
+            assert!(
+                source.contains(&format!("fn {function}(")),
+                "docs/validator.md names {test}, which does not exist"
+            );
+        }
+        let code = cells[0].trim_matches('`');
+        if cells[0].starts_with('`') && code.bytes().all(|b| b.is_ascii_uppercase() || b.is_ascii_digit() || b == b'_')
+        {
+            listed.entry(code.to_owned()).or_default().extend(tests.iter().map(|t| t.to_string()));
+        }
+    }
+    let stated = section.split(" codes.").next().and_then(|s| s.split_whitespace().last()).and_then(|n| n.parse().ok());
+    assert_eq!(stated, Some(listed.len()), "docs/validator.md states a count of codes other than its table's");
+    let mut files: Vec<PathBuf> = Vec::new();
+    rust_files(&root.join("tests/it"), &mut files);
+    let mut unlisted = Vec::new();
+    for file in files.iter().filter(|f| f.parent() == Some(&root.join("tests/it"))) {
+        let stem = file.file_stem().unwrap().to_string_lossy().into_owned();
+        let mut function = String::new();
+        for line in std::fs::read_to_string(file).unwrap().lines() {
+            let declaration = line.trim_start().trim_start_matches("pub(crate) ").trim_start_matches("pub ");
+            if let Some(rest) = declaration.strip_prefix("fn ") {
+                function = rest.split(['(', '<']).next().unwrap_or_default().to_owned();
+            }
+            for marker in ["code: Some(\"", "has_code(\""] {
+                for (at, _) in line.match_indices(marker) {
+                    let code: String = line[at + marker.len()..].chars().take_while(|c| *c != '"').collect();
+                    if code.is_empty()
+                        || !code.bytes().all(|b| b.is_ascii_uppercase() || b.is_ascii_digit() || b == b'_')
+                    {
+                        continue; // a pattern, as in this file's own comments
+                    }
+                    let test = format!("{stem}::{function}");
+                    if !listed.get(&code).is_some_and(|tests| tests.contains(&test)) {
+                        unlisted.push(format!("{code} ({test})"));
+                    }
+                }
+            }
+        }
+    }
+    assert!(unlisted.is_empty(), "codes asserted by tests but not listed with them in docs/validator.md: {unlisted:?}");
 }

@@ -380,3 +380,56 @@ fn a_build_refuses_values_that_break_a_rule_of_their_use() {
     assert_eq!(code, Some(0), "{allowed}");
     assert!(allowed.contains("WEIGHTS_0") && allowed.contains("--allow-invalid"), "{allowed}");
 }
+
+/// Accessors without a bufferView or sparse values hold zeros, whose values the
+/// validator does not check (issue 39), and neither does morphmix: bounds that are not
+/// 0, zero normals and tangents, zero inverse bind matrices and zero weights are copied
+/// as they are.
+#[test]
+fn accessors_of_zeros_are_not_checked_as_values() {
+    fn zeros_of(json: &mut Value, kind: &str, count: usize) -> usize {
+        let accessors = json["accessors"].as_array_mut().unwrap();
+        accessors.push(json!({"componentType": 5126, "count": count, "type": kind}));
+        accessors.len() - 1
+    }
+    let cases: Vec<(&str, Vec<u8>)> = vec![
+        (
+            "zeros declaring bounds of 1",
+            triangle_glb(|json, _| {
+                let a = zeros_of(json, "VEC3", 3);
+                json["accessors"][a]["min"] = json!([1.0, 1.0, 1.0]);
+                json["accessors"][a]["max"] = json!([1.0, 1.0, 1.0]);
+            }),
+        ),
+        (
+            "zero normals and tangents",
+            triangle_glb(|json, _| {
+                let (normal, tangent) = (zeros_of(json, "VEC3", 3), zeros_of(json, "VEC4", 3));
+                let attributes = &mut json["meshes"][0]["primitives"][0]["attributes"];
+                attributes["NORMAL"] = json!(normal);
+                attributes["TANGENT"] = json!(tangent);
+            }),
+        ),
+        (
+            "zero inverse bind matrices",
+            skinned(1, [0; 4], [1.0, 0.0, 0.0, 0.0], |json, _| {
+                let matrices = zeros_of(json, "MAT4", 1);
+                json["skins"][0]["inverseBindMatrices"] = json!(matrices);
+            }),
+        ),
+        (
+            "zero weights",
+            skinned(1, [0; 4], [1.0, 0.0, 0.0, 0.0], |json, _| {
+                let vertices = json["accessors"]
+                    [json["meshes"][0]["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize]["count"]
+                    .as_u64()
+                    .unwrap() as usize;
+                let weights = zeros_of(json, "VEC4", vertices);
+                json["meshes"][0]["primitives"][0]["attributes"]["WEIGHTS_0"] = json!(weights);
+            }),
+        ),
+    ];
+    for (label, glb) in cases {
+        accepted(label, &glb);
+    }
+}
