@@ -4,7 +4,7 @@
 
 mod targets;
 
-pub use targets::{canonical_key, closest_target, find_target, TargetMatch};
+pub use targets::{canonical_key, closest_target, find_target, TargetMatch, TargetNames};
 
 /// `n` and the noun for it, singular for exactly one: `count(1, "region", "regions")`
 /// is `1 region`, `count(0, …)` is `0 regions`.

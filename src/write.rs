@@ -9,6 +9,8 @@
 //! a new output accessor with zeros for the new targets. Existing targets are never
 //! dropped or reordered: VRM expressions and animations index them.
 
+use std::collections::HashMap;
+
 use glam::Vec3;
 use serde_json::{json, Value};
 
@@ -151,6 +153,14 @@ pub fn append_targets(
     let n_prims = asset.json().pointer(&format!("{mp}/primitives")).and_then(Value::as_array).map_or(0, Vec::len);
     let mut summary = WriteSummary::default();
     let mut names = current_names(asset, mesh, target_count(asset, mesh));
+    // The first target of each name, as the list grows: a look-up per new target that
+    // walked the list would cost the product of the two counts.
+    let mut first_named: HashMap<String, usize> = HashMap::with_capacity(names.len() + targets.len());
+    for (i, name) in names.iter().enumerate() {
+        if let Some(name) = name {
+            first_named.entry(name.clone()).or_insert(i);
+        }
+    }
     let mut added = 0usize;
     for target in targets {
         if target.primitives.len() != n_prims {
@@ -164,7 +174,7 @@ pub fn append_targets(
             )
             .at(mp.clone()));
         }
-        let existing = names.iter().position(|n| n.as_deref() == Some(target.name.as_str()));
+        let existing = first_named.get(target.name.as_str()).copied();
         if existing.is_some() && !options.replace {
             return Err(Error::new(
                 ErrorKind::Recipe,
@@ -205,6 +215,7 @@ pub fn append_targets(
                     }
                 }
                 names.push(Some(target.name.clone()));
+                first_named.insert(target.name.clone(), names.len() - 1);
                 added += 1;
                 names.len() - 1
             }

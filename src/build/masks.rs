@@ -11,6 +11,7 @@
 //! their UVs out on the same square, and one texture would then hand one material's
 //! weights to another's texels.
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use super::{Applied, BuildOptions, Plan, PlannedRegion, PlannedTarget, RecipeSource};
@@ -40,9 +41,10 @@ pub(super) fn write_masks(
     applied: &mut Applied,
 ) -> Result<()> {
     let recipe = src.recipe;
+    let entries = super::resolve::EntryNames::of(recipe);
     let mut requests: Vec<MaskRequest<'_>> = Vec::new();
     for mask in &recipe.masks {
-        let entry = recipe.targets.value.iter().position(|t| t.name.value == mask.of.value).ok_or_else(|| {
+        let entry = entries.first(&mask.of.value).ok_or_else(|| {
             src.error(&mask.of, format!("mask of {:?}: no recipe target has that name", mask.of.value))
         })?;
         requests.push(MaskRequest {
@@ -53,19 +55,28 @@ pub(super) fn write_masks(
         });
     }
     if options.emit_weights {
-        for e in 0..recipe.targets.value.len() {
-            if !requests.iter().any(|r| r.entry == e && r.attribute.is_some()) {
-                requests.push(MaskRequest {
-                    entry: e,
-                    regions: None,
-                    attribute: Some(MaskAttribute::Float),
-                    texture: None,
-                });
-            }
+        let mut has_attribute = vec![false; recipe.targets.value.len()];
+        for r in requests.iter().filter(|r| r.attribute.is_some()) {
+            has_attribute[r.entry] = true;
+        }
+        for (e, _) in has_attribute.iter().enumerate().filter(|(_, has)| !**has) {
+            requests.push(MaskRequest {
+                entry: e,
+                regions: None,
+                attribute: Some(MaskAttribute::Float),
+                texture: None,
+            });
+        }
+    }
+    // The planned targets of each entry, in plan order.
+    let mut planned_of: Vec<Vec<&PlannedTarget>> = vec![Vec::new(); recipe.targets.value.len()];
+    for planned in &plan.targets {
+        if let Some(of) = planned_of.get_mut(planned.entry) {
+            of.push(planned);
         }
     }
     for request in requests {
-        for planned in plan.targets.iter().filter(|t| t.entry == request.entry) {
+        for &planned in planned_of.get(request.entry).into_iter().flatten() {
             let model =
                 plan.model(planned.mesh).ok_or_else(|| Error::new(ErrorKind::Usage, "mask of an unplanned mesh"))?;
             let chosen: Vec<&PlannedRegion> = match &request.regions {
@@ -271,9 +282,13 @@ fn suffixed(path: &Path, name: &str) -> std::path::PathBuf {
 pub(super) fn uv_overlap_warnings(asset: &Asset, plan: &Plan, src: RecipeSource<'_>) -> Vec<Warning> {
     let mut warnings = Vec::new();
     let mut seen: Vec<(usize, u32)> = Vec::new();
+    let mut named: HashMap<&str, Vec<&PlannedTarget>> = HashMap::new();
+    for planned in &plan.targets {
+        named.entry(planned.name.as_str()).or_default().push(planned);
+    }
     for mask in src.recipe.masks.iter().filter(|m| m.texture.is_some()) {
         let uv_set = mask.uv.unwrap_or(0);
-        for planned in plan.targets.iter().filter(|t| t.name == mask.of.value) {
+        for &planned in named.get(mask.of.value.as_str()).into_iter().flatten() {
             if seen.contains(&(planned.mesh, uv_set)) {
                 continue;
             }

@@ -17,7 +17,7 @@ mod report;
 mod resolve;
 mod splits;
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -274,7 +274,8 @@ fn plan_pending(
     let indices: HashMap<usize, TargetIndex> =
         (0..asset.array("meshes").len()).map(|m| (m, TargetIndex::of(asset, m))).collect();
     let expressions = vrm::Expressions::read(asset);
-    let meshes = resolve::meshes(&src, asset, &indices, &expressions)?;
+    let entries = resolve::EntryNames::of(src.recipe);
+    let meshes = resolve::meshes(&src, &entries, asset, &indices, &expressions)?;
     warnings.extend(expressions.warnings.iter().cloned());
     warnings.extend(resolve::vrm_warnings(&src, &expressions, &meshes));
     resolve::check_registrations(&src, &expressions)?;
@@ -307,7 +308,7 @@ fn plan_pending(
             })
             .collect(),
     );
-    match plan_models(asset, src, textures, cache, &indices, &expressions, &meshes, models, warnings) {
+    match plan_models(asset, src, &entries, textures, cache, &indices, &expressions, &meshes, models, warnings) {
         Ok((plan, pending)) => Ok((plan, pending, unchecked)),
         // Checked in full before planning, a bad value would have been the error.
         Err(err) => unchecked.check(asset).and(Err(err)),
@@ -319,6 +320,7 @@ fn plan_pending(
 fn plan_models(
     asset: &Asset,
     src: RecipeSource<'_>,
+    entries: &resolve::EntryNames<'_>,
     textures: &Textures,
     cache: &ModelCache,
     indices: &HashMap<usize, TargetIndex>,
@@ -355,40 +357,44 @@ fn plan_models(
     };
     let jobs: Vec<(usize, usize)> =
         (0..src.recipe.targets.value.len()).flat_map(|e| meshes.iter().map(move |&m| (e, m))).collect();
-    let diameters = diameters(&src, &models, expressions, &jobs, cache);
+    let diameters = diameters(&src, entries, &models, expressions, &jobs, cache);
     let plan_span = timings::span(Phase::Plan);
     // Entries that compose from targets built earlier in the recipe wait for them: each
     // level runs in parallel on models that carry the levels before it.
-    let levels = resolve::entry_levels(src.recipe);
-    let used = resolve::used_entries(src.recipe);
+    let (levels, used) = (resolve::entry_levels(src.recipe, entries), resolve::used_entries(src.recipe, entries));
     let mut planned: Vec<Option<Result<Planned>>> = (0..jobs.len()).map(|_| None).collect();
     let n_levels = levels.iter().max().map_or(0, |l| l + 1);
-    for level in 0..n_levels {
-        let here: Vec<usize> = (0..jobs.len()).filter(|&j| levels[jobs[j].0] == level).collect();
+    // The jobs of each level, in job order.
+    let mut by_level: Vec<Vec<usize>> = vec![Vec::new(); n_levels];
+    for (j, &(e, _)) in jobs.iter().enumerate() {
+        by_level[levels[e]].push(j);
+    }
+    for here in &by_level {
         let results: Vec<(usize, Result<Planned>)> = here
             .par_iter()
             .map(|&j| {
                 let (e, m) = jobs[j];
                 let face = faces.get(&m).map(|f| f.as_ref());
                 let shared = meshes.len() > 1;
-                (j, plan_target(asset, &src, &models[&m], face, expressions, e, textures, &diameters, shared))
+                let planned =
+                    plan_target(asset, &src, entries, &models[&m], face, expressions, e, textures, &diameters, shared);
+                (j, planned)
             })
             .collect();
         for (j, result) in results {
             planned[j] = Some(result);
         }
         for &m in meshes {
-            let mut model: Option<MeshModel> = None;
-            for (j, &(e, job_mesh)) in jobs.iter().enumerate() {
-                if job_mesh != m || levels[e] != level || !used[e] {
-                    continue;
-                }
-                if let Some(Ok((t, _, _))) = &planned[j] {
-                    let base = model.as_ref().unwrap_or(&models[&m]);
-                    model = Some(base.with_target(&t.name, built_target(&t.deltas)));
-                }
-            }
-            if let Some(model) = model {
+            let built: Vec<(&str, Vec<TargetAttributes>)> = here
+                .iter()
+                .filter(|&&j| jobs[j].1 == m && used[jobs[j].0])
+                .filter_map(|&j| match &planned[j] {
+                    Some(Ok((t, _, _))) => Some((t.name.as_str(), built_target(&t.deltas))),
+                    _ => None,
+                })
+                .collect();
+            if !built.is_empty() {
+                let model = models[&m].with_targets(built);
                 models.insert(m, Arc::new(model));
             }
         }
@@ -454,6 +460,7 @@ fn base_key(mesh: usize, base: &Expression) -> BaseKey {
 /// left out; its job reports the error in job order.
 fn diameters(
     src: &RecipeSource<'_>,
+    entries: &resolve::EntryNames<'_>,
     models: &HashMap<usize, Arc<MeshModel>>,
     vrm: &vrm::Expressions,
     jobs: &[(usize, usize)],
@@ -463,15 +470,16 @@ fn diameters(
     let known = cache.diameters.lock().map(|d| d.clone()).unwrap_or_default();
     let mut found = HashMap::new();
     let mut bases: Vec<(BaseKey, usize, Expression)> = Vec::new();
+    let mut queued: HashSet<BaseKey> = HashSet::new();
     for &(e, m) in jobs {
-        if let Ok(base) = resolve::expression(src, &models[&m], vrm, &src.recipe.targets.value[e].base) {
+        if let Ok(base) = resolve::expression(src, entries, &models[&m], vrm, &src.recipe.targets.value[e].base) {
             let key = base_key(m, &base);
             if base.terms.is_empty() {
                 // Measured with the mesh model.
                 found.insert(key, models[&m].neutral_diameter());
             } else if let Some(&d) = known.get(&key) {
                 found.insert(key, d);
-            } else if !bases.iter().any(|(k, _, _)| *k == key) {
+            } else if queued.insert(key.clone()) {
                 bases.push((key, m, base));
             }
         }
@@ -490,9 +498,14 @@ fn diameters(
 /// Fails on the first region (in recipe order) that selects no node on any of the
 /// meshes planned; on some of them only, [`plan_target`] has left a note.
 fn selects_somewhere(src: &RecipeSource<'_>, reports: &[TargetReport]) -> Result<()> {
-    for (e, entry) in src.recipe.targets.iter().enumerate() {
+    let mut by_entry: Vec<Vec<&TargetReport>> = vec![Vec::new(); src.recipe.targets.value.len()];
+    for t in reports {
+        if let Some(on) = by_entry.get_mut(t.entry) {
+            on.push(t);
+        }
+    }
+    for (entry, on) in src.recipe.targets.iter().zip(&by_entry) {
         for (r, region_use) in entry.regions.iter().enumerate() {
-            let on: Vec<&TargetReport> = reports.iter().filter(|t| t.entry == e).collect();
             if on.iter().all(|t| t.regions.get(r).is_some_and(|region| region.selected == 0)) {
                 let meshes: Vec<String> = on.iter().map(|t| t.mesh_label()).collect();
                 return Err(src
@@ -523,6 +536,7 @@ fn selects_somewhere(src: &RecipeSource<'_>, reports: &[TargetReport]) -> Result
 fn plan_target(
     asset: &Asset,
     src: &RecipeSource<'_>,
+    entries: &resolve::EntryNames<'_>,
     model: &Arc<MeshModel>,
     face: Option<&Face>,
     vrm: &vrm::Expressions,
@@ -533,15 +547,16 @@ fn plan_target(
 ) -> Result<Planned> {
     let recipe = src.recipe;
     let entry = &recipe.targets.value[e];
-    let base = resolve::expression(src, model, vrm, &entry.base)?;
+    let base = resolve::expression(src, entries, model, vrm, &entry.base)?;
     let p_in = model.shared_expression_positions(&base);
     let d = match diameters.get(&base_key(model.mesh_index(), &base)) {
         Some(&d) => d,
         None => diameter(&p_in),
     };
     let mesh = falloff::MeshScale { diameter: d, triangles: model.triangle_count() };
-    let resolver =
-        |x: &crate::recipe::Expression| resolve::expression(src, model, vrm, &crate::recipe::Located::new(x.clone()));
+    let resolver = |x: &crate::recipe::Expression| {
+        resolve::expression(src, entries, model, vrm, &crate::recipe::Located::new(x.clone()))
+    };
     let ctx = SelectContext { asset, model, recipe, textures, resolve: &resolver, face };
     let mut regions = Vec::new();
     let mut reports = Vec::new();
@@ -552,7 +567,7 @@ fn plan_target(
     // selects nothing.
     let mut targets = Vec::new();
     for region_use in &entry.regions.value {
-        targets.push(resolve::expression(src, model, vrm, &region_use.target)?);
+        targets.push(resolve::expression(src, entries, model, vrm, &region_use.target)?);
     }
     for ((r, region_use), target) in entry.regions.value.iter().enumerate().zip(targets) {
         let label = region_use.label(r).into_owned();

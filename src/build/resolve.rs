@@ -9,7 +9,7 @@
 //! picks the meshes. Everything after this module — falloff, compose, write, preview —
 //! sees only resolved values.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
 use serde_json::Value;
@@ -61,6 +61,7 @@ fn target_names_of(model: &MeshModel) -> String {
 /// the asset's VRM expressions, for `vrm:NAME` terms.
 pub(super) fn expression(
     src: &RecipeSource<'_>,
+    entries: &EntryNames<'_>,
     model: &MeshModel,
     vrm: &vrm::Expressions,
     expr: &Located<recipe::Expression>,
@@ -68,7 +69,7 @@ pub(super) fn expression(
     let mut terms = Vec::new();
     for (target, weight) in expr.value.terms() {
         let index = match target {
-            TargetRef::Name(name) => target_by_name(src, model, expr, name)?,
+            TargetRef::Name(name) => target_by_name(src, entries, model, expr, name)?,
             TargetRef::Index(i) if *i < model.n_targets() => *i,
             TargetRef::Index(i) => {
                 return Err(src.error(
@@ -97,6 +98,7 @@ pub(super) fn expression(
 /// the candidates when that is not one target, or the names there are.
 fn target_by_name(
     src: &RecipeSource<'_>,
+    entries: &EntryNames<'_>,
     model: &MeshModel,
     expr: &Located<recipe::Expression>,
     name: &str,
@@ -136,7 +138,7 @@ fn target_by_name(
             )),
         TargetMatch::Missing => model.find_target(name).ok_or_else(|| {
             let names: Vec<String> = (0..model.n_targets()).map(|t| model.target_name(t)).collect();
-            let later = src.recipe.target(name).is_some();
+            let later = entries.contains(name);
             let hint = match crate::names::closest_target(name, names.iter().map(String::as_str)) {
                 _ if later => format!(
                     "`{name}` is built by a later entry of the recipe: an entry can use only the targets built \
@@ -186,28 +188,64 @@ fn entry_names(entry: &TargetEntry) -> Vec<&str> {
         .collect()
 }
 
-/// The earlier recipe entries whose targets entry `e` composes from (by exact name).
-fn built_from(recipe: &recipe::Recipe, e: usize) -> Vec<usize> {
-    let names = entry_names(&recipe.targets.value[e]);
-    (0..e).filter(|&j| names.contains(&recipe.targets.value[j].name.as_str())).collect()
+/// The recipe's entries by the name of the target each builds, in recipe order (a
+/// recipe built in code may repeat a name): what refers to an entry by name finds it
+/// without walking every entry, which a recipe of many entries would do per entry.
+pub(super) struct EntryNames<'r>(HashMap<&'r str, Vec<usize>>);
+
+impl<'r> EntryNames<'r> {
+    pub(super) fn of(recipe: &'r recipe::Recipe) -> Self {
+        let mut map: HashMap<&str, Vec<usize>> = HashMap::with_capacity(recipe.targets.value.len());
+        for (e, entry) in recipe.targets.value.iter().enumerate() {
+            map.entry(entry.name.value.as_str()).or_default().push(e);
+        }
+        EntryNames(map)
+    }
+
+    /// The entries that build a target named `name`, in recipe order.
+    fn entries(&self, name: &str) -> &[usize] {
+        self.0.get(name).map_or(&[], Vec::as_slice)
+    }
+
+    /// Whether an entry builds a target named `name`.
+    pub(super) fn contains(&self, name: &str) -> bool {
+        !self.entries(name).is_empty()
+    }
+
+    /// The first entry that builds a target named `name`.
+    pub(super) fn first(&self, name: &str) -> Option<usize> {
+        self.entries(name).first().copied()
+    }
+}
+
+/// The earlier recipe entries whose targets entry `e` composes from (by exact name), in
+/// recipe order.
+fn built_from(recipe: &recipe::Recipe, entries: &EntryNames<'_>, e: usize) -> Vec<usize> {
+    let mut from: Vec<usize> = entry_names(&recipe.targets.value[e])
+        .into_iter()
+        .flat_map(|name| entries.entries(name).iter().copied().take_while(|&j| j < e))
+        .collect();
+    from.sort_unstable();
+    from.dedup();
+    from
 }
 
 /// Per recipe entry, when it can be planned: 0 for entries that compose only from the
 /// asset's targets, else one more than the latest level of the entries it builds on.
-pub(super) fn entry_levels(recipe: &recipe::Recipe) -> Vec<usize> {
+pub(super) fn entry_levels(recipe: &recipe::Recipe, entries: &EntryNames<'_>) -> Vec<usize> {
     let mut levels: Vec<usize> = Vec::with_capacity(recipe.targets.value.len());
     for e in 0..recipe.targets.value.len() {
-        let level = built_from(recipe, e).into_iter().map(|j| levels[j] + 1).max().unwrap_or(0);
+        let level = built_from(recipe, entries, e).into_iter().map(|j| levels[j] + 1).max().unwrap_or(0);
         levels.push(level);
     }
     levels
 }
 
 /// Per recipe entry, whether a later entry composes from it.
-pub(super) fn used_entries(recipe: &recipe::Recipe) -> Vec<bool> {
+pub(super) fn used_entries(recipe: &recipe::Recipe, entries: &EntryNames<'_>) -> Vec<bool> {
     let mut used = vec![false; recipe.targets.value.len()];
     for e in 0..used.len() {
-        for j in built_from(recipe, e) {
+        for j in built_from(recipe, entries, e) {
             used[j] = true;
         }
     }
@@ -337,10 +375,11 @@ fn recipe_expressions(recipe: &recipe::Recipe) -> Vec<&recipe::Expression> {
 /// each once, in reading order.
 fn vrm_names(recipe: &recipe::Recipe) -> Vec<&str> {
     let mut names = Vec::new();
+    let mut seen = HashSet::new();
     for expression in recipe_expressions(recipe) {
         for (target, _) in expression.terms() {
             if let TargetRef::Vrm(name) = target {
-                if !names.contains(&name.as_str()) {
+                if seen.insert(name.as_str()) {
                     names.push(name.as_str());
                 }
             }
@@ -467,6 +506,7 @@ pub fn overlap(o: recipe::Overlap) -> compose::Overlap {
 /// decoded.
 pub(super) fn meshes(
     src: &RecipeSource<'_>,
+    entries: &EntryNames<'_>,
     asset: &Asset,
     models: &HashMap<usize, TargetIndex>,
     vrm: &vrm::Expressions,
@@ -507,7 +547,7 @@ pub(super) fn meshes(
             refs.extend(r.target.value.terms().into_iter().map(|(t, _)| t));
         }
         // A target built earlier in the recipe is no name the asset needs to have.
-        let built = |name: &str| recipe.targets.value[..e].iter().any(|t| t.name.value == name);
+        let built = |name: &str| entries.first(name).is_some_and(|j| j < e);
         wanted.extend(refs.into_iter().filter(|t| !matches!(t, TargetRef::Name(n) if built(n))));
     }
     let has = |mesh: usize, model: &TargetIndex, t: &TargetRef| match t {

@@ -24,6 +24,7 @@ pub use graph::NodeGraph;
 
 use crate::error::{Error, Result, Warning};
 use crate::gltf::{accessor, Asset, Vec3Array};
+use crate::names::TargetNames;
 use crate::timings::{self, Phase};
 
 /// Morph target attributes of one primitive. Absent attributes mean zero deltas.
@@ -146,7 +147,7 @@ impl DecodeNeeds {
 /// anything: enough to tell which meshes a recipe applies to and which targets it names.
 #[derive(Debug, Clone)]
 pub struct TargetIndex {
-    names: Vec<Option<String>>,
+    names: TargetNames,
 }
 
 impl TargetIndex {
@@ -154,7 +155,7 @@ impl TargetIndex {
     pub fn of(asset: &Asset, mesh_index: usize) -> TargetIndex {
         let mesh = asset.array("meshes").get(mesh_index).unwrap_or(&Value::Null);
         let n = mesh.pointer("/primitives/0/targets").and_then(Value::as_array).map_or(0, Vec::len);
-        TargetIndex { names: document_target_names(mesh, mesh_index, n).0 }
+        TargetIndex { names: TargetNames::new(document_target_names(mesh, mesh_index, n).0) }
     }
 
     /// Number of morph targets.
@@ -165,7 +166,7 @@ impl TargetIndex {
     /// Every target a reference names: all targets of that name, else the one whose
     /// normalised name matches (unless `exact_only`), or the `#index`.
     pub fn find(&self, name: &str, exact_only: bool) -> Vec<usize> {
-        match crate::names::find_target(&self.names, name, exact_only) {
+        match self.names.find(name, exact_only) {
             crate::names::TargetMatch::Exact(named) => return named,
             crate::names::TargetMatch::Normalised(i) => return vec![i],
             _ => {}
@@ -210,7 +211,7 @@ pub struct MeshModel {
     mesh_index: usize,
     name: Option<String>,
     primitives: Vec<Primitive>,
-    target_names: Vec<Option<String>>,
+    target_names: TargetNames,
     name_source: NameSource,
     node_of_vertex: Vec<Vec<u32>>,
     node_first_vertex: Vec<(u32, u32)>,
@@ -316,7 +317,7 @@ impl MeshModel {
             mesh_index,
             name: mesh.get("name").and_then(Value::as_str).map(str::to_owned),
             primitives,
-            target_names,
+            target_names: TargetNames::new(target_names),
             name_source,
             node_of_vertex: weld.node_of_vertex,
             node_first_vertex: weld.node_first_vertex,
@@ -359,17 +360,22 @@ impl MeshModel {
     /// target takes the name from an existing one of that name (which `--replace` would
     /// overwrite), so the name means what the recipe built; that one keeps its `#index`.
     pub fn with_target(&self, name: &str, target: Vec<TargetAttributes>) -> MeshModel {
+        self.with_targets([(name, target)])
+    }
+
+    /// This model with several more targets, added in order as [`MeshModel::with_target`]
+    /// adds one: a later one of a name takes it from an earlier one. One copy of the
+    /// model for all of them.
+    pub fn with_targets<'n>(&self, targets: impl IntoIterator<Item = (&'n str, Vec<TargetAttributes>)>) -> MeshModel {
         let mut model = self.clone();
-        for existing in &mut model.target_names {
-            if existing.as_deref() == Some(name) {
-                *existing = None;
+        for (name, target) in targets {
+            model.target_names.unname(name);
+            let mut target = target.into_iter();
+            for prim in &mut model.primitives {
+                prim.targets.push(target.next().unwrap_or_default());
             }
+            model.target_names.push(Some(name.to_owned()));
         }
-        let mut target = target.into_iter();
-        for prim in &mut model.primitives {
-            prim.targets.push(target.next().unwrap_or_default());
-        }
-        model.target_names.push(Some(name.to_owned()));
         model
     }
 
@@ -395,7 +401,7 @@ impl MeshModel {
 
     /// Name of target `t`, or `#t` when the asset names none.
     pub fn target_name(&self, t: usize) -> String {
-        match self.target_names.get(t) {
+        match self.target_names.as_slice().get(t) {
             Some(Some(n)) => n.clone(),
             _ => format!("#{t}"),
         }
@@ -403,7 +409,7 @@ impl MeshModel {
 
     /// The names as the asset gives them (None where unnamed).
     pub fn target_names(&self) -> &[Option<String>] {
-        &self.target_names
+        self.target_names.as_slice()
     }
 
     /// Where the names came from.
@@ -414,17 +420,17 @@ impl MeshModel {
     /// Every target named `name`, in index order (more than one when the asset repeats
     /// a name; a recipe must then name one by `#index`).
     pub fn targets_named(&self, name: &str) -> Vec<usize> {
-        (0..self.target_names.len()).filter(|&i| self.target_names[i].as_deref() == Some(name)).collect()
+        self.target_names.named(name).to_vec()
     }
 
     /// How `name` matches this mesh's target names ([`crate::names::find_target`]).
     pub fn target_match(&self, name: &str, exact_only: bool) -> crate::names::TargetMatch {
-        crate::names::find_target(&self.target_names, name, exact_only)
+        self.target_names.find(name, exact_only)
     }
 
     /// Finds a target by name (the first of that name) or by `#index`.
     pub fn find_target(&self, name: &str) -> Option<usize> {
-        if let Some(i) = self.target_names.iter().position(|n| n.as_deref() == Some(name)) {
+        if let Some(&i) = self.target_names.named(name).first() {
             return Some(i);
         }
         name.strip_prefix('#').and_then(|i| i.parse::<usize>().ok()).filter(|&i| i < self.n_targets())

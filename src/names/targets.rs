@@ -5,7 +5,11 @@
 //! The key (see [`canonical_key`]) is what docs/recipe.md calls the normalised name.
 //! [`find_target`] applies the matching rules: an exact name always wins, then a unique
 //! normalised match; two or more normalised matches are ambiguous and reported with their
-//! indices rather than guessed. Nothing here knows glTF: names arrive as slices.
+//! indices rather than guessed; [`TargetNames`] answers the same from maps. Nothing here
+//! knows glTF: names arrive as slices.
+
+use std::collections::HashMap;
+use std::sync::OnceLock;
 
 /// The separators a key ignores.
 const SEPARATORS: [char; 4] = ['_', '.', '-', ' '];
@@ -142,6 +146,106 @@ pub fn find_target(names: &[Option<String>], wanted: &str, exact_only: bool) -> 
     }
 }
 
+/// A mesh's target names with what [`find_target`] looks for in them kept in maps: the
+/// indices of each spelling and of each [`canonical_key`], in index order. A recipe asks
+/// for a name per reference, and walking (and normalising) every name each time costs
+/// the product of the two counts.
+#[derive(Debug, Clone, Default)]
+pub struct TargetNames {
+    names: Vec<Option<String>>,
+    exact: HashMap<String, Vec<usize>>,
+    /// Made on the first look-up that gets this far: most look-ups find the spelling.
+    normalised: OnceLock<HashMap<String, Vec<usize>>>,
+}
+
+impl TargetNames {
+    /// The index of `names` (one per target, `None` where unnamed).
+    pub fn new(names: Vec<Option<String>>) -> Self {
+        let mut exact: HashMap<String, Vec<usize>> = HashMap::with_capacity(names.len());
+        for (i, name) in names.iter().enumerate() {
+            if let Some(name) = name {
+                exact.entry(name.clone()).or_default().push(i);
+            }
+        }
+        TargetNames { names, exact, normalised: OnceLock::new() }
+    }
+
+    /// The names, one per target.
+    pub fn as_slice(&self) -> &[Option<String>] {
+        &self.names
+    }
+
+    /// Number of targets.
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Whether there are no targets.
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+
+    /// Every target spelt `name`, in index order.
+    pub fn named(&self, name: &str) -> &[usize] {
+        self.exact.get(name).map_or(&[], Vec::as_slice)
+    }
+
+    /// What [`find_target`] finds for `wanted` among these names.
+    pub fn find(&self, wanted: &str, exact_only: bool) -> TargetMatch {
+        let exact = self.named(wanted);
+        if !exact.is_empty() {
+            return TargetMatch::Exact(exact.to_vec());
+        }
+        if exact_only {
+            return TargetMatch::Missing;
+        }
+        let normalised = self.normalised.get_or_init(|| {
+            let mut keys: HashMap<String, Vec<usize>> = HashMap::with_capacity(self.names.len());
+            for (i, name) in self.names.iter().enumerate() {
+                if let Some(name) = name {
+                    keys.entry(canonical_key(name)).or_default().push(i);
+                }
+            }
+            keys
+        });
+        match normalised.get(&canonical_key(wanted)).map_or(&[][..], Vec::as_slice) {
+            [] => TargetMatch::Missing,
+            [one] => TargetMatch::Normalised(*one),
+            matches => TargetMatch::Ambiguous(matches.to_vec()),
+        }
+    }
+
+    /// Appends a target named `name`.
+    pub fn push(&mut self, name: Option<String>) {
+        let i = self.names.len();
+        if let Some(name) = &name {
+            self.exact.entry(name.clone()).or_default().push(i);
+            if let Some(keys) = self.normalised.get_mut() {
+                keys.entry(canonical_key(name)).or_default().push(i);
+            }
+        }
+        self.names.push(name);
+    }
+
+    /// Leaves every target spelt `name` unnamed.
+    pub fn unname(&mut self, name: &str) {
+        let Some(indices) = self.exact.remove(name) else { return };
+        for &i in &indices {
+            self.names[i] = None;
+        }
+        if let Some(keys) = self.normalised.get_mut() {
+            let key = canonical_key(name);
+            if let Some(list) = keys.get_mut(&key) {
+                // Both lists are in index order.
+                list.retain(|i| indices.binary_search(i).is_err());
+                if list.is_empty() {
+                    keys.remove(&key);
+                }
+            }
+        }
+    }
+}
+
 /// The target name closest to `word` for a "did you mean": [`super::closest`] on the
 /// names as spelt, else the name whose [`canonical_key`] is within edit distance 2 of
 /// `word`'s (so `eyeBlnkLeft` suggests `eyeBlink_L`); the first of equally close ones.
@@ -224,6 +328,73 @@ mod tests {
         assert_eq!(find_target(&names, "mouthSmileLeft", false), TargetMatch::Ambiguous(vec![4, 5]));
         assert_eq!(find_target(&names, "blendShape1.jawOpen", false), TargetMatch::Normalised(2));
         assert_eq!(find_target(&names, "jawClose", false), TargetMatch::Missing);
+    }
+
+    #[test]
+    fn the_index_finds_what_the_walk_finds() {
+        let mut names: Vec<Option<String>> = [
+            "eyeBlink_L",
+            "eyeBlink_R",
+            "jawOpen",
+            "eyeBlinkLeft",
+            "mouthSmile_L",
+            "mouthSmile.L",
+            "jawOpen",
+            "blendShape1.mouthSmileRight",
+        ]
+        .into_iter()
+        .map(|s| Some(s.to_owned()))
+        .chain([None])
+        .collect();
+        let wanted = [
+            "eyeBlink_R",
+            "eyeBlinkRight",
+            "eyeBlinkLeft",
+            "EyeBlink.L",
+            "mouthSmileLeft",
+            "mouthSmileRight",
+            "mouthSmile_R",
+            "jawOpen",
+            "JawOpen",
+            "jawClose",
+            "",
+            "#2",
+        ];
+        let mut index = TargetNames::new(names.clone());
+        // Edited before any look-up has made its normalised keys.
+        let mut cold = TargetNames::new(names.clone());
+        let agree = |index: &TargetNames, names: &[Option<String>], step: &str| {
+            assert_eq!(index.as_slice(), names, "{step}");
+            for w in wanted {
+                for exact_only in [false, true] {
+                    assert_eq!(
+                        index.find(w, exact_only),
+                        find_target(names, w, exact_only),
+                        "{step}: {w} {exact_only}"
+                    );
+                }
+                let spelt: Vec<usize> = (0..names.len()).filter(|&i| names[i].as_deref() == Some(w)).collect();
+                assert_eq!(index.named(w), spelt.as_slice(), "{step}: {w}");
+            }
+        };
+        agree(&index, &names, "new");
+        // Edits before and after the normalised keys are made.
+        for (step, edit) in [("unname jawOpen", "jawOpen"), ("unname eyeBlinkLeft", "eyeBlinkLeft")] {
+            index.unname(edit);
+            cold.unname(edit);
+            for n in names.iter_mut().filter(|n| n.as_deref() == Some(edit)) {
+                *n = None;
+            }
+            agree(&index, &names, step);
+            for added in [Some("jawOpen"), Some("EyeBlink-L"), None] {
+                index.push(added.map(str::to_owned));
+                cold.push(added.map(str::to_owned));
+                names.push(added.map(str::to_owned));
+                agree(&index, &names, step);
+            }
+        }
+        agree(&cold, &names, "edited first");
+        agree(&TargetNames::new(names.clone()), &names, "rebuilt");
     }
 
     #[test]

@@ -7,6 +7,8 @@
 //! keeping the positions of the template it came from. A recipe that has been expanded
 //! serializes as its expanded entries.
 
+use std::collections::HashSet;
+
 use super::error::{RecipeError, RecipeErrorKind};
 use super::expr::{Expression, TargetRef};
 use super::located::Located;
@@ -32,8 +34,9 @@ impl Recipe {
         let mut expanded = Vec::with_capacity(self.targets.value.len());
         // Region uses so far, counting an entry without any as one.
         let mut uses = 0usize;
-        for entry in std::mem::take(&mut self.targets.value) {
-            let Some(names) = entry.for_each.clone() else {
+        for mut entry in std::mem::take(&mut self.targets.value) {
+            // Taken out of the template, so that no expansion copies the whole list.
+            let Some(names) = entry.for_each.take() else {
                 if entry.name.contains(PLACEHOLDER) {
                     return fail(
                         entry.name.position,
@@ -72,8 +75,9 @@ impl Recipe {
                 )
                 .with_hint("split the recipe, or list fewer names"));
             }
-            for (i, name) in names.iter().enumerate() {
-                if names.value[..i].iter().any(|n| n.value == name.value) {
+            let mut listed: HashSet<&str> = HashSet::with_capacity(names.len());
+            for name in names.iter() {
+                if !listed.insert(name.value.as_str()) {
                     return fail(
                         name.position,
                         format!("`for_each` of target `{}` lists `{}` twice", entry.name.value, name.value),
@@ -88,10 +92,9 @@ impl Recipe {
     }
 }
 
-/// One expansion of a template, for `name`.
+/// One expansion of a template (whose `for_each` is taken out), for `name`.
 fn instantiate(template: &TargetEntry, name: &str) -> TargetEntry {
     let mut entry = template.clone();
-    entry.for_each = None;
     entry.name.value = entry.name.value.replace(PLACEHOLDER, name);
     substitute(&mut entry.base, name);
     for region_use in entry.regions.value.iter_mut() {

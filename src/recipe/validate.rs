@@ -644,9 +644,17 @@ impl Checker<'_> {
     }
 
     fn masks(&self) -> Checked {
+        // The first target of each name, as `Recipe::target` finds it, without a walk
+        // over the targets per mask.
+        let mut targets: HashMap<&str, &TargetEntry> = HashMap::new();
+        if !self.recipe.masks.is_empty() {
+            for target in self.recipe.targets.iter() {
+                targets.entry(target.name.as_str()).or_insert(target);
+            }
+        }
         for mask in &self.recipe.masks {
             let of = &mask.of;
-            let Some(target) = self.recipe.target(of) else {
+            let Some(&target) = targets.get(of.as_str()) else {
                 let names = || self.recipe.targets.iter().map(|t| t.name.as_str());
                 let list = format!("recipe targets: {}", list_names(names()));
                 let hint = match did_you_mean(of, names()) {
