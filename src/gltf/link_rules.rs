@@ -27,7 +27,7 @@
 //! | `asset.version` and `asset.minVersion` are `major.minor`, the second no later | `PATTERN_MISMATCH`, `ASSET_MIN_VERSION_GREATER_THAN_VERSION` |
 
 use std::collections::hash_map::Entry;
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeSet, HashMap, HashSet};
 use std::path::Path;
 
 use serde_json::Value;
@@ -540,16 +540,17 @@ fn check_skins(json: &Value, nodes: &[Value], problem: &mut impl FnMut(String, S
             parent[child] = Some(i);
         }
     }
-    // The ancestors of `node`, itself first, up to its root (or round a loop once).
-    let ancestors = |node: usize| -> Vec<usize> {
-        let mut chain = vec![node];
+    // The ancestors of `node`, itself first, up to its root (or round a loop once), and
+    // the same as a set: a deep hierarchy is walked once per joint, not once per step.
+    let ancestors = |node: usize| -> (Vec<usize>, HashSet<usize>) {
+        let (mut chain, mut on_chain) = (vec![node], HashSet::from([node]));
         while let Some(p) = parent[*chain.last().unwrap_or(&node)] {
-            if chain.contains(&p) {
+            if !on_chain.insert(p) {
                 break;
             }
             chain.push(p);
         }
-        chain
+        (chain, on_chain)
     };
     // Per skin, its joints' common ancestors, nearest the first joint first.
     let roots: Vec<Vec<usize>> = skins
@@ -557,9 +558,9 @@ fn check_skins(json: &Value, nodes: &[Value], problem: &mut impl FnMut(String, S
         .map(|skin| {
             let mut joints = items(skin, "joints").iter().filter_map(node_index);
             let Some(first) = joints.next() else { return Vec::new() };
-            let mut common = ancestors(first);
+            let (mut common, _) = ancestors(first);
             for joint in joints {
-                let theirs = ancestors(joint);
+                let (_, theirs) = ancestors(joint);
                 common.retain(|n| theirs.contains(n));
             }
             common

@@ -591,6 +591,39 @@ fn check_references(json: &Value, problems: &mut Vec<Problem>) {
 /// right shape, a matrix or TRS (not both), unit rotations; morph weights, on meshes and
 /// on the nodes that show them, one per target; a skin only on a node whose mesh has
 /// joints.
+/// The nodes that are their own ancestors, ascending, when each node has the one parent
+/// `parent` gives it (or none). Each node is followed up once, however deep the
+/// hierarchy: a walk stops at the first node an earlier walk went through, so a chain
+/// of nodes costs its length, not its length squared.
+fn nodes_on_loops(parent: &[Option<usize>]) -> Vec<usize> {
+    const NEW: u8 = 0;
+    const ON_PATH: u8 = 1;
+    const DONE: u8 = 2;
+    let mut state = vec![NEW; parent.len()];
+    let mut on_loop = vec![false; parent.len()];
+    let mut path: Vec<usize> = Vec::new();
+    for start in 0..parent.len() {
+        path.clear();
+        let mut at = Some(start);
+        while let Some(n) = at.filter(|&n| state[n] == NEW) {
+            state[n] = ON_PATH;
+            path.push(n);
+            at = parent[n];
+        }
+        // A walk that meets its own path has come round: the path from there is a loop.
+        if let Some(n) = at.filter(|&n| state[n] == ON_PATH) {
+            let from = path.iter().position(|&p| p == n).unwrap_or(path.len());
+            for &p in &path[from..] {
+                on_loop[p] = true;
+            }
+        }
+        for &p in &path {
+            state[p] = DONE;
+        }
+    }
+    (0..parent.len()).filter(|&i| on_loop[i]).collect()
+}
+
 fn check_nodes(json: &Value, problems: &mut Vec<Problem>) {
     let nodes = items(json, "nodes");
     let meshes = items(json, "meshes");
@@ -633,23 +666,10 @@ fn check_nodes(json: &Value, problems: &mut Vec<Problem>) {
             }
         }
     }
-    for (i, own) in parent.iter().enumerate() {
-        // With one parent each, following parents either ends at a root or comes round;
-        // a loop is named at each node on it.
-        let mut at = *own;
-        for _ in 0..nodes.len() {
-            match at {
-                Some(p) if p == i => {
-                    problem(
-                        format!("/nodes/{i}"),
-                        format!("node {i} is its own ancestor: its children lead back to it"),
-                    );
-                    break;
-                }
-                Some(p) => at = parent[p],
-                None => break,
-            }
-        }
+    // With one parent each, following parents either ends at a root or comes round;
+    // a loop is named at each node on it.
+    for i in nodes_on_loops(&parent) {
+        problem(format!("/nodes/{i}"), format!("node {i} is its own ancestor: its children lead back to it"));
     }
     for (s, scene) in json.get("scenes").and_then(Value::as_array).into_iter().flatten().enumerate() {
         for (k, root) in scene.get("nodes").and_then(Value::as_array).into_iter().flatten().enumerate() {
@@ -722,6 +742,43 @@ mod tests {
         for unknown in ["EXT_meshopt_compression_v2", "ACME_geometry", "KHR_gaussian_splatting"] {
             assert!(!is_known_extension(unknown), "{unknown}");
         }
+    }
+
+    #[test]
+    fn loops_are_the_nodes_that_walk_back_to_themselves() {
+        // Every node's walk up, as far as there are nodes: the definition itself.
+        let walked = |parent: &[Option<usize>]| -> Vec<usize> {
+            (0..parent.len())
+                .filter(|&i| {
+                    let mut at = parent[i];
+                    (0..parent.len()).any(|_| match at {
+                        Some(p) if p == i => true,
+                        Some(p) => {
+                            at = parent[p];
+                            false
+                        }
+                        None => false,
+                    })
+                })
+                .collect()
+        };
+        let mut seed = 7u64;
+        let mut next = |below: usize| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) as usize % below
+        };
+        for n in 1..40 {
+            for _ in 0..20 {
+                let parent: Vec<Option<usize>> =
+                    (0..n).map(|_| if next(4) == 0 { None } else { Some(next(n)) }).collect();
+                assert_eq!(nodes_on_loops(&parent), walked(&parent), "{parent:?}");
+            }
+        }
+        // A long chain has no loop; closed, every node is on it.
+        let mut chain: Vec<Option<usize>> = (0..10_000usize).map(|i| i.checked_sub(1)).collect();
+        assert!(nodes_on_loops(&chain).is_empty());
+        chain[0] = Some(9_999);
+        assert_eq!(nodes_on_loops(&chain).len(), 10_000);
     }
 
     #[test]
