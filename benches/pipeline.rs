@@ -4,7 +4,9 @@
 //! procedural head at about 10k, 100k and 400k triangles and, when
 //! `MORPHMIX_SHARED_ASSETS` names the shared assets folder, on the ICT-FaceKit head.
 //! Each is run at 1 and 2 threads. `benches/compare.sh` turns whole-command timings
-//! into the ratios that matter.
+//! into the ratios that matter. Two more, on assets generated here, grow with the input
+//! rather than the mesh: a `for_each` template over thousands of names, and a scene
+//! whose nodes form one long chain; their time per name or node should stay flat.
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -17,6 +19,7 @@ use morphmix::mesh::{diameter, Expression, MeshModel};
 use morphmix::procedural::{head_glb, HeadParams};
 use morphmix::recipe::{parse_recipe, Format, Recipe};
 use morphmix::select::Textures;
+use serde_json::json;
 
 fn main() {
     divan::main();
@@ -246,4 +249,101 @@ fn preview_sheet_1024<const N: usize>(bencher: Bencher, label: &str) {
     let options = morphmix::preview::SheetOptions { size: 1024, ..Default::default() };
     let pool = pool(N);
     bencher.bench(|| pool.install(|| morphmix::preview::recipe_sheet(&plan, &options).expect("sheet")));
+}
+
+/// A GLB of one mesh, a triangle strip of `vertices` vertices along x with one target
+/// `lift` that raises its first tenth, shown by the last of `depth` nodes chained from
+/// the scene's root (each the only child of the one before).
+fn strip_glb(vertices: usize, depth: usize) -> Vec<u8> {
+    let step = 0.005f32;
+    let positions: Vec<[f32; 3]> = (0..vertices).map(|i| [i as f32 * step, (i % 2) as f32 * 2.0 * step, 0.0]).collect();
+    let lifted = (vertices / 10).max(1);
+    let lift: Vec<[f32; 3]> = (0..vertices)
+        .map(|i| [0.0, 0.0, if i < lifted { 4.0 * step * (1.0 - i as f32 / lifted as f32) } else { 0.0 }])
+        .collect();
+    let bounds = |points: &[[f32; 3]]| {
+        let lo: Vec<f32> = (0..3).map(|c| points.iter().map(|p| p[c]).fold(f32::INFINITY, f32::min)).collect();
+        let hi: Vec<f32> = (0..3).map(|c| points.iter().map(|p| p[c]).fold(f32::NEG_INFINITY, f32::max)).collect();
+        (lo, hi)
+    };
+    let bin: Vec<u8> = positions.iter().chain(&lift).flatten().flat_map(|c| c.to_le_bytes()).collect();
+    let bytes = 12 * vertices;
+    let ((p_lo, p_hi), (t_lo, t_hi)) = (bounds(&positions), bounds(&lift));
+    let mut nodes: Vec<serde_json::Value> = (1..depth.max(1)).map(|i| json!({ "children": [i] })).collect();
+    nodes.push(json!({ "mesh": 0 }));
+    let document = json!({
+        "asset": { "version": "2.0" },
+        "scene": 0,
+        "scenes": [{ "nodes": [0] }],
+        "nodes": nodes,
+        "meshes": [{
+            "name": "Strip",
+            "extras": { "targetNames": ["lift"] },
+            "weights": [0.0],
+            "primitives": [{ "attributes": { "POSITION": 0 }, "mode": 5, "targets": [{ "POSITION": 1 }] }]
+        }],
+        "accessors": [
+            { "bufferView": 0, "componentType": 5126, "count": vertices, "type": "VEC3", "min": p_lo, "max": p_hi },
+            { "bufferView": 1, "componentType": 5126, "count": vertices, "type": "VEC3", "min": t_lo, "max": t_hi }
+        ],
+        "bufferViews": [
+            { "buffer": 0, "byteOffset": 0, "byteLength": bytes },
+            { "buffer": 0, "byteOffset": bytes, "byteLength": bytes }
+        ],
+        "buffers": [{ "byteLength": bin.len() }]
+    });
+    gltf::glb::write(document.to_string().as_bytes(), Some(&bin)).expect("strip GLB")
+}
+
+/// The start of the strip, and the target that lifts it.
+const STRIP_REGION: &str = "version: 1\nregions:\n  start: { sphere: { center: [0, 0, 0], radius: 0.05 } }\ntargets:\n";
+
+fn build_text(asset: &Asset, text: &str) -> build::BuildReport {
+    let recipe = parse_recipe(text, Format::Yaml, "bench.yaml").expect("recipe");
+    let mut a = asset.clone();
+    build::build(
+        &mut a,
+        RecipeSource { recipe: &recipe, name: "bench.yaml" },
+        &Textures::new(),
+        &BuildOptions::default(),
+    )
+    .expect("build")
+}
+
+/// One `for_each` template over `names` names, each a target of the strip's start: the
+/// expansion, validation, resolution, planning and writing of that many entries, on a
+/// 200-vertex strip whose falloffs cost next to nothing. Parsing is part of it.
+#[divan::bench(args = [5_000, 20_000], sample_count = 3)]
+fn for_each_names(bencher: Bencher, names: usize) {
+    let asset = Asset::from_vec(strip_glb(200, 1), None, Path::new("."), &LoadOptions::default()).expect("load");
+    let list: Vec<String> = (0..names).map(|i| format!("n{i}")).collect();
+    let text = format!(
+        "{STRIP_REGION}  - name: \"{{target}}Lift\"\n    for_each: [{}]\n    regions: [ {{ region: start, target: lift }} ]\n",
+        list.join(", ")
+    );
+    bencher.bench(|| build_text(&asset, &text));
+}
+
+/// A scene whose nodes form one chain `depth` deep, the strip at its end: the load's
+/// checks of the node hierarchy, then a one-region build.
+#[divan::bench(args = [25_000, 100_000], sample_count = 3)]
+fn node_chain(bencher: Bencher, depth: usize) {
+    let glb = strip_glb(200, depth);
+    let text = format!("{STRIP_REGION}  - {{ name: liftStart, regions: [ {{ region: start, target: lift }} ] }}\n");
+    bencher.bench(|| {
+        let asset = Asset::from_bytes(&glb, None, Path::new("."), &LoadOptions::default()).expect("load");
+        build_text(&asset, &text)
+    });
+}
+
+/// The same build on a strip of `vertices` vertices shown by one node: a mesh that is
+/// one long chain of triangles, whose weld, graph, D and rings grow with it.
+#[divan::bench(args = [25_000, 100_000], sample_count = 3)]
+fn triangle_strip(bencher: Bencher, vertices: usize) {
+    let glb = strip_glb(vertices, 1);
+    let text = format!("{STRIP_REGION}  - {{ name: liftStart, regions: [ {{ region: start, target: lift }} ] }}\n");
+    bencher.bench(|| {
+        let asset = Asset::from_bytes(&glb, None, Path::new("."), &LoadOptions::default()).expect("load");
+        build_text(&asset, &text)
+    });
 }
