@@ -582,7 +582,7 @@ fn formats_strides_and_counts_of_the_code_table_are_refused() {
             if allow {
                 args.push("--allow-invalid".into());
             }
-            let (code, stderr, _) = run(&args);
+            let (code, stderr) = run(&args);
             assert_eq!(code, Some(1), "{}: {stderr}", case.label);
             for e in &case.expected {
                 assert!(stderr.contains(e), "{}: the message lacks {e:?}: {stderr}", case.label);

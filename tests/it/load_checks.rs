@@ -797,11 +797,11 @@ fn data_uris_that_do_not_parse_are_refused() {
             assert!(reports[0].has_code(code), "{name}: {}", reports[0]);
         }
         let out = dir.path().join(format!("out-{name}"));
-        let (status, stderr, _) = run(&os(&[&"copy", &input, &out]));
+        let (status, stderr) = run(&os(&[&"copy", &input, &out]));
         assert_eq!(status, Some(1), "{name}: {stderr}");
         assert!(stderr.contains(place) && stderr.contains("error: invalid:"), "{name}: {stderr}");
         assert!(!out.exists(), "{name}: written");
-        let (status, stderr, _) = run(&os(&[&"copy", &input, &out, &"--allow-invalid"]));
+        let (status, stderr) = run(&os(&[&"copy", &input, &out, &"--allow-invalid"]));
         assert_eq!(status == Some(0), allowed, "{name} with --allow-invalid: {stderr}");
     }
     let input = dir.path().join("upper.gltf");
@@ -809,6 +809,6 @@ fn data_uris_that_do_not_parse_are_refused() {
     if let Some(reports) = validator::validate(&[&input]) {
         assert_eq!(reports[0].errors, 0, "{}", reports[0]);
     }
-    let (status, stderr, _) = run(&os(&[&"copy", &input, &dir.path().join("upper-out.gltf")]));
+    let (status, stderr) = run(&os(&[&"copy", &input, &dir.path().join("upper-out.gltf")]));
     assert_eq!(status, Some(0), "{stderr}");
 }
