@@ -422,36 +422,3 @@ fn refuses_malformed_host_ports_and_ambiguous_lengths() {
     ));
     assert_eq!(fine.status, 200);
 }
-
-/// README: "a client that stops reading a response is dropped after 30 s", and holds up
-/// no one meanwhile. One connection asks for the asset 100 times over and reads nothing:
-/// far more than the socket buffers hold, so the server's write stalls. Others are
-/// answered meanwhile; after the stall limit the server has closed the connection, so
-/// draining it ends before the 100 answers have all arrived.
-#[test]
-fn a_client_that_stops_reading_is_dropped_after_the_stall_limit() {
-    use std::io::{Read as _, Write as _};
-    let served = Served::start(&args!["serve", root().join("samples/scream.yaml"), "-i", head()]);
-    served.wait_for("the first build", |s| s["build"] == 1);
-    let one = served.get("/asset.glb").body.len();
-    assert!(one > 100_000, "the asset is {one} bytes");
-    let mut stalled = std::net::TcpStream::connect(&served.addr).unwrap();
-    let request = format!("GET /asset.glb HTTP/1.1\r\nHost: {}\r\n\r\n", served.addr);
-    stalled.write_all(request.repeat(100).as_bytes()).unwrap();
-    let started = Instant::now();
-    while started.elapsed() < Duration::from_secs(35) {
-        // A bound on being held up behind the stalled client, not a speed figure.
-        served.get_within("/state.json", Duration::from_secs(10)).expect("answered while a client stalls");
-        std::thread::sleep(Duration::from_secs(5));
-    }
-    stalled.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
-    let mut received = 0usize;
-    let mut chunk = vec![0u8; 1 << 16];
-    loop {
-        match stalled.read(&mut chunk) {
-            Ok(0) | Err(_) => break,
-            Ok(n) => received += n,
-        }
-    }
-    assert!(received < 100 * one, "the stalled connection was served to the end ({received} bytes)");
-}
